@@ -1,0 +1,107 @@
+//! The crate's one error type.
+//!
+//! Real failures are [`Error`] values with fields carrying the numbers that failed. Numerical
+//! outcomes that are not bugs (a planner hitting its iteration limit, a Cholesky factor that
+//! needed jitter) are *status values* carried in results, never errors.
+
+use std::path::PathBuf;
+
+use crate::spec::SpecError;
+
+/// Every failure the `cl1` library reports.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A world file (or another user-supplied document) is malformed or inconsistent.
+    #[error("{0}")]
+    Spec(Box<SpecError>),
+    /// Two objects that must agree in size do not.
+    #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
+    Dimension {
+        /// What was being checked.
+        what: String,
+        /// The size that was required.
+        expected: usize,
+        /// The size that was supplied.
+        got: usize,
+    },
+    /// A setting is outside its valid range.
+    #[error("invalid setting `{name}`: {reason}")]
+    InvalidSetting {
+        /// The setting's name as the user wrote it.
+        name: String,
+        /// What was expected, with the offending value.
+        reason: String,
+    },
+    /// The simulated state left the finite numbers (the closed loop diverged).
+    #[error("simulation diverged at t = {time:.6} s: state {state:?} is not finite")]
+    NonFiniteState {
+        /// Simulation time at which the non-finite state appeared.
+        time: f64,
+        /// The offending state.
+        state: Vec<f64>,
+    },
+    /// A controller returned a non-finite input.
+    #[error("controller returned a non-finite input {input:?} at t = {time:.6} s")]
+    NonFiniteInput {
+        /// Simulation time of the control call.
+        time: f64,
+        /// The offending input.
+        input: Vec<f64>,
+    },
+    /// A trajectory is malformed (unsorted times, mismatched lengths, ...).
+    #[error("invalid trajectory: {0}")]
+    Trajectory(String),
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file involved.
+        path: PathBuf,
+        /// The operating-system error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Drawing a figure failed.
+    #[error("figure {path}: {message}")]
+    Figure {
+        /// The figure being written.
+        path: PathBuf,
+        /// What the plotting backend reported.
+        message: String,
+    },
+}
+
+impl Error {
+    /// Whether the failure is the user's input (exit status 2 in the CLI) rather than a
+    /// failure of the computation itself.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            Error::Spec(_) | Error::InvalidSetting { .. } | Error::Dimension { .. } | Error::Io { .. }
+        )
+    }
+
+    /// An [`Error::InvalidSetting`] with the given name and reason.
+    pub fn setting(name: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidSetting {
+            name: name.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+impl From<SpecError> for Error {
+    fn from(e: SpecError) -> Self {
+        Error::Spec(Box::new(e))
+    }
+}
+
+/// `Result` with the crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

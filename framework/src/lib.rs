@@ -1,0 +1,27 @@
+//! # cl1 — contraction-theory L1-adaptive control with Gaussian-process learning
+//!
+//! The library behind the `cl1` tool: control-affine models `ẋ = f(x) + B(x)(u + h(x))`
+//! whose matched uncertainty `h` is learned by Gaussian processes, tracked by a
+//! control-contraction-metric law with an L1 adaptive augmentation inside a certified tube,
+//! and planned around obstacles with the learned mean model (see `docs/math.md` of the
+//! design notes for every equation).
+//!
+//! Extension points are object-safe traits: [`ControlAffineSystem`], [`Uncertainty`],
+//! [`Kernel`], [`Planner`] and [`Filter`]. World files choose implementations by `type`.
+#![warn(missing_docs)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
+pub mod error;
+pub mod kernel;
+pub mod l1;
+pub mod numerics;
+pub mod spec;
+pub mod system;
+pub mod trajectory;
+
+pub use error::{Error, Result};
+pub use kernel::{Kernel, KernelLipschitz, SquaredExponential};
+pub use l1::{Filter, FilterNorms, FirstOrderLowPass};
+pub use numerics::Bounds;
+pub use system::{AnalyticJacobians, ControlAffineSystem, Uncertainty};
+pub use trajectory::Trajectory;

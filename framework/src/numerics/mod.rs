@@ -1,0 +1,12 @@
+//! Small numerical building blocks shared by every stage: boxes, finite differences, angles,
+//! the RK4 step.
+
+mod angles;
+mod bounds;
+mod finite_diff;
+mod rk4;
+
+pub use angles::{wrap_angle, wrap_angles};
+pub use bounds::Bounds;
+pub use finite_diff::{CENTRAL_STEP, central_jacobian, central_matrix_derivative};
+pub use rk4::Rk4;

@@ -1,0 +1,152 @@
+//! The system class of the paper (math.md §1.1) and the simulator's ground truth.
+//!
+//! A [`ControlAffineSystem`] is the *known* model `ẋ = f(x) + B(x) u`; an [`Uncertainty`] is
+//! the unknown matched term `h(x)` of the actual plant `ẋ = f(x) + B(x)(u + h(x))`. The
+//! controller and the planner only ever see the former; the simulator adds the latter.
+//!
+//! Conventions: states `x ∈ ℝⁿ`, inputs `u ∈ ℝᵐ`, `B(x) ∈ ℝ^{n×m}` of full column rank
+//! (Assumption 2). Outputs are written into caller-provided buffers so that a control step
+//! does not allocate.
+
+use std::fmt::Debug;
+
+use nalgebra::{DMatrix, DVector, Point2};
+
+use crate::numerics::{Bounds, central_jacobian, central_matrix_derivative};
+
+/// Analytic Jacobians of a system, offered through
+/// [`ControlAffineSystem::analytic_jacobians`].
+pub trait AnalyticJacobians: Send + Sync {
+    /// `∂f/∂x (x)`, an `n × n` matrix.
+    fn df_dx(&self, x: &DVector<f64>, out: &mut DMatrix<f64>);
+    /// `∂B/∂x_k (x)`, an `n × m` matrix (zero for the built-in models, whose `B` is constant).
+    fn db_dx(&self, x: &DVector<f64>, k: usize, out: &mut DMatrix<f64>);
+}
+
+/// A control-affine model `ẋ = f(x) + B(x) u` (math.md §1.1).
+///
+/// Object-safe: the framework holds systems as `Arc<dyn ControlAffineSystem>`. Only the
+/// dimensions, `f`, `B`, the bounds and the position map are required; derivatives,
+/// pseudo-inverses and annihilators have numerical defaults that a model overrides when it
+/// knows them in closed form.
+pub trait ControlAffineSystem: Send + Sync + Debug {
+    /// The registered name (the world file's `type`).
+    fn name(&self) -> &str;
+    /// State dimension `n`.
+    fn state_dim(&self) -> usize;
+    /// Input dimension `m`.
+    fn input_dim(&self) -> usize;
+    /// Writes the drift `f(x)` (length `n`) into `out`.
+    fn f(&self, x: &DVector<f64>, out: &mut DVector<f64>);
+    /// Writes the input matrix `B(x)` (`n × m`) into `out`.
+    fn b(&self, x: &DVector<f64>, out: &mut DMatrix<f64>);
+
+    /// The compact set of states on which the model, the metric and the guarantees are used.
+    /// Coordinates the dynamics do not depend on may be unbounded.
+    fn state_bounds(&self) -> Bounds;
+    /// The admissible inputs.
+    fn input_bounds(&self) -> Bounds;
+    /// Indices of the planar position `(p_x, p_y)` in the state (what the world sees).
+    fn position_coordinates(&self) -> [usize; 2];
+
+    /// Indices of angle coordinates, wrapped into `(−π, π]` by the simulator.
+    fn angle_coordinates(&self) -> &[usize] {
+        &[]
+    }
+    /// Human-readable state names, for tables and CSV headers.
+    fn state_names(&self) -> Vec<String> {
+        (0..self.state_dim()).map(|i| format!("x_{i}")).collect()
+    }
+    /// Human-readable input names.
+    fn input_names(&self) -> Vec<String> {
+        (0..self.input_dim()).map(|i| format!("u_{i}")).collect()
+    }
+    /// Radius of the disc the vehicle occupies (obstacles are inflated by it).
+    fn vehicle_radius(&self) -> f64 {
+        0.0
+    }
+    /// An input that holds the vehicle at rest where it can rest (the quadrotor's hover
+    /// thrust), or zero; planners use it as the reference input and the warm start.
+    fn trim_input(&self) -> DVector<f64> {
+        DVector::zeros(self.input_dim())
+    }
+    /// Closed-form Jacobians, if the model has them.
+    fn analytic_jacobians(&self) -> Option<&dyn AnalyticJacobians> {
+        None
+    }
+
+    /// The planar position of state `x`.
+    fn position(&self, x: &DVector<f64>) -> Point2<f64> {
+        let [i, j] = self.position_coordinates();
+        Point2::new(x[i], x[j])
+    }
+    /// `∂f/∂x (x)`: analytic when offered, central differences otherwise.
+    fn df_dx(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
+        match self.analytic_jacobians() {
+            Some(j) => j.df_dx(x, out),
+            None => central_jacobian(self.state_dim(), x, out, |x, y| self.f(x, y)),
+        }
+    }
+    /// `∂B/∂x_k (x)`: analytic when offered, central differences otherwise.
+    fn db_dx(&self, x: &DVector<f64>, k: usize, out: &mut DMatrix<f64>) {
+        match self.analytic_jacobians() {
+            Some(j) => j.db_dx(x, k, out),
+            None => central_matrix_derivative(
+                self.state_dim(),
+                self.input_dim(),
+                x,
+                k,
+                out,
+                |x, b| self.b(x, b),
+            ),
+        }
+    }
+    /// The Moore–Penrose inverse `B† = (BᵀB)⁻¹Bᵀ` (`m × n`, math.md §1.3), computed by SVD.
+    fn b_pinv(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
+        let mut b = DMatrix::zeros(self.state_dim(), self.input_dim());
+        self.b(x, &mut b);
+        *out = b
+            .pseudo_inverse(1e-12)
+            .unwrap_or_else(|_| DMatrix::zeros(self.input_dim(), self.state_dim()));
+    }
+    /// An annihilator `B⊥` (`n × (n−m)`, orthonormal columns) with `B⊥ᵀ B = 0`, from the SVD.
+    fn b_perp(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
+        let (n, m) = (self.state_dim(), self.input_dim());
+        let mut b = DMatrix::zeros(n, m);
+        self.b(x, &mut b);
+        // The last n − m left singular vectors of B span ker Bᵀ.
+        let full = b.clone().resize(n, n, 0.0);
+        let svd = full.svd(true, false);
+        let u = svd.u.expect("requested U");
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &c| svd.singular_values[c].total_cmp(&svd.singular_values[a]));
+        out.resize_mut(n, n - m, 0.0);
+        for (col, &k) in order[m..].iter().enumerate() {
+            out.set_column(col, &u.column(k));
+        }
+    }
+    /// The known model's vector field `f(x) + B(x) u`, written into `out`.
+    fn dynamics(&self, x: &DVector<f64>, u: &DVector<f64>, out: &mut DVector<f64>) {
+        self.f(x, out);
+        let mut b = DMatrix::zeros(self.state_dim(), self.input_dim());
+        self.b(x, &mut b);
+        out.gemv(1.0, &b, u, 1.0);
+    }
+}
+
+/// The simulator's true matched uncertainty `h(x) ∈ ℝᵐ` (math.md §1.1). Never visible to the
+/// controller or the planner; the GP learns it from data (math.md §1.4).
+pub trait Uncertainty: Send + Sync + Debug {
+    /// The registered name (the world file's `type`).
+    fn name(&self) -> &str;
+    /// The state dimension it expects.
+    fn state_dim(&self) -> usize;
+    /// The input dimension `m` of `h(x)`.
+    fn input_dim(&self) -> usize;
+    /// Writes `h(x)` into `out`.
+    fn h(&self, x: &DVector<f64>, out: &mut DVector<f64>);
+    /// `∂h/∂x (x)` (`m × n`); central differences unless the model overrides it.
+    fn dh_dx(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
+        central_jacobian(self.input_dim(), x, out, |x, y| self.h(x, y));
+    }
+}

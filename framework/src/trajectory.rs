@@ -1,0 +1,217 @@
+//! Time-stamped reference trajectories `(x_d(t), u_d(t))`: what a planner returns and the
+//! tracking controller follows.
+//!
+//! Knots `t_0 < t_1 < … < t_K` carry states and inputs. Between knots the state is
+//! interpolated linearly (angle coordinates along the shorter arc) and the input is held
+//! (zero-order hold, `u_d(t) = u_k` on `[t_k, t_{k+1})`), which is exactly how a planner that
+//! discretises with a held input produced it. Outside `[t_0, t_K]` both are held at the end
+//! values.
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::numerics::wrap_angle;
+
+/// A reference trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    times: Vec<f64>,
+    /// `n × K`, one column per knot.
+    states: DMatrix<f64>,
+    /// `m × K`, one column per knot (the last one is held past the end).
+    inputs: DMatrix<f64>,
+    angle_coordinates: Vec<usize>,
+}
+
+impl Trajectory {
+    /// A trajectory from knot times, states (`n × K`) and inputs (`m × K`). Times must be
+    /// finite and strictly increasing, all values finite, and every angle index `< n`.
+    pub fn new(
+        times: Vec<f64>,
+        states: DMatrix<f64>,
+        inputs: DMatrix<f64>,
+        angle_coordinates: Vec<usize>,
+    ) -> Result<Self> {
+        let k = times.len();
+        if k == 0 {
+            return Err(Error::Trajectory("no knots".into()));
+        }
+        if states.ncols() != k || inputs.ncols() != k {
+            return Err(Error::Trajectory(format!(
+                "{k} knot times but {} state and {} input columns",
+                states.ncols(),
+                inputs.ncols()
+            )));
+        }
+        if let Some(i) = (1..k).find(|&i| !(times[i] > times[i - 1])) {
+            return Err(Error::Trajectory(format!(
+                "knot times must increase strictly: t[{}] = {} then t[{i}] = {}",
+                i - 1,
+                times[i - 1],
+                times[i]
+            )));
+        }
+        if times.iter().chain(states.iter()).chain(inputs.iter()).any(|v| !v.is_finite()) {
+            return Err(Error::Trajectory("non-finite value in times, states or inputs".into()));
+        }
+        if let Some(&a) = angle_coordinates.iter().find(|&&a| a >= states.nrows()) {
+            return Err(Error::Trajectory(format!(
+                "angle coordinate {a} out of range for state dimension {}",
+                states.nrows()
+            )));
+        }
+        Ok(Self {
+            times,
+            states,
+            inputs,
+            angle_coordinates,
+        })
+    }
+
+    /// Number of knots.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Whether there are no knots (never true for a constructed trajectory).
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// State dimension.
+    pub fn state_dim(&self) -> usize {
+        self.states.nrows()
+    }
+
+    /// Input dimension.
+    pub fn input_dim(&self) -> usize {
+        self.inputs.nrows()
+    }
+
+    /// Knot times.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// Knot states, one column per knot.
+    pub fn states(&self) -> &DMatrix<f64> {
+        &self.states
+    }
+
+    /// Knot inputs, one column per knot.
+    pub fn inputs(&self) -> &DMatrix<f64> {
+        &self.inputs
+    }
+
+    /// First knot time.
+    pub fn start_time(&self) -> f64 {
+        self.times[0]
+    }
+
+    /// Last knot time.
+    pub fn end_time(&self) -> f64 {
+        self.times[self.times.len() - 1]
+    }
+
+    /// `t_K − t_0`.
+    pub fn duration(&self) -> f64 {
+        self.end_time() - self.start_time()
+    }
+
+    /// Index `k` of the interval `[t_k, t_{k+1})` containing `t` (clamped to the knots).
+    fn interval(&self, t: f64) -> usize {
+        match self.times.partition_point(|&s| s <= t) {
+            0 => 0,
+            p => (p - 1).min(self.times.len() - 1),
+        }
+    }
+
+    /// `x_d(t)`, linearly interpolated (angles along the shorter arc), written into `out`.
+    pub fn state_at(&self, t: f64, out: &mut DVector<f64>) {
+        let k = self.interval(t);
+        out.copy_from(&self.states.column(k));
+        if k + 1 >= self.len() || t <= self.times[k] {
+            return;
+        }
+        let s = ((t - self.times[k]) / (self.times[k + 1] - self.times[k])).clamp(0.0, 1.0);
+        for i in 0..self.state_dim() {
+            let a = self.states[(i, k)];
+            let mut delta = self.states[(i, k + 1)] - a;
+            if self.angle_coordinates.contains(&i) {
+                delta = wrap_angle(delta);
+            }
+            out[i] = a + s * delta;
+        }
+        for &i in &self.angle_coordinates {
+            out[i] = wrap_angle(out[i]);
+        }
+    }
+
+    /// `u_d(t)` under zero-order hold, written into `out`.
+    pub fn input_at(&self, t: f64, out: &mut DVector<f64>) {
+        out.copy_from(&self.inputs.column(self.interval(t)));
+    }
+
+    /// Total planar path length of the given position coordinates, summed over knots.
+    pub fn path_length(&self, position: [usize; 2]) -> f64 {
+        (1..self.len())
+            .map(|k| {
+                let dx = self.states[(position[0], k)] - self.states[(position[0], k - 1)];
+                let dy = self.states[(position[1], k)] - self.states[(position[1], k - 1)];
+                dx.hypot(dy)
+            })
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn traj() -> Trajectory {
+        let states = DMatrix::from_column_slice(2, 3, &[0.0, 3.0, 1.0, 3.1, 3.0, -3.1]);
+        let inputs = DMatrix::from_column_slice(1, 3, &[10.0, 20.0, 30.0]);
+        Trajectory::new(vec![0.0, 1.0, 3.0], states, inputs, vec![1]).unwrap()
+    }
+
+    #[test]
+    fn linear_interpolation_and_zero_order_hold() {
+        let t = traj();
+        let mut x = DVector::zeros(2);
+        let mut u = DVector::zeros(1);
+        t.state_at(0.25, &mut x);
+        assert!((x[0] - 0.25).abs() < 1e-12);
+        t.input_at(0.25, &mut u);
+        assert_eq!(u[0], 10.0);
+        t.input_at(1.0, &mut u);
+        assert_eq!(u[0], 20.0, "the input switches at the knot");
+        t.state_at(2.0, &mut x);
+        assert!((x[0] - 2.0).abs() < 1e-12);
+        // Held past the ends.
+        t.state_at(10.0, &mut x);
+        assert_eq!(x[0], 3.0);
+        t.input_at(-1.0, &mut u);
+        assert_eq!(u[0], 10.0);
+    }
+
+    #[test]
+    fn angles_interpolate_along_the_shorter_arc() {
+        // From 3.1 to −3.1 rad the short way crosses ±π, not 0.
+        let t = traj();
+        let mut x = DVector::zeros(2);
+        t.state_at(2.0, &mut x);
+        assert!((x[1].abs() - PI).abs() < 1e-9, "midpoint {} should be ±π", x[1]);
+    }
+
+    #[test]
+    fn malformed_trajectories_are_errors() {
+        let s = DMatrix::zeros(1, 2);
+        let u = DMatrix::zeros(1, 2);
+        assert!(Trajectory::new(vec![0.0, 0.0], s.clone(), u.clone(), vec![]).is_err());
+        assert!(Trajectory::new(vec![0.0], s.clone(), u.clone(), vec![]).is_err());
+        assert!(Trajectory::new(vec![0.0, 1.0], s.clone(), u.clone(), vec![3]).is_err());
+        assert!(Trajectory::new(vec![0.0, f64::NAN], s, u, vec![]).is_err());
+    }
+}
