@@ -14,14 +14,20 @@
 pub mod error;
 pub mod kernel;
 pub mod l1;
+pub mod learned;
 pub mod numerics;
+pub mod plan;
 pub mod spec;
 pub mod system;
 pub mod trajectory;
+pub mod world;
 
 pub use error::{Error, Result};
 pub use kernel::{Kernel, KernelLipschitz, SquaredExponential};
 pub use l1::{Filter, FilterNorms, FirstOrderLowPass};
+pub use learned::{LearnedModel, MatchedMean};
 pub use numerics::Bounds;
+pub use plan::{GoalRegion, Plan, PlanStatus, Planner, PlanningProblem, TubeProfile};
 pub use system::{AnalyticJacobians, ControlAffineSystem, Uncertainty};
 pub use trajectory::Trajectory;
+pub use world::{Region, Shape, World};
