@@ -76,7 +76,10 @@ impl Error {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            Error::Spec(_) | Error::InvalidSetting { .. } | Error::Dimension { .. } | Error::Io { .. }
+            Error::Spec(_)
+                | Error::InvalidSetting { .. }
+                | Error::Dimension { .. }
+                | Error::Io { .. }
         )
     }
 

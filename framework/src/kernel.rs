@@ -71,7 +71,10 @@ impl SquaredExponential {
     /// `σ_f` and `ℓ₁..ℓ_d`; all must be positive and finite.
     pub fn new(signal_std: f64, lengthscales: Vec<f64>) -> Result<Self> {
         if !(signal_std.is_finite() && signal_std > 0.0) {
-            return Err(Error::setting("signal_std", format!("expected a positive number, got {signal_std}")));
+            return Err(Error::setting(
+                "signal_std",
+                format!("expected a positive number, got {signal_std}"),
+            ));
         }
         if lengthscales.is_empty() || lengthscales.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
             return Err(Error::setting(
@@ -79,7 +82,10 @@ impl SquaredExponential {
                 format!("expected one positive lengthscale per input, got {lengthscales:?}"),
             ));
         }
-        Ok(Self { signal_std, lengthscales })
+        Ok(Self {
+            signal_std,
+            lengthscales,
+        })
     }
 
     /// `σ_f`.
@@ -93,7 +99,10 @@ impl SquaredExponential {
     }
 
     fn min_lengthscale(&self) -> f64 {
-        self.lengthscales.iter().copied().fold(f64::INFINITY, f64::min)
+        self.lengthscales
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -131,7 +140,11 @@ impl Kernel for SquaredExponential {
             let wi = (x[i] - y[i]) / self.lengthscales[i].powi(2);
             for j in 0..d {
                 let wj = (x[j] - y[j]) / self.lengthscales[j].powi(2);
-                let diag = if i == j { 1.0 / self.lengthscales[i].powi(2) } else { 0.0 };
+                let diag = if i == j {
+                    1.0 / self.lengthscales[i].powi(2)
+                } else {
+                    0.0
+                };
                 out[(i, j)] = (wi * wj - diag) * k;
             }
         }
@@ -161,7 +174,10 @@ impl Kernel for SquaredExponential {
                 got: theta.len(),
             });
         }
-        let candidate = Self::new(theta[0].exp(), theta.iter().skip(1).map(|t| t.exp()).collect())?;
+        let candidate = Self::new(
+            theta[0].exp(),
+            theta.iter().skip(1).map(|t| t.exp()).collect(),
+        )?;
         *self = candidate;
         Ok(())
     }
@@ -261,7 +277,11 @@ mod tests {
         assert!(worst.1 <= lip.gradient * (1.0 + 1e-12));
         // ∇L_K is attained at d = 0.
         k.hessian(&[0.0; 3], &[0.0; 3], &mut h);
-        assert_relative_eq!(h.symmetric_eigen().eigenvalues.amax(), lip.gradient, max_relative = 1e-12);
+        assert_relative_eq!(
+            h.symmetric_eigen().eigenvalues.amax(),
+            lip.gradient,
+            max_relative = 1e-12
+        );
         // L_K is attained at d = ℓ_min e_min (math.md §2.4).
         k.gradient(&[0.0, 0.0, 0.4], &[0.0; 3], &mut g);
         assert_relative_eq!(g[2].abs(), lip.value, max_relative = 1e-12);

@@ -17,6 +17,7 @@ pub mod l1;
 pub mod learned;
 pub mod numerics;
 pub mod plan;
+pub mod report;
 pub mod sim;
 pub mod spec;
 pub mod system;

@@ -49,7 +49,10 @@ impl SimSettings {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(Error::setting(name, format!("expected a positive duration in seconds, got {v}")))
+                Err(Error::setting(
+                    name,
+                    format!("expected a positive duration in seconds, got {v}"),
+                ))
             }
         };
         positive("plant_step", self.plant_step)?;
@@ -58,7 +61,10 @@ impl SimSettings {
         if !(self.measurement_noise_std.is_finite() && self.measurement_noise_std >= 0.0) {
             return Err(Error::setting(
                 "measurement_noise_std",
-                format!("expected a non-negative number, got {}", self.measurement_noise_std),
+                format!(
+                    "expected a non-negative number, got {}",
+                    self.measurement_noise_std
+                ),
             ));
         }
         let ratio = self.control_period / self.plant_step;
@@ -148,7 +154,11 @@ impl Simulator {
             && (h.state_dim() != n || h.input_dim() != m)
         {
             return Err(Error::Dimension {
-                what: format!("uncertainty `{}` for system `{}` (n·m)", h.name(), system.name()),
+                what: format!(
+                    "uncertainty `{}` for system `{}` (n·m)",
+                    h.name(),
+                    system.name()
+                ),
                 expected: n * m,
                 got: h.state_dim() * h.input_dim(),
             });
@@ -204,7 +214,7 @@ impl Simulator {
         let mut step = 0usize;
         loop {
             let t = step as f64 * h;
-            if step % self.steps_per_control == 0 {
+            if step.is_multiple_of(self.steps_per_control) {
                 measured.copy_from(&x);
                 if self.settings.measurement_noise_std > 0.0 {
                     for v in measured.iter_mut() {

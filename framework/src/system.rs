@@ -91,14 +91,11 @@ pub trait ControlAffineSystem: Send + Sync + Debug {
     fn db_dx(&self, x: &DVector<f64>, k: usize, out: &mut DMatrix<f64>) {
         match self.analytic_jacobians() {
             Some(j) => j.db_dx(x, k, out),
-            None => central_matrix_derivative(
-                self.state_dim(),
-                self.input_dim(),
-                x,
-                k,
-                out,
-                |x, b| self.b(x, b),
-            ),
+            None => {
+                central_matrix_derivative(self.state_dim(), self.input_dim(), x, k, out, |x, b| {
+                    self.b(x, b)
+                })
+            }
         }
     }
     /// The Moore–Penrose inverse `B† = (BᵀB)⁻¹Bᵀ` (`m × n`, math.md §1.3), computed by SVD.

@@ -44,7 +44,9 @@ impl Trajectory {
                 inputs.ncols()
             )));
         }
-        if let Some(i) = (1..k).find(|&i| !(times[i] > times[i - 1])) {
+        if let Some(i) = (1..k)
+            .find(|&i| times[i].partial_cmp(&times[i - 1]) != Some(std::cmp::Ordering::Greater))
+        {
             return Err(Error::Trajectory(format!(
                 "knot times must increase strictly: t[{}] = {} then t[{i}] = {}",
                 i - 1,
@@ -52,8 +54,15 @@ impl Trajectory {
                 times[i]
             )));
         }
-        if times.iter().chain(states.iter()).chain(inputs.iter()).any(|v| !v.is_finite()) {
-            return Err(Error::Trajectory("non-finite value in times, states or inputs".into()));
+        if times
+            .iter()
+            .chain(states.iter())
+            .chain(inputs.iter())
+            .any(|v| !v.is_finite())
+        {
+            return Err(Error::Trajectory(
+                "non-finite value in times, states or inputs".into(),
+            ));
         }
         if let Some(&a) = angle_coordinates.iter().find(|&&a| a >= states.nrows()) {
             return Err(Error::Trajectory(format!(
@@ -202,7 +211,11 @@ mod tests {
         let t = traj();
         let mut x = DVector::zeros(2);
         t.state_at(2.0, &mut x);
-        assert!((x[1].abs() - PI).abs() < 1e-9, "midpoint {} should be ±π", x[1]);
+        assert!(
+            (x[1].abs() - PI).abs() < 1e-9,
+            "midpoint {} should be ±π",
+            x[1]
+        );
     }
 
     #[test]

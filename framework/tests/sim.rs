@@ -118,8 +118,16 @@ fn settings(control_period: f64) -> SimSettings {
 fn zero_order_hold_matches_the_exact_discretisation() {
     let period = 0.1;
     let c = 0.3;
-    let mut sim = Simulator::new(Arc::new(Toy { kind: "double" }), Some(Arc::new(Push(c))), settings(period)).unwrap();
-    let mut ctrl = Pd { calls: 0, seen: vec![] };
+    let mut sim = Simulator::new(
+        Arc::new(Toy { kind: "double" }),
+        Some(Arc::new(Push(c))),
+        settings(period),
+    )
+    .unwrap();
+    let mut ctrl = Pd {
+        calls: 0,
+        seen: vec![],
+    };
     let x0 = DVector::from_vec(vec![1.0, 0.0]);
     let rec = sim.run(&x0, &mut ctrl, &mut ()).unwrap();
     assert_eq!(ctrl.calls, 21);
@@ -128,7 +136,11 @@ fn zero_order_hold_matches_the_exact_discretisation() {
     let (mut p, mut v) = (1.0, 0.0);
     for k in 0..rec.times.len() {
         assert!((rec.times[k] - k as f64 * period).abs() < 1e-12);
-        assert!((rec.states[(0, k)] - p).abs() < 1e-11, "k={k}: {} vs {p}", rec.states[(0, k)]);
+        assert!(
+            (rec.states[(0, k)] - p).abs() < 1e-11,
+            "k={k}: {} vs {p}",
+            rec.states[(0, k)]
+        );
         assert!((rec.states[(1, k)] - v).abs() < 1e-11);
         let u = -2.0 * p - 1.5 * v;
         assert!((rec.inputs[(0, k)] - u).abs() < 1e-11);
@@ -146,8 +158,13 @@ fn runs_are_deterministic_by_seed() {
         let mut s = s.clone();
         s.seed = seed;
         let mut sim = Simulator::new(Arc::new(Toy { kind: "double" }), None, s).unwrap();
-        let mut ctrl = Pd { calls: 0, seen: vec![] };
-        let rec = sim.run(&DVector::from_vec(vec![1.0, 0.0]), &mut ctrl, &mut ()).unwrap();
+        let mut ctrl = Pd {
+            calls: 0,
+            seen: vec![],
+        };
+        let rec = sim
+            .run(&DVector::from_vec(vec![1.0, 0.0]), &mut ctrl, &mut ())
+            .unwrap();
         (rec, ctrl.seen)
     };
     let (a, seen_a) = run(7);
@@ -165,7 +182,14 @@ fn saturation_clamps_the_applied_input() {
     s.saturate_inputs = true;
     let mut sim = Simulator::new(Arc::new(Toy { kind: "double" }), None, s).unwrap();
     let rec = sim
-        .run(&DVector::from_vec(vec![5.0, 0.0]), &mut Pd { calls: 0, seen: vec![] }, &mut ())
+        .run(
+            &DVector::from_vec(vec![5.0, 0.0]),
+            &mut Pd {
+                calls: 0,
+                seen: vec![],
+            },
+            &mut (),
+        )
         .unwrap();
     assert_eq!(rec.inputs[(0, 0)], -1.0);
     assert!(rec.inputs.iter().all(|u| (-1.0..=1.0).contains(u)));
@@ -184,7 +208,9 @@ fn angles_are_wrapped_every_step() {
     let mut s = settings(0.01);
     s.duration = 10.0;
     let mut sim = Simulator::new(Arc::new(Toy { kind: "spin" }), None, s).unwrap();
-    let rec = sim.run(&DVector::from_vec(vec![0.0, 0.0]), &mut Zero, &mut ()).unwrap();
+    let rec = sim
+        .run(&DVector::from_vec(vec![0.0, 0.0]), &mut Zero, &mut ())
+        .unwrap();
     for (k, t) in rec.times.iter().enumerate() {
         let theta = rec.states[(0, k)];
         assert!(theta > -std::f64::consts::PI && theta <= std::f64::consts::PI);
@@ -199,7 +225,14 @@ fn a_diverging_state_is_a_typed_error_with_its_time() {
     // ṗ = p² from p = 1 escapes at t = 1.
     let mut sim = Simulator::new(Arc::new(Toy { kind: "blow_up" }), None, s).unwrap();
     let err = sim
-        .run(&DVector::from_vec(vec![1.0, 0.0]), &mut Pd { calls: 0, seen: vec![] }, &mut ())
+        .run(
+            &DVector::from_vec(vec![1.0, 0.0]),
+            &mut Pd {
+                calls: 0,
+                seen: vec![],
+            },
+            &mut (),
+        )
         .unwrap_err();
     match err {
         Error::NonFiniteState { time, .. } => assert!(time > 0.9 && time < 1.1, "t = {time}"),
@@ -212,12 +245,23 @@ fn a_monitor_can_end_the_run() {
     struct StopAt(f64);
     impl Monitor for StopAt {
         fn observe(&mut self, t: f64, _: &DVector<f64>, _: &DVector<f64>) -> Verdict {
-            if t >= self.0 { Verdict::Stop } else { Verdict::Continue }
+            if t >= self.0 {
+                Verdict::Stop
+            } else {
+                Verdict::Continue
+            }
         }
     }
     let mut sim = Simulator::new(Arc::new(Toy { kind: "double" }), None, settings(0.1)).unwrap();
     let rec = sim
-        .run(&DVector::from_vec(vec![1.0, 0.0]), &mut Pd { calls: 0, seen: vec![] }, &mut StopAt(0.5))
+        .run(
+            &DVector::from_vec(vec![1.0, 0.0]),
+            &mut Pd {
+                calls: 0,
+                seen: vec![],
+            },
+            &mut StopAt(0.5),
+        )
         .unwrap();
     assert!(rec.stopped_early);
     assert!((rec.times.last().unwrap() - 0.5).abs() < 1e-12);
@@ -225,7 +269,10 @@ fn a_monitor_can_end_the_run() {
 
 #[test]
 fn bad_settings_and_mismatched_uncertainty_are_errors() {
-    assert!(settings(0.0105).validate().is_err(), "not a multiple of the plant step");
+    assert!(
+        settings(0.0105).validate().is_err(),
+        "not a multiple of the plant step"
+    );
     assert!(settings(-1.0).validate().is_err());
     #[derive(Debug)]
     struct Wide;
@@ -241,5 +288,12 @@ fn bad_settings_and_mismatched_uncertainty_are_errors() {
         }
         fn h(&self, _: &DVector<f64>, _: &mut DVector<f64>) {}
     }
-    assert!(Simulator::new(Arc::new(Toy { kind: "double" }), Some(Arc::new(Wide)), settings(0.1)).is_err());
+    assert!(
+        Simulator::new(
+            Arc::new(Toy { kind: "double" }),
+            Some(Arc::new(Wide)),
+            settings(0.1)
+        )
+        .is_err()
+    );
 }

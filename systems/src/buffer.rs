@@ -38,7 +38,11 @@ mod tests {
         let before = m.as_ptr();
         zeroed_matrix(&mut m, 2, 4);
         assert_eq!(m, DMatrix::zeros(2, 4));
-        assert_eq!(m.as_ptr(), before, "a right-sized buffer must not be reallocated");
+        assert_eq!(
+            m.as_ptr(),
+            before,
+            "a right-sized buffer must not be reallocated"
+        );
 
         let mut v = DVector::from_element(0, 1.0);
         zeroed_vector(&mut v, 6);

@@ -8,7 +8,10 @@ pub(crate) fn finite(name: &str, value: f64) -> Result<()> {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(Error::setting(name, format!("expected a finite number, got {value}")))
+        Err(Error::setting(
+            name,
+            format!("expected a finite number, got {value}"),
+        ))
     }
 }
 
@@ -17,7 +20,10 @@ pub(crate) fn positive(name: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(Error::setting(name, format!("expected a positive finite number, got {value}")))
+        Err(Error::setting(
+            name,
+            format!("expected a positive finite number, got {value}"),
+        ))
     }
 }
 
@@ -26,7 +32,10 @@ pub(crate) fn non_negative(name: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(Error::setting(name, format!("expected a non-negative finite number, got {value}")))
+        Err(Error::setting(
+            name,
+            format!("expected a non-negative finite number, got {value}"),
+        ))
     }
 }
 

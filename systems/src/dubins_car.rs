@@ -60,7 +60,10 @@ impl DubinsCarParams {
         if self.v_min >= self.v_max {
             return Err(Error::setting(
                 "v_max",
-                format!("expected v_max > v_min = {}, got {}", self.v_min, self.v_max),
+                format!(
+                    "expected v_max > v_min = {}, got {}",
+                    self.v_min, self.v_max
+                ),
             ));
         }
         checks::positive("omega_max", self.omega_max)?;
@@ -72,7 +75,7 @@ impl DubinsCarParams {
 /// The Dubins car `ṗ = v (cos θ, sin θ)`, `θ̇ = ω`, `v̇ = a` (math.md §7.1).
 ///
 /// Deserialises from [`DubinsCarParams`] and validates them; serialises back to them.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "DubinsCarParams", into = "DubinsCarParams")]
 pub struct DubinsCar {
     params: DubinsCarParams,
@@ -93,14 +96,6 @@ impl DubinsCar {
     /// The (validated) parameters.
     pub fn params(&self) -> &DubinsCarParams {
         &self.params
-    }
-}
-
-impl Default for DubinsCar {
-    fn default() -> Self {
-        Self {
-            params: DubinsCarParams::default(),
-        }
     }
 }
 
@@ -147,7 +142,12 @@ impl ControlAffineSystem for DubinsCar {
     fn state_bounds(&self) -> Bounds {
         let p = &self.params;
         Bounds {
-            lower: DVector::from_column_slice(&[f64::NEG_INFINITY, f64::NEG_INFINITY, -PI, p.v_min]),
+            lower: DVector::from_column_slice(&[
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+                -PI,
+                p.v_min,
+            ]),
             upper: DVector::from_column_slice(&[f64::INFINITY, f64::INFINITY, PI, p.v_max]),
         }
     }
@@ -240,8 +240,14 @@ mod tests {
         assert_eq!(car.name(), "dubins_car");
         assert_eq!((car.state_dim(), car.input_dim()), (4, 2));
         let xb = car.state_bounds();
-        assert_eq!(xb.lower.as_slice(), &[f64::NEG_INFINITY, f64::NEG_INFINITY, -PI, 1.0]);
-        assert_eq!(xb.upper.as_slice(), &[f64::INFINITY, f64::INFINITY, PI, 2.0]);
+        assert_eq!(
+            xb.lower.as_slice(),
+            &[f64::NEG_INFINITY, f64::NEG_INFINITY, -PI, 1.0]
+        );
+        assert_eq!(
+            xb.upper.as_slice(),
+            &[f64::INFINITY, f64::INFINITY, PI, 2.0]
+        );
         let ub = car.input_bounds();
         assert_eq!(ub.lower.as_slice(), &[-15.0, -3.0]);
         assert_eq!(ub.upper.as_slice(), &[15.0, 3.0]);
@@ -309,26 +315,97 @@ mod tests {
     fn constructor_rejects_bad_parameters_by_name() {
         let base = DubinsCarParams::default();
         let cases = [
-            (DubinsCarParams { v_min: 2.0, ..base.clone() }, "v_max"),
-            (DubinsCarParams { v_min: 2.5, ..base.clone() }, "v_max"),
-            (DubinsCarParams { v_min: f64::NAN, ..base.clone() }, "v_min"),
-            (DubinsCarParams { v_max: f64::INFINITY, ..base.clone() }, "v_max"),
-            (DubinsCarParams { omega_max: 0.0, ..base.clone() }, "omega_max"),
-            (DubinsCarParams { omega_max: f64::NAN, ..base.clone() }, "omega_max"),
-            (DubinsCarParams { accel_max: -1.0, ..base.clone() }, "accel_max"),
-            (DubinsCarParams { radius: -0.1, ..base.clone() }, "radius"),
-            (DubinsCarParams { radius: f64::NAN, ..base.clone() }, "radius"),
+            (
+                DubinsCarParams {
+                    v_min: 2.0,
+                    ..base.clone()
+                },
+                "v_max",
+            ),
+            (
+                DubinsCarParams {
+                    v_min: 2.5,
+                    ..base.clone()
+                },
+                "v_max",
+            ),
+            (
+                DubinsCarParams {
+                    v_min: f64::NAN,
+                    ..base.clone()
+                },
+                "v_min",
+            ),
+            (
+                DubinsCarParams {
+                    v_max: f64::INFINITY,
+                    ..base.clone()
+                },
+                "v_max",
+            ),
+            (
+                DubinsCarParams {
+                    omega_max: 0.0,
+                    ..base.clone()
+                },
+                "omega_max",
+            ),
+            (
+                DubinsCarParams {
+                    omega_max: f64::NAN,
+                    ..base.clone()
+                },
+                "omega_max",
+            ),
+            (
+                DubinsCarParams {
+                    accel_max: -1.0,
+                    ..base.clone()
+                },
+                "accel_max",
+            ),
+            (
+                DubinsCarParams {
+                    radius: -0.1,
+                    ..base.clone()
+                },
+                "radius",
+            ),
+            (
+                DubinsCarParams {
+                    radius: f64::NAN,
+                    ..base.clone()
+                },
+                "radius",
+            ),
         ];
         for (params, field) in cases {
-            assert_eq!(invalid_setting_name(DubinsCar::new(params.clone())), field, "{params:?}");
+            assert_eq!(
+                invalid_setting_name(DubinsCar::new(params.clone())),
+                field,
+                "{params:?}"
+            );
         }
-        assert!(DubinsCar::new(DubinsCarParams { radius: 0.0, v_min: -1.0, ..base }).is_ok());
+        assert!(
+            DubinsCar::new(DubinsCarParams {
+                radius: 0.0,
+                v_min: -1.0,
+                ..base
+            })
+            .is_ok()
+        );
     }
 
     #[test]
     fn deserialisation_fills_defaults_validates_and_rejects_unknown_fields() {
         let car: DubinsCar = toml::from_str("v_max = 3.0").unwrap();
-        assert_eq!(car.params(), &DubinsCarParams { v_max: 3.0, ..Default::default() });
+        assert_eq!(
+            car.params(),
+            &DubinsCarParams {
+                v_max: 3.0,
+                ..Default::default()
+            }
+        );
         let back: DubinsCarParams = toml::from_str(&toml::to_string(&car).unwrap()).unwrap();
         assert_eq!(&back, car.params());
 

@@ -1,1 +1,32 @@
+//! # cl1-systems — the built-in robot models of cl1
+//!
+//! Control-affine models `ẋ = f(x) + B(x) u` ([`cl1::ControlAffineSystem`]) and the true
+//! matched uncertainties `h(x)` the simulator adds to them ([`cl1::Uncertainty`]), as
+//! specified in math.md §7:
+//!
+//! * [`DubinsCar`] (§7.1): `x = (p_x, p_y, θ, v)`, `u = (ω, a)`, with the drag
+//!   [`QuadraticDrag`], `h = (0, −c v²)`;
+//! * [`PlanarQuadrotor`] (§7.2): `x = (p_x, p_z, φ, v_x, v_z, φ̇)` with body-frame velocities,
+//!   `u = (u₁, u₂)` rotor thrusts, with the drag and thrust offset [`PvtolDragOffset`],
+//!   `h₁ = h₂ = ½ (−c (v_x² + v_z²) + c_T)`.
+//!
+//! Both models have constant `B` and give closed-form `∂f/∂x`, `B†` and `B⊥`. Each component
+//! is built from a parameter struct with serde defaults (`#[serde(deny_unknown_fields)]`)
+//! whose `validate` the constructor runs; the components deserialise from their parameters
+//! through the same validation.
+#![warn(missing_docs)]
+#![deny(unsafe_op_in_unsafe_fn)]
 
+mod buffer;
+mod checks;
+pub mod dubins_car;
+pub mod planar_quadrotor;
+pub mod pvtol_drag_offset;
+pub mod quadratic_drag;
+mod registry;
+
+pub use dubins_car::{DubinsCar, DubinsCarParams};
+pub use planar_quadrotor::{PlanarQuadrotor, PlanarQuadrotorParams};
+pub use pvtol_drag_offset::{PvtolDragOffset, PvtolDragOffsetParams};
+pub use quadratic_drag::{QuadraticDrag, QuadraticDragParams};
+pub use registry::link;

@@ -106,7 +106,9 @@ mod tests {
         let omega = 7.5;
         let f = FirstOrderLowPass::new(omega).unwrap();
         let dt = 1e-5;
-        let integral: f64 = (0..400_000).map(|k| (-omega * (k as f64 + 0.5) * dt).exp() * dt).sum();
+        let integral: f64 = (0..400_000)
+            .map(|k| (-omega * (k as f64 + 0.5) * dt).exp() * dt)
+            .sum();
         assert!((integral - f.norms().one_minus_c_over_s).abs() < 1e-6);
     }
 

@@ -33,7 +33,10 @@ impl Bounds {
             if lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i] {
                 return Err(Error::setting(
                     "bounds",
-                    format!("coordinate {i}: need lower ≤ upper, got [{}, {}]", lower[i], upper[i]),
+                    format!(
+                        "coordinate {i}: need lower ≤ upper, got [{}, {}]",
+                        lower[i], upper[i]
+                    ),
                 ));
             }
         }
@@ -42,7 +45,10 @@ impl Bounds {
 
     /// A box from slices (convenience for the built-in models).
     pub fn from_slices(lower: &[f64], upper: &[f64]) -> Result<Self> {
-        Self::new(DVector::from_column_slice(lower), DVector::from_column_slice(upper))
+        Self::new(
+            DVector::from_column_slice(lower),
+            DVector::from_column_slice(upper),
+        )
     }
 
     /// The unbounded box `ℝⁿ`.
@@ -60,7 +66,8 @@ impl Bounds {
 
     /// Whether `x` lies in the box (boundary included).
     pub fn contains(&self, x: &DVector<f64>) -> bool {
-        x.len() == self.dim() && (0..self.dim()).all(|i| x[i] >= self.lower[i] && x[i] <= self.upper[i])
+        x.len() == self.dim()
+            && (0..self.dim()).all(|i| x[i] >= self.lower[i] && x[i] <= self.upper[i])
     }
 
     /// The first coordinate of `x` outside the box, if any.
@@ -83,6 +90,9 @@ impl Bounds {
 
     /// Whether every entry is finite (a compact box).
     pub fn is_compact(&self) -> bool {
-        self.lower.iter().chain(self.upper.iter()).all(|v| v.is_finite())
+        self.lower
+            .iter()
+            .chain(self.upper.iter())
+            .all(|v| v.is_finite())
     }
 }

@@ -76,6 +76,9 @@ mod tests {
             ((x[0] - a).powi(2) + (x[1] - b).powi(2)).sqrt()
         };
         let ratio = err(20) / err(40);
-        assert!((ratio - 16.0).abs() < 1.0, "error ratio {ratio}, expected ≈ 16");
+        assert!(
+            (ratio - 16.0).abs() < 1.0,
+            "error ratio {ratio}, expected ≈ 16"
+        );
     }
 }

@@ -1,6 +1,27 @@
 //! World files: the TOML schema, its components, and validation into a checked
 //! [`Experiment`] before anything runs (design.md §5).
+//!
+//! Every table denies unknown fields; components (system, truth, kernel, filter, planner)
+//! are chosen by `type` through typetag; geometry is a closed enum. A bad file gets one
+//! [`SpecError`] naming the file, line, column and field.
 
+mod components;
 mod error;
+mod experiment;
+mod locate;
+mod schema;
+mod summary;
+mod validate;
 
+pub use components::{
+    FilterSpec, FirstOrderSpec, KernelSpec, PlannerSpec, SquaredExponentialSpec, SystemSpec,
+    UncertaintySpec,
+};
 pub use error::SpecError;
+pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
+pub use locate::line_column;
+pub use schema::{
+    AdaptationLaw, BasisKind, ControllerSection, ExperimentSection, GoalSection, L1Section,
+    LearningSection, MetricSection, Mode, SimulationSection, SynthesisSection, WorldFile,
+    WorldSection,
+};

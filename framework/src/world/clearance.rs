@@ -94,7 +94,11 @@ impl World {
             let length = (b - a).norm();
             let mut s = 0.0;
             loop {
-                let p = if length > 0.0 { a + (b - a) * (s / length) } else { a };
+                let p = if length > 0.0 {
+                    a + (b - a) * (s / length)
+                } else {
+                    a
+                };
                 let c = visit(seg, p, &mut check);
                 if s >= length {
                     break;
@@ -169,8 +173,12 @@ mod tests {
         let p = Point2::new(2.3, 1.7);
         let g = w.nearest_obstacle(&p).unwrap().gradient;
         let h = 1e-6;
-        let gx = (w.clearance(&Point2::new(p.x + h, p.y)) - w.clearance(&Point2::new(p.x - h, p.y))) / (2.0 * h);
-        let gy = (w.clearance(&Point2::new(p.x, p.y + h)) - w.clearance(&Point2::new(p.x, p.y - h))) / (2.0 * h);
+        let gx = (w.clearance(&Point2::new(p.x + h, p.y))
+            - w.clearance(&Point2::new(p.x - h, p.y)))
+            / (2.0 * h);
+        let gy = (w.clearance(&Point2::new(p.x, p.y + h))
+            - w.clearance(&Point2::new(p.x, p.y - h)))
+            / (2.0 * h);
         assert!((g.x - gx).abs() < 1e-6 && (g.y - gy).abs() < 1e-6);
     }
 
@@ -196,20 +204,45 @@ mod tests {
 
     #[test]
     fn empty_world_is_free_everywhere() {
-        let w = World::new(Region { min: [0.0, 0.0], max: [1.0, 1.0] }, vec![]).unwrap();
+        let w = World::new(
+            Region {
+                min: [0.0, 0.0],
+                max: [1.0, 1.0],
+            },
+            vec![],
+        )
+        .unwrap();
         assert_eq!(w.clearance(&Point2::new(0.5, 0.5)), f64::INFINITY);
         assert!(w.nearest_obstacle(&Point2::new(0.5, 0.5)).is_none());
-        assert!(w.check_path(&[Point2::new(0.0, 0.0), Point2::new(1.0, 1.0)], 1.0, 1e-3).clear);
+        assert!(
+            w.check_path(&[Point2::new(0.0, 0.0), Point2::new(1.0, 1.0)], 1.0, 1e-3)
+                .clear
+        );
     }
 
     #[test]
     fn bad_geometry_is_rejected_with_the_field() {
         let err = World::new(
-            Region { min: [0.0, 0.0], max: [1.0, 1.0] },
-            vec![Shape::Circle { center: [0.0, 0.0], radius: 0.0 }],
+            Region {
+                min: [0.0, 0.0],
+                max: [1.0, 1.0],
+            },
+            vec![Shape::Circle {
+                center: [0.0, 0.0],
+                radius: 0.0,
+            }],
         )
         .unwrap_err();
         assert!(err.to_string().contains("obstacles[0].radius"), "{err}");
-        assert!(World::new(Region { min: [1.0, 0.0], max: [0.0, 1.0] }, vec![]).is_err());
+        assert!(
+            World::new(
+                Region {
+                    min: [1.0, 0.0],
+                    max: [0.0, 1.0]
+                },
+                vec![]
+            )
+            .is_err()
+        );
     }
 }

@@ -61,7 +61,10 @@ impl World {
         {
             return Err(Error::setting(
                 "bounds",
-                format!("expected finite min < max, got min {:?}, max {:?}", bounds.min, bounds.max),
+                format!(
+                    "expected finite min < max, got min {:?}, max {:?}",
+                    bounds.min, bounds.max
+                ),
             ));
         }
         for (i, s) in obstacles.iter().enumerate() {

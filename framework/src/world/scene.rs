@@ -22,7 +22,9 @@ pub(super) struct Scene {
 
 impl std::fmt::Debug for Scene {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Scene").field("colliders", &self.colliders.len()).finish()
+        f.debug_struct("Scene")
+            .field("colliders", &self.colliders.len())
+            .finish()
     }
 }
 
@@ -51,13 +53,20 @@ fn colliders_of(shape: &Shape) -> Vec<Collider> {
         Shape::Polygon { vertices } => {
             let pts: Vec<Vector> = vertices.iter().map(|p| v(p[0], p[1])).collect();
             // Validation guarantees a non-degenerate convex polygon, so the hull exists.
-            ColliderBuilder::convex_hull(&pts).map(|b| b.build()).into_iter().collect()
+            ColliderBuilder::convex_hull(&pts)
+                .map(|b| b.build())
+                .into_iter()
+                .collect()
         }
         Shape::Wall { points, thickness } => points
             .windows(2)
             .map(|w| {
-                ColliderBuilder::capsule_from_endpoints(v(w[0][0], w[0][1]), v(w[1][0], w[1][1]), 0.5 * thickness)
-                    .build()
+                ColliderBuilder::capsule_from_endpoints(
+                    v(w[0][0], w[0][1]),
+                    v(w[1][0], w[1][1]),
+                    0.5 * thickness,
+                )
+                .build()
             })
             .collect(),
     }

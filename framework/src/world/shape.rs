@@ -64,7 +64,10 @@ fn check_point(field: &str, p: &[f64; 2]) -> Result<(), ShapeIssue> {
     if p.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(issue(field, format!("expected finite coordinates, got {p:?}")))
+        Err(issue(
+            field,
+            format!("expected finite coordinates, got {p:?}"),
+        ))
     }
 }
 
@@ -72,7 +75,10 @@ fn check_positive(field: &str, what: &str, v: f64) -> Result<(), ShapeIssue> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(issue(field, format!("expected a positive, finite {what}, got {v}")))
+        Err(issue(
+            field,
+            format!("expected a positive, finite {what}, got {v}"),
+        ))
     }
 }
 
@@ -106,14 +112,20 @@ impl Shape {
                 if angle.is_finite() {
                     Ok(())
                 } else {
-                    Err(issue("angle", format!("expected a finite angle in radians, got {angle}")))
+                    Err(issue(
+                        "angle",
+                        format!("expected a finite angle in radians, got {angle}"),
+                    ))
                 }
             }
             Shape::Polygon { vertices } => {
                 if vertices.len() < 3 {
                     return Err(issue(
                         "vertices",
-                        format!("a polygon needs at least 3 vertices, got {}", vertices.len()),
+                        format!(
+                            "a polygon needs at least 3 vertices, got {}",
+                            vertices.len()
+                        ),
                     ));
                 }
                 for (i, v) in vertices.iter().enumerate() {
@@ -168,7 +180,8 @@ impl Shape {
                     .collect()
             }
             Shape::Polygon { vertices } => {
-                let mut pts: Vec<Point2<f64>> = vertices.iter().map(|v| Point2::new(v[0], v[1])).collect();
+                let mut pts: Vec<Point2<f64>> =
+                    vertices.iter().map(|v| Point2::new(v[0], v[1])).collect();
                 if signed_area(vertices) < 0.0 {
                     pts.reverse();
                 }
@@ -218,7 +231,10 @@ fn check_convex(v: &[[f64; 2]]) -> Result<(), ShapeIssue> {
         total_turn += cross.atan2(e1.dot(&e2)).abs();
     }
     if (total_turn - std::f64::consts::TAU).abs() > 1e-6 {
-        return Err(issue("vertices", "the polygon winds more than once (self-intersecting)"));
+        return Err(issue(
+            "vertices",
+            "the polygon winds more than once (self-intersecting)",
+        ));
     }
     Ok(())
 }
@@ -234,14 +250,24 @@ mod tests {
         };
         assert!(square.validate().is_ok());
         let outline = square.outline();
-        assert_eq!(outline[0], Point2::new(1.0, 0.0), "clockwise input is reversed to CCW");
+        assert_eq!(
+            outline[0],
+            Point2::new(1.0, 0.0),
+            "clockwise input is reversed to CCW"
+        );
 
         let concave = Shape::Polygon {
             vertices: vec![[0.0, 0.0], [2.0, 0.0], [1.0, 0.5], [2.0, 2.0], [0.0, 2.0]],
         };
         assert_eq!(concave.validate().unwrap_err().field, "vertices[2]");
         let star = Shape::Polygon {
-            vertices: vec![[0.0, 1.0], [0.59, -0.81], [-0.95, 0.31], [0.95, 0.31], [-0.59, -0.81]],
+            vertices: vec![
+                [0.0, 1.0],
+                [0.59, -0.81],
+                [-0.95, 0.31],
+                [0.95, 0.31],
+                [-0.59, -0.81],
+            ],
         };
         assert!(star.validate().is_err());
         let empty = Shape::Polygon { vertices: vec![] };

@@ -1,0 +1,10 @@
+//! Reports: figures (plotters, PNG and SVG) and atomic output files.
+
+mod atomic;
+mod figure;
+mod font;
+mod world_figure;
+
+pub use atomic::{write_atomically, write_file_atomically};
+pub use figure::FigureFormat;
+pub use world_figure::WorldFigure;

@@ -1,0 +1,114 @@
+//! World-file components chosen by `type` (typetag): each trait is the *configuration* of one
+//! extension point, and `build` turns a validated configuration into the runtime object.
+//!
+//! Registering a new component is one impl, e.g. in a user's crate:
+//!
+//! ```ignore
+//! #[typetag::serde(name = "cart_pole")]
+//! impl cl1::spec::SystemSpec for CartPoleParams {
+//!     fn build(&self) -> cl1::Result<std::sync::Arc<dyn cl1::ControlAffineSystem>> {
+//!         Ok(std::sync::Arc::new(CartPole::new(self.clone())?))
+//!     }
+//! }
+//! ```
+//!
+//! `build` reports a bad parameter as [`Error::InvalidSetting`] with the parameter's own name;
+//! the loader turns it into a message at that key's line.
+
+use std::fmt::Debug;
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::kernel::{Kernel, SquaredExponential};
+use crate::l1::{Filter, FirstOrderLowPass};
+use crate::plan::Planner;
+use crate::system::{ControlAffineSystem, Uncertainty};
+
+/// Configuration of a system model (`[system]`).
+#[typetag::serde(tag = "type")]
+pub trait SystemSpec: Debug + Send + Sync {
+    /// The model.
+    fn build(&self) -> Result<Arc<dyn ControlAffineSystem>>;
+}
+
+/// Configuration of the simulator's true uncertainty (`[truth]`).
+#[typetag::serde(tag = "type")]
+pub trait UncertaintySpec: Debug + Send + Sync {
+    /// The uncertainty, for the given system.
+    fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>>;
+}
+
+/// Configuration of a GP kernel (`[learning].kernel`).
+#[typetag::serde(tag = "type")]
+pub trait KernelSpec: Debug + Send + Sync {
+    /// The kernel on `input_dim` inputs.
+    fn build(&self, input_dim: usize) -> Result<Box<dyn Kernel>>;
+}
+
+/// Configuration of the L1 low-pass filter (`[controller].l1.filter`).
+#[typetag::serde(tag = "type")]
+pub trait FilterSpec: Debug + Send + Sync {
+    /// The filter.
+    fn build(&self) -> Result<Box<dyn Filter>>;
+}
+
+/// Configuration of a planner (`[planner]`).
+#[typetag::serde(tag = "type")]
+pub trait PlannerSpec: Debug + Send + Sync {
+    /// The planner.
+    fn build(&self) -> Result<Box<dyn Planner>>;
+}
+
+/// `type = "squared_exponential"`: initial hyperparameters (refined by fitting unless frozen).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SquaredExponentialSpec {
+    /// Initial `σ_f` (default 1).
+    #[serde(default = "one")]
+    pub signal_std: f64,
+    /// Initial lengthscales, one per GP input, or one shared value (default 1).
+    #[serde(default)]
+    pub lengthscales: Option<Vec<f64>>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[typetag::serde(name = "squared_exponential")]
+impl KernelSpec for SquaredExponentialSpec {
+    fn build(&self, input_dim: usize) -> Result<Box<dyn Kernel>> {
+        let ls = match &self.lengthscales {
+            None => vec![1.0; input_dim],
+            Some(l) if l.len() == 1 => vec![l[0]; input_dim],
+            Some(l) if l.len() == input_dim => l.clone(),
+            Some(l) => {
+                return Err(Error::setting(
+                    "lengthscales",
+                    format!(
+                        "expected 1 or {input_dim} lengthscales (one per GP input), got {}",
+                        l.len()
+                    ),
+                ));
+            }
+        };
+        Ok(Box::new(SquaredExponential::new(self.signal_std, ls)?))
+    }
+}
+
+/// `type = "first_order"`: `C(s) = ω/(s + ω)`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FirstOrderSpec {
+    /// Bandwidth `ω` (rad/s).
+    pub bandwidth: f64,
+}
+
+#[typetag::serde(name = "first_order")]
+impl FilterSpec for FirstOrderSpec {
+    fn build(&self) -> Result<Box<dyn Filter>> {
+        Ok(Box::new(FirstOrderLowPass::new(self.bandwidth)?))
+    }
+}

@@ -1,0 +1,181 @@
+//! The checked experiment: a world file parsed, every component built, every field
+//! validated, before anything runs. Bad input is one [`SpecError`] naming the file, line,
+//! column and field.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use nalgebra::{DVector, Point2};
+use sha2::{Digest, Sha256};
+
+use super::error::SpecError;
+use super::locate::{Locator, line_column};
+use super::schema::{AdaptationLaw, Mode, SimulationSection, SynthesisSection, WorldFile};
+use super::validate;
+use crate::error::{Error, Result};
+use crate::kernel::Kernel;
+use crate::l1::Filter;
+use crate::plan::{GoalRegion, Planner};
+use crate::system::{ControlAffineSystem, Uncertainty};
+use crate::world::World;
+
+/// Where the metric comes from.
+#[derive(Debug, Clone)]
+pub enum MetricSource {
+    /// Synthesise it (issue: contraction metrics).
+    Synthesize(SynthesisSection),
+    /// Load it from this file (resolved relative to the world file).
+    File(PathBuf),
+}
+
+/// Checked `[learning]`.
+#[derive(Debug)]
+pub struct LearningSettings {
+    /// The kernel (initial hyperparameters), one copy per output of `h`.
+    pub kernel: Box<dyn Kernel>,
+    /// Data-set sizes, in order.
+    pub batches: Vec<usize>,
+    /// Data noise `σ`.
+    pub noise_std: f64,
+    /// Failure probability `δ`.
+    pub delta: f64,
+    /// State coordinates the GP sees.
+    pub inputs: Vec<usize>,
+}
+
+/// Checked `[controller]`.
+#[derive(Debug)]
+pub struct ControllerSettings {
+    /// Control rate (Hz).
+    pub rate_hz: f64,
+    /// Control period `T_s = 1/rate` (s), an integer multiple of the plant step.
+    pub control_period: f64,
+    /// The adaptation law.
+    pub law: AdaptationLaw,
+    /// Predictor pole `a_s` (`A_m = −a_s I`).
+    pub a_s: f64,
+    /// Adaptation rate `Γ` (projection law).
+    pub adaptation_rate: Option<f64>,
+    /// The low-pass filter.
+    pub filter: Box<dyn Filter>,
+}
+
+/// Checked `[experiment]`.
+#[derive(Debug, Clone)]
+pub struct MonteCarlo {
+    /// Modes to run.
+    pub modes: Vec<Mode>,
+    /// Runs per mode.
+    pub runs: usize,
+    /// Half-widths of the uniform initial error, per state coordinate.
+    pub initial_error: DVector<f64>,
+}
+
+/// A validated experiment, ready to run.
+#[derive(Debug)]
+pub struct Experiment {
+    /// Experiment name.
+    pub name: String,
+    /// One-line description.
+    pub description: String,
+    /// The world file it came from.
+    pub file: PathBuf,
+    /// SHA-256 of the world file's bytes (hex).
+    pub file_hash: String,
+    /// Master seed.
+    pub seed: u64,
+    /// The robot model.
+    pub system: Arc<dyn ControlAffineSystem>,
+    /// The simulator's true uncertainty.
+    pub truth: Option<Arc<dyn Uncertainty>>,
+    /// Obstacles and bounds.
+    pub world: World,
+    /// `x_d(0)`.
+    pub start: DVector<f64>,
+    /// The goal region.
+    pub goal: GoalRegion,
+    /// The metric's source.
+    pub metric: Option<MetricSource>,
+    /// Learning settings.
+    pub learning: Option<LearningSettings>,
+    /// Controller settings.
+    pub controller: Option<ControllerSettings>,
+    /// The planner.
+    pub planner: Option<Box<dyn Planner>>,
+    /// Plant integration settings.
+    pub simulation: SimulationSection,
+    /// Monte Carlo settings.
+    pub monte_carlo: MonteCarlo,
+}
+
+/// Reading and checking world files.
+impl Experiment {
+    /// Reads and validates the world file at `path`.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let src = std::fs::read_to_string(path)
+            .map_err(|e| SpecError::file(path, format!("cannot read the world file: {e}")))?;
+        Self::parse(&src, path)
+    }
+
+    /// Validates world-file text `src`; `path` names it in messages and anchors relative
+    /// paths inside it.
+    pub fn parse(src: &str, path: &Path) -> Result<Self> {
+        let locator = Locator::new(src);
+        let file: WorldFile =
+            toml::from_str(src).map_err(|e| from_toml(&e, src, path, &locator))?;
+        let ctx = validate::Context {
+            path,
+            locator: &locator,
+        };
+        let hash = Sha256::digest(src.as_bytes());
+        let file_hash = hash.iter().map(|b| format!("{b:02x}")).collect();
+        validate::check(file, &ctx, file_hash)
+    }
+
+    /// The start position.
+    pub fn start_position(&self) -> Point2<f64> {
+        self.system.position(&self.start)
+    }
+}
+
+/// A serde/TOML error as a [`SpecError`] with line, column and the field at that position.
+fn from_toml(e: &toml::de::Error, src: &str, path: &Path, locator: &Locator<'_>) -> Error {
+    let mut err = SpecError::file(path, e.message().trim().to_string());
+    if let Some(span) = e.span() {
+        let mut field = locator.path_at(span.start);
+        let mut position = line_column(src, span.start);
+        // typetag reports an unknown `type` at the start of its table: point at the key.
+        if e.message().contains("unknown variant")
+            && let Some(f) = &field
+        {
+            let type_path = format!("{f}.type");
+            if let Some(p) = locator.position_of(&type_path)
+                && locator.span_of(&type_path) != locator.span_of(f)
+            {
+                position = p;
+                field = Some(type_path);
+            }
+        }
+        // Inside a typetag table the span is the table's start: find the unknown key itself.
+        if let (Some(f), Some(name)) = (&field, unknown_field_name(e.message())) {
+            let key_path = format!("{f}.{name}");
+            if let Some(p) = locator.position_of(&key_path)
+                && locator.span_of(&key_path) != locator.span_of(f)
+            {
+                position = p;
+                field = Some(key_path);
+            }
+        }
+        err.line = Some(position.0);
+        err.column = Some(position.1);
+        err.field = field;
+    }
+    err.into()
+}
+
+/// `X` in serde's "unknown field `X`, expected ..." message.
+fn unknown_field_name(message: &str) -> Option<&str> {
+    let rest = message.strip_prefix("unknown field `")?;
+    rest.split('`').next()
+}

@@ -1,0 +1,285 @@
+//! The world-file schema as serde types (design.md §5). Every table denies unknown fields;
+//! every default is written here, next to the field it fills.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use super::components::{FilterSpec, KernelSpec, PlannerSpec, SystemSpec, UncertaintySpec};
+use crate::world::{Region, Shape};
+
+/// A whole world file.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldFile {
+    /// Experiment name (the default output directory is `out/<name>/`).
+    pub name: String,
+    /// One line saying what the experiment shows.
+    #[serde(default)]
+    pub description: String,
+    /// Master seed of every random choice (data, initial conditions, sampling planners).
+    #[serde(default)]
+    pub seed: u64,
+    /// The robot model.
+    pub system: Box<dyn SystemSpec>,
+    /// What the simulator uses and the controller never sees.
+    #[serde(default)]
+    pub truth: Option<Box<dyn UncertaintySpec>>,
+    /// Obstacles, bounds, start and goal.
+    pub world: WorldSection,
+    /// The contraction metric: synthesised, or loaded from a file.
+    #[serde(default)]
+    pub metric: Option<MetricSection>,
+    /// GP learning settings.
+    #[serde(default)]
+    pub learning: Option<LearningSection>,
+    /// Tracking controller settings.
+    #[serde(default)]
+    pub controller: Option<ControllerSection>,
+    /// The motion planner.
+    #[serde(default)]
+    pub planner: Option<Box<dyn PlannerSpec>>,
+    /// Plant integration settings.
+    #[serde(default)]
+    pub simulation: SimulationSection,
+    /// Monte Carlo settings.
+    #[serde(default)]
+    pub experiment: ExperimentSection,
+}
+
+/// `[world]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSection {
+    /// The rectangle the experiment lives in.
+    pub bounds: Region,
+    /// The full initial state `x_d(0)` (length `n`).
+    pub start: Vec<f64>,
+    /// The goal disc.
+    pub goal: GoalSection,
+    /// Obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<Shape>,
+}
+
+/// `[world.goal]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalSection {
+    /// Centre.
+    pub position: Vec<f64>,
+    /// Radius.
+    pub radius: f64,
+}
+
+/// `[metric]`: exactly one of `synthesize` and `file`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricSection {
+    /// Synthesise the metric by SDP.
+    #[serde(default)]
+    pub synthesize: Option<SynthesisSection>,
+    /// Load a metric JSON written by `cl1 metric synth` (relative to the world file).
+    #[serde(default)]
+    pub file: Option<PathBuf>,
+}
+
+/// The basis of the dual metric `W(x) = Σ φ_k(x) W_k` (math.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BasisKind {
+    /// A constant metric.
+    Constant,
+    /// Monomials of the non-actuated coordinates up to `degree`.
+    Polynomial,
+    /// The car's trigonometric/rational basis (math.md §4.4).
+    CarTrig,
+}
+
+/// `[metric.synthesize]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SynthesisSection {
+    /// The basis.
+    pub basis: BasisKind,
+    /// Contraction rate `λ > 0`.
+    pub lambda: f64,
+    /// Polynomial degree (for `basis = "polynomial"`; default 2).
+    #[serde(default = "default_degree")]
+    pub degree: u32,
+}
+
+fn default_degree() -> u32 {
+    2
+}
+
+/// `[learning]`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearningSection {
+    /// One kernel configuration, used for every output of `h`.
+    pub kernel: Box<dyn KernelSpec>,
+    /// Data-set sizes to learn from, in order (0 = prior only).
+    #[serde(default = "default_batches")]
+    pub batches: Vec<usize>,
+    /// Measurement-noise standard deviation `σ` of the data (math.md §1.4).
+    #[serde(default = "default_noise_std")]
+    pub noise_std: f64,
+    /// Failure probability `δ` of the uniform error bound (math.md §3).
+    #[serde(default = "default_delta")]
+    pub delta: f64,
+    /// State coordinates the GP sees (default: all).
+    #[serde(default)]
+    pub inputs: Option<Vec<usize>>,
+}
+
+fn default_batches() -> Vec<usize> {
+    vec![0, 25, 100]
+}
+fn default_noise_std() -> f64 {
+    0.01
+}
+fn default_delta() -> f64 {
+    0.01
+}
+
+/// `[controller]`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSection {
+    /// Control rate (Hz).
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+    /// The L1 augmentation.
+    pub l1: L1Section,
+}
+
+fn default_rate() -> f64 {
+    1000.0
+}
+
+/// The adaptation law (math.md §5.2, §5.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdaptationLaw {
+    /// Projection-based law with rate `Γ`.
+    Projection,
+    /// Piecewise-constant law with `T_s` = the control period.
+    PiecewiseConstant,
+}
+
+/// `[controller.l1]`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct L1Section {
+    /// The adaptation law.
+    pub law: AdaptationLaw,
+    /// Predictor pole: `A_m = −a_s I` (default 10).
+    #[serde(default = "default_a_s")]
+    pub a_s: f64,
+    /// Adaptation rate `Γ` (required by `law = "projection"`).
+    #[serde(default)]
+    pub adaptation_rate: Option<f64>,
+    /// The low-pass filter `C(s)`.
+    pub filter: Box<dyn FilterSpec>,
+}
+
+fn default_a_s() -> f64 {
+    10.0
+}
+
+/// `[simulation]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSection {
+    /// Plant RK4 step (s, default 0.001).
+    #[serde(default = "default_plant_step")]
+    pub plant_step: f64,
+    /// Noise on the state the controller measures (default 0).
+    #[serde(default)]
+    pub measurement_noise_std: f64,
+    /// Clamp inputs to the system's bounds (default true; saturation voids the guarantee).
+    #[serde(default = "yes")]
+    pub saturate_inputs: bool,
+    /// Extra time simulated after the plan ends (s, default 1).
+    #[serde(default = "one_second")]
+    pub extra_time: f64,
+}
+
+fn default_plant_step() -> f64 {
+    0.001
+}
+fn yes() -> bool {
+    true
+}
+fn one_second() -> f64 {
+    1.0
+}
+
+impl Default for SimulationSection {
+    fn default() -> Self {
+        Self {
+            plant_step: default_plant_step(),
+            measurement_noise_std: 0.0,
+            saturate_inputs: true,
+            extra_time: one_second(),
+        }
+    }
+}
+
+/// The tracking modes the experiments compare.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// CCM law on the nominal model, no adaptation.
+    Ccm,
+    /// CCM + L1 with prior-only bounds.
+    Cl1,
+    /// Learned mean in planner and controller, L1 with the GP bounds.
+    Cl1Gp,
+}
+
+impl Mode {
+    /// The mode's name as written in files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Mode::Ccm => "ccm",
+            Mode::Cl1 => "cl1",
+            Mode::Cl1Gp => "cl1_gp",
+        }
+    }
+}
+
+/// `[experiment]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSection {
+    /// Modes to run (default all three).
+    #[serde(default = "all_modes")]
+    pub modes: Vec<Mode>,
+    /// Monte Carlo runs per mode (default 10, as the paper).
+    #[serde(default = "ten")]
+    pub runs: usize,
+    /// Half-widths of the uniform initial error per state name; `position` sets both
+    /// position coordinates. Unlisted states start exactly on the plan.
+    #[serde(default)]
+    pub initial_error: BTreeMap<String, f64>,
+}
+
+fn all_modes() -> Vec<Mode> {
+    vec![Mode::Ccm, Mode::Cl1, Mode::Cl1Gp]
+}
+fn ten() -> usize {
+    10
+}
+
+impl Default for ExperimentSection {
+    fn default() -> Self {
+        Self {
+            modes: all_modes(),
+            runs: ten(),
+            initial_error: BTreeMap::new(),
+        }
+    }
+}

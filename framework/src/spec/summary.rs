@@ -1,0 +1,153 @@
+//! The human summary of a checked experiment (`cl1 check`).
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use super::experiment::{Experiment, MetricSource};
+
+fn list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl Experiment {
+    /// A multi-line summary: system, dimensions, world, obstacles, components and modes.
+    pub fn summary(&self) -> String {
+        let mut s = String::new();
+        let sys = &self.system;
+        let row = |s: &mut String, k: &str, v: String| {
+            let _ = writeln!(s, "{k:<12}{v}");
+        };
+        row(
+            &mut s,
+            "world file",
+            format!("{} (sha256 {})", self.file.display(), &self.file_hash[..16]),
+        );
+        let desc = if self.description.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", self.description)
+        };
+        row(&mut s, "experiment", format!("{}{desc}", self.name));
+        row(
+            &mut s,
+            "system",
+            format!(
+                "{}: n = {} ({}), m = {} ({}), vehicle radius {}",
+                sys.name(),
+                sys.state_dim(),
+                sys.state_names().join(", "),
+                sys.input_dim(),
+                sys.input_names().join(", "),
+                sys.vehicle_radius()
+            ),
+        );
+        row(
+            &mut s,
+            "truth",
+            self.truth
+                .as_ref()
+                .map_or("none (nominal plant)".into(), |t| t.name().to_string()),
+        );
+        let b = self.world.bounds();
+        let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
+        for o in self.world.obstacles() {
+            *kinds.entry(o.kind()).or_default() += 1;
+        }
+        let kinds: Vec<String> = kinds.iter().map(|(k, c)| format!("{c} {k}")).collect();
+        row(
+            &mut s,
+            "world",
+            format!(
+                "bounds [{}, {}] × [{}, {}]; {} obstacles ({})",
+                b.min[0],
+                b.max[0],
+                b.min[1],
+                b.max[1],
+                self.world.obstacles().len(),
+                kinds.join(", ")
+            ),
+        );
+        let p = self.start_position();
+        row(
+            &mut s,
+            "start",
+            format!(
+                "[{}], clearance {:.3}",
+                list(self.start.as_slice()),
+                self.world.clearance(&p)
+            ),
+        );
+        row(
+            &mut s,
+            "goal",
+            format!(
+                "({}, {}), radius {}",
+                self.goal.position.x, self.goal.position.y, self.goal.radius
+            ),
+        );
+        row(
+            &mut s,
+            "metric",
+            match &self.metric {
+                None => "none".into(),
+                Some(MetricSource::Synthesize(m)) => {
+                    format!("synthesise, basis {:?}, λ = {}", m.basis, m.lambda)
+                }
+                Some(MetricSource::File(f)) => format!("from {}", f.display()),
+            },
+        );
+        row(
+            &mut s,
+            "learning",
+            match &self.learning {
+                None => "none".into(),
+                Some(l) => format!(
+                    "{} on inputs {:?}, batches {:?}, noise σ = {}, δ = {}",
+                    l.kernel.name(),
+                    l.inputs,
+                    l.batches,
+                    l.noise_std,
+                    l.delta
+                ),
+            },
+        );
+        row(
+            &mut s,
+            "controller",
+            match &self.controller {
+                None => "none".into(),
+                Some(c) => format!(
+                    "{} Hz, L1 {:?} (a_s = {}), filter {} ω = {}",
+                    c.rate_hz,
+                    c.law,
+                    c.a_s,
+                    c.filter.name(),
+                    c.filter.bandwidth()
+                ),
+            },
+        );
+        row(
+            &mut s,
+            "planner",
+            self.planner
+                .as_ref()
+                .map_or("none".into(), |p| p.name().to_string()),
+        );
+        let modes: Vec<&str> = self.monte_carlo.modes.iter().map(|m| m.as_str()).collect();
+        row(
+            &mut s,
+            "modes",
+            format!(
+                "{}; {} runs each; seed {}; initial error ±[{}]",
+                modes.join(", "),
+                self.monte_carlo.runs,
+                self.seed,
+                list(self.monte_carlo.initial_error.as_slice())
+            ),
+        );
+        s
+    }
+}

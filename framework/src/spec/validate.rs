@@ -1,0 +1,446 @@
+//! Semantic checks of a parsed world file: dimensions against the system, positive sizes,
+//! start and goal inside the bounds and outside the obstacles, consistent modes and rates.
+//! Each failure names its field; the [`Context`] turns the field into a line and column.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use nalgebra::{DVector, Point2};
+
+use super::error::SpecError;
+use super::experiment::{
+    ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo,
+};
+use super::locate::Locator;
+use super::schema::{AdaptationLaw, Mode, WorldFile};
+use crate::error::{Error, Result};
+use crate::plan::GoalRegion;
+use crate::sim::SimSettings;
+use crate::system::ControlAffineSystem;
+use crate::world::World;
+
+/// The file being checked and its spans.
+pub(super) struct Context<'a> {
+    pub path: &'a Path,
+    pub locator: &'a Locator<'a>,
+}
+
+impl Context<'_> {
+    /// An error at `field`.
+    fn err(&self, field: &str, message: impl Into<String>) -> Error {
+        let pos = self.locator.position_of(field);
+        SpecError {
+            file: self.path.to_path_buf(),
+            line: pos.map(|p| p.0),
+            column: pos.map(|p| p.1),
+            field: Some(field.to_string()),
+            message: message.into(),
+        }
+        .into()
+    }
+
+    /// Re-anchors a component's [`Error::InvalidSetting`] under `section`.
+    fn within(&self, section: &str, e: Error) -> Error {
+        match e {
+            Error::InvalidSetting { name, reason } => {
+                self.err(&format!("{section}.{name}"), reason)
+            }
+            Error::Spec(s) => Error::Spec(s),
+            other => self.err(section, other.to_string()),
+        }
+    }
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn fmt_point(p: &Point2<f64>) -> String {
+    format!("({}, {})", p.x, p.y)
+}
+
+/// Checks everything and builds the [`Experiment`].
+pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Result<Experiment> {
+    if file.name.trim().is_empty() {
+        return Err(ctx.err("name", "expected a non-empty experiment name"));
+    }
+    let system = file.system.build().map_err(|e| ctx.within("system", e))?;
+    let (n, m) = (system.state_dim(), system.input_dim());
+    let truth = match &file.truth {
+        Some(t) => {
+            let h = t
+                .build(system.as_ref())
+                .map_err(|e| ctx.within("truth", e))?;
+            if h.state_dim() != n || h.input_dim() != m {
+                return Err(ctx.err(
+                    "truth.type",
+                    format!(
+                        "`{}` maps ℝ^{} → ℝ^{}, but `{}` needs h: ℝ^{n} → ℝ^{m}",
+                        h.name(),
+                        h.state_dim(),
+                        h.input_dim(),
+                        system.name()
+                    ),
+                ));
+            }
+            Some(h)
+        }
+        None => None,
+    };
+
+    let w = &file.world;
+    let world = World::new(w.bounds, w.obstacles.clone()).map_err(|e| ctx.within("world", e))?;
+    let start = check_start(ctx, system.as_ref(), &world, &w.start)?;
+    let goal = check_goal(ctx, &world, &w.goal.position, w.goal.radius)?;
+
+    let metric = match &file.metric {
+        None => None,
+        Some(ms) => Some(match (&ms.synthesize, &ms.file) {
+            (Some(s), None) => {
+                if !(s.lambda.is_finite() && s.lambda > 0.0) {
+                    return Err(ctx.err(
+                        "metric.synthesize.lambda",
+                        format!("expected a positive contraction rate, got {}", s.lambda),
+                    ));
+                }
+                MetricSource::Synthesize(s.clone())
+            }
+            (None, Some(f)) => {
+                let resolved = ctx.path.parent().unwrap_or(Path::new(".")).join(f);
+                if !resolved.is_file() {
+                    return Err(ctx.err(
+                        "metric.file",
+                        format!("no metric file at {}", resolved.display()),
+                    ));
+                }
+                MetricSource::File(resolved)
+            }
+            _ => return Err(ctx.err("metric", "expected exactly one of `synthesize` and `file`")),
+        }),
+    };
+
+    let learning = match &file.learning {
+        None => None,
+        Some(l) => {
+            let inputs = l.inputs.clone().unwrap_or_else(|| (0..n).collect());
+            let unique: BTreeSet<_> = inputs.iter().collect();
+            if inputs.is_empty() || unique.len() != inputs.len() || inputs.iter().any(|&i| i >= n) {
+                return Err(ctx.err(
+                    "learning.inputs",
+                    format!(
+                        "expected distinct state indices in 0..{n} ({}), got {inputs:?}",
+                        system.state_names().join(", ")
+                    ),
+                ));
+            }
+            if !(l.noise_std.is_finite() && l.noise_std > 0.0) {
+                return Err(ctx.err(
+                    "learning.noise_std",
+                    format!(
+                        "expected a positive standard deviation, got {}",
+                        l.noise_std
+                    ),
+                ));
+            }
+            if !(l.delta > 0.0 && l.delta < 1.0) {
+                return Err(ctx.err(
+                    "learning.delta",
+                    format!("expected a probability in (0, 1), got {}", l.delta),
+                ));
+            }
+            let kernel = l
+                .kernel
+                .build(inputs.len())
+                .map_err(|e| ctx.within("learning.kernel", e))?;
+            Some(LearningSettings {
+                kernel,
+                batches: l.batches.clone(),
+                noise_std: l.noise_std,
+                delta: l.delta,
+                inputs,
+            })
+        }
+    };
+
+    let sim = &file.simulation;
+    if !(sim.extra_time.is_finite() && sim.extra_time >= 0.0) {
+        return Err(ctx.err(
+            "simulation.extra_time",
+            format!("expected a non-negative time, got {}", sim.extra_time),
+        ));
+    }
+    let controller = match &file.controller {
+        None => None,
+        Some(c) => {
+            if !(c.rate_hz.is_finite() && c.rate_hz > 0.0) {
+                return Err(ctx.err(
+                    "controller.rate_hz",
+                    format!("expected a positive rate in Hz, got {}", c.rate_hz),
+                ));
+            }
+            let settings = SimSettings {
+                plant_step: sim.plant_step,
+                control_period: 1.0 / c.rate_hz,
+                duration: 1.0,
+                seed: 0,
+                measurement_noise_std: sim.measurement_noise_std,
+                saturate_inputs: sim.saturate_inputs,
+            };
+            settings.validate().map_err(|e| match e {
+                Error::InvalidSetting { name, reason } if name == "control_period" => {
+                    ctx.err("controller.rate_hz", format!("1/rate_hz {reason}"))
+                }
+                Error::InvalidSetting { name, reason } => {
+                    ctx.err(&format!("simulation.{name}"), reason)
+                }
+                other => other,
+            })?;
+            if !(c.l1.a_s.is_finite() && c.l1.a_s > 0.0) {
+                return Err(ctx.err(
+                    "controller.l1.a_s",
+                    format!("expected a positive predictor pole, got {}", c.l1.a_s),
+                ));
+            }
+            match (c.l1.law, c.l1.adaptation_rate) {
+                (AdaptationLaw::Projection, None) => {
+                    return Err(ctx.err(
+                        "controller.l1.adaptation_rate",
+                        "law = \"projection\" needs an adaptation rate Γ > 0",
+                    ));
+                }
+                (_, Some(g)) if !(g.is_finite() && g > 0.0) => {
+                    return Err(ctx.err(
+                        "controller.l1.adaptation_rate",
+                        format!("expected a positive rate, got {g}"),
+                    ));
+                }
+                _ => {}
+            }
+            let filter =
+                c.l1.filter
+                    .build()
+                    .map_err(|e| ctx.within("controller.l1.filter", e))?;
+            Some(ControllerSettings {
+                rate_hz: c.rate_hz,
+                control_period: 1.0 / c.rate_hz,
+                law: c.l1.law,
+                a_s: c.l1.a_s,
+                adaptation_rate: c.l1.adaptation_rate,
+                filter,
+            })
+        }
+    };
+
+    let planner = match &file.planner {
+        None => None,
+        Some(p) => Some(p.build().map_err(|e| ctx.within("planner", e))?),
+    };
+
+    let monte_carlo = check_experiment(ctx, &file, system.as_ref())?;
+    for mode in &monte_carlo.modes {
+        if *mode == Mode::Cl1Gp && learning.is_none() {
+            return Err(ctx.err(
+                "experiment.modes",
+                "mode `cl1_gp` needs a [learning] section",
+            ));
+        }
+        if matches!(mode, Mode::Cl1 | Mode::Cl1Gp) && controller.is_none() {
+            return Err(ctx.err(
+                "experiment.modes",
+                format!(
+                    "mode `{}` needs a [controller] section with `l1`",
+                    mode.as_str()
+                ),
+            ));
+        }
+    }
+
+    Ok(Experiment {
+        name: file.name.clone(),
+        description: file.description.clone(),
+        file: ctx.path.to_path_buf(),
+        file_hash,
+        seed: file.seed,
+        system,
+        truth,
+        world,
+        start,
+        goal,
+        metric,
+        learning,
+        controller,
+        planner,
+        simulation: file.simulation.clone(),
+        monte_carlo,
+    })
+}
+
+fn check_start(
+    ctx: &Context<'_>,
+    system: &dyn ControlAffineSystem,
+    world: &World,
+    start: &[f64],
+) -> Result<DVector<f64>> {
+    let n = system.state_dim();
+    let names = system.state_names();
+    if start.len() != n {
+        return Err(ctx.err(
+            "world.start",
+            format!(
+                "expected {n} values ({}) for `{}`, got {}",
+                names.join(", "),
+                system.name(),
+                start.len()
+            ),
+        ));
+    }
+    if !finite(start) {
+        return Err(ctx.err(
+            "world.start",
+            format!("expected finite values, got {start:?}"),
+        ));
+    }
+    let x = DVector::from_column_slice(start);
+    let bounds = system.state_bounds();
+    if let Some(i) = bounds.first_violation(&x) {
+        return Err(ctx.err(
+            "world.start",
+            format!(
+                "{} = {} is outside the state bounds [{}, {}] of `{}`",
+                names[i],
+                x[i],
+                bounds.lower[i],
+                bounds.upper[i],
+                system.name()
+            ),
+        ));
+    }
+    let p = system.position(&x);
+    let r = system.vehicle_radius();
+    if !world.bounds().contains(&p, r) {
+        return Err(ctx.err(
+            "world.start",
+            format!(
+                "the start position {} is outside world.bounds {:?}–{:?}",
+                fmt_point(&p),
+                world.bounds().min,
+                world.bounds().max
+            ),
+        ));
+    }
+    if let Some(near) = world.nearest_obstacle(&p)
+        && near.clearance < r
+    {
+        let o = &world.obstacles()[near.obstacle];
+        let what = if near.clearance < 0.0 {
+            "inside"
+        } else {
+            "within the vehicle radius of"
+        };
+        return Err(ctx.err(
+            "world.start",
+            format!(
+                "the start position {} is {what} obstacle {} (a {}; clearance {:.3}, vehicle radius {r})",
+                fmt_point(&p),
+                near.obstacle,
+                o.kind(),
+                near.clearance
+            ),
+        ));
+    }
+    Ok(x)
+}
+
+fn check_goal(
+    ctx: &Context<'_>,
+    world: &World,
+    position: &[f64],
+    radius: f64,
+) -> Result<GoalRegion> {
+    if position.len() != 2 || !finite(position) {
+        return Err(ctx.err(
+            "world.goal.position",
+            format!("expected a finite planar position [x, y], got {position:?}"),
+        ));
+    }
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(ctx.err(
+            "world.goal.radius",
+            format!("expected a positive, finite radius, got {radius}"),
+        ));
+    }
+    let p = Point2::new(position[0], position[1]);
+    if !world.bounds().contains(&p, 0.0) {
+        return Err(ctx.err(
+            "world.goal.position",
+            format!(
+                "the goal {} is outside world.bounds {:?}–{:?}",
+                fmt_point(&p),
+                world.bounds().min,
+                world.bounds().max
+            ),
+        ));
+    }
+    if world.clearance(&p) < 0.0 {
+        return Err(ctx.err(
+            "world.goal.position",
+            format!("the goal {} is inside an obstacle", fmt_point(&p)),
+        ));
+    }
+    Ok(GoalRegion {
+        position: p,
+        radius,
+    })
+}
+
+fn check_experiment(
+    ctx: &Context<'_>,
+    file: &WorldFile,
+    system: &dyn ControlAffineSystem,
+) -> Result<MonteCarlo> {
+    let e = &file.experiment;
+    if e.runs == 0 {
+        return Err(ctx.err("experiment.runs", "expected at least one run"));
+    }
+    if e.modes.is_empty() {
+        return Err(ctx.err(
+            "experiment.modes",
+            "expected at least one of \"ccm\", \"cl1\", \"cl1_gp\"",
+        ));
+    }
+    let unique: BTreeSet<_> = e.modes.iter().collect();
+    if unique.len() != e.modes.len() {
+        return Err(ctx.err("experiment.modes", "a mode is listed twice"));
+    }
+    let names = system.state_names();
+    let mut spread = DVector::zeros(system.state_dim());
+    for (key, &value) in &e.initial_error {
+        let field = format!("experiment.initial_error.{key}");
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(ctx.err(
+                &field,
+                format!("expected a non-negative half-width, got {value}"),
+            ));
+        }
+        if key == "position" {
+            for i in system.position_coordinates() {
+                spread[i] = value;
+            }
+        } else if let Some(i) = names.iter().position(|s| s == key) {
+            spread[i] = value;
+        } else {
+            return Err(ctx.err(
+                &field,
+                format!(
+                    "unknown state `{key}`; expected `position` or one of: {}",
+                    names.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(MonteCarlo {
+        modes: e.modes.clone(),
+        runs: e.runs,
+        initial_error: spread,
+    })
+}

@@ -1,0 +1,69 @@
+//! World-file registration: each model and uncertainty is selectable by `type` through its
+//! parameter struct (typetag), and [`link`] keeps the registrations in the final binary.
+
+use std::sync::Arc;
+
+use cl1::spec::{SystemSpec, UncertaintySpec};
+use cl1::{ControlAffineSystem, Error, Result, Uncertainty};
+
+use crate::{
+    DubinsCar, DubinsCarParams, PlanarQuadrotor, PlanarQuadrotorParams, PvtolDragOffset,
+    PvtolDragOffsetParams, QuadraticDrag, QuadraticDragParams,
+};
+
+#[typetag::serde(name = "dubins_car")]
+impl SystemSpec for DubinsCarParams {
+    fn build(&self) -> Result<Arc<dyn ControlAffineSystem>> {
+        Ok(Arc::new(DubinsCar::new(self.clone())?))
+    }
+}
+
+#[typetag::serde(name = "planar_quadrotor")]
+impl SystemSpec for PlanarQuadrotorParams {
+    fn build(&self) -> Result<Arc<dyn ControlAffineSystem>> {
+        Ok(Arc::new(PlanarQuadrotor::new(self.clone())?))
+    }
+}
+
+/// An uncertainty built for a system it was not written for is an error at `type`.
+fn require(system: &dyn ControlAffineSystem, name: &str, wanted: &str) -> Result<()> {
+    if system.name() == wanted {
+        Ok(())
+    } else {
+        Err(Error::setting(
+            "type",
+            format!(
+                "`{name}` is the uncertainty of `{wanted}`, not of `{}`",
+                system.name()
+            ),
+        ))
+    }
+}
+
+#[typetag::serde(name = "quadratic_drag")]
+impl UncertaintySpec for QuadraticDragParams {
+    fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
+        require(system, "quadratic_drag", "dubins_car")?;
+        Ok(Arc::new(QuadraticDrag::new(self.clone())?))
+    }
+}
+
+#[typetag::serde(name = "pvtol_drag_offset")]
+impl UncertaintySpec for PvtolDragOffsetParams {
+    fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
+        require(system, "pvtol_drag_offset", "planar_quadrotor")?;
+        Ok(Arc::new(PvtolDragOffset::new(self.clone())?))
+    }
+}
+
+/// Referenced by the `cl1` binary so the linker keeps this crate's registrations (typetag
+/// collects them at start-up from every linked object that holds one). Returns the names
+/// registered here.
+pub fn link() -> [&'static str; 4] {
+    [
+        "dubins_car",
+        "planar_quadrotor",
+        "quadratic_drag",
+        "pvtol_drag_offset",
+    ]
+}

@@ -1,0 +1,248 @@
+//! Every malformed world file gets one message naming the file, the line and column where
+//! known, and the field; exit status 2; no panic; nothing written.
+
+mod common;
+
+use common::{VALID_WORLD, cl1, write};
+
+/// Runs `cl1 check` and `cl1 render` on `text`; both must exit 2 with a message containing
+/// every needle, and `render` must write nothing.
+fn rejects(text: &str, needles: &[&str]) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let world = write(dir.path(), "bad.toml", text);
+    let out = cl1(&["check", world.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "one message: {stderr}");
+    eprintln!("{}", stderr.trim());
+    assert!(stderr.contains("bad.toml"), "names the file: {stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "expected `{n}` in: {stderr}");
+    }
+    let figure = dir.path().join("figure.png");
+    let render = cl1(&[
+        "render",
+        world.to_str().unwrap(),
+        "--out",
+        figure.to_str().unwrap(),
+    ]);
+    assert_eq!(render.status.code(), Some(2));
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "nothing written besides the world"
+    );
+    stderr
+}
+
+fn replaced(from: &str, to: &str) -> String {
+    assert!(VALID_WORLD.contains(from), "fixture lacks `{from}`");
+    VALID_WORLD.replacen(from, to, 1)
+}
+
+#[test]
+fn the_fixture_itself_is_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = write(dir.path(), "ok.toml", VALID_WORLD);
+    let out = cl1(&["check", world.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn toml_syntax_error() {
+    rejects(&replaced("seed = 1", "seed = = 1"), &["bad.toml:2:"]);
+}
+
+#[test]
+fn unknown_field() {
+    let msg = rejects(
+        &replaced("start = [", "colour = \"red\"\nstart = ["),
+        &["bad.toml:13:1", "world.colour", "unknown field"],
+    );
+    assert!(msg.contains("bounds"), "lists the expected fields: {msg}");
+}
+
+#[test]
+fn unknown_type_lists_the_known_ones() {
+    rejects(
+        &replaced("type = \"dubins_car\"", "type = \"unicycle\""),
+        &[
+            "bad.toml:5:",
+            "system.type",
+            "unicycle",
+            "dubins_car",
+            "planar_quadrotor",
+        ],
+    );
+}
+
+#[test]
+fn unknown_shape_lists_the_known_ones() {
+    rejects(
+        &replaced("shape = \"circle\"", "shape = \"ellipse\""),
+        &[
+            "bad.toml:16:13",
+            "world.obstacles[0]",
+            "circle",
+            "polygon",
+            "wall",
+        ],
+    );
+}
+
+#[test]
+fn wrong_state_length() {
+    rejects(
+        &replaced("start = [0.0, 0.0, 0.0, 1.5]", "start = [0.0, 0.0, 0.0]"),
+        &["bad.toml:13:9", "world.start", "expected 4 values", "got 3"],
+    );
+}
+
+#[test]
+fn negative_radius() {
+    rejects(
+        &replaced("radius = 0.5", "radius = -0.5"),
+        &["bad.toml:16:53", "world.obstacles[0].radius", "-0.5"],
+    );
+}
+
+#[test]
+fn non_finite_radius() {
+    rejects(
+        &replaced("radius = 0.5", "radius = nan"),
+        &["world.obstacles[0].radius", "NaN"],
+    );
+    rejects(
+        &replaced("radius = 0.5", "radius = inf"),
+        &["world.obstacles[0].radius", "inf"],
+    );
+}
+
+#[test]
+fn empty_polygon() {
+    rejects(
+        &replaced(
+            "vertices = [[4.0, -2.0], [5.0, -2.0], [4.5, -1.2]]",
+            "vertices = []",
+        ),
+        &[
+            "bad.toml:18:35",
+            "world.obstacles[2].vertices",
+            "at least 3 vertices",
+        ],
+    );
+}
+
+#[test]
+fn non_convex_polygon() {
+    rejects(
+        &replaced(
+            "vertices = [[4.0, -2.0], [5.0, -2.0], [4.5, -1.2]]",
+            "vertices = [[4.0, -2.0], [5.0, -2.0], [4.5, -1.8], [4.5, -1.0]]",
+        ),
+        &["world.obstacles[2].vertices[", "convex"],
+    );
+}
+
+#[test]
+fn start_inside_an_obstacle() {
+    rejects(
+        &replaced(
+            "center = [3.0, 0.0], radius = 0.5",
+            "center = [0.2, 0.0], radius = 0.5",
+        ),
+        &["bad.toml:13:", "world.start", "inside obstacle 0"],
+    );
+}
+
+#[test]
+fn goal_outside_the_bounds() {
+    rejects(
+        &replaced("position = [6.0, 0.0]", "position = [9.0, 0.0]"),
+        &[
+            "bad.toml:14:",
+            "world.goal.position",
+            "outside world.bounds",
+        ],
+    );
+}
+
+#[test]
+fn start_outside_the_state_bounds() {
+    rejects(
+        &replaced(
+            "start = [0.0, 0.0, 0.0, 1.5]",
+            "start = [0.0, 0.0, 0.0, 5.0]",
+        ),
+        &["world.start", "v = 5", "state bounds"],
+    );
+}
+
+#[test]
+fn bad_component_parameter_points_at_its_key() {
+    rejects(
+        &replaced("coefficient = 0.1", "coefficient = -0.1"),
+        &["truth.coefficient"],
+    );
+}
+
+#[test]
+fn unknown_component_parameter_points_at_its_key() {
+    rejects(
+        &replaced(
+            "type = \"dubins_car\"",
+            "type = \"dubins_car\"\nv_maxx = 3.0",
+        ),
+        &["bad.toml:6:", "system.v_maxx", "unknown field", "v_max"],
+    );
+}
+
+#[test]
+fn unknown_initial_error_state_lists_the_states() {
+    rejects(
+        &replaced("runs = 2", "runs = 2\ninitial_error = { speed = 0.2 }"),
+        &["experiment.initial_error.speed", "p_x, p_y, theta, v"],
+    );
+}
+
+#[test]
+fn zero_runs_and_missing_sections() {
+    rejects(&replaced("runs = 2", "runs = 0"), &["experiment.runs"]);
+    rejects(
+        &replaced("modes = [\"ccm\"]", "modes = [\"cl1_gp\"]"),
+        &["experiment.modes", "[learning]"],
+    );
+}
+
+#[test]
+fn missing_world_file() {
+    let out = cl1(&["check", "/nonexistent/world.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("/nonexistent/world.toml") && stderr.contains("cannot read"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn render_refuses_an_unknown_figure_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = write(dir.path(), "ok.toml", VALID_WORLD);
+    let out_path = dir.path().join("figure.jpg");
+    let out = cl1(&[
+        "render",
+        world.to_str().unwrap(),
+        "--out",
+        out_path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(".png or .svg"));
+    assert!(!out_path.exists());
+}

@@ -1,0 +1,90 @@
+//! The shipped world files check and render; the figures are real PNG and SVG files.
+
+mod common;
+
+use common::cl1;
+
+#[test]
+fn shipped_worlds_check() {
+    for (world, needles) in [
+        (
+            "worlds/dubins_forest.toml",
+            ["dubins_car: n = 4", "10 obstacles", "ccm, cl1, cl1_gp"],
+        ),
+        (
+            "worlds/quadrotor_bugtrap.toml",
+            [
+                "planar_quadrotor: n = 6",
+                "1 obstacles (1 wall)",
+                "ccm, cl1, cl1_gp",
+            ],
+        ),
+    ] {
+        let out = cl1(&["check", world]);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{world}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        for n in needles {
+            assert!(stdout.contains(n), "{world}: expected `{n}` in\n{stdout}");
+        }
+    }
+}
+
+#[test]
+fn render_writes_png_and_svg() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("forest.png");
+    let svg = dir.path().join("trap.svg");
+    let out = cl1(&[
+        "render",
+        "worlds/dubins_forest.toml",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: width and height (big-endian) follow the chunk header; equal data scales make
+    // the 16 m × 8 m forest about twice as wide as tall.
+    let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+    assert_eq!(w, 1000);
+    assert!((500..=600).contains(&h), "height {h}");
+
+    let out = cl1(&[
+        "render",
+        "worlds/quadrotor_bugtrap.toml",
+        "--out",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.contains("<polygon") && text.contains("start"));
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        2,
+        "no temporary files left"
+    );
+}
+
+#[test]
+fn help_and_usage_errors() {
+    let out = cl1(&["--help"]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("check"));
+    let out = cl1(&["check"]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "a missing argument is bad input"
+    );
+}
