@@ -65,7 +65,9 @@ impl World {
 
     /// Checks that the polyline through `points` keeps clearance `≥ required` everywhere,
     /// not only at the points: each segment is walked by sphere tracing, stepping
-    /// `max(c − required, min_step)`, which skips no violation deeper than `min_step`.
+    /// `max(|c − required|, min_step)`: no point whose verdict differs from the sampled
+    /// ones is skipped, up to violations shallower than `min_step`. The reported minimum is
+    /// over the sampled points.
     pub fn check_path(&self, points: &[Point2<f64>], required: f64, min_step: f64) -> PathCheck {
         let min_step = min_step.max(1e-9);
         let mut check = PathCheck {
@@ -103,7 +105,8 @@ impl World {
                 if s >= length {
                     break;
                 }
-                s = (s + (c - required).max(min_step)).min(length);
+                // Within |c − required| of p the verdict cannot change (c is 1-Lipschitz).
+                s = (s + (c - required).abs().max(min_step)).min(length);
             }
         }
         check
