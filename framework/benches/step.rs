@@ -13,14 +13,17 @@ use nalgebra::{DMatrix, DVector, Point2};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
+/// A model, its true uncertainty, a state and an input.
+type Case = (
+    &'static str,
+    Arc<dyn ControlAffineSystem>,
+    Arc<dyn Uncertainty>,
+    Vec<f64>,
+    Vec<f64>,
+);
+
 fn plant_step(c: &mut Criterion) {
-    let cases: Vec<(
-        &str,
-        Arc<dyn ControlAffineSystem>,
-        Arc<dyn Uncertainty>,
-        Vec<f64>,
-        Vec<f64>,
-    )> = vec![
+    let cases: Vec<Case> = vec![
         (
             "dubins_car",
             Arc::new(cl1_systems::DubinsCar::default()),
