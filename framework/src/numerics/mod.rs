@@ -4,6 +4,7 @@
 mod angles;
 mod bounds;
 mod finite_diff;
+pub mod lapack;
 mod rk4;
 
 pub use angles::{wrap_angle, wrap_angles};
