@@ -51,6 +51,26 @@ pub enum Error {
     /// A trajectory is malformed (unsorted times, mismatched lengths, ...).
     #[error("invalid trajectory: {0}")]
     Trajectory(String),
+    /// A matrix that must be positive definite is not, even after the largest jitter.
+    #[error("{what} is not positive definite even with a diagonal jitter of {jitter:e}")]
+    NotPositiveDefinite {
+        /// Which matrix.
+        what: String,
+        /// The largest jitter tried.
+        jitter: f64,
+    },
+    /// A data file (CSV) is malformed.
+    #[error("{}", csv_message(path, *row, column.as_deref(), message))]
+    Data {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the file, when known (the header is line 1).
+        row: Option<usize>,
+        /// The column's name (or 1-based index), when known.
+        column: Option<String>,
+        /// What is wrong and what was expected.
+        message: String,
+    },
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {
@@ -104,6 +124,22 @@ impl From<SpecError> for Error {
     fn from(e: SpecError) -> Self {
         Error::Spec(Box::new(e))
     }
+}
+
+fn csv_message(
+    path: &std::path::Path,
+    row: Option<usize>,
+    column: Option<&str>,
+    message: &str,
+) -> String {
+    let mut s = path.display().to_string();
+    if let Some(r) = row {
+        s.push_str(&format!(":{r}"));
+    }
+    if let Some(c) = column {
+        s.push_str(&format!(": column `{c}`"));
+    }
+    format!("{s}: {message}")
 }
 
 /// `Result` with the crate's [`Error`].

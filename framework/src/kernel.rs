@@ -23,6 +23,22 @@ pub struct KernelLipschitz {
     pub gradient: f64,
 }
 
+/// Constants of the derivative processes of a kernel (math.md §2.4, §3.3–3.4), needed for the
+/// Jacobian error bound. Index `j` is an input coordinate; matrices are indexed `(l, j)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DerivativeConstants {
+    /// `sup |∂k/∂x_j|` (used by the modulus `ω_ij`).
+    pub gradient_abs_max: Vec<f64>,
+    /// `sup √k^{∂j}(x, x)`: the prior std of `∂_j g`.
+    pub derivative_std_max: Vec<f64>,
+    /// `L_{k^{∂j}}`: Lipschitz constant of the derivative kernel `k^{∂j}`.
+    pub derivative_lipschitz: Vec<f64>,
+    /// `(l, j)`: `sup √(∂⁴k/∂x_l∂x'_l∂x_j∂x'_j)`, the prior std of `∂_l∂_j g`.
+    pub second_derivative_std_max: DMatrix<f64>,
+    /// `(l, j)`: Lipschitz constant of that 4th-order kernel.
+    pub second_derivative_lipschitz: DMatrix<f64>,
+}
+
 /// A positive-definite covariance function on `ℝᵈ` with the derivatives the GP needs
 /// (posterior of the Jacobian, marginal-likelihood gradient, Theorem 3's constants).
 pub trait Kernel: Send + Sync + Debug {
@@ -49,6 +65,48 @@ pub trait Kernel: Send + Sync + Debug {
     fn hyperparameter_gradient(&self, x: &[f64], y: &[f64], out: &mut [f64]);
     /// Lipschitz constants of `k` and `∇k` over `domain` (a valid global bound is fine).
     fn lipschitz(&self, domain: &Bounds) -> KernelLipschitz;
+    /// The derivative-process constants over `domain`, for kernels with continuous
+    /// derivatives up to 4th order (`None` otherwise: the Jacobian bound then needs
+    /// user-given Lipschitz constants).
+    fn derivative_constants(&self, _domain: &Bounds) -> Option<DerivativeConstants> {
+        None
+    }
+    /// `k(x, y)` and `∇_x k(x, y)` (into `grad`) in one pass.
+    fn value_and_gradient(&self, x: &[f64], y: &[f64], grad: &mut [f64]) -> f64 {
+        self.gradient(x, y, grad);
+        self.value(x, y)
+    }
+    /// `Σ_k w_k k(x, p_k)` over the columns `p_k` of `points` (`d × N`), with its gradient
+    /// `Σ_k w_k ∇_x k(x, p_k)` written into `grad`: the posterior mean and its gradient
+    /// (math.md §2.1, §2.3). Hot path: implementations must not allocate (this default uses a
+    /// stack buffer for `d ≤ 16` and allocates only beyond).
+    fn weighted_sum_with_gradient(
+        &self,
+        x: &[f64],
+        points: &DMatrix<f64>,
+        weights: &[f64],
+        grad: &mut [f64],
+    ) -> f64 {
+        let d = x.len();
+        let mut stack = [0.0; 16];
+        let mut heap = Vec::new();
+        let g: &mut [f64] = if d <= 16 {
+            &mut stack[..d]
+        } else {
+            heap.resize(d, 0.0);
+            &mut heap
+        };
+        grad.iter_mut().for_each(|v| *v = 0.0);
+        let mut sum = 0.0;
+        for (k, w) in weights.iter().enumerate() {
+            let v = self.value_and_gradient(x, points.column(k).as_slice(), g);
+            sum += w * v;
+            for i in 0..d {
+                grad[i] += w * g[i];
+            }
+        }
+        sum
+    }
     /// A boxed copy (kernels are cloned into each output's GP).
     fn box_clone(&self) -> Box<dyn Kernel>;
 }
@@ -200,6 +258,105 @@ impl Kernel for SquaredExponential {
         }
     }
 
+    fn derivative_constants(&self, _domain: &Bounds) -> Option<DerivativeConstants> {
+        // math.md §2.4: Hermite maxima max|He_p(z)| e^{−z²/2} for p = 1..5.
+        const HE1: f64 = 0.606_530_659_712_633_4;
+        const HE3: f64 = 1.380_12;
+        const HE5: f64 = 5.783_06;
+        let sf = self.signal_std;
+        let s2 = sf * sf;
+        let l = &self.lengthscales;
+        let lmin = self.min_lengthscale();
+        let d = l.len();
+        Some(DerivativeConstants {
+            gradient_abs_max: l.iter().map(|lj| s2 * HE1 / lj).collect(),
+            derivative_std_max: l.iter().map(|lj| sf / lj).collect(),
+            derivative_lipschitz: l.iter().map(|lj| HE3 * s2 / (lj * lj * lmin)).collect(),
+            second_derivative_std_max: DMatrix::from_fn(d, d, |a, b| {
+                sf * (1.0f64 + if a == b { 2.0 } else { 0.0 }).sqrt() / (l[a] * l[b])
+            }),
+            second_derivative_lipschitz: DMatrix::from_fn(d, d, |a, b| {
+                if a == b {
+                    HE5 * s2 / (l[b].powi(4) * lmin)
+                } else {
+                    HE3 * s2 / (l[a] * l[a] * l[b] * l[b] * lmin)
+                }
+            }),
+        })
+    }
+
+    fn value_and_gradient(&self, x: &[f64], y: &[f64], grad: &mut [f64]) -> f64 {
+        let mut q = 0.0;
+        for i in 0..x.len() {
+            let w = (x[i] - y[i]) / (self.lengthscales[i] * self.lengthscales[i]);
+            grad[i] = w;
+            q += w * (x[i] - y[i]);
+        }
+        let k = self.signal_std * self.signal_std * (-0.5 * q).exp();
+        grad.iter_mut().for_each(|g| *g *= -k);
+        k
+    }
+
+    fn weighted_sum_with_gradient(
+        &self,
+        x: &[f64],
+        points: &DMatrix<f64>,
+        weights: &[f64],
+        grad: &mut [f64],
+    ) -> f64 {
+        // ν = σ_f² Σ_k w_k e^{−q_k/2},  ∇ν = −σ_f² Σ_k w_k e^{−q_k/2} Λ⁻¹(x − p_k).
+        let d = x.len();
+        let mut inv_l2 = [0.0; 16];
+        let big = d > 16;
+        let inv_heap: Vec<f64> = if big {
+            self.lengthscales.iter().map(|l| 1.0 / (l * l)).collect()
+        } else {
+            Vec::new()
+        };
+        let inv: &[f64] = if big {
+            &inv_heap
+        } else {
+            for (i, l) in self.lengthscales.iter().enumerate() {
+                inv_l2[i] = 1.0 / (l * l);
+            }
+            &inv_l2[..d]
+        };
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        let data = points.as_slice();
+        let mut sum = 0.0;
+        if d == 1 {
+            let (x0, c0) = (x[0], inv[0]);
+            let mut g0 = 0.0;
+            for (k, w) in weights.iter().enumerate() {
+                let r = x0 - data[k];
+                let e = w * (-0.5 * r * r * c0).exp();
+                sum += e;
+                g0 += e * r;
+            }
+            grad[0] = -g0 * c0;
+        } else {
+            for (k, w) in weights.iter().enumerate() {
+                let p = &data[k * d..(k + 1) * d];
+                let mut q = 0.0;
+                for i in 0..d {
+                    let r = x[i] - p[i];
+                    q += r * r * inv[i];
+                }
+                let e = w * (-0.5 * q).exp();
+                sum += e;
+                for i in 0..d {
+                    grad[i] += e * (x[i] - p[i]);
+                }
+            }
+            for i in 0..d {
+                grad[i] *= -inv[i];
+            }
+        }
+        let s2 = self.signal_std * self.signal_std;
+        grad.iter_mut().for_each(|g| *g *= s2);
+        sum * s2
+    }
+
     fn box_clone(&self) -> Box<dyn Kernel> {
         Box::new(self.clone())
     }
@@ -285,6 +442,101 @@ mod tests {
         // L_K is attained at d = ℓ_min e_min (math.md §2.4).
         k.gradient(&[0.0, 0.0, 0.4], &[0.0; 3], &mut g);
         assert_relative_eq!(g[2].abs(), lip.value, max_relative = 1e-12);
+    }
+
+    /// The fused SE paths agree with the generic trait defaults built on `value`/`gradient`.
+    #[test]
+    fn fused_sums_agree_with_the_generic_definition() {
+        #[derive(Debug, Clone)]
+        struct Plain(SquaredExponential);
+        impl Kernel for Plain {
+            fn name(&self) -> &str {
+                "plain"
+            }
+            fn input_dim(&self) -> usize {
+                self.0.input_dim()
+            }
+            fn value(&self, x: &[f64], y: &[f64]) -> f64 {
+                self.0.value(x, y)
+            }
+            fn gradient(&self, x: &[f64], y: &[f64], out: &mut [f64]) {
+                self.0.gradient(x, y, out)
+            }
+            fn hessian(&self, x: &[f64], y: &[f64], out: &mut DMatrix<f64>) {
+                self.0.hessian(x, y, out)
+            }
+            fn cross_hessian(&self, x: &[f64], y: &[f64], out: &mut DMatrix<f64>) {
+                self.0.cross_hessian(x, y, out)
+            }
+            fn prior_variance(&self) -> f64 {
+                self.0.prior_variance()
+            }
+            fn log_hyperparameters(&self) -> DVector<f64> {
+                self.0.log_hyperparameters()
+            }
+            fn set_log_hyperparameters(&mut self, t: &DVector<f64>) -> Result<()> {
+                self.0.set_log_hyperparameters(t)
+            }
+            fn hyperparameter_gradient(&self, x: &[f64], y: &[f64], out: &mut [f64]) {
+                self.0.hyperparameter_gradient(x, y, out)
+            }
+            fn lipschitz(&self, d: &Bounds) -> KernelLipschitz {
+                self.0.lipschitz(d)
+            }
+            fn box_clone(&self) -> Box<dyn Kernel> {
+                Box::new(self.clone())
+            }
+        }
+        for d in [1usize, 3] {
+            let se = SquaredExponential::new(0.8, (0..d).map(|i| 0.5 + 0.3 * i as f64).collect())
+                .unwrap();
+            let plain = Plain(se.clone());
+            let points =
+                DMatrix::from_fn(d, 40, |i, k| ((i * 17 + k * 7) % 23) as f64 / 11.0 - 1.0);
+            let weights: Vec<f64> = (0..40).map(|k| ((k * 5) % 9) as f64 - 4.0).collect();
+            let x: Vec<f64> = (0..d).map(|i| 0.2 - 0.1 * i as f64).collect();
+            let (mut g1, mut g2) = (vec![0.0; d], vec![0.0; d]);
+            let a = se.weighted_sum_with_gradient(&x, &points, &weights, &mut g1);
+            let b = plain.weighted_sum_with_gradient(&x, &points, &weights, &mut g2);
+            assert!((a - b).abs() < 1e-12);
+            assert!(g1.iter().zip(&g2).all(|(p, q)| (p - q).abs() < 1e-12));
+        }
+    }
+
+    /// The derivative constants bound sampled derivative-kernel values and slopes.
+    #[test]
+    fn derivative_constants_bound_the_derivative_kernels() {
+        let k = kernel();
+        let c = k.derivative_constants(&Bounds::unbounded(3)).unwrap();
+        let mut h = DMatrix::zeros(3, 3);
+        for j in 0..3 {
+            // k^{∂j}(x, x) = cross_hessian diagonal at x = x'.
+            k.cross_hessian(&[0.3, 0.1, -0.2], &[0.3, 0.1, -0.2], &mut h);
+            assert_relative_eq!(
+                h[(j, j)].sqrt(),
+                c.derivative_std_max[j],
+                max_relative = 1e-12
+            );
+            // Slope of k^{∂j}(x, 0) along coordinate j, by differences, stays below L.
+            let kd = |t: f64| {
+                let mut x = [0.0; 3];
+                x[j] = t;
+                let mut m = DMatrix::zeros(3, 3);
+                k.cross_hessian(&x, &[0.0; 3], &mut m);
+                m[(j, j)]
+            };
+            let worst = (0..400)
+                .map(|i| {
+                    let t = -3.0 + 6.0 * i as f64 / 400.0;
+                    ((kd(t + 1e-5) - kd(t - 1e-5)) / 2e-5).abs()
+                })
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= c.derivative_lipschitz[j] * (1.0 + 1e-6),
+                "{worst} > {}",
+                c.derivative_lipschitz[j]
+            );
+        }
     }
 
     #[test]

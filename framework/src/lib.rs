@@ -12,6 +12,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod error;
+pub mod gp;
 pub mod kernel;
 pub mod l1;
 pub mod learned;

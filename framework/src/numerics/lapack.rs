@@ -36,6 +36,110 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
     Ok(())
 }
 
+fn order(n: usize) -> i32 {
+    i32::try_from(n).expect("matrix order fits in i32")
+}
+
+/// Solves `L X = B` in place (`B ← L⁻¹B`) for lower-triangular `L` (`n × n`) and `B`
+/// (`n × k`), BLAS `dtrsm`.
+pub fn solve_lower_in_place(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
+    triangular_solve(l, b, b'N');
+}
+
+/// Solves `Lᵀ X = B` in place (`B ← L⁻ᵀB`), BLAS `dtrsm`.
+pub fn solve_lower_transpose_in_place(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
+    triangular_solve(l, b, b'T');
+}
+
+fn triangular_solve(l: &DMatrix<f64>, b: &mut DMatrix<f64>, trans: u8) {
+    let n = l.nrows();
+    assert!(
+        l.ncols() == n && b.nrows() == n,
+        "triangular solve: shapes {}x{} and {}x{}",
+        n,
+        l.ncols(),
+        b.nrows(),
+        b.ncols()
+    );
+    if n == 0 || b.ncols() == 0 {
+        return;
+    }
+    let (n32, k32) = (order(n), order(b.ncols()));
+    // SAFETY: `l` is a contiguous column-major n×n buffer (lda = n) and `b` an n×k one
+    // (ldb = n), as dtrsm requires; dtrsm only reads `l` and overwrites `b`.
+    unsafe {
+        blas::dtrsm(
+            b'L',
+            b'L',
+            trans,
+            b'N',
+            n32,
+            k32,
+            1.0,
+            l.as_slice(),
+            n32,
+            b.as_mut_slice(),
+            n32,
+        )
+    };
+}
+
+/// Solves `L x = b` in place for one vector (BLAS `dtrsv`).
+pub fn solve_lower_vector_in_place(l: &DMatrix<f64>, x: &mut [f64]) {
+    let n = l.nrows();
+    assert!(
+        l.ncols() == n && x.len() == n,
+        "triangular solve: shapes {n}x{} and {}",
+        l.ncols(),
+        x.len()
+    );
+    if n == 0 {
+        return;
+    }
+    let n32 = order(n);
+    // SAFETY: `l` is a contiguous column-major n×n buffer (lda = n), `x` has n entries with
+    // unit stride.
+    unsafe { blas::dtrsv(b'L', b'N', b'N', n32, l.as_slice(), n32, x, 1) };
+}
+
+/// Solves `Lᵀ x = b` in place for one vector (BLAS `dtrsv`).
+pub fn solve_lower_transpose_vector_in_place(l: &DMatrix<f64>, x: &mut [f64]) {
+    let n = l.nrows();
+    assert!(
+        l.ncols() == n && x.len() == n,
+        "triangular solve: shapes {n}x{} and {}",
+        l.ncols(),
+        x.len()
+    );
+    if n == 0 {
+        return;
+    }
+    let n32 = order(n);
+    // SAFETY: as in `solve_lower_vector_in_place`.
+    unsafe { blas::dtrsv(b'L', b'T', b'N', n32, l.as_slice(), n32, x, 1) };
+}
+
+/// `(LLᵀ)⁻¹` from the Cholesky factor `L` (LAPACK `dpotri`), symmetric.
+pub fn cholesky_inverse(l: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = l.nrows();
+    let mut inv = l.clone();
+    if n == 0 {
+        return inv;
+    }
+    let n32 = order(n);
+    let mut info = 0i32;
+    // SAFETY: `inv` is a contiguous column-major n×n buffer holding a lower Cholesky factor
+    // with a positive diagonal, which dpotri overwrites with the lower triangle of the inverse.
+    unsafe { lapack::dpotri(b'L', n32, inv.as_mut_slice(), n32, &mut info) };
+    assert_eq!(info, 0, "dpotri on a valid Cholesky factor");
+    for j in 1..n {
+        for i in 0..j {
+            inv[(i, j)] = inv[(j, i)];
+        }
+    }
+    inv
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -54,5 +158,30 @@ mod tests {
         let mut bad = DMatrix::identity(3, 3);
         bad[(1, 1)] = -1.0;
         assert_eq!(cholesky_in_place(&mut bad), Err(2));
+    }
+
+    #[test]
+    fn triangular_solves_and_inverse_agree_with_dense_algebra() {
+        let b = DMatrix::from_fn(5, 5, |i, j| {
+            ((i * 3 + j * 5) % 7) as f64 - 3.0 + if i == j { 8.0 } else { 0.0 }
+        });
+        let a = &b * b.transpose();
+        let mut l = a.clone();
+        cholesky_in_place(&mut l).unwrap();
+        let rhs = DMatrix::from_fn(5, 2, |i, j| (i + 2 * j) as f64 - 1.5);
+        let mut x = rhs.clone();
+        solve_lower_in_place(&l, &mut x);
+        assert!((&l * &x - &rhs).amax() < 1e-12);
+        let mut y = rhs.clone();
+        solve_lower_transpose_in_place(&l, &mut y);
+        assert!((l.transpose() * &y - &rhs).amax() < 1e-12);
+        let mut v = rhs.column(0).iter().copied().collect::<Vec<_>>();
+        solve_lower_vector_in_place(&l, &mut v);
+        assert!((0..5).all(|i| (v[i] - x[(i, 0)]).abs() < 1e-12));
+        let mut w = rhs.column(1).iter().copied().collect::<Vec<_>>();
+        solve_lower_transpose_vector_in_place(&l, &mut w);
+        assert!((0..5).all(|i| (w[i] - y[(i, 1)]).abs() < 1e-12));
+        let inv = cholesky_inverse(&l);
+        assert!((&inv * &a - DMatrix::identity(5, 5)).amax() < 1e-10);
     }
 }
