@@ -2,9 +2,24 @@
 //! independent GP per component of `h`, with the posterior of the Jacobian, hyperparameter
 //! fitting, online updates and the uniform error bounds of Theorem 3.
 
+mod bound_constants;
+mod data;
+mod fit;
 mod likelihood;
+mod multi;
 mod output;
+mod uniform_bound;
 mod update;
 
+pub use bound_constants::{
+    BoundSettings, OutputBoundConstants, log_covering_number, output_constants,
+    probabilistic_lipschitz,
+};
+pub use data::Dataset;
+pub use fit::{FitReport, FitSettings, fit_hyperparameters};
 pub use likelihood::log_marginal_likelihood_with_gradient;
+pub use multi::MultiOutputGp;
 pub use output::{CholeskyStatus, GpOutput, Prediction};
+pub use uniform_bound::{
+    BoundReport, OutputSupremum, PointBound, SupremumMethod, UniformErrorBound,
+};

@@ -1,0 +1,203 @@
+//! The multi-output GP of math.md §1.4 and §2: one independent GP per component `h_i` of the
+//! matched uncertainty, each seeing the same chosen state coordinates (e.g. the car's drag
+//! GP sees only `v`). As a [`MatchedMean`] it supplies `ν(x)` and `∂ν/∂x` (zero columns for
+//! the coordinates the GPs do not see) to the planner and the controller.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::output::GpOutput;
+use crate::error::{Error, Result};
+use crate::kernel::Kernel;
+use crate::learned::MatchedMean;
+
+/// One GP per output of `h`, over the state coordinates `input_coordinates`.
+#[derive(Debug, Clone)]
+pub struct MultiOutputGp {
+    outputs: Vec<GpOutput>,
+    input_coordinates: Vec<usize>,
+    state_dim: usize,
+}
+
+impl MultiOutputGp {
+    /// Fits one GP per column of `targets` (`N × m`) on the selected coordinates of `states`
+    /// (`n × N`), every output with a copy of `kernel` and the noise `σ`.
+    pub fn fit(
+        kernel: &dyn Kernel,
+        noise_std: f64,
+        input_coordinates: Vec<usize>,
+        states: &DMatrix<f64>,
+        targets: &DMatrix<f64>,
+    ) -> Result<Self> {
+        let kernels = (0..targets.ncols()).map(|_| kernel.box_clone()).collect();
+        Self::fit_each(
+            kernels,
+            vec![noise_std; targets.ncols()],
+            input_coordinates,
+            states,
+            targets,
+        )
+    }
+
+    /// As [`MultiOutputGp::fit`] with a kernel and a noise per output.
+    pub fn fit_each(
+        kernels: Vec<Box<dyn Kernel>>,
+        noise_stds: Vec<f64>,
+        input_coordinates: Vec<usize>,
+        states: &DMatrix<f64>,
+        targets: &DMatrix<f64>,
+    ) -> Result<Self> {
+        let n = states.nrows();
+        if let Some(&bad) = input_coordinates.iter().find(|&&i| i >= n) {
+            return Err(Error::setting(
+                "inputs",
+                format!("state coordinate {bad} out of range for n = {n}"),
+            ));
+        }
+        if targets.nrows() != states.ncols() {
+            return Err(Error::Dimension {
+                what: "GP targets (rows = data points)".into(),
+                expected: states.ncols(),
+                got: targets.nrows(),
+            });
+        }
+        if kernels.len() != targets.ncols() || noise_stds.len() != targets.ncols() {
+            return Err(Error::Dimension {
+                what: "kernels and noises (one per output)".into(),
+                expected: targets.ncols(),
+                got: kernels.len(),
+            });
+        }
+        let inputs = select_rows(states, &input_coordinates);
+        let outputs = kernels
+            .into_iter()
+            .zip(noise_stds)
+            .enumerate()
+            .map(|(i, (k, s))| GpOutput::fit(k, s, inputs.clone(), targets.column(i).into_owned()))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            outputs,
+            input_coordinates,
+            state_dim: n,
+        })
+    }
+
+    /// Assembles already fitted outputs.
+    pub fn from_outputs(
+        outputs: Vec<GpOutput>,
+        input_coordinates: Vec<usize>,
+        state_dim: usize,
+    ) -> Result<Self> {
+        if let Some(o) = outputs
+            .iter()
+            .find(|o| o.input_dim() != input_coordinates.len())
+        {
+            return Err(Error::Dimension {
+                what: "GP output input dimension".into(),
+                expected: input_coordinates.len(),
+                got: o.input_dim(),
+            });
+        }
+        Ok(Self {
+            outputs,
+            input_coordinates,
+            state_dim,
+        })
+    }
+
+    /// The outputs.
+    pub fn outputs(&self) -> &[GpOutput] {
+        &self.outputs
+    }
+
+    /// Mutable outputs (online updates).
+    pub fn outputs_mut(&mut self) -> &mut [GpOutput] {
+        &mut self.outputs
+    }
+
+    /// The state coordinates the GPs see.
+    pub fn input_coordinates(&self) -> &[usize] {
+        &self.input_coordinates
+    }
+
+    /// Number of data points.
+    pub fn len(&self) -> usize {
+        self.outputs.first().map_or(0, |o| o.len())
+    }
+
+    /// Whether the GPs have no data.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Adds data (`states` `n × P`, `targets` `P × m`) to every output (block update).
+    pub fn add_points(&mut self, states: &DMatrix<f64>, targets: &DMatrix<f64>) -> Result<()> {
+        let inputs = select_rows(states, &self.input_coordinates);
+        for (i, o) in self.outputs.iter_mut().enumerate() {
+            o.add_points(&inputs, &targets.column(i).into_owned())?;
+        }
+        Ok(())
+    }
+
+    /// Copies the GP inputs of state `x` into `z` (length `d`).
+    fn gather(&self, x: &DVector<f64>, z: &mut [f64]) {
+        for (k, &i) in self.input_coordinates.iter().enumerate() {
+            z[k] = x[i];
+        }
+    }
+}
+
+/// The rows `rows` of `m`.
+pub(crate) fn select_rows(m: &DMatrix<f64>, rows: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(rows.len(), m.ncols(), |r, c| m[(rows[r], c)])
+}
+
+/// Stack space for GP inputs on the hot path (larger inputs fall back to the heap).
+const STACK: usize = 16;
+
+impl MatchedMean for MultiOutputGp {
+    fn state_dim(&self) -> usize {
+        self.state_dim
+    }
+
+    fn input_dim(&self) -> usize {
+        self.outputs.len()
+    }
+
+    fn mean(&self, x: &DVector<f64>, out: &mut DVector<f64>) {
+        let d = self.input_coordinates.len();
+        let (mut z, mut g) = ([0.0; STACK], [0.0; STACK]);
+        let (mut zh, mut gh) = (Vec::new(), Vec::new());
+        let (z, g): (&mut [f64], &mut [f64]) = if d <= STACK {
+            (&mut z[..d], &mut g[..d])
+        } else {
+            zh.resize(d, 0.0);
+            gh.resize(d, 0.0);
+            (&mut zh, &mut gh)
+        };
+        self.gather(x, z);
+        for (i, o) in self.outputs.iter().enumerate() {
+            out[i] = o.mean_and_gradient(z, g);
+        }
+    }
+
+    fn mean_jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
+        let d = self.input_coordinates.len();
+        let (mut z, mut g) = ([0.0; STACK], [0.0; STACK]);
+        let (mut zh, mut gh) = (Vec::new(), Vec::new());
+        let (z, g): (&mut [f64], &mut [f64]) = if d <= STACK {
+            (&mut z[..d], &mut g[..d])
+        } else {
+            zh.resize(d, 0.0);
+            gh.resize(d, 0.0);
+            (&mut zh, &mut gh)
+        };
+        self.gather(x, z);
+        out.fill(0.0);
+        for (i, o) in self.outputs.iter().enumerate() {
+            o.mean_and_gradient(z, g);
+            for (k, &j) in self.input_coordinates.iter().enumerate() {
+                out[(i, j)] = g[k];
+            }
+        }
+    }
+}
