@@ -100,6 +100,7 @@ impl Error {
                 | Error::InvalidSetting { .. }
                 | Error::Dimension { .. }
                 | Error::Io { .. }
+                | Error::Data { .. }
         )
     }
 

@@ -13,6 +13,7 @@
 
 pub mod error;
 pub mod gp;
+pub mod io;
 pub mod kernel;
 pub mod l1;
 pub mod learned;

@@ -1,6 +1,7 @@
 //! Command-line arguments and dispatch (design.md §6).
 
 mod check;
+mod learn;
 mod render;
 
 use std::path::PathBuf;
@@ -24,6 +25,8 @@ enum Command {
         /// The world file (TOML).
         world: PathBuf,
     },
+    /// Fit one GP per output on CSV data, predict, and report the uniform error bounds.
+    Learn(learn::LearnArgs),
     /// Draw a world file's obstacles, bounds, start and goal.
     Render {
         /// The world file (TOML).
@@ -38,6 +41,7 @@ enum Command {
 pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
     match cli.command {
         Command::Check { world } => check::run(&world),
+        Command::Learn(args) => learn::run(&args),
         Command::Render { world, out } => render::run(&world, &out),
     }
 }

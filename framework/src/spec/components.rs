@@ -112,3 +112,12 @@ impl FilterSpec for FirstOrderSpec {
         Ok(Box::new(FirstOrderLowPass::new(self.bandwidth)?))
     }
 }
+
+/// The registered system `name` with default parameters (the registry behind `type`); an
+/// unknown name is an error listing the known ones.
+pub fn system_by_name(name: &str) -> Result<Arc<dyn ControlAffineSystem>> {
+    let value = serde_json::json!({ "type": name });
+    let spec: Box<dyn SystemSpec> =
+        serde_json::from_value(value).map_err(|e| Error::setting("--system", e.to_string()))?;
+    spec.build()
+}

@@ -1,0 +1,426 @@
+//! `cl1 learn`: fit one GP per output on CSV data, predict, and report Theorem 3's bounds.
+//!
+//! ```text
+//! cl1 learn --inputs X.csv --targets Y.csv [hyperparameters | --fit ..] [--predict ..] [--bound ..]
+//! cl1 learn --system NAME --log LOG.csv [same options]   # y = B†(ẋ − f(x)) − u from the log
+//! ```
+//! Every output file is computed first and then written atomically.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use cl1::gp::{
+    BoundReport, BoundSettings, Dataset, FitSettings, GpOutput, MultiOutputGp, SupremumMethod,
+    UniformErrorBound, fit_hyperparameters,
+};
+use cl1::io::{Table, read_table, write_table};
+use cl1::report::write_file_atomically;
+use cl1::spec::system_by_name;
+use cl1::{Bounds, Error, Kernel, Result, SquaredExponential};
+use clap::Args;
+use nalgebra::DMatrix;
+use serde_json::json;
+
+/// Arguments of `cl1 learn`.
+#[derive(Debug, Args)]
+pub struct LearnArgs {
+    /// GP inputs: one column per input, a header row.
+    #[arg(long, requires = "targets", conflicts_with_all = ["system", "log"])]
+    inputs: Option<PathBuf>,
+    /// GP targets: one column per output, a header row, as many rows as the inputs.
+    #[arg(long)]
+    targets: Option<PathBuf>,
+    /// A registered system; with `--log` the targets are computed by the paper's data model.
+    #[arg(long, requires = "log")]
+    system: Option<String>,
+    /// A log with columns x_0..x_{n-1}, u_0..u_{m-1}, xdot_0..xdot_{n-1}.
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// With `--log`: the state coordinates the GP sees (default: all).
+    #[arg(long, value_delimiter = ',')]
+    gp_inputs: Option<Vec<usize>>,
+    /// Signal standard deviation σ_f (fixed, or the fit's start; default 1).
+    #[arg(long)]
+    signal_std: Option<f64>,
+    /// Lengthscales ℓ_1,..,ℓ_d (one, or one per input; default 1).
+    #[arg(long, value_delimiter = ',')]
+    lengthscales: Option<Vec<f64>>,
+    /// Noise standard deviation σ (default 0.01).
+    #[arg(long)]
+    noise_std: Option<f64>,
+    /// Fit the hyperparameters by maximising the log marginal likelihood.
+    #[arg(long)]
+    fit: bool,
+    /// L-BFGS starts of the fit.
+    #[arg(long, default_value_t = 5, requires = "fit")]
+    restarts: usize,
+    /// Seed of the fit's random starts.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Points to predict at (one column per input).
+    #[arg(long, requires = "out")]
+    predict: Option<PathBuf>,
+    /// Where the predictions go.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Where the hyperparameters go (JSON).
+    #[arg(long)]
+    hyper_out: Option<PathBuf>,
+    /// Compute Theorem 3's uniform error bounds.
+    #[arg(long, requires_all = ["bound_box", "delta"])]
+    bound: bool,
+    /// The box of the bound, LO:HI per input, comma-separated.
+    #[arg(long = "box", value_delimiter = ',')]
+    bound_box: Option<Vec<String>>,
+    /// Failure probability δ of the bound.
+    #[arg(long)]
+    delta: Option<f64>,
+    /// A known Lipschitz constant of h (otherwise Thm 3.2's probabilistic one).
+    #[arg(long)]
+    lipschitz: Option<f64>,
+    /// Supremum method: grid (rigorous), sampled (practical) or prior (rigorous, data-free).
+    #[arg(long, default_value = "grid")]
+    method: String,
+    /// Grid nodes per axis (default: about 20 000 nodes in all) or samples (default 10 000).
+    #[arg(long)]
+    points: Option<usize>,
+    /// Where the bound's suprema and constants go (JSON).
+    #[arg(long)]
+    bound_out: Option<PathBuf>,
+}
+
+fn positive(name: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::setting(
+            name,
+            format!("expected a positive number, got {v}"),
+        ))
+    }
+}
+
+fn parse_box(spec: &[String], d: usize) -> Result<Bounds> {
+    if spec.len() != d {
+        return Err(Error::setting(
+            "--box",
+            format!(
+                "expected {d} intervals LO:HI (one per GP input), got {}",
+                spec.len()
+            ),
+        ));
+    }
+    let (mut lo, mut hi) = (Vec::new(), Vec::new());
+    for (i, s) in spec.iter().enumerate() {
+        let parts: Vec<&str> = s.split(':').collect();
+        let parsed: Option<(f64, f64)> = match parts.as_slice() {
+            [a, b] => a.trim().parse().ok().zip(b.trim().parse().ok()),
+            _ => None,
+        };
+        let Some((a, b)) = parsed else {
+            return Err(Error::setting(
+                "--box",
+                format!("interval {} `{s}`: expected LO:HI with numbers", i + 1),
+            ));
+        };
+        if !(a.is_finite() && b.is_finite() && a < b) {
+            return Err(Error::setting(
+                "--box",
+                format!("interval {} `{s}`: expected finite LO < HI", i + 1),
+            ));
+        }
+        lo.push(a);
+        hi.push(b);
+    }
+    Bounds::from_slices(&lo, &hi)
+}
+
+/// Reads the data: (GP inputs `d × N`, targets `N × m`, input names).
+fn load_data(args: &LearnArgs) -> Result<(DMatrix<f64>, DMatrix<f64>, Vec<String>)> {
+    match (&args.inputs, &args.targets, &args.system, &args.log) {
+        (Some(xp), Some(yp), None, None) => {
+            let x = read_table(xp)?;
+            let y = read_table(yp)?;
+            if x.rows() != y.rows() {
+                return Err(Error::Data {
+                    path: yp.clone(),
+                    row: None,
+                    column: None,
+                    message: format!(
+                        "{} data rows, but {} has {}",
+                        y.rows(),
+                        xp.display(),
+                        x.rows()
+                    ),
+                });
+            }
+            Ok((x.values.transpose(), y.values, x.header))
+        }
+        (None, None, Some(name), Some(log)) => {
+            let system = system_by_name(name)?;
+            let t = read_table(log)?;
+            let (n, m) = (system.state_dim(), system.input_dim());
+            let cols = |prefix: &str, count: usize| -> Result<DMatrix<f64>> {
+                let idx = (0..count)
+                    .map(|i| {
+                        let name = format!("{prefix}_{i}");
+                        t.column_index(&name).ok_or_else(|| Error::Data {
+                            path: log.clone(),
+                            row: Some(1),
+                            column: Some(name.clone()),
+                            message: format!("missing column `{name}` (a `{}` log needs x_0..x_{}, u_0..u_{}, xdot_0..xdot_{})", system.name(), n - 1, m - 1, n - 1),
+                        })
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                Ok(DMatrix::from_fn(count, t.rows(), |r, c| {
+                    t.values[(c, idx[r])]
+                }))
+            };
+            let data = Dataset::from_log(
+                system.as_ref(),
+                cols("x", n)?,
+                &cols("u", m)?,
+                &cols("xdot", n)?,
+            )?;
+            let gp_inputs = args.gp_inputs.clone().unwrap_or_else(|| (0..n).collect());
+            if let Some(&bad) = gp_inputs.iter().find(|&&i| i >= n) {
+                return Err(Error::setting(
+                    "--gp-inputs",
+                    format!(
+                        "state index {bad} out of range for `{}` (n = {n})",
+                        system.name()
+                    ),
+                ));
+            }
+            let names = system.state_names();
+            let x = DMatrix::from_fn(gp_inputs.len(), data.len(), |r, c| {
+                data.states[(gp_inputs[r], c)]
+            });
+            Ok((
+                x,
+                data.targets,
+                gp_inputs.iter().map(|&i| names[i].clone()).collect(),
+            ))
+        }
+        _ => Err(Error::setting(
+            "learn",
+            "give either --inputs and --targets, or --system and --log",
+        )),
+    }
+}
+
+fn initial_kernel(args: &LearnArgs, d: usize) -> Result<Box<dyn Kernel>> {
+    let sf = positive("--signal-std", args.signal_std.unwrap_or(1.0))?;
+    let ls = match &args.lengthscales {
+        None => vec![1.0; d],
+        Some(l) if l.len() == 1 => vec![l[0]; d],
+        Some(l) if l.len() == d => l.clone(),
+        Some(l) => {
+            return Err(Error::setting(
+                "--lengthscales",
+                format!("expected 1 or {d} values, got {}", l.len()),
+            ));
+        }
+    };
+    for l in &ls {
+        positive("--lengthscales", *l)?;
+    }
+    Ok(Box::new(SquaredExponential::new(sf, ls)?))
+}
+
+fn hyper_json(outputs: &[GpOutput]) -> serde_json::Value {
+    let list: Vec<_> = outputs
+        .iter()
+        .map(|o| {
+            let theta = o.kernel().log_hyperparameters();
+            json!({
+                "signal_std": theta[0].exp(),
+                "lengthscales": theta.iter().skip(1).map(|t| t.exp()).collect::<Vec<_>>(),
+                "noise_std": o.noise_std(),
+                "log_marginal_likelihood": o.log_marginal_likelihood(),
+                "data_points": o.len(),
+                "jitter": o.status().jitter,
+            })
+        })
+        .collect();
+    json!({ "outputs": list })
+}
+
+fn bound_json(r: &BoundReport) -> serde_json::Value {
+    json!({
+        "method": r.method,
+        "rigorous": r.rigorous,
+        "delta": r.delta,
+        "tau": r.tau,
+        "box": { "lower": r.box_lower, "upper": r.box_upper },
+        "value": r.value,
+        "gradient": r.gradient,
+        "outputs": r.outputs.iter().map(|o| json!({
+            "value": o.value,
+            "gradient": o.gradient,
+            "sup_std": o.std,
+            "sup_gradient_std": o.entry_std,
+            "constants": o.constants,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// Runs `cl1 learn`.
+pub fn run(args: &LearnArgs) -> Result<ExitCode> {
+    let (x, y, input_names) = load_data(args)?;
+    let (d, m) = (x.nrows(), y.ncols());
+    let noise = positive("--noise-std", args.noise_std.unwrap_or(0.01))?;
+    let kernel = initial_kernel(args, d)?;
+    // Validate every bound argument before any work.
+    let bound_setup = if args.bound {
+        let domain = parse_box(args.bound_box.as_deref().unwrap_or(&[]), d)?;
+        let mut settings = BoundSettings::with_delta(args.delta.unwrap_or(f64::NAN));
+        settings.lipschitz = args.lipschitz;
+        settings.validate().map_err(|e| match e {
+            Error::InvalidSetting { name, reason } => Error::setting(format!("--{name}"), reason),
+            other => other,
+        })?;
+        let method = match args.method.as_str() {
+            "grid" => SupremumMethod::Grid {
+                points_per_axis: args
+                    .points
+                    .unwrap_or_else(|| (20_000f64.powf(1.0 / d as f64).floor() as usize).max(2)),
+            },
+            "sampled" => SupremumMethod::Sampled {
+                samples: args.points.unwrap_or(10_000),
+                seed: args.seed,
+            },
+            "prior" => SupremumMethod::Prior,
+            other => {
+                return Err(Error::setting(
+                    "--method",
+                    format!("expected grid, sampled or prior, got `{other}`"),
+                ));
+            }
+        };
+        Some((domain, settings, method))
+    } else {
+        None
+    };
+    let predict_at: Option<Table> = match &args.predict {
+        Some(p) => {
+            let t = read_table(p)?;
+            if t.values.ncols() != d {
+                return Err(Error::Data {
+                    path: p.clone(),
+                    row: Some(1),
+                    column: None,
+                    message: format!(
+                        "expected {d} columns (one per GP input), got {}",
+                        t.values.ncols()
+                    ),
+                });
+            }
+            Some(t)
+        }
+        None => None,
+    };
+
+    let outputs = (0..m)
+        .map(|i| {
+            let yi = y.column(i).into_owned();
+            if args.fit {
+                let settings = FitSettings {
+                    restarts: args.restarts,
+                    seed: args.seed.wrapping_add(i as u64),
+                    ..FitSettings::default()
+                };
+                fit_hyperparameters(kernel.as_ref(), noise, &x, &yi, &settings).map(|(gp, _)| gp)
+            } else {
+                GpOutput::fit(kernel.box_clone(), noise, x.clone(), yi)
+            }
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let gp = MultiOutputGp::from_outputs(outputs, (0..d).collect(), d)?;
+    for (i, o) in gp.outputs().iter().enumerate() {
+        let th = o.kernel().log_hyperparameters();
+        println!(
+            "output {i}: N = {}, σ_f = {:.6}, ℓ = [{}], σ = {:.6}, log p(y) = {:.4}, jitter {:e}",
+            o.len(),
+            th[0].exp(),
+            th.iter()
+                .skip(1)
+                .map(|t| format!("{:.6}", t.exp()))
+                .collect::<Vec<_>>()
+                .join(", "),
+            o.noise_std(),
+            o.log_marginal_likelihood(),
+            o.status().jitter
+        );
+    }
+    let bound = match &bound_setup {
+        Some((domain, settings, method)) => {
+            let b = UniformErrorBound::new(&gp, domain.clone(), settings.clone())?;
+            let report = b.supremum(method)?;
+            println!(
+                "bound ({}, {}): Δ_(h−ν) = {:.6}, Δ_∂(h−ν) = {:.6}, δ = {}, τ = {:e}",
+                report.method,
+                if report.rigorous {
+                    "rigorous"
+                } else {
+                    "not rigorous"
+                },
+                report.value,
+                report.gradient,
+                report.delta,
+                report.tau
+            );
+            Some((b, report))
+        }
+        None => None,
+    };
+
+    // Everything computed; now write.
+    if let (Some(t), Some(out)) = (&predict_at, &args.out) {
+        let mut header = Vec::new();
+        for i in 0..m {
+            header.push(format!("mean_{i}"));
+            header.push(format!("std_{i}"));
+            header.extend((0..d).map(|j| format!("grad_{i}_{j}")));
+            if bound.is_some() {
+                header.push(format!("bound_{i}"));
+            }
+        }
+        let mut values = DMatrix::zeros(t.rows(), header.len());
+        for r in 0..t.rows() {
+            let z: Vec<f64> = t.values.row(r).iter().copied().collect();
+            let point = bound.as_ref().map(|(b, _)| b.at(&z));
+            let mut c = 0;
+            for (i, o) in gp.outputs().iter().enumerate() {
+                let p = o.predict(&z);
+                values[(r, c)] = p.mean;
+                values[(r, c + 1)] = p.variance.sqrt();
+                c += 2;
+                for j in 0..d {
+                    values[(r, c)] = p.gradient[j];
+                    c += 1;
+                }
+                if let Some(pb) = &point {
+                    values[(r, c)] = pb.outputs[i];
+                    c += 1;
+                }
+            }
+        }
+        write_table(out, &header, &values)?;
+    }
+    if let Some(path) = &args.hyper_out {
+        let mut h = hyper_json(gp.outputs());
+        h["inputs"] = json!(input_names);
+        write_json(path, &h)?;
+    }
+    if let (Some((_, report)), Some(path)) = (&bound, &args.bound_out) {
+        write_json(path, &bound_json(report))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+    let text =
+        serde_json::to_string_pretty(value).map_err(|e| Error::setting("json", e.to_string()))?;
+    write_file_atomically(path, format!("{text}\n").as_bytes())
+}

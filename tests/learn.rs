@@ -1,0 +1,327 @@
+//! `cl1 learn`: the file contract (PRED.csv, H.json, B.json), learning from a system log,
+//! and bad CSV / bad arguments exiting 2 with the file, row and column.
+
+mod common;
+
+use std::path::Path;
+
+use common::{cl1, write};
+
+fn drag_data(dir: &Path) {
+    let mut x = String::from("v\n");
+    let mut y = String::from("h_omega,h_a\n");
+    for k in 0..60 {
+        let v = 1.0 + k as f64 / 59.0;
+        let wiggle = 0.005 * ((k * 7919) % 13) as f64 / 13.0 - 0.0025;
+        x.push_str(&format!("{v}\n"));
+        y.push_str(&format!("{wiggle},{}\n", -0.1 * v * v + wiggle));
+    }
+    write(dir, "X.csv", &x);
+    write(dir, "Y.csv", &y);
+    write(dir, "XS.csv", "v\n1.25\n1.5\n1.75\n");
+}
+
+fn run_in(dir: &Path, args: &[&str]) -> std::process::Output {
+    let owned: Vec<String> = args
+        .iter()
+        .map(|a| {
+            if a.ends_with(".csv") || a.ends_with(".json") {
+                dir.join(a).display().to_string()
+            } else {
+                a.to_string()
+            }
+        })
+        .collect();
+    let refs: Vec<&str> = owned.iter().map(String::as_str).collect();
+    cl1(&refs)
+}
+
+#[test]
+fn learns_predicts_and_bounds_the_car_drag() {
+    let dir = tempfile::tempdir().unwrap();
+    drag_data(dir.path());
+    let out = run_in(
+        dir.path(),
+        &[
+            "learn",
+            "--inputs",
+            "X.csv",
+            "--targets",
+            "Y.csv",
+            "--signal-std",
+            "0.5",
+            "--lengthscales",
+            "1.0",
+            "--noise-std",
+            "0.01",
+            "--predict",
+            "XS.csv",
+            "--out",
+            "P.csv",
+            "--hyper-out",
+            "H.json",
+            "--bound",
+            "--box",
+            "1:2",
+            "--delta",
+            "0.01",
+            "--method",
+            "sampled",
+            "--bound-out",
+            "B.json",
+        ],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let pred = std::fs::read_to_string(dir.path().join("P.csv")).unwrap();
+    let mut lines = pred.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "mean_0,std_0,grad_0_0,bound_0,mean_1,std_1,grad_1_0,bound_1"
+    );
+    for (line, v) in lines.zip([1.25f64, 1.5, 1.75]) {
+        let f: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
+        assert!(
+            (f[4] + 0.1 * v * v).abs() < 0.01,
+            "mean of h_a at v = {v}: {}",
+            f[4]
+        );
+        assert!(
+            (f[6] + 0.2 * v).abs() < 0.05,
+            "gradient of h_a at v = {v}: {}",
+            f[6]
+        );
+        assert!(
+            (f[4] + 0.1 * v * v).abs() <= f[7],
+            "the bound covers the truth"
+        );
+        assert!(f[5] >= 0.0 && f[5] < 0.01);
+    }
+    let h: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("H.json")).unwrap()).unwrap();
+    assert_eq!(h["outputs"].as_array().unwrap().len(), 2);
+    assert_eq!(h["outputs"][1]["signal_std"].as_f64().unwrap(), 0.5);
+    assert!(
+        h["outputs"][1]["log_marginal_likelihood"]
+            .as_f64()
+            .unwrap()
+            .is_finite()
+    );
+    let b: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("B.json")).unwrap()).unwrap();
+    assert_eq!(b["method"], "sampled");
+    assert_eq!(b["rigorous"], false);
+    assert_eq!(b["delta"].as_f64().unwrap(), 0.01);
+    assert!(
+        b["outputs"][1]["value"].as_f64().unwrap() > 0.0
+            && b["outputs"][1]["gradient"].as_f64().unwrap() > 0.0
+    );
+    assert!(b["tau"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn fitting_beats_the_starting_hyperparameters() {
+    let dir = tempfile::tempdir().unwrap();
+    drag_data(dir.path());
+    let lml = |args: &[&str], name: &str| {
+        let mut all = vec![
+            "learn",
+            "--inputs",
+            "X.csv",
+            "--targets",
+            "Y.csv",
+            "--hyper-out",
+            name,
+        ];
+        all.extend_from_slice(args);
+        let out = run_in(dir.path(), &all);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let h: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap();
+        h["outputs"][1]["log_marginal_likelihood"].as_f64().unwrap()
+    };
+    let fixed = lml(&[], "fixed.json");
+    let fitted = lml(&["--fit", "--restarts", "3", "--seed", "4"], "fit.json");
+    assert!(fitted > fixed, "fit {fitted} vs start {fixed}");
+}
+
+#[test]
+fn learns_from_a_system_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = String::from("x_0,x_1,x_2,x_3,u_0,u_1,xdot_0,xdot_1,xdot_2,xdot_3\n");
+    for k in 0..30 {
+        let (th, v) = (0.1 * k as f64 - 1.5, 1.0 + k as f64 / 29.0);
+        let (w, a) = (0.3, -0.5);
+        log.push_str(&format!(
+            "0,0,{th},{v},{w},{a},{},{},{w},{}\n",
+            v * th.cos(),
+            v * th.sin(),
+            a - 0.1 * v * v
+        ));
+    }
+    write(dir.path(), "log.csv", &log);
+    write(dir.path(), "XS.csv", "v\n1.5\n");
+    let out = run_in(
+        dir.path(),
+        &[
+            "learn",
+            "--system",
+            "dubins_car",
+            "--log",
+            "log.csv",
+            "--gp-inputs",
+            "3",
+            "--signal-std",
+            "0.5",
+            "--predict",
+            "XS.csv",
+            "--out",
+            "P.csv",
+        ],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let pred = std::fs::read_to_string(dir.path().join("P.csv")).unwrap();
+    let f: Vec<f64> = pred
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|s| s.parse().unwrap())
+        .collect();
+    assert!(f[0].abs() < 1e-3, "h_ω = 0: {}", f[0]);
+    assert!((f[3] + 0.225).abs() < 1e-3, "h_a(1.5) = −0.225: {}", f[3]);
+}
+
+/// Each bad input exits 2 with a message naming what is wrong, and writes nothing.
+#[test]
+fn bad_input_exits_2_with_file_row_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    drag_data(dir.path());
+    write(dir.path(), "ragged.csv", "v\n1.0\n1.5,2\n");
+    write(dir.path(), "word.csv", "v\n1.0\nfast\n");
+    write(dir.path(), "nan.csv", "v\n1.0\nNaN\n");
+    write(dir.path(), "short.csv", "h0,h1\n0,0\n");
+    write(dir.path(), "badlog.csv", "x_0,x_1\n0,0\n");
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            vec!["--inputs", "ragged.csv", "--targets", "Y.csv"],
+            vec!["ragged.csv:3", "expected 1 fields"],
+        ),
+        (
+            vec!["--inputs", "word.csv", "--targets", "Y.csv"],
+            vec!["word.csv:3", "column `v`", "`fast`"],
+        ),
+        (
+            vec!["--inputs", "nan.csv", "--targets", "Y.csv"],
+            vec!["nan.csv:3", "column `v`", "finite"],
+        ),
+        (
+            vec!["--inputs", "X.csv", "--targets", "short.csv"],
+            vec!["short.csv", "1 data rows", "60"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--bound",
+                "--box",
+                "2:1",
+                "--delta",
+                "0.1",
+            ],
+            vec!["--box", "LO < HI"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--bound",
+                "--box",
+                "1:2",
+                "--delta",
+                "1.5",
+            ],
+            vec!["--delta", "(0, 1)"],
+        ),
+        (
+            vec!["--inputs", "X.csv", "--targets", "Y.csv", "--signal-std=-1"],
+            vec!["--signal-std", "positive"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--lengthscales",
+                "0",
+            ],
+            vec!["--lengthscales", "positive"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--noise-std",
+                "0",
+            ],
+            vec!["--noise-std", "positive"],
+        ),
+        (
+            vec!["--system", "dubins_car", "--log", "badlog.csv"],
+            vec!["badlog.csv:1", "x_2"],
+        ),
+        (
+            vec!["--system", "unicycle", "--log", "badlog.csv"],
+            vec!["unicycle", "dubins_car"],
+        ),
+        (
+            vec!["--inputs", "missing.csv", "--targets", "Y.csv"],
+            vec!["missing.csv", "cannot open"],
+        ),
+    ];
+    let before = std::fs::read_dir(dir.path()).unwrap().count();
+    for (args, needles) in cases {
+        let mut all = vec!["learn"];
+        all.extend(args.iter().copied());
+        all.extend([
+            "--predict",
+            "XS.csv",
+            "--out",
+            "P.csv",
+            "--hyper-out",
+            "H.json",
+        ]);
+        let out = run_in(dir.path(), &all);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        for n in needles {
+            assert!(stderr.contains(n), "{args:?}: expected `{n}` in {stderr}");
+        }
+    }
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        before,
+        "nothing written"
+    );
+}
