@@ -1,8 +1,8 @@
 //! Numeric CSV tables (header row, one record per line), read with the `csv` crate.
 //!
-//! Every malformed input is an [`Error::Data`] naming the file, the line (the header is line
-//! 1) and the column: ragged rows, non-numbers, NaN or infinite values, an empty table.
-//! Writing goes through a temporary file renamed into place.
+//! Every malformed input is an [`Error::Data`] naming the file, the line (the header is
+//! line one) and the column: ragged rows, non-numbers, NaN or infinite values, an empty
+//! table. Writing goes through a temporary file renamed into place.
 
 use std::path::Path;
 
