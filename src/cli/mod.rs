@@ -26,7 +26,7 @@ enum Command {
         world: PathBuf,
     },
     /// Fit one GP per output on CSV data, predict, and report the uniform error bounds.
-    Learn(learn::LearnArgs),
+    Learn(Box<learn::LearnArgs>),
     /// Draw a world file's obstacles, bounds, start and goal.
     Render {
         /// The world file (TOML).
