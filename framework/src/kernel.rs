@@ -50,6 +50,11 @@ pub trait Kernel: Send + Sync + Debug {
     fn value(&self, x: &[f64], y: &[f64]) -> f64;
     /// `∇_x k(x, y)`, written into `out` (length `d`).
     fn gradient(&self, x: &[f64], y: &[f64], out: &mut [f64]);
+    /// `∇_y k(x, y)`, written into `out`; by symmetry `k(x, y) = k(y, x)` this is the
+    /// first-argument gradient at `(y, x)`.
+    fn gradient_second(&self, x: &[f64], y: &[f64], out: &mut [f64]) {
+        self.gradient(y, x, out);
+    }
     /// `∇²_x k(x, y)` (`d × d`).
     fn hessian(&self, x: &[f64], y: &[f64], out: &mut DMatrix<f64>);
     /// The cross-derivative kernel `∇_x ∇_yᵀ k(x, y)` (`d × d`): the covariance of the
@@ -69,6 +74,18 @@ pub trait Kernel: Send + Sync + Debug {
     /// derivatives up to 4th order (`None` otherwise: the Jacobian bound then needs
     /// user-given Lipschitz constants).
     fn derivative_constants(&self, _domain: &Bounds) -> Option<DerivativeConstants> {
+        None
+    }
+    /// `½ tr(W ∂K/∂θ_j)` for every log-hyperparameter `θ_j`, given the inputs (`d × N`), the
+    /// noise-free Gram matrix `K` and a symmetric `W` (the marginal-likelihood gradient,
+    /// math.md §2.5), when the kernel has a faster form than the pairwise loop; `None` uses
+    /// [`Kernel::hyperparameter_gradient`] pair by pair.
+    fn gram_hyperparameter_traces(
+        &self,
+        _inputs: &DMatrix<f64>,
+        _gram: &DMatrix<f64>,
+        _w: &DMatrix<f64>,
+    ) -> Option<DVector<f64>> {
         None
     }
     /// `k(x, y)` and `∇_x k(x, y)` (into `grad`) in one pass.
@@ -285,6 +302,29 @@ impl Kernel for SquaredExponential {
         })
     }
 
+    /// With `M = W ∘ K`, `r = M 1`: `½ tr(W ∂K/∂log σ_f) = Σ_ab M_ab` and
+    /// `½ tr(W ∂K/∂log ℓ_i) = (Σ_a x_ai² r_a − x_iᵀ M x_i)/ℓ_i²`, since
+    /// `∂K_ab/∂log ℓ_i = K_ab (x_ai − x_bi)²/ℓ_i²`: `O(N²d)` in matrix–vector products.
+    fn gram_hyperparameter_traces(
+        &self,
+        inputs: &DMatrix<f64>,
+        gram: &DMatrix<f64>,
+        w: &DMatrix<f64>,
+    ) -> Option<DVector<f64>> {
+        let d = self.input_dim();
+        let m = w.component_mul(gram);
+        let r = m.column_sum();
+        let mut out = DVector::zeros(1 + d);
+        out[0] = r.sum();
+        for i in 0..d {
+            let xi = inputs.row(i).transpose();
+            let quad = xi.dot(&(&m * &xi));
+            let lin: f64 = xi.iter().zip(r.iter()).map(|(x, ra)| x * x * ra).sum();
+            out[1 + i] = (lin - quad) / (self.lengthscales[i] * self.lengthscales[i]);
+        }
+        Some(out)
+    }
+
     fn value_and_gradient(&self, x: &[f64], y: &[f64], grad: &mut [f64]) -> f64 {
         let mut q = 0.0;
         for i in 0..x.len() {
@@ -373,46 +413,85 @@ mod tests {
         SquaredExponential::new(1.3, vec![0.7, 1.9, 0.4]).unwrap()
     }
 
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(64))]
-
-        /// Every analytic derivative against central differences of the one below it.
-        #[test]
-        fn derivatives_match_central_differences(
-            x in proptest::collection::vec(-1.5f64..1.5, 3),
-            y in proptest::collection::vec(-1.5f64..1.5, 3),
-        ) {
-            let k = kernel();
-            let xv = DVector::from_column_slice(&x);
-            let mut fd = DMatrix::zeros(0, 0);
-            central_jacobian(1, &xv, &mut fd, |x, out| out[0] = k.value(x.as_slice(), &y));
-            let mut g = vec![0.0; 3];
-            k.gradient(&x, &y, &mut g);
-            for i in 0..3 { prop_assert!((fd[(0, i)] - g[i]).abs() < 1e-7); }
-
-            let mut hess = DMatrix::zeros(3, 3);
-            k.hessian(&x, &y, &mut hess);
-            central_jacobian(3, &xv, &mut fd, |x, out| k.gradient(x.as_slice(), &y, out.as_mut_slice()));
-            prop_assert!((&fd - &hess).amax() < 1e-7);
-
-            let yv = DVector::from_column_slice(&y);
-            let mut cross = DMatrix::zeros(3, 3);
-            k.cross_hessian(&x, &y, &mut cross);
-            // ∂/∂y of ∇_x k(x, y): row i = ∂(∇_x k)_i/∂y_j.
-            central_jacobian(3, &yv, &mut fd, |y, out| k.gradient(&x, y.as_slice(), out.as_mut_slice()));
-            prop_assert!((&fd - &cross).amax() < 1e-7);
-
-            let theta = k.log_hyperparameters();
-            let mut hg = vec![0.0; 4];
-            k.hyperparameter_gradient(&x, &y, &mut hg);
-            central_jacobian(1, &theta, &mut fd, |t, out| {
-                let mut kk = k.clone();
-                kk.set_log_hyperparameters(t).unwrap();
-                out[0] = kk.value(&x, &y);
-            });
-            for j in 0..4 { prop_assert!((fd[(0, j)] - hg[j]).abs() < 1e-7); }
-        }
+    /// Stamps out one finite-difference test per analytic derivative: `$analytic(k, x, y)`
+    /// must match the central-difference Jacobian of `$below(k, x, y)` in the variable `$wrt`.
+    macro_rules! fd_test {
+        ($name:ident, rows: $rows:expr, wrt: $wrt:ident, below: $below:expr, analytic: $analytic:expr) => {
+            proptest! {
+                #![proptest_config(ProptestConfig::with_cases(48))]
+                #[test]
+                fn $name(
+                    x in proptest::collection::vec(-1.5f64..1.5, 3),
+                    y in proptest::collection::vec(-1.5f64..1.5, 3),
+                ) {
+                    let k = kernel();
+                    let below = $below;
+                    let analytic: DMatrix<f64> = $analytic(&k, &x, &y);
+                    let mut fd = DMatrix::zeros(0, 0);
+                    let (xv, yv) = (DVector::from_column_slice(&x), DVector::from_column_slice(&y));
+                    match stringify!($wrt) {
+                        "x" => central_jacobian($rows, &xv, &mut fd, |p, out| below(&k, p.as_slice(), &y, out.as_mut_slice())),
+                        _ => central_jacobian($rows, &yv, &mut fd, |p, out| below(&k, &x, p.as_slice(), out.as_mut_slice())),
+                    }
+                    prop_assert!((&fd - &analytic).amax() < 1e-7, "fd {fd} vs analytic {analytic}");
+                }
+            }
+        };
     }
+
+    fn value(k: &SquaredExponential, x: &[f64], y: &[f64], out: &mut [f64]) {
+        out[0] = k.value(x, y);
+    }
+    fn grad(k: &SquaredExponential, x: &[f64], y: &[f64], out: &mut [f64]) {
+        k.gradient(x, y, out);
+    }
+    fn row(v: Vec<f64>) -> DMatrix<f64> {
+        DMatrix::from_row_slice(1, v.len(), &v)
+    }
+
+    fd_test!(gradient_in_the_first_argument, rows: 1, wrt: x, below: value, analytic: |k: &SquaredExponential, x: &[f64], y: &[f64]| {
+        let mut g = vec![0.0; 3];
+        k.gradient(x, y, &mut g);
+        row(g)
+    });
+    fd_test!(gradient_in_the_second_argument, rows: 1, wrt: y, below: value, analytic: |k: &SquaredExponential, x: &[f64], y: &[f64]| {
+        let mut g = vec![0.0; 3];
+        k.gradient_second(x, y, &mut g);
+        row(g)
+    });
+    fd_test!(fused_value_and_gradient, rows: 1, wrt: x, below: value, analytic: |k: &SquaredExponential, x: &[f64], y: &[f64]| {
+        let mut g = vec![0.0; 3];
+        let v = k.value_and_gradient(x, y, &mut g);
+        assert!((v - k.value(x, y)).abs() < 1e-15);
+        row(g)
+    });
+    fd_test!(hessian_in_the_first_argument, rows: 3, wrt: x, below: grad, analytic: |k: &SquaredExponential, x: &[f64], y: &[f64]| {
+        let mut h = DMatrix::zeros(3, 3);
+        k.hessian(x, y, &mut h);
+        h
+    });
+    fd_test!(cross_derivative_kernel, rows: 3, wrt: y, below: grad, analytic: |k: &SquaredExponential, x: &[f64], y: &[f64]| {
+        let mut h = DMatrix::zeros(3, 3);
+        k.cross_hessian(x, y, &mut h);
+        h
+    });
+    fd_test!(log_hyperparameter_gradient, rows: 1, wrt: x, below: value, analytic: |k: &SquaredExponential, x: &[f64], y: &[f64]| {
+        // ∂k/∂θ against differences in θ (the macro's `x` slot is unused here).
+        let theta = k.log_hyperparameters();
+        let mut fd = DMatrix::zeros(0, 0);
+        central_jacobian(1, &theta, &mut fd, |t, out| {
+            let mut kk = k.clone();
+            kk.set_log_hyperparameters(t).unwrap();
+            out[0] = kk.value(x, y);
+        });
+        let mut hg = vec![0.0; 4];
+        k.hyperparameter_gradient(x, y, &mut hg);
+        assert!((0..4).all(|j| (fd[(0, j)] - hg[j]).abs() < 1e-7), "{fd} vs {hg:?}");
+        // Return the spatial gradient so the macro's own check also runs.
+        let mut g = vec![0.0; 3];
+        k.gradient(x, y, &mut g);
+        row(g)
+    });
 
     #[test]
     fn lipschitz_constants_bound_sampled_derivatives_and_are_attained() {

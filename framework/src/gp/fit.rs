@@ -16,6 +16,7 @@ use argmin::solver::quasinewton::LBFGS;
 use nalgebra::{DMatrix, DVector};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::likelihood::log_marginal_likelihood_with_gradient;
@@ -61,15 +62,33 @@ pub struct FitReport {
     pub evaluations: usize,
 }
 
-#[derive(Clone)]
+/// Last evaluation `(z, −log p, ∂/∂z)`: argmin asks for the cost and the gradient
+/// separately at the same point, and both come from one factorisation.
+type Cache = std::sync::Mutex<Option<(Vec<f64>, f64, Vec<f64>)>>;
+
 struct NegativeLml<'a> {
     kernel: &'a dyn Kernel,
     inputs: &'a DMatrix<f64>,
     targets: &'a DVector<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
-    /// Index of `log σ` in θ when it is fitted, else the fixed σ.
+    /// The fixed σ, when the noise is not fitted (then θ has no `log σ` entry).
     fixed_noise: Option<f64>,
+    cache: Cache,
+}
+
+impl Clone for NegativeLml<'_> {
+    fn clone(&self) -> Self {
+        Self {
+            kernel: self.kernel,
+            inputs: self.inputs,
+            targets: self.targets,
+            lo: self.lo.clone(),
+            hi: self.hi.clone(),
+            fixed_noise: self.fixed_noise,
+            cache: Cache::new(None),
+        }
+    }
 }
 
 fn logistic(z: f64) -> f64 {
@@ -96,6 +115,20 @@ impl NegativeLml<'_> {
     }
 
     fn evaluate(&self, z: &[f64]) -> Result<(f64, Vec<f64>)> {
+        if let Ok(guard) = self.cache.lock()
+            && let Some((cz, c, g)) = guard.as_ref()
+            && cz.as_slice() == z
+        {
+            return Ok((*c, g.clone()));
+        }
+        let result = self.evaluate_uncached(z)?;
+        if let Ok(mut guard) = self.cache.lock() {
+            *guard = Some((z.to_vec(), result.0, result.1.clone()));
+        }
+        Ok(result)
+    }
+
+    fn evaluate_uncached(&self, z: &[f64]) -> Result<(f64, Vec<f64>)> {
         let theta = self.theta(z);
         let p = self.kernel.log_hyperparameters().len();
         let mut k = self.kernel.box_clone();
@@ -184,6 +217,7 @@ pub fn fit_hyperparameters(
         lo,
         hi,
         fixed_noise,
+        cache: Cache::new(None),
     };
     let mut start = kernel
         .log_hyperparameters()
@@ -194,30 +228,46 @@ pub fn fit_hyperparameters(
         start.push(noise_std.ln());
     }
     let mut rng = StdRng::seed_from_u64(settings.seed);
-    let mut best: Option<(f64, Vec<f64>)> = None;
-    let (mut successes, mut evaluations) = (0, 0);
-    for r in 0..settings.restarts {
-        let theta0: Vec<f64> = if r == 0 {
-            start.clone()
-        } else {
-            (0..problem.lo.len())
-                .map(|i| rng.random_range(problem.lo[i]..problem.hi[i]))
-                .collect()
-        };
-        let z0 = problem.z_of(&theta0);
-        let solver = LBFGS::new(MoreThuenteLineSearch::new(), 7);
-        let run = Executor::new(problem.clone(), solver)
-            .configure(|s| s.param(z0).max_iters(settings.max_iterations))
-            .run();
-        let Ok(result) = run else { continue };
-        let state = result.state();
-        evaluations += state.get_func_counts().values().sum::<u64>() as usize;
-        if let Some(z) = state.get_best_param() {
-            successes += 1;
-            let cost = state.get_best_cost();
-            if cost.is_finite() && best.as_ref().is_none_or(|(c, _)| cost < *c) {
-                best = Some((cost, problem.theta(z)));
+    let starts: Vec<Vec<f64>> = (0..settings.restarts)
+        .map(|r| {
+            if r == 0 {
+                start.clone()
+            } else {
+                (0..problem.lo.len())
+                    .map(|i| rng.random_range(problem.lo[i]..problem.hi[i]))
+                    .collect()
             }
+        })
+        .collect();
+    // Starts run in parallel; each is deterministic and the best is chosen in start order,
+    // so the result does not depend on the thread count.
+    let runs: Vec<Option<(f64, Vec<f64>, usize)>> = starts
+        .par_iter()
+        .map(|theta0| {
+            let z0 = problem.z_of(theta0);
+            let solver = LBFGS::new(MoreThuenteLineSearch::new(), 7)
+                .with_tolerance_grad(1e-3)
+                .ok()?
+                .with_tolerance_cost(1e-5)
+                .ok()?;
+            let result = Executor::new(problem.clone(), solver)
+                .configure(|s| s.param(z0).max_iters(settings.max_iterations))
+                .run()
+                .ok()?;
+            let state = result.state();
+            let evaluations = state.get_func_counts().values().sum::<u64>() as usize;
+            let z = state.get_best_param()?;
+            let cost = state.get_best_cost();
+            cost.is_finite()
+                .then(|| (cost, problem.theta(z), evaluations))
+        })
+        .collect();
+    let successes = runs.iter().filter(|r| r.is_some()).count();
+    let evaluations = runs.iter().flatten().map(|r| r.2).sum();
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for (cost, theta, _) in runs.into_iter().flatten() {
+        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+            best = Some((cost, theta));
         }
     }
     let Some((_, theta)) = best else {

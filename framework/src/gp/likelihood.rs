@@ -8,7 +8,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::output::{jittered_cholesky, solve_alpha};
+use super::output::{factor_with_jitter, gram, solve_alpha};
 use crate::error::Result;
 use crate::kernel::Kernel;
 use crate::numerics::lapack;
@@ -23,7 +23,12 @@ pub fn log_marginal_likelihood_with_gradient(
 ) -> Result<(f64, DVector<f64>)> {
     let n = targets.len();
     let noise_var = noise_std * noise_std;
-    let (chol, _) = jittered_cholesky(kernel, inputs, noise_var)?;
+    let k = gram(kernel, inputs, 0.0);
+    let mut k_noisy = k.clone();
+    for i in 0..n {
+        k_noisy[(i, i)] += noise_var;
+    }
+    let (chol, _) = factor_with_jitter(k_noisy, kernel.prior_variance())?;
     let alpha = solve_alpha(&chol, targets);
     let lml = -0.5 * targets.dot(&alpha)
         - (0..n).map(|i| chol[(i, i)].ln()).sum::<f64>()
@@ -34,14 +39,23 @@ pub fn log_marginal_likelihood_with_gradient(
     w.ger(1.0, &alpha, &alpha, 1.0);
     let p = kernel.log_hyperparameters().len();
     let mut grad = DVector::zeros(p + 1);
-    let mut dk = vec![0.0; p];
-    for b in 0..n {
-        let xb = inputs.column(b);
-        for a in b..n {
-            kernel.hyperparameter_gradient(inputs.column(a).as_slice(), xb.as_slice(), &mut dk);
-            let weight = if a == b { 0.5 * w[(a, b)] } else { w[(a, b)] };
-            for j in 0..p {
-                grad[j] += weight * dk[j];
+    match kernel.gram_hyperparameter_traces(inputs, &k, &w) {
+        Some(traces) => grad.rows_mut(0, p).copy_from(&traces),
+        None => {
+            let mut dk = vec![0.0; p];
+            for b in 0..n {
+                let xb = inputs.column(b);
+                for a in b..n {
+                    kernel.hyperparameter_gradient(
+                        inputs.column(a).as_slice(),
+                        xb.as_slice(),
+                        &mut dk,
+                    );
+                    let weight = if a == b { 0.5 * w[(a, b)] } else { w[(a, b)] };
+                    for j in 0..p {
+                        grad[j] += weight * dk[j];
+                    }
+                }
             }
         }
     }

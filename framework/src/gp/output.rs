@@ -73,8 +73,16 @@ pub(crate) fn jittered_cholesky(
     inputs: &DMatrix<f64>,
     noise_var: f64,
 ) -> Result<(DMatrix<f64>, CholeskyStatus)> {
-    let base = gram(kernel, inputs, noise_var);
-    let s2 = kernel.prior_variance();
+    factor_with_jitter(gram(kernel, inputs, noise_var), kernel.prior_variance())
+}
+
+/// Factorises `base + ε I` (with `base` already holding the noise on its diagonal), with
+/// `ε = 0, 10⁻⁸σ_f², 10⁻⁷σ_f², …, 10⁻⁴σ_f²` until it succeeds.
+pub(crate) fn factor_with_jitter(
+    base: DMatrix<f64>,
+    prior_variance: f64,
+) -> Result<(DMatrix<f64>, CholeskyStatus)> {
+    let s2 = prior_variance;
     let mut jitter = 0.0;
     let mut attempts = 0;
     loop {
