@@ -78,32 +78,33 @@ pub(crate) fn jittered_cholesky(
 
 /// Factorises `base + ε I` (with `base` already holding the noise on its diagonal), with
 /// `ε = 0, 10⁻⁸σ_f², 10⁻⁷σ_f², …, 10⁻⁴σ_f²` until it succeeds.
-pub(crate) fn factor_with_jitter(
-    base: DMatrix<f64>,
-    prior_variance: f64,
-) -> Result<(DMatrix<f64>, CholeskyStatus)> {
+pub(crate) fn factor_with_jitter(base: DMatrix<f64>, prior_variance: f64) -> Result<(DMatrix<f64>, CholeskyStatus)> {
+    // One N × N buffer (0.8 GB at N = 10⁴): `dpotrf` reads and writes only the lower
+    // triangle, so after a failed attempt the strict upper triangle still holds the matrix
+    // and the lower one is restored from it.
     let s2 = prior_variance;
+    let n = base.nrows();
+    let diagonal: Vec<f64> = (0..n).map(|i| base[(i, i)]).collect();
+    let mut a = base;
     let mut jitter = 0.0;
     let mut attempts = 0;
     loop {
         attempts += 1;
-        let mut l = base.clone();
-        if jitter > 0.0 {
-            for i in 0..l.nrows() {
-                l[(i, i)] += jitter;
+        for (i, d) in diagonal.iter().enumerate() {
+            a[(i, i)] = d + jitter;
+        }
+        if lapack::cholesky_in_place(&mut a).is_ok() {
+            return Ok((a, CholeskyStatus { jitter, attempts }));
+        }
+        for j in 0..n {
+            for i in j + 1..n {
+                a[(i, j)] = a[(j, i)];
             }
         }
-        if lapack::cholesky_in_place(&mut l).is_ok() {
-            return Ok((l, CholeskyStatus { jitter, attempts }));
-        }
-        jitter = if jitter == 0.0 {
-            1e-8 * s2
-        } else {
-            jitter * 10.0
-        };
+        jitter = if jitter == 0.0 { 1e-8 * s2 } else { jitter * 10.0 };
         if jitter > 1e-4 * s2 * (1.0 + 1e-9) {
             return Err(Error::NotPositiveDefinite {
-                what: format!("the {}×{} GP Gram matrix", l.nrows(), l.ncols()),
+                what: format!("the {n}×{n} GP Gram matrix"),
                 jitter: jitter / 10.0,
             });
         }
