@@ -36,8 +36,14 @@ fn posterior_matches_the_dense_formulas() {
             + if a == b { noise * noise } else { 0.0 }
     });
     let kinv = kt.clone().try_inverse().unwrap();
-    let dense_lml = -0.5 * y.dot(&(&kinv * &y)) - 0.5 * kt.determinant().ln() - 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln();
-    assert!((gp.log_marginal_likelihood() - dense_lml).abs() < 1e-8, "{} vs {dense_lml}", gp.log_marginal_likelihood());
+    let dense_lml = -0.5 * y.dot(&(&kinv * &y))
+        - 0.5 * kt.determinant().ln()
+        - 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln();
+    assert!(
+        (gp.log_marginal_likelihood() - dense_lml).abs() < 1e-8,
+        "{} vs {dense_lml}",
+        gp.log_marginal_likelihood()
+    );
     for probe in [[0.3, -0.4], [1.9, 1.7], [-3.0, 0.0]] {
         let ks = DVector::from_fn(n, |a, _| k.value(&probe, x.column(a).as_slice()));
         let mean = ks.dot(&(&kinv * &y));

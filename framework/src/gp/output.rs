@@ -78,7 +78,10 @@ pub(crate) fn jittered_cholesky(
 
 /// Factorises `base + ε I` (with `base` already holding the noise on its diagonal), with
 /// `ε = 0, 10⁻⁸σ_f², 10⁻⁷σ_f², …, 10⁻⁴σ_f²` until it succeeds.
-pub(crate) fn factor_with_jitter(base: DMatrix<f64>, prior_variance: f64) -> Result<(DMatrix<f64>, CholeskyStatus)> {
+pub(crate) fn factor_with_jitter(
+    base: DMatrix<f64>,
+    prior_variance: f64,
+) -> Result<(DMatrix<f64>, CholeskyStatus)> {
     // One N × N buffer (0.8 GB at N = 10⁴): `dpotrf` reads and writes only the lower
     // triangle, so after a failed attempt the strict upper triangle still holds the matrix
     // and the lower one is restored from it.
@@ -101,7 +104,11 @@ pub(crate) fn factor_with_jitter(base: DMatrix<f64>, prior_variance: f64) -> Res
                 a[(i, j)] = a[(j, i)];
             }
         }
-        jitter = if jitter == 0.0 { 1e-8 * s2 } else { jitter * 10.0 };
+        jitter = if jitter == 0.0 {
+            1e-8 * s2
+        } else {
+            jitter * 10.0
+        };
         if jitter > 1e-4 * s2 * (1.0 + 1e-9) {
             return Err(Error::NotPositiveDefinite {
                 what: format!("the {n}×{n} GP Gram matrix"),

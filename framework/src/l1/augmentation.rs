@@ -1,0 +1,229 @@
+//! The L1 adaptive augmentation `u_a = −C(s) μ̂` (math.md §5): predictor, adaptation law and
+//! low-pass filter, run at the control rate.
+//!
+//! At each control sample `t_k` with measured `x_k`: [`L1Augmentation::adapt`] forms
+//! `x̃_k = x̂_k − x_k`, updates `μ̂` and the filter, and returns `u_a`. Once the total input
+//! `u_k` (after saturation) is known, [`L1Augmentation::propagate`] advances the predictor
+//! (and, for the projection law, `μ̂`) to `t_{k+1}`.
+//!
+//! * Piecewise-constant law (§5.3): `μ̂_k = −B†(x_k) Φ(T)⁻¹ e^{A_mT} x̃_k`; for `A_m = −a_sI`
+//!   the gain is the scalar `a_s/(e^{a_sT} − 1)`.
+//! * Projection law (§5.2): `μ̂̇ = Γ Proj(μ̂, −B(x)ᵀPx̃)`, `A_mᵀP + PA_m = −I`, integrated
+//!   jointly with the predictor by RK4 sub-steps of length `≤ 1/√(Γλ_max(BᵀPB) + ‖A_m‖²)`
+//!   (the coupled loop is stiff for large `Γ`), then clipped radially to `θ_max`.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::filter::Filter;
+use super::lyapunov::solve_lyapunov;
+use super::predictor::StatePredictor;
+use super::projection::project;
+use crate::error::{Error, Result};
+use crate::learned::LearnedModel;
+
+/// Which adaptation law, with its parameters.
+#[derive(Debug, Clone)]
+pub enum Law {
+    /// Piecewise-constant (sample-and-hold) law.
+    PiecewiseConstant,
+    /// Projection-based law.
+    Projection {
+        /// `Γ > 0`.
+        rate: f64,
+        /// Radius `θ_max` of the projection ball (`√(1 + ε_θ) Δ_{h−ν}`).
+        theta_max: f64,
+        /// `ε_θ > 0`.
+        epsilon: f64,
+    },
+}
+
+/// Predictor + law + filter.
+#[derive(Debug)]
+pub struct L1Augmentation {
+    predictor: StatePredictor,
+    law: Law,
+    filter: Box<dyn Filter>,
+    /// `P` of the projection law.
+    p: DMatrix<f64>,
+    mu_hat: DVector<f64>,
+    u_f: DVector<f64>,
+    u_a: DVector<f64>,
+    x_tilde: DVector<f64>,
+    b: DMatrix<f64>,
+    b_pinv: DMatrix<f64>,
+    nu: DVector<f64>,
+    drift: DVector<f64>,
+    total_input: DVector<f64>,
+}
+
+impl L1Augmentation {
+    /// An augmentation for states of dimension `n` and inputs of dimension `m`.
+    pub fn new(
+        predictor: StatePredictor,
+        law: Law,
+        filter: Box<dyn Filter>,
+        m: usize,
+    ) -> Result<Self> {
+        let n = predictor.a_m().nrows();
+        if let Law::Projection {
+            rate,
+            theta_max,
+            epsilon,
+        } = law
+            && !(rate > 0.0
+                && rate.is_finite()
+                && theta_max > 0.0
+                && theta_max.is_finite()
+                && epsilon > 0.0
+                && epsilon.is_finite())
+        {
+            return Err(Error::setting(
+                "adaptation_rate",
+                format!(
+                    "the projection law needs Γ > 0, θ_max > 0, ε_θ > 0; got {rate}, {theta_max}, {epsilon}"
+                ),
+            ));
+        }
+        let p = solve_lyapunov(predictor.a_m(), &DMatrix::identity(n, n))?;
+        Ok(Self {
+            predictor,
+            law,
+            filter,
+            p,
+            mu_hat: DVector::zeros(m),
+            u_f: DVector::zeros(m),
+            u_a: DVector::zeros(m),
+            x_tilde: DVector::zeros(n),
+            b: DMatrix::zeros(n, m),
+            b_pinv: DMatrix::zeros(m, n),
+            nu: DVector::zeros(m),
+            drift: DVector::zeros(n),
+            total_input: DVector::zeros(m),
+        })
+    }
+
+    /// Starts a run from `x₀`: `x̂ = x₀`, `μ̂ = 0`, `u_f = 0` (math.md §9).
+    pub fn reset(&mut self, x0: &DVector<f64>) {
+        self.predictor.reset(x0);
+        self.mu_hat.fill(0.0);
+        self.u_f.fill(0.0);
+        self.u_a.fill(0.0);
+        self.filter.reset(self.mu_hat.len());
+    }
+
+    /// `μ̂`.
+    pub fn estimate(&self) -> &DVector<f64> {
+        &self.mu_hat
+    }
+
+    /// `x̂`.
+    pub fn predictor_state(&self) -> &DVector<f64> {
+        self.predictor.state()
+    }
+
+    /// The last prediction error `x̃`.
+    pub fn prediction_error(&self) -> &DVector<f64> {
+        &self.x_tilde
+    }
+
+    /// `P` (`A_mᵀP + PA_m = −I`).
+    pub fn lyapunov_matrix(&self) -> &DMatrix<f64> {
+        &self.p
+    }
+
+    /// At a control sample: updates `μ̂` (piecewise-constant law) and the filter and returns
+    /// `u_a = −C(s)μ̂`. Does not allocate.
+    pub fn adapt(&mut self, x: &DVector<f64>, model: &LearnedModel, dt: f64) -> &DVector<f64> {
+        self.predictor.error(x, &mut self.x_tilde);
+        if let Law::PiecewiseConstant = self.law {
+            model.system().b_pinv(x, &mut self.b_pinv);
+            let gain = self.predictor.piecewise_gain(dt);
+            // μ̂ = −B† Φ⁻¹e^{A_mT} x̃
+            self.drift.gemv(1.0, gain, &self.x_tilde, 0.0);
+            self.mu_hat.gemv(-1.0, &self.b_pinv, &self.drift, 0.0);
+        }
+        self.filter.step(&self.mu_hat, dt, &mut self.u_f);
+        self.u_a.copy_from(&self.u_f);
+        self.u_a.neg_mut();
+        &self.u_a
+    }
+
+    /// Advances the predictor (and the projection law's `μ̂`) over `dt` with the measured
+    /// `x` and the applied total input `u` held.
+    pub fn propagate(&mut self, x: &DVector<f64>, u: &DVector<f64>, model: &LearnedModel, dt: f64) {
+        match self.law.clone() {
+            Law::PiecewiseConstant => {
+                self.total_drift(x, u, model);
+                self.predictor.propagate(x, &self.drift, dt);
+            }
+            Law::Projection {
+                rate,
+                theta_max,
+                epsilon,
+            } => self.propagate_projection(x, u, model, dt, rate, theta_max, epsilon),
+        }
+    }
+
+    /// `drift = f̄(x) + B(x)(u + μ̂)` into `self.drift` (and `B(x)` into `self.b`).
+    fn total_drift(&mut self, x: &DVector<f64>, u: &DVector<f64>, model: &LearnedModel) {
+        self.total_input.copy_from(u);
+        self.total_input += &self.mu_hat;
+        model.dynamics(
+            x,
+            &self.total_input,
+            &mut self.b,
+            &mut self.nu,
+            &mut self.drift,
+        );
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn propagate_projection(
+        &mut self,
+        x: &DVector<f64>,
+        u: &DVector<f64>,
+        model: &LearnedModel,
+        dt: f64,
+        rate: f64,
+        theta_max: f64,
+        eps: f64,
+    ) {
+        // Drift without μ̂: f̄(x) + B u; μ̂ enters through B μ̂ at each sub-step.
+        model.dynamics(x, u, &mut self.b, &mut self.nu, &mut self.drift);
+        let (n, m) = (x.len(), self.mu_hat.len());
+        let btpb = self.b.transpose() * &self.p * &self.b;
+        let lam = btpb.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let am = self.predictor.a_m().norm();
+        let h_max = 1.0 / (rate * lam + am * am).sqrt().max(1e-12);
+        let steps = (dt / h_max).ceil().max(1.0) as usize;
+        let h = dt / steps as f64;
+        // State s = [x̂; μ̂] with s' = F(s).
+        let a_m = self.predictor.a_m().clone();
+        let (b, p, drift) = (&self.b, &self.p, &self.drift);
+        let deriv = |s: &DVector<f64>, out: &mut DVector<f64>| {
+            let x_hat = s.rows(0, n);
+            let mu = s.rows(n, m).into_owned();
+            let xt = x_hat - x;
+            let dx = drift + b * &mu + &a_m * &xt;
+            let y = -(b.transpose() * (p * &xt));
+            let mut pr = DVector::zeros(m);
+            project(&mu, &y, theta_max, eps, &mut pr);
+            out.rows_mut(0, n).copy_from(&dx);
+            out.rows_mut(n, m).copy_from(&(pr * rate));
+        };
+        let mut s = DVector::zeros(n + m);
+        s.rows_mut(0, n).copy_from(self.predictor.state());
+        s.rows_mut(n, m).copy_from(&self.mu_hat);
+        let mut rk = crate::numerics::Rk4::new(n + m);
+        for _ in 0..steps {
+            rk.step(&mut s, h, &deriv);
+        }
+        let x_hat = s.rows(0, n).into_owned();
+        self.predictor.reset(&x_hat);
+        self.mu_hat.copy_from(&s.rows(n, m));
+        let norm = self.mu_hat.norm();
+        if norm > theta_max {
+            self.mu_hat *= theta_max / norm;
+        }
+    }
+}
