@@ -59,6 +59,15 @@ pub enum Error {
         /// The largest jitter tried.
         jitter: f64,
     },
+    /// A request that cannot be met (e.g. no bandwidth or adaptation rate achieves the asked
+    /// tube); the details give the numbers.
+    #[error("infeasible {what}: {details}")]
+    Infeasible {
+        /// What could not be achieved.
+        what: String,
+        /// The numbers.
+        details: String,
+    },
     /// A data file (CSV) is malformed.
     #[error("{}", csv_message(path, *row, column.as_deref(), message))]
     Data {
@@ -101,6 +110,7 @@ impl Error {
                 | Error::Dimension { .. }
                 | Error::Io { .. }
                 | Error::Data { .. }
+                | Error::Infeasible { .. }
         )
     }
 

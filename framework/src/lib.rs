@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
+pub mod certify;
 pub mod error;
 pub mod gp;
 pub mod io;

@@ -1,0 +1,99 @@
+//! The `TubeCertificate`: what the controller guarantees, `‖x(t) − x_d(t)‖ ≤ ρ` for all `t`
+//! and `≤ δ̂(ω, t)` (decaying), with probability `≥ 1 − δ`, and every number that went into
+//! it, as JSON for the user's own planner.
+
+use serde::{Deserialize, Serialize};
+
+use super::conditions::{derive, ultimate_bound};
+use super::design::TubeSolution;
+use crate::error::Result;
+
+/// Which bound forms the certificate relies on (math.md tags; `[DER]` means derived for cl1,
+/// not the paper's unpublished statement).
+pub const BOUND_FORMS: &[&str] = &[
+    "GP uniform error bound: Lederer et al. 2019 Thm 3.1 with Thm 3.2 (square-root form) [SRC], Jacobian extension and confidence split math.md §3.4-3.5 [DER]",
+    "tube conditions zeta_omega, zeta_Gamma / zeta_Ts and rho = rho_r + rho_a: math.md §6.3 [DER]",
+    "projection-law prediction error: math.md §5.6 [DER, rederived standard L1 argument]",
+    "piecewise-constant-law estimation error: math.md §5.3 [DER]",
+    "uniform ultimate bound delta_hat(omega, T): math.md §6.3 UUB [DER]",
+];
+
+/// A certified tube.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TubeCertificate {
+    /// `ρ`.
+    pub rho: f64,
+    /// `ρ_r`.
+    pub rho_r: f64,
+    /// `ρ_a`.
+    pub rho_a: f64,
+    /// `ε`.
+    pub epsilon: f64,
+    /// Failure probability `δ` of the GP bounds (the tube holds with probability `≥ 1 − δ`).
+    pub delta: f64,
+    /// The full solution: `ω`, the law, every constant and derived quantity.
+    pub solution: TubeSolution,
+    /// `(t, δ̂(ω, t))` samples of the decaying ultimate bound, capped at `ρ`.
+    pub uub: Vec<(f64, f64)>,
+    /// The bound forms used.
+    pub bound_forms: Vec<String>,
+    /// SHA-256 of the metric description.
+    pub metric_hash: String,
+    /// SHA-256 of the GP data (empty for prior-only bounds).
+    pub data_hash: String,
+}
+
+impl TubeCertificate {
+    /// A certificate from a solution, with the UUB sampled at `times`.
+    pub fn new(
+        solution: TubeSolution,
+        delta: f64,
+        times: &[f64],
+        metric_hash: String,
+        data_hash: String,
+    ) -> Result<Self> {
+        let d = derive(&solution.constants, &solution.law)?;
+        let uub = times
+            .iter()
+            .map(|&t| {
+                (
+                    t,
+                    ultimate_bound(
+                        &solution.constants,
+                        &d,
+                        solution.omega,
+                        solution.rho_a,
+                        solution.initial_error,
+                        t,
+                    )
+                    .min(solution.rho),
+                )
+            })
+            .collect();
+        Ok(Self {
+            rho: solution.rho,
+            rho_r: solution.rho_r,
+            rho_a: solution.rho_a,
+            epsilon: solution.epsilon,
+            delta,
+            solution,
+            uub,
+            bound_forms: BOUND_FORMS.iter().map(|s| s.to_string()).collect(),
+            metric_hash,
+            data_hash,
+        })
+    }
+
+    /// `δ̂(ω, t)` capped at `ρ`, interpolated from the samples (held after the last).
+    pub fn radius_at(&self, t: f64) -> f64 {
+        let k = self.uub.partition_point(|&(s, _)| s <= t);
+        match k {
+            0 => self.uub.first().map_or(self.rho, |s| s.1),
+            k if k >= self.uub.len() => self.uub.last().map_or(self.rho, |s| s.1),
+            k => {
+                let ((t0, r0), (t1, r1)) = (self.uub[k - 1], self.uub[k]);
+                r0 + (r1 - r0) * (t - t0) / (t1 - t0)
+            }
+        }
+    }
+}

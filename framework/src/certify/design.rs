@@ -1,0 +1,284 @@
+//! From constants to a tube (math.md §6.4 [DER]).
+//!
+//! * [`design`]: for targets `ε`, `ρ_a` and an initial-error bound `r₀`,
+//!   `ρ = √(ᾱ/α̲) r₀ + ε + ρ_a` (a fixed point when the metric bounds depend on `𝕏_ρ`), then
+//!   the smallest bandwidth `ω` with `ζ_ω ≤ ε` and the smallest `Γ` with `ζ_Γ ≤ ρ_a`
+//!   (projection law), or the check `ζ_Ts ≤ ρ_a` at the given `T_s` (piecewise-constant law).
+//! * [`recertify`]: after learning, with `ω` and `Γ`/`T_s` **fixed** (§6.4 step 8): the
+//!   smallest `ε = ζ_ω(ρ)`, `ρ_a = ζ_Γ(ρ)` by the fixed-point iteration
+//!   `ρ_{k+1} = √(ᾱ/α̲) r₀ + ζ_ω(ρ_k) + ζ_Γ(ρ_k)` from `ρ₀ = √(ᾱ/α̲) r₀`, which increases
+//!   monotonically to the smallest consistent `ρ` (the constants grow with `𝕏_ρ`).
+//!
+//! Impossible requests are [`Error::Infeasible`] with the numbers.
+
+use serde::{Deserialize, Serialize};
+
+use super::conditions::{
+    Derived, LawParameters, derive, minimal_bandwidth, minimal_rate, zeta_adaptation, zeta_omega,
+};
+use super::constants::TubeConstants;
+use crate::error::{Error, Result};
+
+/// The law to design.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "law", rename_all = "snake_case")]
+pub enum LawRequest {
+    /// Projection law; `rate: None` chooses `1.1 ×` the minimal `Γ`.
+    Projection {
+        /// A given `Γ` (checked), or `None`.
+        rate: Option<f64>,
+        /// `ε_θ`.
+        epsilon_theta: f64,
+        /// `a_s`.
+        a_s: f64,
+    },
+    /// Piecewise-constant law at the control period.
+    PiecewiseConstant {
+        /// `T_s`.
+        sample_period: f64,
+        /// `a_s`.
+        a_s: f64,
+    },
+}
+
+/// What to certify.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TubeRequest {
+    /// `r₀ ≥ ‖x_d(0) − x₀‖`.
+    pub initial_error: f64,
+    /// Target `ε > 0`.
+    pub epsilon: f64,
+    /// Target `ρ_a > 0`.
+    pub rho_a: f64,
+    /// A given bandwidth `ω` (checked), or `None` for `1.001 ×` the minimal one.
+    pub bandwidth: Option<f64>,
+    /// The law.
+    pub law: LawRequest,
+}
+
+/// A certified tube and everything that went into it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TubeSolution {
+    /// `ρ = ρ_r + ρ_a`.
+    pub rho: f64,
+    /// `ρ_r = √(ᾱ/α̲) r₀ + ε`.
+    pub rho_r: f64,
+    /// `ρ_a`.
+    pub rho_a: f64,
+    /// `ε`.
+    pub epsilon: f64,
+    /// `r₀`.
+    pub initial_error: f64,
+    /// Filter bandwidth `ω`.
+    pub omega: f64,
+    /// The law with its `Γ` or `T_s`.
+    pub law: LawParameters,
+    /// `ζ_ω` at the solution (`≤ ε`).
+    pub zeta_omega: f64,
+    /// `ζ_Γ` or `ζ_Ts` at the solution (`≤ ρ_a`).
+    pub zeta_adaptation: f64,
+    /// `θ_max`, `Δ_ẋ`, `Δ_ḣ̃`, the law's error term.
+    pub derived: Derived,
+    /// The constants on `𝕏_ρ`.
+    pub constants: TubeConstants,
+    /// Fixed-point iterations used.
+    pub iterations: usize,
+}
+
+fn positive(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::setting(
+            name,
+            format!("expected a positive number, got {v}"),
+        ))
+    }
+}
+
+/// Designs `ω` and `Γ` (or checks `T_s`) for the requested `ε`, `ρ_a`.
+pub fn design(
+    request: &TubeRequest,
+    constants_at: &mut dyn FnMut(f64) -> Result<TubeConstants>,
+) -> Result<TubeSolution> {
+    positive("epsilon", request.epsilon)?;
+    positive("rho_a", request.rho_a)?;
+    if !(request.initial_error.is_finite() && request.initial_error >= 0.0) {
+        return Err(Error::setting(
+            "initial_error",
+            format!(
+                "expected a non-negative bound, got {}",
+                request.initial_error
+            ),
+        ));
+    }
+    let margin = request.epsilon + request.rho_a;
+    let mut rho = margin + request.initial_error;
+    let mut c = constants_at(rho)?;
+    c.validate()?;
+    let mut iterations = 1;
+    for _ in 0..50 {
+        let next = c.condition_factor() * request.initial_error + margin;
+        if (next - rho).abs() <= 1e-12 * (1.0 + rho) {
+            break;
+        }
+        rho = next;
+        c = constants_at(rho)?;
+        c.validate()?;
+        iterations += 1;
+    }
+    let law = match request.law {
+        LawRequest::Projection {
+            rate,
+            epsilon_theta,
+            a_s,
+        } => {
+            positive("a_s", a_s)?;
+            positive("epsilon_theta", epsilon_theta)?;
+            LawParameters::Projection {
+                rate: rate.unwrap_or(1.0),
+                epsilon_theta,
+                a_s,
+            }
+        }
+        LawRequest::PiecewiseConstant { sample_period, a_s } => {
+            positive("a_s", a_s)?;
+            positive("sample_period", sample_period)?;
+            LawParameters::PiecewiseConstant { sample_period, a_s }
+        }
+    };
+    let d = derive(&c, &law)?;
+    let omega = match request.bandwidth {
+        Some(w) => w,
+        None => 1.001 * minimal_bandwidth(&c, &d, request.epsilon),
+    };
+    let z_omega = zeta_omega(&c, &d, omega);
+    if z_omega > request.epsilon {
+        return Err(Error::Infeasible {
+            what: "filter bandwidth".into(),
+            details: format!(
+                "ω = {omega:.4} rad/s gives ζ_ω = {z_omega:.4e} > ε = {:.4e} (λ = {:.4}, Δ_h̃ = {:.4e}, Δ_ḣ̃ = {:.4e}, Δ_ΘB = {:.4e}); the smallest admissible ω is {:.4}",
+                request.epsilon,
+                c.lambda,
+                c.h_tilde,
+                d.h_tilde_rate,
+                c.theta_b,
+                minimal_bandwidth(&c, &d, request.epsilon)
+            ),
+        });
+    }
+    let law = match (request.law, law) {
+        (
+            LawRequest::Projection { rate, .. },
+            LawParameters::Projection {
+                epsilon_theta, a_s, ..
+            },
+        ) => {
+            let min_rate = minimal_rate(&c, &law, omega, request.rho_a)?;
+            let rate = rate.unwrap_or(1.1 * min_rate);
+            if rate < min_rate {
+                return Err(Error::Infeasible {
+                    what: "adaptation rate".into(),
+                    details: format!(
+                        "Γ = {rate:.4e} < the smallest admissible Γ = {min_rate:.4e} for ρ_a = {:.4e} at ω = {omega:.4}",
+                        request.rho_a
+                    ),
+                });
+            }
+            LawParameters::Projection {
+                rate,
+                epsilon_theta,
+                a_s,
+            }
+        }
+        (_, l) => l,
+    };
+    let d = derive(&c, &law)?;
+    let z_adapt = zeta_adaptation(&c, &d, &law, omega);
+    if z_adapt > request.rho_a {
+        return Err(Error::Infeasible {
+            what: "adaptation (sample period)".into(),
+            details: format!(
+                "ζ_Ts = {z_adapt:.4e} > ρ_a = {:.4e} at ω = {omega:.4} ({law:?}); shorten T_s or increase ρ_a",
+                request.rho_a
+            ),
+        });
+    }
+    let rho_r = c.condition_factor() * request.initial_error + request.epsilon;
+    Ok(TubeSolution {
+        rho: rho_r + request.rho_a,
+        rho_r,
+        rho_a: request.rho_a,
+        epsilon: request.epsilon,
+        initial_error: request.initial_error,
+        omega,
+        law,
+        zeta_omega: z_omega,
+        zeta_adaptation: z_adapt,
+        derived: d,
+        constants: c,
+        iterations,
+    })
+}
+
+/// Recomputes the smallest tube with `ω` and the law fixed (after learning).
+pub fn recertify(
+    omega: f64,
+    law: &LawParameters,
+    initial_error: f64,
+    rho_cap: f64,
+    constants_at: &mut dyn FnMut(f64) -> Result<TubeConstants>,
+) -> Result<TubeSolution> {
+    let slack = 1.0 + 1e-6;
+    let mut c = constants_at(initial_error)?;
+    c.validate()?;
+    let mut rho = c.condition_factor() * initial_error;
+    for iterations in 1..=200 {
+        c = constants_at(rho)?;
+        c.validate()?;
+        let d = derive(&c, law)?;
+        let epsilon = zeta_omega(&c, &d, omega) * slack;
+        let rho_a = zeta_adaptation(&c, &d, law, omega) * slack;
+        if !epsilon.is_finite() || !rho_a.is_finite() {
+            return Err(Error::Infeasible {
+                what: "tube".into(),
+                details: format!(
+                    "ω = {omega:.4} ≤ λ = {:.4}: the filter condition cannot hold",
+                    c.lambda
+                ),
+            });
+        }
+        let rho_r = c.condition_factor() * initial_error + epsilon;
+        let next = rho_r + rho_a;
+        if next > rho_cap {
+            return Err(Error::Infeasible {
+                what: "tube".into(),
+                details: format!(
+                    "the fixed point ρ exceeds the cap {rho_cap:.4} (ρ_r = {rho_r:.4e}, ρ_a = {rho_a:.4e}, Δ_h̃ = {:.4e}) with ω = {omega:.4} fixed",
+                    c.h_tilde
+                ),
+            });
+        }
+        if (next - rho).abs() <= 1e-10 * (1.0 + next) {
+            return Ok(TubeSolution {
+                rho: next,
+                rho_r,
+                rho_a,
+                epsilon,
+                initial_error,
+                omega,
+                law: *law,
+                zeta_omega: epsilon / slack,
+                zeta_adaptation: rho_a / slack,
+                derived: d,
+                constants: c,
+                iterations,
+            });
+        }
+        rho = next;
+    }
+    Err(Error::Infeasible {
+        what: "tube".into(),
+        details: format!("the fixed-point iteration for ρ did not settle (last ρ = {rho:.6e})"),
+    })
+}

@@ -1,0 +1,16 @@
+//! Certification (math.md §6): the tube radius `ρ = ρ_r + ρ_a` the CL1-GP controller
+//! guarantees, the conditions on the filter bandwidth `ω` and the adaptation rate `Γ` (or
+//! sample period `T_s`), the decaying ultimate bound, and the [`TubeCertificate`].
+
+mod certificate;
+mod conditions;
+mod constants;
+mod design;
+
+pub use certificate::{BOUND_FORMS, TubeCertificate};
+pub use conditions::{
+    Derived, LawParameters, derive, minimal_bandwidth, minimal_rate, ultimate_bound,
+    zeta_adaptation, zeta_omega,
+};
+pub use constants::TubeConstants;
+pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
