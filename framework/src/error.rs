@@ -60,6 +60,14 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// A data file (a metric JSON, a CSV of states) is malformed.
+    #[error("{path}: {message}")]
+    BadFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with the line or field where known.
+        message: String,
+    },
     /// Drawing a figure failed.
     #[error("figure {path}: {message}")]
     Figure {
@@ -80,6 +88,7 @@ impl Error {
                 | Error::InvalidSetting { .. }
                 | Error::Dimension { .. }
                 | Error::Io { .. }
+                | Error::BadFile { .. }
         )
     }
 
@@ -88,6 +97,14 @@ impl Error {
         Error::InvalidSetting {
             name: name.into(),
             reason: reason.into(),
+        }
+    }
+
+    /// An [`Error::BadFile`] for `path`.
+    pub fn bad_file(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        Error::BadFile {
+            path: path.into(),
+            message: message.into(),
         }
     }
 

@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
+pub mod ccm;
 pub mod error;
 pub mod kernel;
 pub mod l1;

@@ -1,0 +1,44 @@
+//! Control contraction metrics (math.md §4): the dual metric `W(x) = Σ_k φ_k(x) W_k` and its
+//! basis, SDP synthesis with Clarabel, verification on dense grids, Chebyshev-pseudospectral
+//! geodesics, and the CCM tracking law on the learned model `f̄ = f + Bν`.
+//!
+//! | file | math.md | what |
+//! |---|---|---|
+//! | `basis.rs` | §4.3–4.5 | `φ_k` and `∂φ_k/∂x` (constant, polynomial, car trig) |
+//! | `metric.rs`, `metric_file.rs` | §4.2 | `W`, `∂W/∂x`, `M = W⁻¹`, bounds, JSON |
+//! | `analytic.rs` | §4.4 | the car's closed-form CCM (test oracle) |
+//! | `synthesis.rs`, `sampling.rs` | §4.3 | sampled-state SDP, outer search on `λ` |
+//! | `verify.rs` | §4.3 | worst C1 margin, eigenvalue bounds, Killing residual |
+//! | `chebyshev.rs`, `geodesic.rs` | §4.6 | nodes, weights, BFGS geodesic solver |
+//! | `law.rs`, `controller.rs` | §4.7–4.8 | min-norm law, bounded QP, feedback bound, `Controller` |
+
+// Index loops mirror the equations; negated comparisons are deliberate (NaN fails them).
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
+mod analytic;
+mod basis;
+mod chebyshev;
+mod controller;
+mod dense;
+mod geodesic;
+mod law;
+mod metric;
+mod metric_file;
+mod sampling;
+mod synthesis;
+mod verify;
+
+pub use analytic::analytic_car_metric;
+pub use basis::Basis;
+pub use chebyshev::{chebyshev_values, clenshaw_curtis};
+pub use controller::CcmController;
+pub use geodesic::{GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus};
+pub use law::{CcmLaw, QpStatus, feedback_gain_bound, learned_jacobian};
+pub use metric::{Metric, MetricWorkspace};
+pub use metric_file::{BoxJson, METRIC_FORMAT, MetricFile};
+pub use sampling::Grid;
+pub use synthesis::{
+    LambdaTrial, Synthesis, SynthesisSettings, SynthesisStatus, eigen_extremes, search_lambda,
+    synthesize,
+};
+pub use verify::{Verification, VerifySettings, verify};

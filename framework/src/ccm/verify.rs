@@ -1,0 +1,232 @@
+//! Verification of a metric on a grid denser than the synthesis samples plus random states
+//! (math.md §4.3, last bullet; §9 "Metric synthesis").
+//!
+//! At every checked state `x` of the box it evaluates, with `F = −∂_f W + AW + WAᵀ + 2λW`:
+//!
+//! * the C1 margin `λ_max(B⊥ᵀ F B⊥)` (must be `< 0`; the SDP asked for `≤ −ε`);
+//! * the eigenvalues of `W(x)` against the stored bounds `[w̲, w̄]`;
+//! * the Killing residual `max_j ‖B⊥ᵀ(∂_{b_j}W − (∂b_j/∂x)W − W(∂b_j/∂x)ᵀ)B⊥‖` (C2, must
+//!   vanish), with `∂_{b_j}W = Σ_i B_ij ∂W/∂x_i` and `(∂b_j/∂x)_{:,i} = ∂b_j/∂x_i`;
+//!
+//! and reports the worst value of each with the state where it occurred, and pass/fail.
+
+use nalgebra::{DMatrix, DVector};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::dense::add_scaled;
+use super::metric::Metric;
+use super::sampling::Grid;
+use crate::error::{Error, Result};
+use crate::system::ControlAffineSystem;
+
+/// What to check.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VerifySettings {
+    /// Grid points per state coordinate (1 for unbounded coordinates).
+    pub points: Vec<usize>,
+    /// Additional uniformly random states in the box (unbounded coordinates in `±10`).
+    pub random_states: usize,
+    /// Seed of the random states.
+    pub seed: u64,
+}
+
+impl VerifySettings {
+    /// `points` per bounded coordinate, one in unbounded ones.
+    pub fn uniform(metric: &Metric, points: usize, random_states: usize) -> Self {
+        let d = metric.domain();
+        Self {
+            points: (0..d.dim())
+                .map(|i| {
+                    if d.lower[i].is_finite() && d.upper[i].is_finite() {
+                        points
+                    } else {
+                        1
+                    }
+                })
+                .collect(),
+            random_states,
+            seed: 0,
+        }
+    }
+
+    /// A grid `factor` times denser than the synthesis `points` (`(p − 1)·factor + 1`).
+    pub fn denser_than(points: &[usize], factor: usize, random_states: usize) -> Self {
+        Self {
+            points: points
+                .iter()
+                .map(|&p| if p > 1 { (p - 1) * factor + 1 } else { 1 })
+                .collect(),
+            random_states,
+            seed: 0,
+        }
+    }
+}
+
+/// The worst values found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Verification {
+    /// States checked.
+    pub states: usize,
+    /// Largest `λ_max(B⊥ᵀ F B⊥)` (negative: contracting).
+    pub worst_c1: f64,
+    /// Where it occurred.
+    pub worst_c1_state: Vec<f64>,
+    /// Smallest eigenvalue of `W` seen.
+    pub w_min: f64,
+    /// Where it occurred.
+    pub w_min_state: Vec<f64>,
+    /// Largest eigenvalue of `W` seen.
+    pub w_max: f64,
+    /// Where it occurred.
+    pub w_max_state: Vec<f64>,
+    /// Largest Killing residual.
+    pub killing_residual: f64,
+    /// Where it occurred.
+    pub killing_state: Vec<f64>,
+    /// The stored bounds `(w̲, w̄)`.
+    pub stored_bounds: (f64, f64),
+    /// Whether every check passed.
+    pub passed: bool,
+    /// One line per failed check.
+    pub failures: Vec<String>,
+}
+
+/// Checks `metric` for `system` on the grid and random states of `settings`.
+pub fn verify(
+    system: &dyn ControlAffineSystem,
+    metric: &Metric,
+    settings: &VerifySettings,
+) -> Result<Verification> {
+    let (n, m) = (system.state_dim(), system.input_dim());
+    if metric.state_dim() != n {
+        return Err(Error::Dimension {
+            what: format!("metric for `{}`", system.name()),
+            expected: n,
+            got: metric.state_dim(),
+        });
+    }
+    let domain = metric.domain();
+    let grid = Grid::new(domain, &settings.points)?;
+    let mut states = grid.states();
+    let mut rng = StdRng::seed_from_u64(settings.seed);
+    for _ in 0..settings.random_states {
+        states.push(DVector::from_fn(n, |i, _| {
+            let (lo, hi) = (domain.lower[i], domain.upper[i]);
+            if lo.is_finite() && hi.is_finite() {
+                if hi > lo {
+                    rng.random_range(lo..hi)
+                } else {
+                    lo
+                }
+            } else {
+                rng.random_range(-10.0..10.0f64).clamp(lo, hi)
+            }
+        }));
+    }
+    let coords = metric.coordinates().to_vec();
+    let mut ws = metric.workspace();
+    let mut w = DMatrix::zeros(n, n);
+    let mut dw = vec![DMatrix::zeros(n, n); coords.len()];
+    let (mut f, mut a, mut b) = (
+        DVector::zeros(n),
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, m),
+    );
+    let mut b_perp = DMatrix::zeros(n, n - m);
+    let mut db = DMatrix::zeros(n, m);
+    let mut out = Verification {
+        states: states.len(),
+        worst_c1: f64::NEG_INFINITY,
+        worst_c1_state: vec![],
+        w_min: f64::INFINITY,
+        w_min_state: vec![],
+        w_max: f64::NEG_INFINITY,
+        w_max_state: vec![],
+        killing_residual: 0.0,
+        killing_state: vec![],
+        stored_bounds: metric.w_bounds(),
+        passed: false,
+        failures: vec![],
+    };
+    let lambda = metric.lambda();
+    for x in &states {
+        metric.eval(x.as_slice(), &mut ws, &mut w, Some(&mut dw));
+        system.f(x, &mut f);
+        system.df_dx(x, &mut a);
+        system.b(x, &mut b);
+        system.b_perp(x, &mut b_perp);
+        let mut lie = DMatrix::zeros(n, n);
+        for (j, &i) in coords.iter().enumerate() {
+            add_scaled(&mut lie, f[i], &dw[j]);
+        }
+        let aw = &a * &w;
+        let big_f = -lie + &aw + aw.transpose() + 2.0 * lambda * &w;
+        let c1 = (b_perp.transpose() * big_f * &b_perp)
+            .symmetric_eigenvalues()
+            .max();
+        let here = || x.iter().copied().collect::<Vec<_>>();
+        if c1 > out.worst_c1 {
+            out.worst_c1 = c1;
+            out.worst_c1_state = here();
+        }
+        let eig = w.clone().symmetric_eigenvalues();
+        if eig.min() < out.w_min {
+            out.w_min = eig.min();
+            out.w_min_state = here();
+        }
+        if eig.max() > out.w_max {
+            out.w_max = eig.max();
+            out.w_max_state = here();
+        }
+        // Killing residual for each input column j.
+        let mut dbj = vec![DMatrix::zeros(n, n); m];
+        for i in 0..n {
+            system.db_dx(x, i, &mut db);
+            for (j, d) in dbj.iter_mut().enumerate() {
+                d.set_column(i, &db.column(j));
+            }
+        }
+        for (j, dbj) in dbj.iter().enumerate() {
+            let mut along = DMatrix::zeros(n, n);
+            for (jj, &i) in coords.iter().enumerate() {
+                add_scaled(&mut along, b[(i, j)], &dw[jj]);
+            }
+            let dw_b = dbj * &w;
+            let k = b_perp.transpose() * (along - &dw_b - dw_b.transpose()) * &b_perp;
+            let r = k.norm();
+            if r > out.killing_residual {
+                out.killing_residual = r;
+                out.killing_state = here();
+            }
+        }
+    }
+    let (lo, hi) = metric.w_bounds();
+    if !(out.worst_c1 < 0.0) {
+        out.failures.push(format!(
+            "C1 fails: λ_max(B⊥ᵀFB⊥) = {:.3e} ≥ 0 at {:?}",
+            out.worst_c1, out.worst_c1_state
+        ));
+    }
+    if !(out.w_min >= lo * (1.0 - 1e-9)) {
+        out.failures.push(format!(
+            "λ_min(W) = {:.6e} < w_lower = {lo:.6e} at {:?}",
+            out.w_min, out.w_min_state
+        ));
+    }
+    if !(out.w_max <= hi * (1.0 + 1e-9)) {
+        out.failures.push(format!(
+            "λ_max(W) = {:.6e} > w_upper = {hi:.6e} at {:?}",
+            out.w_max, out.w_max_state
+        ));
+    }
+    if !(out.killing_residual <= 1e-9 * (1.0 + hi)) {
+        out.failures.push(format!(
+            "Killing residual {:.3e} at {:?}",
+            out.killing_residual, out.killing_state
+        ));
+    }
+    out.passed = out.failures.is_empty();
+    Ok(out)
+}
