@@ -1,6 +1,7 @@
 //! Command-line arguments and dispatch (design.md §6).
 
 mod check;
+mod metric;
 mod render;
 
 use std::path::PathBuf;
@@ -24,6 +25,11 @@ enum Command {
         /// The world file (TOML).
         world: PathBuf,
     },
+    /// Contraction metrics: synthesis (SDP), verification, evaluation.
+    Metric {
+        #[command(subcommand)]
+        command: MetricCommand,
+    },
     /// Draw a world file's obstacles, bounds, start and goal.
     Render {
         /// The world file (TOML).
@@ -34,10 +40,103 @@ enum Command {
     },
 }
 
+#[derive(Debug, Subcommand)]
+enum MetricCommand {
+    /// Synthesise a dual metric W(x) by a sampled-state SDP (Clarabel) and verify it.
+    Synth {
+        /// The system's registered name (e.g. dubins_car, planar_quadrotor).
+        #[arg(long)]
+        system: String,
+        /// Contraction rate λ (default: the system's preset).
+        #[arg(long)]
+        lambda: Option<f64>,
+        /// Search the largest feasible λ in LO:HI by bisection (needs --condition-cap).
+        #[arg(long)]
+        search_lambda: Option<String>,
+        /// constant | car_trig[:H,V] | polynomial[:DEGREE][@I,J,..].
+        #[arg(long)]
+        basis: Option<String>,
+        /// Synthesis box, one LO:HI per state (empty side = unbounded), e.g. `:,:,-3.15:3.15,0.5:3`.
+        #[arg(long = "box", allow_hyphen_values = true)]
+        domain: Option<String>,
+        /// Margin ε of the contraction condition C1.
+        #[arg(long)]
+        epsilon: Option<f64>,
+        /// Samples per coordinate the metric depends on.
+        #[arg(long)]
+        samples: Option<usize>,
+        /// Cap on the condition number w̄/w̲.
+        #[arg(long)]
+        condition_cap: Option<f64>,
+        /// Output metric JSON.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Verify a metric on a denser grid plus random states: exit 0 pass, 1 fail.
+    Verify {
+        /// The metric JSON.
+        #[arg(long)]
+        metric: PathBuf,
+        /// Grid points per bounded coordinate (default: 4× denser than the synthesis).
+        #[arg(long)]
+        samples: Option<usize>,
+        /// Random states checked in addition to the grid.
+        #[arg(long, default_value_t = 2000)]
+        random: usize,
+    },
+    /// Evaluate W and ∂W/∂x at the states of a CSV (header row, one column per state).
+    Eval {
+        /// The metric JSON.
+        #[arg(long)]
+        metric: PathBuf,
+        /// Input CSV of states.
+        #[arg(long)]
+        states: PathBuf,
+        /// Output CSV: W_r_c then dW_r_c_dx_k (0-based).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
 /// Runs one command.
 pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
     match cli.command {
         Command::Check { world } => check::run(&world),
         Command::Render { world, out } => render::run(&world, &out),
+        Command::Metric { command } => match command {
+            MetricCommand::Synth {
+                system,
+                lambda,
+                search_lambda,
+                basis,
+                domain,
+                epsilon,
+                samples,
+                condition_cap,
+                out,
+            } => {
+                let opts = metric::SynthOptions {
+                    system,
+                    lambda,
+                    search: search_lambda,
+                    basis,
+                    domain,
+                    epsilon,
+                    samples,
+                    condition_cap,
+                };
+                metric::synth(&opts, &out)
+            }
+            MetricCommand::Verify {
+                metric: path,
+                samples,
+                random,
+            } => metric::verify_file(&path, samples, random),
+            MetricCommand::Eval {
+                metric: path,
+                states,
+                out,
+            } => metric::eval(&path, &states, &out),
+        },
     }
 }

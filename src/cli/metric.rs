@@ -1,0 +1,485 @@
+//! `cl1 metric synth|verify|eval`: contraction-metric synthesis (math.md §4.3), verification
+//! on a denser grid, and evaluation of `W` and `∂W/∂x` at given states.
+//!
+//! Built-in presets (used when an option is omitted):
+//!
+//! | system | basis | box (non-position states) | λ | ε | samples |
+//! |---|---|---|---|---|---|
+//! | `dubins_car` | `car_trig` | `θ ∈ [−π, π]`, `v ∈ [0.5, 3]` | 1.0 | 0.05 | 13 per basis coordinate |
+//! | `planar_quadrotor` | `polynomial:4@2,3` | `|φ| ≤ π/3`, `|v_x| ≤ 2.5`, `|v_z| ≤ 1.5`, `|φ̇| ≤ π/2` | 0.8 | 5 | 9 (corners in `v_z, φ̇`) |
+//! | any other | `polynomial:2` of its bounded unactuated states | its state bounds | 0.5 | 0.1 | 9 |
+//!
+//! Both built-in boxes contain the planners' boxes with room for the tube (math.md §7).
+
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use cl1::ccm::{
+    Basis, Metric, SynthesisSettings, VerifySettings, search_lambda, synthesize, verify,
+};
+use cl1::numerics::Bounds;
+use cl1::report::write_file_atomically;
+use cl1::spec::SystemSpec;
+use cl1::{ControlAffineSystem, Error, Result};
+use nalgebra::{DMatrix, DVector};
+
+/// Options of `cl1 metric synth`.
+#[derive(Debug, Clone)]
+pub struct SynthOptions {
+    /// Registered system name.
+    pub system: String,
+    /// Contraction rate (preset if absent).
+    pub lambda: Option<f64>,
+    /// Search λ in this range instead (bisection).
+    pub search: Option<String>,
+    /// Basis string.
+    pub basis: Option<String>,
+    /// Box string `LO:HI,..`.
+    pub domain: Option<String>,
+    /// C1 margin.
+    pub epsilon: Option<f64>,
+    /// Samples per basis coordinate.
+    pub samples: Option<usize>,
+    /// Condition-number cap.
+    pub condition_cap: Option<f64>,
+}
+
+/// The system with default parameters registered under `name`.
+pub fn system_by_name(name: &str) -> Result<Arc<dyn ControlAffineSystem>> {
+    let spec: Box<dyn SystemSpec> = serde_json::from_value(serde_json::json!({ "type": name }))
+        .map_err(|e| Error::setting("--system", e.to_string()))?;
+    spec.build()
+}
+
+struct Preset {
+    basis: Basis,
+    domain: Bounds,
+    lambda: f64,
+    epsilon: f64,
+    samples: usize,
+    other: usize,
+    regularization: f64,
+}
+
+fn preset(system: &dyn ControlAffineSystem) -> Result<Preset> {
+    let inf = f64::INFINITY;
+    Ok(match system.name() {
+        "dubins_car" => Preset {
+            basis: Basis::CarTrig {
+                heading: 2,
+                speed: 3,
+            },
+            domain: Bounds::from_slices(&[-inf, -inf, -PI, 0.5], &[inf, inf, PI, 3.0])?,
+            lambda: 1.0,
+            epsilon: 0.05,
+            samples: 13,
+            other: 3,
+            regularization: 0.0,
+        },
+        "planar_quadrotor" => Preset {
+            basis: Basis::Polynomial {
+                coordinates: vec![2, 3],
+                degree: 4,
+            },
+            domain: Bounds::from_slices(
+                &[-inf, -inf, -PI / 3.0, -2.5, -1.5, -PI / 2.0],
+                &[inf, inf, PI / 3.0, 2.5, 1.5, PI / 2.0],
+            )?,
+            lambda: 0.8,
+            epsilon: 5.0,
+            samples: 9,
+            other: 2,
+            regularization: 0.01,
+        },
+        _ => {
+            let domain = system.state_bounds();
+            let (n, m) = (system.state_dim(), system.input_dim());
+            let mut b = DMatrix::zeros(n, m);
+            system.b(&DVector::zeros(n), &mut b);
+            let bounded = |i: &usize| domain.lower[*i].is_finite() && domain.upper[*i].is_finite();
+            let mut coords: Vec<usize> = (0..n)
+                .filter(bounded)
+                .filter(|&i| b.row(i).amax() == 0.0)
+                .collect();
+            if coords.is_empty() {
+                coords = (0..n).filter(bounded).collect();
+            }
+            Preset {
+                basis: Basis::Polynomial {
+                    coordinates: coords,
+                    degree: 2,
+                },
+                domain,
+                lambda: 0.5,
+                epsilon: 0.1,
+                samples: 9,
+                other: 3,
+                regularization: 0.0,
+            }
+        }
+    })
+}
+
+/// Parses `constant`, `car_trig[:H,V]`, `polynomial[:DEGREE][@I,J,..]`.
+fn parse_basis(text: &str, default: &Basis) -> Result<Basis> {
+    let bad = |why: &str| {
+        Error::setting(
+            "--basis",
+            format!(
+                "{why} in `{text}`; expected constant, car_trig[:H,V] or polynomial[:DEGREE][@I,J,..]"
+            ),
+        )
+    };
+    let index_list = |s: &str| -> Result<Vec<usize>> {
+        s.split(',')
+            .map(|v| {
+                v.trim()
+                    .parse::<usize>()
+                    .map_err(|_| bad("bad coordinate index"))
+            })
+            .collect()
+    };
+    let (head, tail) = text
+        .split_once(':')
+        .map_or((text, None), |(h, t)| (h, Some(t)));
+    match head {
+        "constant" if tail.is_none() => Ok(Basis::Constant),
+        "car_trig" => match tail {
+            None => Ok(Basis::CarTrig {
+                heading: 2,
+                speed: 3,
+            }),
+            Some(t) => match index_list(t)?.as_slice() {
+                [h, v] => Ok(Basis::CarTrig {
+                    heading: *h,
+                    speed: *v,
+                }),
+                _ => Err(bad("car_trig needs two indices")),
+            },
+        },
+        "polynomial" | "polynomial@" => {
+            let default_coords = match default {
+                Basis::Polynomial { coordinates, .. } => coordinates.clone(),
+                other => other.coordinates(),
+            };
+            let (deg, coords) = match tail {
+                None => (4, default_coords),
+                Some(t) => {
+                    let (d, c) = t.split_once('@').map_or((t, None), |(d, c)| (d, Some(c)));
+                    let d = d.trim().parse::<u32>().map_err(|_| bad("bad degree"))?;
+                    (
+                        d,
+                        match c {
+                            Some(c) => index_list(c)?,
+                            None => default_coords,
+                        },
+                    )
+                }
+            };
+            Ok(Basis::Polynomial {
+                coordinates: coords,
+                degree: deg,
+            })
+        }
+        _ => Err(bad("unknown basis")),
+    }
+}
+
+/// Parses `LO:HI,..` (one per state; an empty side or `inf` is unbounded).
+fn parse_box(text: &str, n: usize) -> Result<Bounds> {
+    let parts: Vec<&str> = text.split(',').collect();
+    if parts.len() != n {
+        return Err(Error::setting(
+            "--box",
+            format!(
+                "expected {n} comma-separated LO:HI intervals, got {} in `{text}`",
+                parts.len()
+            ),
+        ));
+    }
+    let side = |s: &str, inf: f64| -> Result<f64> {
+        let s = s.trim();
+        match s {
+            "" => Ok(inf),
+            "inf" | "+inf" => Ok(f64::INFINITY),
+            "-inf" => Ok(f64::NEG_INFINITY),
+            _ => s
+                .parse::<f64>()
+                .map_err(|_| Error::setting("--box", format!("`{s}` is not a number in `{text}`"))),
+        }
+    };
+    let (mut lo, mut hi) = (Vec::new(), Vec::new());
+    for p in parts {
+        let (a, b) = p
+            .split_once(':')
+            .ok_or_else(|| Error::setting("--box", format!("`{p}` is not LO:HI")))?;
+        lo.push(side(a, f64::NEG_INFINITY)?);
+        hi.push(side(b, f64::INFINITY)?);
+    }
+    Bounds::from_slices(&lo, &hi).map_err(|e| Error::setting("--box", e.to_string()))
+}
+
+fn print_verification(report: &cl1::ccm::Verification) {
+    println!("verification on {} states:", report.states);
+    println!(
+        "  worst C1 margin λ_max(B⊥ᵀFB⊥) = {:.6e} at {:?}",
+        report.worst_c1, report.worst_c1_state
+    );
+    println!(
+        "  eigenvalues of W in [{:.6e}, {:.6e}] (stored bounds [{:.6e}, {:.6e}])",
+        report.w_min, report.w_max, report.stored_bounds.0, report.stored_bounds.1
+    );
+    println!("  Killing residual {:.3e}", report.killing_residual);
+    for f in &report.failures {
+        println!("  FAIL: {f}");
+    }
+    println!("{}", if report.passed { "pass" } else { "fail" });
+}
+
+/// `cl1 metric synth`.
+pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
+    let system = system_by_name(&opts.system)?;
+    let p = preset(&*system)?;
+    let basis = match &opts.basis {
+        Some(b) => parse_basis(b, &p.basis)?,
+        None => p.basis.clone(),
+    };
+    let domain = match &opts.domain {
+        Some(b) => parse_box(b, system.state_dim())?,
+        None => p.domain.clone(),
+    };
+    let settings = SynthesisSettings {
+        lambda: opts.lambda.unwrap_or(p.lambda),
+        epsilon: opts.epsilon.unwrap_or(p.epsilon),
+        condition_cap: opts.condition_cap,
+        points: SynthesisSettings::default_points(
+            &basis,
+            &domain,
+            opts.samples.unwrap_or(p.samples),
+            p.other,
+        ),
+        max_iterations: 200,
+        regularization: p.regularization,
+    };
+    let result = match (&opts.search, opts.lambda) {
+        (Some(range), None) => {
+            let (lo, hi) = range
+                .split_once(':')
+                .and_then(|(a, b)| {
+                    Some((a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?))
+                })
+                .filter(|(a, b)| *a > 0.0 && b > a)
+                .ok_or_else(|| {
+                    Error::setting(
+                        "--search-lambda",
+                        format!("expected LO:HI with 0 < LO < HI, got `{range}`"),
+                    )
+                })?;
+            if settings.condition_cap.is_none() {
+                return Err(Error::setting(
+                    "--search-lambda",
+                    "needs --condition-cap (without a cap the largest λ is unbounded for the car)",
+                ));
+            }
+            let (best, trials) = search_lambda(&*system, &basis, &domain, &settings, (lo, hi), 6)?;
+            for t in &trials {
+                println!(
+                    "  λ = {:.4}: {:?}{}",
+                    t.lambda,
+                    t.status,
+                    t.condition
+                        .map(|c| format!(", condition {c:.1}"))
+                        .unwrap_or_default()
+                );
+            }
+            match best {
+                Some(b) => b,
+                None => {
+                    println!("no feasible λ in [{lo}, {hi}]; nothing written");
+                    return Ok(ExitCode::from(1));
+                }
+            }
+        }
+        (Some(_), Some(_)) => {
+            return Err(Error::setting(
+                "--search-lambda",
+                "give either --lambda or --search-lambda",
+            ));
+        }
+        _ => synthesize(&*system, &basis, &domain, &settings)?,
+    };
+    println!(
+        "{}: SDP {:?} ({}) with {} samples, {} variables, {} iterations, {:.2} s",
+        system.name(),
+        result.status,
+        result.solver_status,
+        result.samples,
+        result.variables,
+        result.iterations,
+        result.seconds
+    );
+    let Some(metric) = &result.metric else {
+        println!("no metric (status {:?}); nothing written", result.status);
+        return Ok(ExitCode::from(1));
+    };
+    let (lo, hi) = metric.w_bounds();
+    println!(
+        "λ = {}, w ∈ [{lo:.6e}, {hi:.6e}], α_lower = {:.6e}, α_upper = {:.6e}, condition {:.2}",
+        metric.lambda(),
+        metric.alpha_lower(),
+        metric.alpha_upper(),
+        hi / lo
+    );
+    metric.save(out, Some(result.record()))?;
+    println!("wrote {}", out.display());
+    let report = verify(
+        &*system,
+        metric,
+        &VerifySettings::denser_than(&result.settings.points, 4, 1000),
+    )?;
+    print_verification(&report);
+    Ok(if report.passed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// `cl1 metric verify`.
+pub fn verify_file(path: &Path, samples: Option<usize>, random: usize) -> Result<ExitCode> {
+    let (metric, file) = Metric::load(path)?;
+    let system = system_by_name(metric.system_name())
+        .map_err(|e| Error::bad_file(path, format!("field `system`: {e}")))?;
+    if system.state_dim() != metric.state_dim() {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "state_dim {} but `{}` has {} states",
+                metric.state_dim(),
+                system.name(),
+                system.state_dim()
+            ),
+        ));
+    }
+    let recorded: Option<Vec<usize>> = file
+        .synthesis
+        .as_ref()
+        .and_then(|s| s.get("points"))
+        .and_then(|p| serde_json::from_value(p.clone()).ok())
+        .filter(|p: &Vec<usize>| p.len() == metric.state_dim());
+    let settings = match (samples, recorded) {
+        (Some(n), _) => VerifySettings::uniform(&metric, n, random),
+        (None, Some(points)) => VerifySettings::denser_than(&points, 4, random),
+        (None, None) => VerifySettings::uniform(&metric, 21, random),
+    };
+    let report = verify(&*system, &metric, &settings)?;
+    println!(
+        "{} metric for `{}`, λ = {}",
+        path.display(),
+        metric.system_name(),
+        metric.lambda()
+    );
+    print_verification(&report);
+    Ok(if report.passed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// Reads a CSV of states with a header row and `n` columns.
+fn read_states(path: &Path, n: usize) -> Result<Vec<DVector<f64>>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| Error::bad_file(path, "empty file: expected a header row"))?;
+    let columns = header.split(',').count();
+    if columns != n {
+        return Err(Error::bad_file(
+            path,
+            format!("line 1: expected {n} columns (one per state), got {columns}"),
+        ));
+    }
+    let mut states = Vec::new();
+    for (i, line) in lines {
+        let values: Vec<&str> = line.split(',').collect();
+        if values.len() != n {
+            return Err(Error::bad_file(
+                path,
+                format!("line {}: expected {n} values, got {}", i + 1, values.len()),
+            ));
+        }
+        let mut x = DVector::zeros(n);
+        for (j, v) in values.iter().enumerate() {
+            x[j] = v
+                .trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    Error::bad_file(
+                        path,
+                        format!(
+                            "line {}, column {}: `{}` is not a finite number",
+                            i + 1,
+                            j + 1,
+                            v.trim()
+                        ),
+                    )
+                })?;
+        }
+        states.push(x);
+    }
+    Ok(states)
+}
+
+/// `cl1 metric eval`.
+pub fn eval(metric_path: &Path, states_path: &Path, out: &Path) -> Result<ExitCode> {
+    let (metric, _) = Metric::load(metric_path)?;
+    let n = metric.state_dim();
+    let states = read_states(states_path, n)?;
+    let mut csv = String::new();
+    let mut header: Vec<String> = Vec::new();
+    for r in 0..n {
+        for c in 0..n {
+            header.push(format!("W_{r}_{c}"));
+        }
+    }
+    for k in 0..n {
+        for r in 0..n {
+            for c in 0..n {
+                header.push(format!("dW_{r}_{c}_dx_{k}"));
+            }
+        }
+    }
+    csv.push_str(&header.join(","));
+    csv.push('\n');
+    for x in &states {
+        let w = metric.w(x);
+        let dw = metric.dw_dx(x);
+        let mut row: Vec<String> = Vec::with_capacity(header.len());
+        for r in 0..n {
+            for c in 0..n {
+                row.push(format!("{:e}", w[(r, c)]));
+            }
+        }
+        for d in &dw {
+            for r in 0..n {
+                for c in 0..n {
+                    row.push(format!("{:e}", d[(r, c)]));
+                }
+            }
+        }
+        let _ = writeln!(csv, "{}", row.join(","));
+    }
+    write_file_atomically(out, csv.as_bytes())?;
+    println!("wrote {} ({} states)", out.display(), states.len());
+    Ok(ExitCode::SUCCESS)
+}
