@@ -142,3 +142,48 @@ fn quadrotor_metric_synthesises_and_passes_verification() {
     eprintln!("{report:?}");
     assert!(report.passed, "{:?}", report.failures);
 }
+
+#[test]
+fn lambda_search_finds_the_largest_feasible_rate_under_a_condition_cap() {
+    let car = DubinsCar::default();
+    let domain = car_box((1.0, 2.0));
+    let basis = Basis::CarTrig {
+        heading: 2,
+        speed: 3,
+    };
+    let settings = SynthesisSettings {
+        lambda: 1.0,
+        epsilon: 0.05,
+        condition_cap: Some(20.0),
+        points: SynthesisSettings::default_points(&basis, &domain, 9, 3),
+        max_iterations: 200,
+        regularization: 0.0,
+    };
+    let (best, trials) =
+        cl1::ccm::search_lambda(&car, &basis, &domain, &settings, (0.2, 4.0), 5).unwrap();
+    let best = best.expect("feasible at λ = 0.2");
+    let found = best.settings.lambda;
+    eprintln!("{trials:?}");
+    assert!(
+        trials
+            .iter()
+            .any(|t| t.status == SynthesisStatus::Infeasible),
+        "the cap must bind somewhere in the range"
+    );
+    // Every trial above the found λ is infeasible, every trial at or below it feasible.
+    for t in &trials {
+        assert_eq!(
+            t.status == SynthesisStatus::Solved,
+            t.lambda <= found,
+            "{t:?} vs {found}"
+        );
+    }
+    assert!(found > 0.2 && found < 4.0);
+    let report = verify(
+        &car,
+        best.metric.as_ref().unwrap(),
+        &VerifySettings::denser_than(&settings.points, 4, 200),
+    )
+    .unwrap();
+    assert!(report.worst_c1 < 0.0, "{:?}", report.failures);
+}

@@ -1,30 +1,24 @@
 //! `cl1 metric synth|verify|eval`: contraction-metric synthesis (math.md §4.3), verification
 //! on a denser grid, and evaluation of `W` and `∂W/∂x` at given states.
 //!
-//! Built-in presets (used when an option is omitted):
-//!
-//! | system | basis | box (non-position states) | λ | ε | samples |
-//! |---|---|---|---|---|---|
-//! | `dubins_car` | `car_trig` | `θ ∈ [−π, π]`, `v ∈ [0.5, 3]` | 1.0 | 0.05 | 13 per basis coordinate |
-//! | `planar_quadrotor` | `polynomial:4@2,3` | `|φ| ≤ π/3`, `|v_x| ≤ 2.5`, `|v_z| ≤ 1.5`, `|φ̇| ≤ π/2` | 0.8 | 5 | 9 (corners in `v_z, φ̇`) |
-//! | any other | `polynomial:2` of its bounded unactuated states | its state bounds | 0.5 | 0.1 | 9 |
-//!
-//! Both built-in boxes contain the planners' boxes with room for the tube (math.md §7).
+//! Options left out come from the system's preset (`cl1::ccm::SynthesisPreset`: car trig
+//! basis for `dubins_car`, a degree-4 polynomial in `(φ, v_x)` for `planar_quadrotor`, boxes
+//! larger than the planners').
 
-use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::Arc;
 
 use cl1::ccm::{
-    Basis, Metric, SynthesisSettings, VerifySettings, search_lambda, synthesize, verify,
+    Basis, Metric, SynthesisPreset, SynthesisSettings, VerifySettings, search_lambda, synthesize,
+    verify,
 };
 use cl1::numerics::Bounds;
 use cl1::report::write_file_atomically;
 use cl1::spec::SystemSpec;
 use cl1::{ControlAffineSystem, Error, Result};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 /// Options of `cl1 metric synth`.
 #[derive(Debug, Clone)]
@@ -52,75 +46,6 @@ pub fn system_by_name(name: &str) -> Result<Arc<dyn ControlAffineSystem>> {
     let spec: Box<dyn SystemSpec> = serde_json::from_value(serde_json::json!({ "type": name }))
         .map_err(|e| Error::setting("--system", e.to_string()))?;
     spec.build()
-}
-
-struct Preset {
-    basis: Basis,
-    domain: Bounds,
-    lambda: f64,
-    epsilon: f64,
-    samples: usize,
-    other: usize,
-    regularization: f64,
-}
-
-fn preset(system: &dyn ControlAffineSystem) -> Result<Preset> {
-    let inf = f64::INFINITY;
-    Ok(match system.name() {
-        "dubins_car" => Preset {
-            basis: Basis::CarTrig {
-                heading: 2,
-                speed: 3,
-            },
-            domain: Bounds::from_slices(&[-inf, -inf, -PI, 0.5], &[inf, inf, PI, 3.0])?,
-            lambda: 1.0,
-            epsilon: 0.05,
-            samples: 13,
-            other: 3,
-            regularization: 0.0,
-        },
-        "planar_quadrotor" => Preset {
-            basis: Basis::Polynomial {
-                coordinates: vec![2, 3],
-                degree: 4,
-            },
-            domain: Bounds::from_slices(
-                &[-inf, -inf, -PI / 3.0, -2.5, -1.5, -PI / 2.0],
-                &[inf, inf, PI / 3.0, 2.5, 1.5, PI / 2.0],
-            )?,
-            lambda: 0.8,
-            epsilon: 5.0,
-            samples: 9,
-            other: 2,
-            regularization: 0.01,
-        },
-        _ => {
-            let domain = system.state_bounds();
-            let (n, m) = (system.state_dim(), system.input_dim());
-            let mut b = DMatrix::zeros(n, m);
-            system.b(&DVector::zeros(n), &mut b);
-            let bounded = |i: &usize| domain.lower[*i].is_finite() && domain.upper[*i].is_finite();
-            let mut coords: Vec<usize> = (0..n)
-                .filter(bounded)
-                .filter(|&i| b.row(i).amax() == 0.0)
-                .collect();
-            if coords.is_empty() {
-                coords = (0..n).filter(bounded).collect();
-            }
-            Preset {
-                basis: Basis::Polynomial {
-                    coordinates: coords,
-                    degree: 2,
-                },
-                domain,
-                lambda: 0.5,
-                epsilon: 0.1,
-                samples: 9,
-                other: 3,
-                regularization: 0.0,
-            }
-        }
-    })
 }
 
 /// Parses `constant`, `car_trig[:H,V]`, `polynomial[:DEGREE][@I,J,..]`.
@@ -242,27 +167,23 @@ fn print_verification(report: &cl1::ccm::Verification) {
 /// `cl1 metric synth`.
 pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
     let system = system_by_name(&opts.system)?;
-    let p = preset(&*system)?;
-    let basis = match &opts.basis {
-        Some(b) => parse_basis(b, &p.basis)?,
-        None => p.basis.clone(),
-    };
-    let domain = match &opts.domain {
-        Some(b) => parse_box(b, system.state_dim())?,
-        None => p.domain.clone(),
-    };
+    let mut p = SynthesisPreset::for_system(&*system)?;
+    if let Some(b) = &opts.basis {
+        let basis = parse_basis(b, &p.basis)?;
+        p = p.with_basis(basis);
+    }
+    if let Some(b) = &opts.domain {
+        p = p.with_domain(parse_box(b, system.state_dim())?);
+    }
+    if let Some(n) = opts.samples {
+        p = p.with_samples(n);
+    }
+    let (basis, domain) = (p.basis.clone(), p.domain.clone());
     let settings = SynthesisSettings {
-        lambda: opts.lambda.unwrap_or(p.lambda),
-        epsilon: opts.epsilon.unwrap_or(p.epsilon),
+        lambda: opts.lambda.unwrap_or(p.settings.lambda),
+        epsilon: opts.epsilon.unwrap_or(p.settings.epsilon),
         condition_cap: opts.condition_cap,
-        points: SynthesisSettings::default_points(
-            &basis,
-            &domain,
-            opts.samples.unwrap_or(p.samples),
-            p.other,
-        ),
-        max_iterations: 200,
-        regularization: p.regularization,
+        ..p.settings.clone()
     };
     let result = match (&opts.search, opts.lambda) {
         (Some(range), None) => {

@@ -8,6 +8,7 @@
 //! | `metric.rs`, `metric_file.rs` | §4.2 | `W`, `∂W/∂x`, `M = W⁻¹`, bounds, JSON |
 //! | `analytic.rs` | §4.4 | the car's closed-form CCM (test oracle) |
 //! | `synthesis.rs`, `sampling.rs` | §4.3 | sampled-state SDP, outer search on `λ` |
+//! | `preset.rs` | §4.3, §7 | default basis/box/settings per system, world-file metrics |
 //! | `verify.rs` | §4.3 | worst C1 margin, eigenvalue bounds, Killing residual |
 //! | `chebyshev.rs`, `geodesic.rs` | §4.6 | nodes, weights, BFGS geodesic solver |
 //! | `law.rs`, `controller.rs` | §4.7–4.8 | min-norm law, bounded QP, feedback bound, `Controller` |
@@ -24,6 +25,7 @@ mod geodesic;
 mod law;
 mod metric;
 mod metric_file;
+mod preset;
 mod sampling;
 mod synthesis;
 mod verify;
@@ -36,6 +38,7 @@ pub use geodesic::{GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStat
 pub use law::{CcmLaw, QpStatus, feedback_gain_bound, learned_jacobian};
 pub use metric::{Metric, MetricWorkspace};
 pub use metric_file::{BoxJson, METRIC_FORMAT, MetricFile};
+pub use preset::{SynthesisPreset, metric_for_world};
 pub use sampling::Grid;
 pub use synthesis::{
     LambdaTrial, Synthesis, SynthesisSettings, SynthesisStatus, eigen_extremes, search_lambda,

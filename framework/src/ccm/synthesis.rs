@@ -4,11 +4,16 @@
 //! `w̲, w̄`. For every sample `x_s` of the box
 //!
 //! ```text
-//! −B⊥ᵀ(−Σ_i f_i ∂_i W + A W + W Aᵀ + 2λ W)B⊥ − ε I ⪰ 0        (C1, with margin ε)
+//! −B⊥ᵀ(−Σ_i f_i ∂_i W + A W + W Aᵀ + 2λ W)B⊥ − ε w̲ I ⪰ 0      (C1, with margin ε w̲)
 //! W(x_s) − w̲ I ⪰ 0,   w̄ I − W(x_s) ⪰ 0,   w̲ ≥ 1,   [w̄ ≤ c·w̲]   (bounds, condition cap)
 //! ```
 //!
 //! minimising `w̄` (so, with `w̲ ≥ 1` fixing the scale, the condition number bound).
+//!
+//! The margin is `ε w̲` rather than math.md's `ε`: the constraints are then homogeneous in
+//! `(W, w̲, w̄)`, so the margin cannot be made negligible by scaling `W` up (which a condition
+//! cap otherwise invites: with a cap the SDP inflates `w̲` to ~40 and a fixed `ε` is lost
+//! between the samples). With the usual `w̲ ≈ 1` the two coincide.
 //!
 //! **Killing condition by parametrisation (C2).** The input matrix must be constant. Each
 //! `W_k` is written in the orthonormal frame `Q = [B⊥ B̃]` (`B̃` spans range `B`) as
@@ -47,7 +52,7 @@ use crate::system::ControlAffineSystem;
 pub struct SynthesisSettings {
     /// Contraction rate `λ > 0`.
     pub lambda: f64,
-    /// Margin `ε > 0` of C1 (RobustMP: 0.05).
+    /// Margin `ε > 0` of C1, relative to `w̲` (RobustMP: 0.05 absolute).
     pub epsilon: f64,
     /// Optional cap `c` on the condition number: `w̄ ≤ c·w̲`.
     pub condition_cap: Option<f64>,
@@ -363,8 +368,9 @@ pub fn synthesize(
             push_svec(&g, 1.0, row, v, &mut t);
         }
         bvec.extend(std::iter::repeat_n(0.0, tri_p));
+        // Margin ε·w̲ (scale-invariant): s = −Σ x_v G_v − ε w̲ I, so A_{:,w̲} = +ε svec(I).
         for i in 0..p {
-            bvec[row + svec_index(i, i)] = -settings.epsilon;
+            t.push(row + svec_index(i, i), w_lo, settings.epsilon);
         }
         cones.push(SupportedConeT::PSDTriangleConeT(p));
         row += tri_p;
