@@ -355,3 +355,93 @@ fn quadrotor_closed_loop_contracts_at_rate_lambda() {
         check_decay(&rec, &metric, 1e-3, &format!("quad run {run}"));
     }
 }
+
+/// The learned mean `ν = h` exactly (perfect learning of the car's drag `h = (0, −c v²)`).
+#[derive(Debug)]
+struct ExactDrag(f64);
+
+impl cl1::MatchedMean for ExactDrag {
+    fn state_dim(&self) -> usize {
+        4
+    }
+    fn input_dim(&self) -> usize {
+        2
+    }
+    fn mean(&self, x: &DVector<f64>, out: &mut DVector<f64>) {
+        out[0] = 0.0;
+        out[1] = -self.0 * x[3] * x[3];
+    }
+    fn mean_jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
+        out.fill(0.0);
+        out[(1, 3)] = -2.0 * self.0 * x[3];
+    }
+}
+
+#[test]
+fn the_law_on_the_learned_model_contracts_the_uncertain_plant() {
+    // Plant: car + drag h. Controller: CCM law on f̄ = f + Bν with ν = h, the same metric
+    // (math.md §1.2: a Killing CCM stays a CCM for f + Bν). The energy decays like e^{−2λt}.
+    let car: Arc<dyn ControlAffineSystem> = Arc::new(DubinsCar::default());
+    let drag: Arc<dyn cl1::Uncertainty> = Arc::new(cl1_systems::QuadraticDrag::default());
+    let metric = Arc::new(car_metric());
+    let duration: f64 = 3.0;
+    let dt: f64 = 1e-3;
+    // The reference is planned with the learned model: constant speed needs a = c v².
+    let c = 0.1;
+    let learned = LearnedModel::with_mean(car.clone(), Arc::new(ExactDrag(c)));
+    let u_ref = [0.3, c * 1.5 * 1.5];
+    let traj = {
+        let steps = (duration / dt).round() as usize;
+        let (mut b, mut nu) = (DMatrix::zeros(4, 2), DVector::zeros(2));
+        let u = DVector::from_column_slice(&u_ref);
+        let mut x = DVector::from_vec(vec![0.0, 0.0, 0.0, 1.5]);
+        let mut rk = Rk4::new(4);
+        let mut states = Vec::new();
+        for _ in 0..=steps {
+            states.extend(x.iter().copied());
+            rk.step(&mut x, dt, |x, d| {
+                learned.dynamics(x, &u, &mut b, &mut nu, d)
+            });
+        }
+        let times = (0..=steps).map(|k| k as f64 * dt).collect();
+        Trajectory::new(
+            times,
+            DMatrix::from_vec(4, steps + 1, states),
+            DMatrix::from_fn(2, steps + 1, |r, _| u_ref[r]),
+            vec![2],
+        )
+        .unwrap()
+    };
+    let x0 = DVector::from_vec(vec![0.2, -0.2, 0.1, 1.4]);
+    let run = |model: LearnedModel| {
+        let controller = CcmController::new(
+            metric.clone(),
+            model,
+            traj.clone(),
+            GeodesicSettings::default(),
+            None,
+        )
+        .unwrap();
+        let mut rec = Recording {
+            inner: controller,
+            energies: vec![],
+            errors: vec![],
+            angles: vec![2],
+        };
+        let settings = SimSettings {
+            plant_step: dt,
+            control_period: dt,
+            duration,
+            seed: 0,
+            measurement_noise_std: 0.0,
+            saturate_inputs: false,
+        };
+        Simulator::new(car.clone(), Some(drag.clone()), settings)
+            .unwrap()
+            .run(&x0, &mut rec, &mut ())
+            .unwrap();
+        rec
+    };
+    let rec = run(learned.clone());
+    check_decay(&rec, &metric, dt, "learned");
+}
