@@ -445,3 +445,71 @@ fn the_law_on_the_learned_model_contracts_the_uncertain_plant() {
     let rec = run(learned.clone());
     check_decay(&rec, &metric, dt, "learned");
 }
+
+#[test]
+fn geodesics_take_the_short_way_round_the_heading() {
+    let metric = car_metric();
+    let mut solver = GeodesicSolver::new(&metric, &[2], GeodesicSettings::default());
+    let xd = [0.0, 0.0, PI - 0.1, 1.5];
+    let across = [0.1, 0.0, -PI + 0.1, 1.5]; // 0.2 rad away across ±π
+    solver.solve(&metric, &xd, &across);
+    let e_across = solver.energy();
+    assert!((solver.end_point()[2] - (PI + 0.1)).abs() < 1e-12);
+    solver.reset();
+    solver.solve(&metric, &xd, &[0.1, 0.0, PI + 0.1, 1.5]);
+    assert!((solver.energy() - e_across).abs() < 1e-12 * e_across);
+    assert!(
+        e_across < 1.0,
+        "the long way round would cost ≫ 1: {e_across}"
+    );
+}
+
+#[test]
+fn bounded_controller_keeps_inputs_within_bounds() {
+    let car: Arc<dyn ControlAffineSystem> = Arc::new(DubinsCar::default());
+    let metric = Arc::new(car_metric());
+    let duration = 2.0;
+    let traj = reference(&*car, &[0.0, 0.0, 0.0, 1.5], &[0.2, 0.0], duration, 1e-3);
+    let bounds = Bounds::from_slices(&[-2.0, -1.0], &[2.0, 1.0]).unwrap();
+    let mut controller = CcmController::new(
+        metric,
+        LearnedModel::nominal(car.clone()),
+        traj,
+        GeodesicSettings::default(),
+        Some(bounds.clone()),
+    )
+    .unwrap();
+    let x0 = DVector::from_vec(vec![0.0, 0.5, 0.3, 1.3]);
+    struct Check<'a>(&'a Bounds, usize);
+    impl cl1::sim::Monitor for Check<'_> {
+        fn observe(&mut self, _: f64, _: &DVector<f64>, u: &DVector<f64>) -> cl1::sim::Verdict {
+            assert!(self.0.contains(u), "{u}");
+            self.1 += 1;
+            cl1::sim::Verdict::Continue
+        }
+    }
+    let e0 = {
+        let m = car_metric();
+        let mut g = GeodesicSolver::new(&m, &[2], GeodesicSettings::default());
+        g.solve(&m, &[0.0, 0.0, 0.0, 1.5], x0.as_slice());
+        g.energy()
+    };
+    let mut check = Check(&bounds, 0);
+    let settings = SimSettings {
+        plant_step: 1e-3,
+        control_period: 1e-3,
+        duration,
+        seed: 0,
+        measurement_noise_std: 0.0,
+        saturate_inputs: false,
+    };
+    let record = Simulator::new(car, None, settings)
+        .unwrap()
+        .run(&x0, &mut controller, &mut check)
+        .unwrap();
+    assert_eq!(check.1, record.times.len());
+    assert!(controller.qp_status().is_some());
+    let e = controller.energy();
+    eprintln!("bounded: E {e0:.3e} → {e:.3e}");
+    assert!(e < 0.1 * e0, "still converges under the bounds: {e0} → {e}");
+}
