@@ -8,6 +8,8 @@
 //!
 //! Extension points are object-safe traits: [`ControlAffineSystem`], [`Uncertainty`],
 //! [`Kernel`], [`Planner`] and [`Filter`]. World files choose implementations by `type`.
+//!
+//! Contraction metrics (synthesis, verification, geodesics, the CCM law) live in [`ccm`].
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
@@ -25,6 +27,7 @@ pub mod system;
 pub mod trajectory;
 pub mod world;
 
+pub use ccm::{CcmController, CcmLaw, GeodesicSolver, Metric};
 pub use error::{Error, Result};
 pub use kernel::{Kernel, KernelLipschitz, SquaredExponential};
 pub use l1::{Filter, FilterNorms, FirstOrderLowPass};

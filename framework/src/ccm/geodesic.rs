@@ -28,7 +28,6 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::chebyshev::{chebyshev_values, clenshaw_curtis};
-use super::dense::{cholesky, cholesky_solve, quadratic_form};
 use super::metric::{Metric, MetricWorkspace};
 use crate::numerics::wrap_angle;
 
@@ -88,34 +87,34 @@ pub struct GeodesicStats {
 /// The geodesic solver with its preallocated workspace.
 #[derive(Debug, Clone)]
 pub struct GeodesicSolver {
-    settings: GeodesicSettings,
-    n: usize,
-    angles: Vec<usize>,
-    weights: Vec<f64>,
-    t_tab: Vec<f64>,  // (K+1) × (D+1): T_k(t_j) at [j*(D+1) + k]
-    dt_tab: Vec<f64>, // T_k'(t_j)
-    x_start: Vec<f64>,
-    x_end: Vec<f64>,
-    coeffs: Vec<f64>, // (D+1) × n: c_k at [k*n..]
-    z: Vec<f64>,
-    z_trial: Vec<f64>,
-    grad: Vec<f64>,
-    grad_trial: Vec<f64>,
-    full_grad: Vec<f64>,
-    direction: Vec<f64>,
-    hy: Vec<f64>,
-    h_inv: DMatrix<f64>,
-    gamma: Vec<f64>,
-    gamma_s: Vec<f64>, // (K+1) × n
-    mu: Vec<f64>,      // (K+1) × n
-    speed: Vec<f64>,   // γ_sᵀ M γ_s per node
-    w: DMatrix<f64>,
-    dw: Vec<DMatrix<f64>>,
-    ws: MetricWorkspace,
-    energy: f64,
-    warm: bool,
-    status: GeodesicStatus,
-    stats: GeodesicStats,
+    pub(super) settings: GeodesicSettings,
+    pub(super) n: usize,
+    pub(super) angles: Vec<usize>,
+    pub(super) weights: Vec<f64>,
+    pub(super) t_tab: Vec<f64>, // (K+1) × (D+1): T_k(t_j) at [j*(D+1) + k]
+    pub(super) dt_tab: Vec<f64>, // T_k'(t_j)
+    pub(super) x_start: Vec<f64>,
+    pub(super) x_end: Vec<f64>,
+    pub(super) coeffs: Vec<f64>, // (D+1) × n: c_k at [k*n..]
+    pub(super) z: Vec<f64>,
+    pub(super) z_trial: Vec<f64>,
+    pub(super) grad: Vec<f64>,
+    pub(super) grad_trial: Vec<f64>,
+    pub(super) full_grad: Vec<f64>,
+    pub(super) direction: Vec<f64>,
+    pub(super) hy: Vec<f64>,
+    pub(super) h_inv: DMatrix<f64>,
+    pub(super) gamma: Vec<f64>,
+    pub(super) gamma_s: Vec<f64>, // (K+1) × n
+    pub(super) mu: Vec<f64>,      // (K+1) × n
+    pub(super) speed: Vec<f64>,   // γ_sᵀ M γ_s per node
+    pub(super) w: DMatrix<f64>,
+    pub(super) dw: Vec<DMatrix<f64>>,
+    pub(super) ws: MetricWorkspace,
+    pub(super) energy: f64,
+    pub(super) warm: bool,
+    pub(super) status: GeodesicStatus,
+    pub(super) stats: GeodesicStats,
 }
 
 impl GeodesicSolver {
@@ -173,101 +172,8 @@ impl GeodesicSolver {
         self.warm = false;
     }
 
-    /// The diagonal preconditioner `H₀ = diag(1/k⁴)` (the energy's curvature in `c_k` grows
-    /// like `(T_k')² ~ k⁴`), scaled by `scale`.
-    fn reset_inverse_hessian(&mut self, scale: f64) {
-        self.h_inv.fill(0.0);
-        for r in 0..self.z.len() {
-            let k = (r / self.n + 2) as f64;
-            self.h_inv[(r, r)] = scale / (k * k * k * k);
-        }
-    }
-
-    fn nodes(&self) -> usize {
+    pub(super) fn nodes(&self) -> usize {
         self.weights.len()
-    }
-
-    /// Energy (and, when `grad` is set, the reduced gradient into `self.grad_trial`) at the
-    /// free coefficients `z`; `+∞` if `W` is not positive definite somewhere on the curve.
-    fn evaluate(&mut self, metric: &Metric, use_trial: bool, with_grad: bool) -> f64 {
-        let (n, d) = (self.n, self.settings.degree);
-        let z = if use_trial { &self.z_trial } else { &self.z };
-        for k in 2..=d {
-            self.coeffs[k * n..(k + 1) * n].copy_from_slice(&z[(k - 2) * n..(k - 1) * n]);
-        }
-        for i in 0..n {
-            let (mut even, mut odd) = (0.0, 0.0);
-            for k in 2..=d {
-                if k.is_multiple_of(2) {
-                    even += z[(k - 2) * n + i]
-                } else {
-                    odd += z[(k - 2) * n + i]
-                }
-            }
-            self.coeffs[i] = 0.5 * (self.x_end[i] + self.x_start[i]) - even;
-            self.coeffs[n + i] = 0.5 * (self.x_end[i] - self.x_start[i]) - odd;
-        }
-        if with_grad {
-            self.full_grad.fill(0.0);
-        }
-        let coords = metric.coordinates();
-        let mut energy = 0.0;
-        for j in 0..self.nodes() {
-            let r = j * (d + 1);
-            let gs = &mut self.gamma_s[j * n..(j + 1) * n];
-            for i in 0..n {
-                let (mut g, mut s) = (0.0, 0.0);
-                for k in 0..=d {
-                    let c = self.coeffs[k * n + i];
-                    g += c * self.t_tab[r + k];
-                    s += c * self.dt_tab[r + k];
-                }
-                self.gamma[i] = g;
-                gs[i] = 2.0 * s;
-            }
-            metric.eval(
-                &self.gamma,
-                &mut self.ws,
-                &mut self.w,
-                if with_grad { Some(&mut self.dw) } else { None },
-            );
-            if !cholesky(&mut self.w) {
-                return f64::INFINITY;
-            }
-            let mu = &mut self.mu[j * n..(j + 1) * n];
-            mu.copy_from_slice(gs);
-            cholesky_solve(&self.w, mu);
-            let e: f64 = gs.iter().zip(mu.iter()).map(|(a, b)| a * b).sum();
-            self.speed[j] = e;
-            let wj = self.weights[j];
-            energy += 0.5 * wj * e;
-            if with_grad {
-                for k in 0..=d {
-                    let (tk, dtk) = (self.t_tab[r + k], self.dt_tab[r + k]);
-                    for i in 0..n {
-                        self.full_grad[k * n + i] += wj * 2.0 * dtk * mu[i];
-                    }
-                    for (jj, &i) in coords.iter().enumerate() {
-                        self.full_grad[k * n + i] -=
-                            wj * 0.5 * quadratic_form(&self.dw[jj], mu) * tk;
-                    }
-                }
-            }
-        }
-        if with_grad {
-            for k in 2..=d {
-                let base = if k.is_multiple_of(2) { 0 } else { n };
-                for i in 0..n {
-                    self.grad_trial[(k - 2) * n + i] =
-                        self.full_grad[k * n + i] - self.full_grad[base + i];
-                }
-            }
-        }
-        if energy.is_finite() {
-            energy
-        } else {
-            f64::INFINITY
-        }
     }
 
     /// Solves for the geodesic from `x_d` to `x` (both of length `n`).
@@ -414,19 +320,6 @@ impl GeodesicSolver {
         self.status
     }
 
-    fn quality_of(&self, e: f64) -> f64 {
-        if e <= 1e-300 {
-            return 0.0;
-        }
-        let s: f64 = self
-            .weights
-            .iter()
-            .zip(&self.speed)
-            .map(|(w, v)| w * (v - e) * (v - e))
-            .sum();
-        s.sqrt() / e
-    }
-
     /// The Riemannian energy `E` of the last solve (`d = √E`).
     pub fn energy(&self) -> f64 {
         self.energy
@@ -487,48 +380,5 @@ impl GeodesicSolver {
         }
         other.z.fill(0.0);
         other.evaluate(metric, false, false)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::ccm::analytic_car_metric;
-
-    #[test]
-    fn reduced_gradient_matches_finite_differences_of_the_discrete_energy() {
-        let metric = analytic_car_metric(1.0, 0.5, 1.0, (0.5, 3.0)).unwrap();
-        for degree in [2, 3, 5] {
-            let mut s = GeodesicSolver::new(
-                &metric,
-                &[2],
-                GeodesicSettings {
-                    degree,
-                    ..Default::default()
-                },
-            );
-            s.x_start.copy_from_slice(&[0.0, 0.0, 0.3, 1.5]);
-            s.x_end.copy_from_slice(&[0.4, -0.2, 0.7, 1.2]);
-            for (r, z) in s.z_trial.iter_mut().enumerate() {
-                *z = 0.02 * (r as f64 + 1.0).sin();
-            }
-            s.evaluate(&metric, true, true);
-            let g = s.grad_trial.clone();
-            for r in 0..g.len() {
-                let h = 1e-6;
-                let z0 = s.z_trial[r];
-                s.z_trial[r] = z0 + h;
-                let ep = s.evaluate(&metric, true, false);
-                s.z_trial[r] = z0 - h;
-                let em = s.evaluate(&metric, true, false);
-                s.z_trial[r] = z0;
-                let fd = (ep - em) / (2.0 * h);
-                assert!(
-                    (fd - g[r]).abs() < 1e-6 * (1.0 + fd.abs()),
-                    "D={degree} r={r}: {fd} vs {}",
-                    g[r]
-                );
-            }
-        }
     }
 }

@@ -7,10 +7,10 @@
 //! | `basis.rs` | §4.3–4.5 | `φ_k` and `∂φ_k/∂x` (constant, polynomial, car trig) |
 //! | `metric.rs`, `metric_file.rs` | §4.2 | `W`, `∂W/∂x`, `M = W⁻¹`, bounds, JSON |
 //! | `analytic.rs` | §4.4 | the car's closed-form CCM (test oracle) |
-//! | `synthesis.rs`, `sampling.rs` | §4.3 | sampled-state SDP, outer search on `λ` |
+//! | `synthesis.rs`, `sampling.rs`, `search.rs` | §4.3 | sampled-state SDP, grids, outer search on `λ` |
 //! | `preset.rs` | §4.3, §7 | default basis/box/settings per system, world-file metrics |
 //! | `verify.rs` | §4.3 | worst C1 margin, eigenvalue bounds, Killing residual |
-//! | `chebyshev.rs`, `geodesic.rs` | §4.6 | nodes, weights, BFGS geodesic solver |
+//! | `chebyshev.rs`, `geodesic.rs`, `geodesic_energy.rs` | §4.6 | nodes, weights, BFGS geodesic solver |
 //! | `law.rs`, `controller.rs` | §4.7–4.8 | min-norm law, bounded QP, feedback bound, `Controller` |
 
 // Index loops mirror the equations; negated comparisons are deliberate (NaN fails them).
@@ -22,11 +22,13 @@ mod chebyshev;
 mod controller;
 mod dense;
 mod geodesic;
+mod geodesic_energy;
 mod law;
 mod metric;
 mod metric_file;
 mod preset;
 mod sampling;
+mod search;
 mod synthesis;
 mod verify;
 
@@ -40,8 +42,6 @@ pub use metric::{Metric, MetricWorkspace};
 pub use metric_file::{BoxJson, METRIC_FORMAT, MetricFile};
 pub use preset::{SynthesisPreset, metric_for_world};
 pub use sampling::Grid;
-pub use synthesis::{
-    LambdaTrial, Synthesis, SynthesisSettings, SynthesisStatus, eigen_extremes, search_lambda,
-    synthesize,
-};
+pub use search::{LambdaTrial, eigen_extremes, search_lambda};
+pub use synthesis::{Synthesis, SynthesisSettings, SynthesisStatus, synthesize};
 pub use verify::{Verification, VerifySettings, verify};
