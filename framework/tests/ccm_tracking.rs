@@ -294,6 +294,13 @@ fn check_decay(rec: &Recording, metric: &Metric, dt: f64, label: &str) {
             "{label}: ‖x − x_d‖({t:.3}) = {err:.3e} > {ebound:.3e}"
         );
     }
+    let worst_ratio = rec
+        .energies
+        .iter()
+        .enumerate()
+        .map(|(k, e)| e / (e0 * (-2.0 * lambda * k as f64 * dt).exp()))
+        .fold(0.0f64, f64::max);
+    eprintln!("{label}: max E(t)/(E(0)e^(−2λt)) = {worst_ratio:.6}");
     let last = *rec.energies.last().unwrap();
     assert!(
         last < 0.05 * e0,
