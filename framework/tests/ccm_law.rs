@@ -156,7 +156,16 @@ fn feedback_bound_dominates_sampled_feedbacks() {
         law.min_norm(&geo, &x, &xd, &DVector::zeros(2), &mut k);
         worst = worst.max(k.norm() / geo.energy().sqrt());
     }
-    eprintln!("‖k‖/d: sampled max {worst:.3}, bound {gain:.3}");
+    let sampled = cl1::ccm::sampled_feedback_bound(
+        &metric,
+        &LearnedModel::nominal(car.clone()),
+        &domain,
+        0.05,
+        300,
+        9,
+    );
+    eprintln!("‖k‖/d: sampled max {worst:.3} (library {sampled:.3}), bound {gain:.3}");
+    assert!(sampled > 0.5 * worst && sampled <= gain * 1.05, "{sampled}");
     assert!(
         worst <= gain * 1.05,
         "sampled ‖k‖/d = {worst} exceeds the bound {gain}"

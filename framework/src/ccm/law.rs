@@ -1,5 +1,4 @@
-//! The CCM tracking law on the learned model `f̄ = f + Bν` (math.md §4.7) and the bound on
-//! its feedback (math.md §4.8).
+//! The CCM tracking law on the learned model `f̄ = f + Bν` (math.md §4.7).
 //!
 //! With the geodesic's tangents `γ_s(1)` at `x`, `γ_s(0)` at `x_d` and energy `E`:
 //!
@@ -14,9 +13,7 @@
 //! Clarabel and its status returned; when it is infeasible the closed form is clamped into
 //! the bounds (the guarantee is void for that step, as with any saturation).
 //!
-//! Feedback bound (RobustMP `compute_CCM_PVTOL.m`), with `W = LᵀL`,
-//! `F = −∂_{f̄}W + ĀW + WĀᵀ + 2λW`, `Ā = ∂f̄/∂x`:
-//! `‖k‖ ≤ d̄ · max_x ½λ_max(L⁻ᵀFL⁻¹) / √λ⁺_min(L⁻ᵀBBᵀL⁻¹)`.
+//! The bound on `‖k‖` (math.md §4.8) is in `feedback_bound.rs`.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -25,11 +22,7 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use super::dense::add_scaled;
 use super::geodesic::GeodesicSolver;
-use super::metric::Metric;
-use super::sampling::Grid;
-use crate::error::Result;
 use crate::learned::LearnedModel;
 use crate::numerics::Bounds;
 
@@ -212,78 +205,4 @@ impl CcmLaw {
         }
         status
     }
-}
-
-/// `Ā = ∂f̄/∂x = ∂f/∂x + B ∂ν/∂x + Σ_j ν_j ∂b_j/∂x` (allocates).
-pub fn learned_jacobian(model: &LearnedModel, x: &DVector<f64>) -> DMatrix<f64> {
-    let sys = model.system();
-    let (n, m) = (sys.state_dim(), sys.input_dim());
-    let mut a = DMatrix::zeros(n, n);
-    sys.df_dx(x, &mut a);
-    if let Some(mean) = model.mean() {
-        let mut b = DMatrix::zeros(n, m);
-        sys.b(x, &mut b);
-        let mut dnu = DMatrix::zeros(m, n);
-        mean.mean_jacobian(x, &mut dnu);
-        a += &b * dnu;
-        let mut nu = DVector::zeros(m);
-        mean.mean(x, &mut nu);
-        let mut db = DMatrix::zeros(n, m);
-        for i in 0..n {
-            sys.db_dx(x, i, &mut db);
-            let col = &db * &nu;
-            for r in 0..n {
-                a[(r, i)] += col[r];
-            }
-        }
-    }
-    a
-}
-
-/// The feedback bound of math.md §4.8 per unit Riemannian distance, maximised over the grid
-/// states: multiply by `d̄` for `max ‖k‖`.
-pub fn feedback_gain_bound(metric: &Metric, model: &LearnedModel, grid: &Grid) -> Result<f64> {
-    let sys = model.system();
-    let (n, m) = (sys.state_dim(), sys.input_dim());
-    let mut ws = metric.workspace();
-    let mut w = DMatrix::zeros(n, n);
-    let mut dw = vec![DMatrix::zeros(n, n); metric.coordinates().len()];
-    let (mut fbar, mut b, mut nu) = (DVector::zeros(n), DMatrix::zeros(n, m), DVector::zeros(m));
-    let mut x = DVector::zeros(n);
-    let mut worst: f64 = 0.0;
-    let zero = DVector::zeros(m);
-    for s in 0..grid.len() {
-        grid.state(s, &mut x);
-        metric.eval(x.as_slice(), &mut ws, &mut w, Some(&mut dw));
-        model.dynamics(&x, &zero, &mut b, &mut nu, &mut fbar);
-        let a = learned_jacobian(model, &x);
-        let mut f = DMatrix::zeros(n, n);
-        for (j, &i) in metric.coordinates().iter().enumerate() {
-            add_scaled(&mut f, -fbar[i], &dw[j]);
-        }
-        let aw = &a * &w;
-        f += &aw + aw.transpose() + 2.0 * metric.lambda() * &w;
-        let Some(chol) = w.clone().cholesky() else {
-            continue;
-        };
-        // W = L_c L_cᵀ, so L = L_cᵀ and L⁻ᵀ(·)L⁻¹ = L_c⁻¹(·)L_c⁻ᵀ.
-        let lc_inv = chol
-            .l()
-            .try_inverse()
-            .unwrap_or_else(|| DMatrix::identity(n, n));
-        let hf = &lc_inv * f * lc_inv.transpose();
-        let hb = &lc_inv * &b * b.transpose() * lc_inv.transpose();
-        let top = 0.5 * hf.symmetric_eigenvalues().max();
-        let eig = hb.symmetric_eigenvalues();
-        let scale = eig.max().max(1e-300);
-        let min_pos = eig
-            .iter()
-            .copied()
-            .filter(|&e| e > 1e-10 * scale)
-            .fold(f64::INFINITY, f64::min);
-        if top > 0.0 && min_pos.is_finite() {
-            worst = worst.max(top / min_pos.sqrt());
-        }
-    }
-    Ok(worst)
 }

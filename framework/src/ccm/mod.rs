@@ -11,7 +11,8 @@
 //! | `preset.rs` | §4.3, §7 | default basis/box/settings per system, world-file metrics |
 //! | `verify.rs` | §4.3 | worst C1 margin, eigenvalue bounds, Killing residual |
 //! | `chebyshev.rs`, `geodesic.rs`, `geodesic_energy.rs` | §4.6 | nodes, weights, BFGS geodesic solver |
-//! | `law.rs`, `controller.rs` | §4.7–4.8 | min-norm law, bounded QP, feedback bound, `Controller` |
+//! | `law.rs`, `controller.rs` | §4.7 | min-norm law, bounded QP, `Controller` |
+//! | `feedback_bound.rs` | §4.8 | bounds on `‖k‖` (RobustMP formula, sampled) |
 
 // Index loops mirror the equations; negated comparisons are deliberate (NaN fails them).
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
@@ -21,6 +22,7 @@ mod basis;
 mod chebyshev;
 mod controller;
 mod dense;
+mod feedback_bound;
 mod geodesic;
 mod geodesic_energy;
 mod law;
@@ -36,8 +38,9 @@ pub use analytic::analytic_car_metric;
 pub use basis::Basis;
 pub use chebyshev::{chebyshev_values, clenshaw_curtis};
 pub use controller::CcmController;
+pub use feedback_bound::{feedback_gain_bound, learned_jacobian, sampled_feedback_bound};
 pub use geodesic::{GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus};
-pub use law::{CcmLaw, QpStatus, feedback_gain_bound, learned_jacobian};
+pub use law::{CcmLaw, QpStatus};
 pub use metric::{Metric, MetricWorkspace};
 pub use metric_file::{BoxJson, METRIC_FORMAT, MetricFile};
 pub use preset::{SynthesisPreset, metric_for_world};
