@@ -1,6 +1,19 @@
-//! Planning with tubes (math.md §8): the [`Planner`] trait, the planning problem and the plan.
-//! ALTRO and BIT* implement it in the planning stage.
+//! Planning with tubes (math.md §8): the [`Planner`] trait, the planning problem and the plan;
+//! ALTRO (§8.1) and kinodynamic BIT* with ALTRO steering (§8.2), both keeping the tube of
+//! §8.3 clear, and the independent [`verify`] every plan passes before it is called solved.
 
+pub mod altro;
+pub mod bit_star;
+mod graph;
+mod preflight;
 mod problem;
+pub mod verify;
 
-pub use problem::{GoalRegion, Plan, PlanStats, PlanStatus, Planner, PlanningProblem, TubeProfile};
+pub use altro::{AltroPlanner, AltroSettings};
+pub use bit_star::{BitStarPlanner, BitStarSettings};
+pub use graph::SearchGraph;
+pub use preflight::preflight;
+pub use problem::{
+    GoalRegion, Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings, TubeProfile,
+};
+pub use verify::{Verification, VerificationFailure, VerifySettings, verify};

@@ -8,12 +8,15 @@
 use std::fmt::Debug;
 use std::time::Duration;
 
-use nalgebra::{DVector, Point2};
+use nalgebra::{DMatrix, DVector, Point2};
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use super::graph::SearchGraph;
+use super::verify::Verification;
+use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
 use crate::numerics::Bounds;
+use crate::spec::Experiment;
 use crate::trajectory::Trajectory;
 use crate::world::World;
 
@@ -68,6 +71,16 @@ impl TubeProfile {
         }
     }
 
+    /// The smallest radius over the whole plan (what a proof of infeasibility may assume).
+    pub fn min_radius(&self) -> f64 {
+        match self {
+            TubeProfile::Constant(rho) => *rho,
+            TubeProfile::Decaying { rho, samples } => {
+                samples.iter().map(|s| s.1).fold(*rho, f64::min).max(0.0)
+            }
+        }
+    }
+
     /// The largest radius over the whole plan (`ρ`).
     pub fn max_radius(&self) -> f64 {
         match self {
@@ -105,6 +118,44 @@ pub struct PlanningProblem<'a> {
     pub seed: u64,
 }
 
+impl<'a> PlanningProblem<'a> {
+    /// The problem of a world file: its world, start and goal, the model's bounds tightened
+    /// by the tube's largest radius `ρ` (math.md §8.3; input bounds as the model gives them
+    /// until a certificate supplies `Δ_ufb + θ_max`), the settings' horizon, step and budget.
+    pub fn for_experiment(
+        experiment: &'a Experiment,
+        model: &'a LearnedModel,
+        tube: TubeProfile,
+        settings: &ProblemSettings,
+    ) -> Result<Self> {
+        let system = model.system();
+        let rho = tube.max_radius();
+        let state_bounds = system
+            .state_bounds()
+            .tightened(&DVector::from_element(system.state_dim(), rho))
+            .map_err(|_| {
+                Error::setting(
+                    "rho",
+                    format!("a tube of radius {rho} leaves no admissible state inside the model's bounds"),
+                )
+            })?;
+        Ok(Self {
+            model,
+            world: &experiment.world,
+            start: experiment.start.clone(),
+            goal: experiment.goal,
+            tube,
+            vehicle_radius: system.vehicle_radius(),
+            state_bounds,
+            input_bounds: system.input_bounds(),
+            horizon: settings.horizon,
+            time_step: settings.time_step,
+            time_budget: Duration::from_secs_f64(settings.time_budget),
+            seed: experiment.seed,
+        })
+    }
+}
+
 /// How a planner finished.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -113,8 +164,18 @@ pub enum PlanStatus {
     Solved,
     /// Stopped at the iteration or time limit; the trajectory is the best found.
     MaxIterations,
-    /// No admissible trajectory was found.
+    /// No admissible trajectory was found (or none exists: see [`Plan::detail`]).
     Infeasible,
+    /// The planner converged, but the independent check of [`crate::plan::verify`] found
+    /// a collision, a bound or a dynamics defect; [`Plan::verification`] says where.
+    FailedVerification,
+}
+
+impl PlanStatus {
+    /// Whether the plan may be tracked.
+    pub fn is_solved(self) -> bool {
+        self == PlanStatus::Solved
+    }
 }
 
 /// Solver statistics of a plan.
@@ -139,6 +200,87 @@ pub struct Plan {
     pub trajectory: Trajectory,
     /// Solver statistics.
     pub stats: PlanStats,
+    /// The independent check of the trajectory (absent when there was nothing to check).
+    pub verification: Option<Verification>,
+    /// The search graph (BIT*), for figures.
+    pub graph: Option<SearchGraph>,
+    /// Why the plan is infeasible or unverified, in words.
+    pub detail: Option<String>,
+}
+
+impl Plan {
+    /// A plan that did not start: status [`PlanStatus::Infeasible`], the start held.
+    pub fn infeasible(problem: &PlanningProblem<'_>, detail: String) -> Result<Self> {
+        let system = problem.model.system();
+        let n = system.state_dim();
+        let trajectory = Trajectory::new(
+            vec![0.0],
+            DMatrix::from_column_slice(n, 1, problem.start.as_slice()),
+            DMatrix::from_column_slice(system.input_dim(), 1, system.trim_input().as_slice()),
+            system.angle_coordinates().to_vec(),
+        )?;
+        Ok(Self {
+            status: PlanStatus::Infeasible,
+            trajectory,
+            stats: PlanStats {
+                cost: f64::INFINITY,
+                constraint_violation: f64::INFINITY,
+                iterations: 0,
+                solve_time: 0.0,
+            },
+            verification: None,
+            graph: None,
+            detail: Some(detail),
+        })
+    }
+}
+
+/// The problem-level settings a world file gives a planner: horizon, step, budget and the
+/// tube radius used until a certificate supplies one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProblemSettings {
+    /// Planning horizon (s) (ALTRO: the fixed duration; BIT*: unused).
+    pub horizon: f64,
+    /// Discretisation step (s).
+    pub time_step: f64,
+    /// Wall-clock budget (s).
+    pub time_budget: f64,
+    /// Tube radius `ρ` (m) when no certificate gives one (`cl1 plan --rho` overrides it).
+    pub tube_radius: f64,
+}
+
+impl ProblemSettings {
+    /// Checks the values, naming the first bad field.
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("horizon", self.horizon),
+            ("time_step", self.time_step),
+            ("time_budget", self.time_budget),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::setting(
+                    name,
+                    format!("expected a finite number > 0 (s), got {v}"),
+                ));
+            }
+        }
+        if self.time_step > self.horizon {
+            return Err(Error::setting(
+                "time_step",
+                format!(
+                    "expected a step ≤ the horizon {} s, got {}",
+                    self.horizon, self.time_step
+                ),
+            ));
+        }
+        if !(self.tube_radius.is_finite() && self.tube_radius >= 0.0) {
+            return Err(Error::setting(
+                "tube_radius",
+                format!("expected a radius ≥ 0 (m), got {}", self.tube_radius),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A motion planner over the learned model that keeps the tube clear of obstacles.
@@ -150,4 +292,8 @@ pub trait Planner: Send + Sync + Debug {
     fn name(&self) -> &str;
     /// Plans from `problem.start` to `problem.goal`.
     fn plan(&self, problem: &PlanningProblem<'_>) -> Result<Plan>;
+    /// The horizon, step, budget and default tube radius the world file chose, if any.
+    fn problem_settings(&self) -> Option<&ProblemSettings> {
+        None
+    }
 }

@@ -1,0 +1,470 @@
+//! The inner loop of ALTRO: iLQR on the augmented Lagrangian (math.md §8.1).
+//!
+//! Backward pass from `P_N = ∇²ℓ_N`, `p_N = ∇ℓ_N`:
+//! `Q_xx = ℓ_xx + AᵀP′A`, `Q_uu = ℓ_uu + BᵀP′B + ρI`, `Q_ux = BᵀP′A`, `Q_x = ℓ_x + Aᵀp′`,
+//! `Q_u = ℓ_u + Bᵀp′`; `K = −Q_uu⁻¹Q_ux`, `d = −Q_uu⁻¹Q_u`;
+//! `P = Q_xx + KᵀQ_uuK + KᵀQ_ux + Q_uxᵀK`, `p = Q_x + KᵀQ_uu d + KᵀQ_u + Q_uxᵀd`;
+//! `ΔV₁ += dᵀQ_u`, `ΔV₂ += ½dᵀQ_uu d`. A failed Cholesky of `Q_uu` multiplies `ρ` by 10 and
+//! restarts. Forward pass `u_k = ū_k + K_k(x_k − x̄_k) + αd_k`, `α ∈ {1, ½, …}`, accepted when
+//! `z = ΔL_A / (−αΔV₁ − α²ΔV₂)` lies in the line-search interval. The constraint Hessians are
+//! the Gauss–Newton terms `I_μ ∇c ∇cᵀ` (constraint curvature dropped), and `ℓ_ux = 0`
+//! because every constraint involves either the state or the control of a knot.
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+
+use super::constraints::Gradient;
+use super::solver::Altro;
+
+/// Buffers of the backward pass.
+#[derive(Debug, Clone)]
+pub(super) struct Workspace {
+    p: DMatrix<f64>,
+    p_vec: DVector<f64>,
+    lxx: DMatrix<f64>,
+    lx: DVector<f64>,
+    luu: DMatrix<f64>,
+    lu: DVector<f64>,
+    qxx: DMatrix<f64>,
+    qux: DMatrix<f64>,
+    quu: DMatrix<f64>,
+    chol: DMatrix<f64>,
+    qx: DVector<f64>,
+    qu: DVector<f64>,
+    pa: DMatrix<f64>,
+    pb: DMatrix<f64>,
+    quu_k: DMatrix<f64>,
+    quu_d: DVector<f64>,
+    pub(super) dx: DVector<f64>,
+}
+
+impl Workspace {
+    pub(super) fn new(n: usize, mc: usize) -> Self {
+        Self {
+            p: DMatrix::zeros(n, n),
+            p_vec: DVector::zeros(n),
+            lxx: DMatrix::zeros(n, n),
+            lx: DVector::zeros(n),
+            luu: DMatrix::zeros(mc, mc),
+            lu: DVector::zeros(mc),
+            qxx: DMatrix::zeros(n, n),
+            qux: DMatrix::zeros(mc, n),
+            quu: DMatrix::zeros(mc, mc),
+            chol: DMatrix::zeros(mc, mc),
+            qx: DVector::zeros(n),
+            qu: DVector::zeros(mc),
+            pa: DMatrix::zeros(n, n),
+            pb: DMatrix::zeros(n, mc),
+            quu_k: DMatrix::zeros(mc, n),
+            quu_d: DVector::zeros(mc),
+            dx: DVector::zeros(n),
+        }
+    }
+}
+
+/// What one inner loop did.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Inner {
+    pub iterations: usize,
+    pub converged: bool,
+    pub stalled: bool,
+}
+
+/// The augmented-Lagrangian weight `I_μ` of one constraint.
+fn active(c: f64, lam: f64, mu: f64, equality: bool) -> f64 {
+    if equality || c >= 0.0 || lam > 0.0 {
+        mu
+    } else {
+        0.0
+    }
+}
+
+/// Adds `w ∇c` to `lx` and `iμ ∇c∇cᵀ` to `lxx`.
+fn add(
+    lx: &mut DVector<f64>,
+    lxx: &mut DMatrix<f64>,
+    g: Gradient,
+    w: f64,
+    imu: f64,
+    pos: [usize; 2],
+) {
+    match g {
+        Gradient::Axis(j, s) => {
+            lx[j] += w * s;
+            lxx[(j, j)] += imu * s * s;
+        }
+        Gradient::Position(gp) => {
+            for a in 0..2 {
+                lx[pos[a]] += w * gp[a];
+                for b in 0..2 {
+                    lxx[(pos[a], pos[b])] += imu * gp[a] * gp[b];
+                }
+            }
+        }
+    }
+}
+
+/// In-place Cholesky `LLᵀ` of a small SPD matrix (lower triangle); false if not PD.
+fn cholesky(a: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves `LLᵀ y = b` in place for one column `b` of `cols`.
+fn cholesky_solve_column(l: &DMatrix<f64>, b: &mut DMatrix<f64>, col: usize) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[(i, col)];
+        for k in 0..i {
+            s -= l[(i, k)] * b[(k, col)];
+        }
+        b[(i, col)] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[(i, col)];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[(k, col)];
+        }
+        b[(i, col)] = s / l[(i, i)];
+    }
+}
+
+fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+impl Altro {
+    /// `L_A` of the trajectory `(xs, us)` under the current duals and penalties.
+    fn merit(&self, xs: &[DVector<f64>], us: &[DVector<f64>]) -> f64 {
+        let (px, pu, nn) = (
+            self.constraints.state_len(),
+            self.control_len(),
+            self.intervals,
+        );
+        let mut total = 0.0;
+        for k in 0..=nn {
+            total += self.stage_cost(k, &xs[k], us.get(k).filter(|_| k < nn));
+            if k >= 1 {
+                for i in 0..px {
+                    let (c, _) = self.constraints.state(i, &xs[k], self.inflation[k]);
+                    let j = k * px + i;
+                    let (l, mu) = (self.lam_x[j], self.pen_x[j]);
+                    total += l * c + 0.5 * active(c, l, mu, false) * c * c;
+                }
+            }
+            if k < nn {
+                for i in 0..pu {
+                    let (c, eq) = self.control_constraint(i, &us[k]);
+                    let j = k * pu + i;
+                    let (l, mu) = (self.lam_u[j], self.pen_u[j]);
+                    total += l * c + 0.5 * active(c, l, mu, eq) * c * c;
+                }
+            }
+        }
+        for (r, &i) in self.terminal_rows.iter().enumerate() {
+            let c = xs[nn][i] - self.terminal_target[i];
+            total += self.lam_t[r] * c + 0.5 * self.pen_t[r] * c * c;
+        }
+        total
+    }
+
+    /// The quadratic expansion of `L_A` at knot `k` of the current trajectory into the
+    /// workspace (`ℓ_x`, `ℓ_xx`, and for `k < N` also `ℓ_u`, `ℓ_uu`).
+    fn expand(&mut self, k: usize) {
+        let s = &self.settings;
+        let nn = self.intervals;
+        let pos = self.constraints.position();
+        let ws = &mut self.ws;
+        let q = if k == nn {
+            s.terminal_cost
+        } else {
+            s.state_cost
+        };
+        ws.lxx.fill(0.0);
+        for i in 0..self.n {
+            ws.lx[i] = q * (self.x[k][i] - self.x_ref[i]);
+            ws.lxx[(i, i)] = q;
+        }
+        if k >= 1 {
+            let px = self.constraints.state_len();
+            for i in 0..px {
+                let (c, g) = self.constraints.state(i, &self.x[k], self.inflation[k]);
+                let j = k * px + i;
+                let imu = active(c, self.lam_x[j], self.pen_x[j], false);
+                add(
+                    &mut ws.lx,
+                    &mut ws.lxx,
+                    g,
+                    self.lam_x[j] + imu * c,
+                    imu,
+                    pos,
+                );
+            }
+        }
+        if k == nn {
+            for (r, &i) in self.terminal_rows.iter().enumerate() {
+                let c = self.x[nn][i] - self.terminal_target[i];
+                let g = Gradient::Axis(i, 1.0);
+                add(
+                    &mut ws.lx,
+                    &mut ws.lxx,
+                    g,
+                    self.lam_t[r] + self.pen_t[r] * c,
+                    self.pen_t[r],
+                    pos,
+                );
+            }
+            return;
+        }
+        ws.luu.fill(0.0);
+        let u = &self.u[k];
+        for i in 0..self.mc {
+            let (w, r0) = if i < self.m {
+                (s.input_cost, self.u_ref[i])
+            } else {
+                (s.slack_cost, 0.0)
+            };
+            ws.lu[i] = w * (u[i] - r0);
+            ws.luu[(i, i)] = w;
+        }
+        let pb = self.constraints.input_len();
+        let pu = pb + (self.mc - self.m);
+        for i in 0..pu {
+            let j = k * pu + i;
+            let (c, g, eq) = if i < pb {
+                let (c, g) = self.constraints.input(i, u);
+                (c, g, false)
+            } else {
+                (
+                    u[self.m + i - pb],
+                    Gradient::Axis(self.m + i - pb, 1.0),
+                    true,
+                )
+            };
+            let imu = active(c, self.lam_u[j], self.pen_u[j], eq);
+            let w = self.lam_u[j] + imu * c;
+            match g {
+                Gradient::Axis(a, sg) => {
+                    ws.lu[a] += w * sg;
+                    ws.luu[(a, a)] += imu * sg * sg;
+                }
+                Gradient::Position(_) => unreachable!("control constraints act on one axis"),
+            }
+        }
+    }
+
+    /// The backward pass with regularisation `reg`; `None` if some `Q_uu` is not PD.
+    fn backward(&mut self, reg: f64) -> Option<(f64, f64)> {
+        let nn = self.intervals;
+        self.expand(nn);
+        self.ws.p.copy_from(&self.ws.lxx);
+        self.ws.p_vec.copy_from(&self.ws.lx);
+        let (mut dv1, mut dv2) = (0.0, 0.0);
+        for k in (0..nn).rev() {
+            self.expand(k);
+            let ws = &mut self.ws;
+            let (a, b) = (&self.a[k], &self.b[k]);
+            ws.pa.gemm(1.0, &ws.p, a, 0.0);
+            ws.pb.gemm(1.0, &ws.p, b, 0.0);
+            ws.qxx.copy_from(&ws.lxx);
+            ws.qxx.gemm_tr(1.0, a, &ws.pa, 1.0);
+            ws.quu.copy_from(&ws.luu);
+            ws.quu.gemm_tr(1.0, b, &ws.pb, 1.0);
+            ws.qux.gemm_tr(1.0, b, &ws.pa, 0.0);
+            ws.qx.copy_from(&ws.lx);
+            ws.qx.gemv_tr(1.0, a, &ws.p_vec, 1.0);
+            ws.qu.copy_from(&ws.lu);
+            ws.qu.gemv_tr(1.0, b, &ws.p_vec, 1.0);
+            ws.chol.copy_from(&ws.quu);
+            for i in 0..self.mc {
+                ws.chol[(i, i)] += reg;
+            }
+            if !cholesky(&mut ws.chol) {
+                return None;
+            }
+            let (gain, ff) = (&mut self.gain[k], &mut self.feedforward[k]);
+            gain.copy_from(&ws.qux);
+            for col in 0..self.n {
+                cholesky_solve_column(&ws.chol, gain, col);
+            }
+            gain.neg_mut();
+            ff.copy_from(&ws.qu);
+            cholesky_solve_vector(&ws.chol, ff);
+            ff.neg_mut();
+            // P = Qxx + KᵀQuuK + KᵀQux + QuxᵀK; p = Qx + KᵀQuu d + KᵀQu + Quxᵀd.
+            ws.quu_k.gemm(1.0, &ws.quu, gain, 0.0);
+            ws.quu_d.gemv(1.0, &ws.quu, ff, 0.0);
+            ws.p.copy_from(&ws.qxx);
+            ws.p.gemm_tr(1.0, gain, &ws.quu_k, 1.0);
+            ws.p.gemm_tr(1.0, gain, &ws.qux, 1.0);
+            ws.p.gemm_tr(1.0, &ws.qux, gain, 1.0);
+            for i in 0..self.n {
+                for j in 0..i {
+                    let v = 0.5 * (ws.p[(i, j)] + ws.p[(j, i)]);
+                    ws.p[(i, j)] = v;
+                    ws.p[(j, i)] = v;
+                }
+            }
+            ws.p_vec.copy_from(&ws.qx);
+            ws.p_vec.gemv_tr(1.0, gain, &ws.quu_d, 1.0);
+            ws.p_vec.gemv_tr(1.0, gain, &ws.qu, 1.0);
+            ws.p_vec.gemv_tr(1.0, &ws.qux, ff, 1.0);
+            dv1 += ff.dot(&ws.qu);
+            dv2 += 0.5 * ff.dot(&ws.quu_d);
+        }
+        Some((dv1, dv2))
+    }
+
+    /// Rolls out `u = ū + K(x − x̄) + αd` into `x_new`, `u_new`; false if it left the
+    /// finite numbers.
+    fn rollout(&mut self, alpha: f64) -> bool {
+        let nn = self.intervals;
+        self.x_new[0].copy_from(&self.x[0]);
+        for k in 0..nn {
+            let dx = &mut self.ws.dx;
+            dx.copy_from(&self.x_new[k]);
+            *dx -= &self.x[k];
+            let un = &mut self.u_new[k];
+            un.copy_from(&self.u[k]);
+            un.axpy(alpha, &self.feedforward[k], 1.0);
+            un.gemv(1.0, &self.gain[k], dx, 1.0);
+            let (head, tail) = self.x_new.split_at_mut(k + 1);
+            self.disc
+                .step(&self.model, &head[k], &self.u_new[k], self.h, &mut tail[0]);
+            if !tail[0].iter().all(|v| v.is_finite()) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// iLQR on `L_A` for at most `max_iterations` iterations.
+    pub(super) fn inner_loop(&mut self, max_iterations: usize, deadline: Option<Instant>) -> Inner {
+        let nn = self.intervals;
+        let [reg_min, reg_max] = self.settings.regularization_bounds;
+        let [z_lo, z_hi] = self.settings.line_search_bounds;
+        let mut reg = 0.0;
+        let mut merit = self.merit(&self.x, &self.u);
+        let mut out = Inner {
+            iterations: 0,
+            converged: false,
+            stalled: false,
+        };
+        let mut fresh = true;
+        while out.iterations < max_iterations {
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                return out;
+            }
+            out.iterations += 1;
+            if fresh {
+                for k in 0..nn {
+                    let (a, b) = (&mut self.a[k], &mut self.b[k]);
+                    let mut u = std::mem::take(&mut self.u[k]);
+                    self.disc
+                        .jacobians(&self.model, &self.x[k], &mut u, self.h, a, b);
+                    self.u[k] = u;
+                }
+            }
+            let (dv1, dv2) = loop {
+                match self.backward(reg) {
+                    Some(dv) => break dv,
+                    None => {
+                        reg = (reg * 10.0).max(reg_min);
+                        if reg > reg_max {
+                            out.stalled = true;
+                            return out;
+                        }
+                    }
+                }
+            };
+            // The step's size relative to the controls (Altro.jl's gradient criterion).
+            let gradient = (0..nn)
+                .map(|k| {
+                    (0..self.mc)
+                        .map(|i| self.feedforward[k][i].abs() / (self.u[k][i].abs() + 1.0))
+                        .fold(0.0, f64::max)
+                })
+                .sum::<f64>()
+                / nn as f64;
+            if gradient < self.settings.gradient_tolerance_intermediate {
+                out.converged = true;
+                return out;
+            }
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for _ in 0..self.settings.iterations_linesearch {
+                if self.rollout(alpha) {
+                    let new = self.merit(&self.x_new, &self.u_new);
+                    let expected = -(alpha * dv1 + alpha * alpha * dv2);
+                    let actual = merit - new;
+                    let z = if expected > 0.0 {
+                        actual / expected
+                    } else {
+                        -1.0
+                    };
+                    if (z_lo..=z_hi).contains(&z) || (expected <= 0.0 && actual > 0.0) {
+                        accepted = Some(new);
+                        break;
+                    }
+                }
+                alpha *= 0.5;
+            }
+            match accepted {
+                Some(new) => {
+                    std::mem::swap(&mut self.x, &mut self.x_new);
+                    std::mem::swap(&mut self.u, &mut self.u_new);
+                    let dj = merit - new;
+                    merit = new;
+                    reg = if reg > reg_min { reg / 10.0 } else { 0.0 };
+                    fresh = true;
+                    if dj.abs() < self.settings.cost_tolerance_intermediate {
+                        out.converged = true;
+                        return out;
+                    }
+                }
+                None => {
+                    reg = (reg * 10.0).max(reg_min.max(1e-6));
+                    fresh = false;
+                    if reg > reg_max {
+                        out.stalled = true;
+                        return out;
+                    }
+                }
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,207 @@
+//! ALTRO as a [`Planner`] (`type = "altro"` in a world file): one solve over the whole
+//! horizon to a position-only goal, then the independent verification.
+
+use std::time::Instant;
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use super::constraints::{ConstraintSet, Terminal};
+use super::settings::AltroSettings;
+use super::solver::{Altro, AltroStatus, Initialization, SolveRequest};
+use crate::error::Result;
+use crate::plan::preflight::preflight;
+use crate::plan::problem::{
+    Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
+};
+use crate::plan::verify::{VerifySettings, verify};
+use crate::spec::PlannerSpec;
+use crate::trajectory::Trajectory;
+
+/// The ALTRO planner.
+#[derive(Debug, Clone)]
+pub struct AltroPlanner {
+    settings: AltroSettings,
+    problem: Option<ProblemSettings>,
+    verify: VerifySettings,
+}
+
+impl AltroPlanner {
+    /// A planner with these solver settings (checked).
+    pub fn new(settings: AltroSettings) -> Result<Self> {
+        settings.validate()?;
+        Ok(Self {
+            settings,
+            problem: None,
+            verify: VerifySettings::default(),
+        })
+    }
+
+    /// With the problem settings a world file gave.
+    pub fn with_problem_settings(mut self, problem: ProblemSettings) -> Result<Self> {
+        problem.validate()?;
+        self.problem = Some(problem);
+        Ok(self)
+    }
+
+    /// The solver settings.
+    pub fn settings(&self) -> &AltroSettings {
+        &self.settings
+    }
+
+    /// Builds the solver for `problem` (constraints of its world and bounds).
+    pub fn solver(&self, problem: &PlanningProblem<'_>) -> Result<Altro> {
+        let system = problem.model.system();
+        let constraints = ConstraintSet::new(
+            problem.world,
+            &problem.state_bounds,
+            &problem.input_bounds,
+            system.position_coordinates(),
+        )?;
+        Ok(Altro::new(
+            problem.model.clone(),
+            constraints,
+            self.settings.clone(),
+        ))
+    }
+}
+
+/// The trajectory of a solve: knots `k h`, the last input repeated at the final knot.
+pub(crate) fn trajectory_of(
+    solver: &Altro,
+    h: f64,
+    t0: f64,
+    angles: &[usize],
+) -> Result<Trajectory> {
+    let (xs, us) = (solver.states(), solver.controls());
+    let (n, m, k) = (xs[0].len(), solver.input_dim(), xs.len());
+    let states = DMatrix::from_fn(n, k, |i, j| xs[j][i]);
+    let inputs = DMatrix::from_fn(m, k, |i, j| us[j.min(us.len() - 1)][i]);
+    let times = (0..k).map(|j| t0 + j as f64 * h).collect();
+    Trajectory::new(times, states, inputs, angles.to_vec())
+}
+
+impl Planner for AltroPlanner {
+    fn name(&self) -> &str {
+        "altro"
+    }
+
+    fn problem_settings(&self) -> Option<&ProblemSettings> {
+        self.problem.as_ref()
+    }
+
+    fn plan(&self, problem: &PlanningProblem<'_>) -> Result<Plan> {
+        let started = Instant::now();
+        if let Some(reason) = preflight(problem) {
+            return Plan::infeasible(problem, reason);
+        }
+        let mut solver = self.solver(problem)?;
+        let h = problem.time_step;
+        let intervals = ((problem.horizon / h).round() as usize).max(1);
+        let terminal = Terminal::Position(problem.goal.position);
+        let tube = &problem.tube;
+        let r_v = problem.vehicle_radius;
+        let inflation = move |k: usize| tube.radius_at(k as f64 * h) + r_v;
+        let initialization = if self.settings.infeasible_start {
+            Initialization::StraightLine
+        } else {
+            Initialization::Trim
+        };
+        let outcome = solver.solve(&SolveRequest {
+            x0: &problem.start,
+            terminal: &terminal,
+            intervals,
+            time_step: h,
+            inflation: &inflation,
+            initialization,
+            deadline: Some(started + problem.time_budget),
+        });
+        let system = problem.model.system();
+        let trajectory = trajectory_of(&solver, h, 0.0, system.angle_coordinates())?;
+        let verification = verify(problem, &trajectory, &self.verify);
+        let (status, detail) = match outcome.status {
+            AltroStatus::Solved if verification.passed => (PlanStatus::Solved, None),
+            AltroStatus::Solved => (
+                PlanStatus::FailedVerification,
+                Some(verification.describe()),
+            ),
+            s => (
+                PlanStatus::MaxIterations,
+                Some(format!(
+                    "ALTRO stopped ({s:?}) with constraint violation {:.3e}{}",
+                    outcome.violation,
+                    if verification.passed {
+                        String::new()
+                    } else {
+                        format!("; {}", verification.describe())
+                    }
+                )),
+            ),
+        };
+        Ok(Plan {
+            status,
+            trajectory,
+            stats: PlanStats {
+                cost: outcome.cost,
+                constraint_violation: outcome.violation,
+                iterations: outcome.iterations,
+                solve_time: started.elapsed().as_secs_f64(),
+            },
+            verification: Some(verification),
+            graph: None,
+            detail,
+        })
+    }
+}
+
+/// `[planner] type = "altro"`: the problem settings and the solver's options.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AltroSpec {
+    /// Fixed duration of the plan (s).
+    pub horizon: f64,
+    /// Knot spacing (s).
+    pub time_step: f64,
+    /// Wall-clock budget (s, default 5).
+    #[serde(default = "default_budget")]
+    pub time_budget: f64,
+    /// Tube radius until a certificate gives one (m, default 0.25).
+    #[serde(default = "default_tube")]
+    pub tube_radius: f64,
+    /// Solver options (Altro.jl defaults).
+    #[serde(default)]
+    pub solver: AltroSettings,
+}
+
+pub(crate) fn default_budget() -> f64 {
+    5.0
+}
+
+pub(crate) fn default_tube() -> f64 {
+    0.25
+}
+
+#[typetag::serde(name = "altro")]
+impl PlannerSpec for AltroSpec {
+    fn build(&self) -> Result<Box<dyn Planner>> {
+        let planner = AltroPlanner::new(self.solver.clone())
+            .map_err(|e| prefix("solver", e))?
+            .with_problem_settings(ProblemSettings {
+                horizon: self.horizon,
+                time_step: self.time_step,
+                time_budget: self.time_budget,
+                tube_radius: self.tube_radius,
+            })?;
+        Ok(Box::new(planner))
+    }
+}
+
+/// An [`crate::Error::InvalidSetting`] re-anchored under `section`.
+pub(crate) fn prefix(section: &str, e: crate::Error) -> crate::Error {
+    match e {
+        crate::Error::InvalidSetting { name, reason } => {
+            crate::Error::setting(format!("{section}.{name}"), reason)
+        }
+        other => other,
+    }
+}

@@ -1,0 +1,416 @@
+//! The augmented-Lagrangian outer loop of ALTRO (math.md §8.1) and the solver's buffers.
+//!
+//! `L_A = J + Σ_k [λ_kᵀ c_k + ½ c_kᵀ I_{μ,k} c_k]` is minimised by iLQR (see `ilqr.rs`) for
+//! fixed `(λ, μ)`; then `λ_i ← max(0, λ_i + μ_i c_i)` (inequalities), `λ_i ← λ_i + μ_i c_i`
+//! (equalities), clamped to `|λ| ≤ λ_max`, and `μ ← min(φ μ, μ_max)`, until the largest
+//! violation is below the constraint tolerance. Every buffer is sized once for the largest
+//! horizon seen; a solve allocates nothing after its first call at that size.
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use super::constraints::{ConstraintSet, Terminal};
+use super::dynamics::Discretization;
+use super::settings::AltroSettings;
+use crate::learned::LearnedModel;
+
+/// How an ALTRO solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AltroStatus {
+    /// Every constraint within tolerance and the inner loop converged.
+    Solved,
+    /// Outer, total-iteration or time limit reached with constraints still violated.
+    MaxIterations,
+    /// The backward pass or line search could not make progress (regularisation at its cap).
+    Stalled,
+}
+
+/// Statistics of one solve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AltroOutcome {
+    /// How it ended.
+    pub status: AltroStatus,
+    /// The objective `J` (without the augmented-Lagrangian terms).
+    pub cost: f64,
+    /// Largest constraint violation (`max(c, 0)` or `|c|`).
+    pub violation: f64,
+    /// Inner (iLQR) iterations.
+    pub iterations: usize,
+    /// Outer (augmented-Lagrangian) iterations.
+    pub outer_iterations: usize,
+    /// Wall-clock time (s).
+    pub solve_time: f64,
+}
+
+/// How the first trajectory is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initialization {
+    /// Roll out the trim input from `x₀`.
+    Trim,
+    /// The straight line from `x₀` to the goal state, made dynamically consistent by slack
+    /// controls (the infeasible start).
+    StraightLine,
+}
+
+/// One two-point problem for [`Altro::solve`].
+#[derive(Clone)]
+pub struct SolveRequest<'a> {
+    /// Initial state (fixed).
+    pub x0: &'a DVector<f64>,
+    /// What the final state must satisfy.
+    pub terminal: &'a Terminal,
+    /// Number of intervals `N` (knots `0..=N`).
+    pub intervals: usize,
+    /// Step `h` (s).
+    pub time_step: f64,
+    /// Obstacle inflation `ρ(t_k) + r_vehicle` at each knot (the safety margin is added).
+    pub inflation: &'a dyn Fn(usize) -> f64,
+    /// Initial trajectory.
+    pub initialization: Initialization,
+    /// Stop after this instant.
+    pub deadline: Option<Instant>,
+}
+
+/// The ALTRO solver: the model, the constraints, the settings and every buffer.
+#[derive(Debug)]
+pub struct Altro {
+    pub(super) model: LearnedModel,
+    pub(super) constraints: ConstraintSet,
+    pub(super) settings: AltroSettings,
+    pub(super) n: usize,
+    pub(super) m: usize,
+    /// Control dimension of the current solve (`m`, or `m + n` with slacks).
+    pub(super) mc: usize,
+    pub(super) intervals: usize,
+    pub(super) h: f64,
+    pub(super) x_ref: DVector<f64>,
+    pub(super) u_ref: DVector<f64>,
+    pub(super) terminal_target: DVector<f64>,
+    pub(super) terminal_rows: Vec<usize>,
+    pub(super) inflation: Vec<f64>,
+    pub(super) x: Vec<DVector<f64>>,
+    pub(super) u: Vec<DVector<f64>>,
+    pub(super) x_new: Vec<DVector<f64>>,
+    pub(super) u_new: Vec<DVector<f64>>,
+    pub(super) a: Vec<DMatrix<f64>>,
+    pub(super) b: Vec<DMatrix<f64>>,
+    pub(super) gain: Vec<DMatrix<f64>>,
+    pub(super) feedforward: Vec<DVector<f64>>,
+    /// Duals and penalties: state constraints (`(N+1) × p_x`), control constraints
+    /// (`N × p_u`), terminal rows.
+    pub(super) lam_x: Vec<f64>,
+    pub(super) pen_x: Vec<f64>,
+    pub(super) lam_u: Vec<f64>,
+    pub(super) pen_u: Vec<f64>,
+    pub(super) lam_t: Vec<f64>,
+    pub(super) pen_t: Vec<f64>,
+    pub(super) disc: Discretization,
+    pub(super) ws: super::ilqr::Workspace,
+}
+
+impl Altro {
+    /// A solver for `model` under `constraints`.
+    pub fn new(model: LearnedModel, constraints: ConstraintSet, settings: AltroSettings) -> Self {
+        let n = model.system().state_dim();
+        let m = model.system().input_dim();
+        let u_ref = model.system().trim_input();
+        Self {
+            disc: Discretization::new(n, m),
+            ws: super::ilqr::Workspace::new(n, m),
+            model,
+            constraints,
+            settings,
+            n,
+            m,
+            mc: m,
+            intervals: 0,
+            h: 0.0,
+            x_ref: DVector::zeros(n),
+            u_ref,
+            terminal_target: DVector::zeros(n),
+            terminal_rows: Vec::new(),
+            inflation: Vec::new(),
+            x: Vec::new(),
+            u: Vec::new(),
+            x_new: Vec::new(),
+            u_new: Vec::new(),
+            a: Vec::new(),
+            b: Vec::new(),
+            gain: Vec::new(),
+            feedforward: Vec::new(),
+            lam_x: Vec::new(),
+            pen_x: Vec::new(),
+            lam_u: Vec::new(),
+            pen_u: Vec::new(),
+            lam_t: Vec::new(),
+            pen_t: Vec::new(),
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &AltroSettings {
+        &self.settings
+    }
+
+    /// The learned model.
+    pub fn model(&self) -> &LearnedModel {
+        &self.model
+    }
+
+    /// The states `x_0..x_N` of the last solve.
+    pub fn states(&self) -> &[DVector<f64>] {
+        &self.x[..=self.intervals]
+    }
+
+    /// The controls `u_0..u_{N−1}` of the last solve (with the slack part, if any, last).
+    pub fn controls(&self) -> &[DVector<f64>] {
+        &self.u[..self.intervals]
+    }
+
+    /// Number of physical inputs `m`.
+    pub fn input_dim(&self) -> usize {
+        self.m
+    }
+
+    /// Number of control constraints per knot of the current solve.
+    pub(super) fn control_len(&self) -> usize {
+        self.constraints.input_len() + (self.mc - self.m)
+    }
+
+    fn resize(&mut self, intervals: usize, mc: usize) {
+        let (n, knots) = (self.n, intervals + 1);
+        if mc != self.mc || self.x.len() < knots {
+            let cap = knots.max(self.x.len());
+            self.x = vec![DVector::zeros(n); cap];
+            self.x_new = vec![DVector::zeros(n); cap];
+            self.u = vec![DVector::zeros(mc); cap];
+            self.u_new = vec![DVector::zeros(mc); cap];
+            self.a = vec![DMatrix::zeros(n, n); cap];
+            self.b = vec![DMatrix::zeros(n, mc); cap];
+            self.gain = vec![DMatrix::zeros(mc, n); cap];
+            self.feedforward = vec![DVector::zeros(mc); cap];
+            self.inflation = vec![0.0; cap];
+            self.mc = mc;
+            self.ws = super::ilqr::Workspace::new(n, mc);
+        }
+        let cap = self.x.len();
+        let px = self.constraints.state_len();
+        let pu = self.control_len();
+        self.lam_x.resize(cap * px, 0.0);
+        self.pen_x.resize(cap * px, 0.0);
+        self.lam_u.resize(cap * pu, 0.0);
+        self.pen_u.resize(cap * pu, 0.0);
+        self.intervals = intervals;
+    }
+
+    /// Solves one problem; the trajectory is then in [`Altro::states`] and
+    /// [`Altro::controls`].
+    pub fn solve(&mut self, req: &SolveRequest<'_>) -> AltroOutcome {
+        let start = Instant::now();
+        let slack = req.initialization == Initialization::StraightLine;
+        let mc = if slack { self.m + self.n } else { self.m };
+        self.resize(req.intervals.max(1), mc);
+        let nn = self.intervals;
+        self.h = req.time_step;
+        for k in 0..=nn {
+            self.inflation[k] = (req.inflation)(k) + self.settings.safety_margin;
+        }
+        // Goal state of the cost and the terminal rows.
+        self.x_ref.copy_from(req.x0);
+        self.terminal_rows.clear();
+        let [ix, iy] = self.constraints.position();
+        match req.terminal {
+            Terminal::Position(g) => {
+                self.x_ref[ix] = g.x;
+                self.x_ref[iy] = g.y;
+                self.terminal_rows.extend([ix, iy]);
+            }
+            Terminal::State(xt) => {
+                self.x_ref.copy_from(xt);
+                self.terminal_rows.extend(0..self.n);
+            }
+        }
+        self.terminal_target.copy_from(&self.x_ref);
+        let nt = self.terminal_rows.len();
+        self.lam_t.resize(nt, 0.0);
+        self.pen_t.resize(nt, 0.0);
+        self.initialize(req.x0, req.initialization);
+        let mu0 = self.settings.penalty_initial;
+        for v in [&mut self.lam_x, &mut self.lam_u, &mut self.lam_t] {
+            v.iter_mut().for_each(|l| *l = 0.0);
+        }
+        for v in [&mut self.pen_x, &mut self.pen_u, &mut self.pen_t] {
+            v.iter_mut().for_each(|p| *p = mu0);
+        }
+
+        let mut iterations = 0;
+        let mut status = AltroStatus::MaxIterations;
+        let mut outer = 0;
+        while outer < self.settings.iterations_outer {
+            outer += 1;
+            let budget = self.settings.iterations.saturating_sub(iterations);
+            let inner = self.inner_loop(budget.min(self.settings.iterations_inner), req.deadline);
+            iterations += inner.iterations;
+            let violation = self.max_violation();
+            if violation <= self.settings.constraint_tolerance && inner.converged {
+                status = AltroStatus::Solved;
+                break;
+            }
+            if inner.stalled {
+                status = AltroStatus::Stalled;
+                break;
+            }
+            if iterations >= self.settings.iterations
+                || req.deadline.is_some_and(|d| Instant::now() >= d)
+            {
+                break;
+            }
+            self.update_duals();
+        }
+        AltroOutcome {
+            status,
+            cost: self.cost_only(),
+            violation: self.max_violation(),
+            iterations,
+            outer_iterations: outer,
+            solve_time: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    fn initialize(&mut self, x0: &DVector<f64>, init: Initialization) {
+        let nn = self.intervals;
+        self.x[0].copy_from(x0);
+        for k in 0..nn {
+            for j in 0..self.m {
+                self.u[k][j] = self.u_ref[j];
+            }
+            match init {
+                Initialization::Trim => {
+                    let (xk, rest) = self.x.split_at_mut(k + 1);
+                    self.disc
+                        .step(&self.model, &xk[k], &self.u[k], self.h, &mut rest[0]);
+                }
+                Initialization::StraightLine => {
+                    let s = (k + 1) as f64 / nn as f64;
+                    for i in 0..self.n {
+                        self.x[k + 1][i] = x0[i] + s * (self.x_ref[i] - x0[i]);
+                        self.u[k][self.m + i] = 0.0;
+                    }
+                    // s_k = x_{k+1} − φ(x_k, u_trim)
+                    let mut phi = std::mem::take(&mut self.ws.dx);
+                    self.disc
+                        .step(&self.model, &self.x[k], &self.u[k], self.h, &mut phi);
+                    for i in 0..self.n {
+                        self.u[k][self.m + i] = self.x[k + 1][i] - phi[i];
+                    }
+                    self.ws.dx = phi;
+                }
+            }
+        }
+    }
+
+    fn update_duals(&mut self) {
+        let s = &self.settings;
+        let (lmax, pmax, phi) = (s.dual_max, s.penalty_max, s.penalty_scaling);
+        let (px, pu, nn) = (
+            self.constraints.state_len(),
+            self.control_len(),
+            self.intervals,
+        );
+        for k in 1..=nn {
+            for i in 0..px {
+                let (c, _) = self.constraints.state(i, &self.x[k], self.inflation[k]);
+                let j = k * px + i;
+                self.lam_x[j] = (self.lam_x[j] + self.pen_x[j] * c).clamp(0.0, lmax);
+                self.pen_x[j] = (self.pen_x[j] * phi).min(pmax);
+            }
+        }
+        for k in 0..nn {
+            for i in 0..pu {
+                let (c, eq) = self.control_constraint(i, &self.u[k]);
+                let j = k * pu + i;
+                let l = self.lam_u[j] + self.pen_u[j] * c;
+                self.lam_u[j] = if eq {
+                    l.clamp(-lmax, lmax)
+                } else {
+                    l.clamp(0.0, lmax)
+                };
+                self.pen_u[j] = (self.pen_u[j] * phi).min(pmax);
+            }
+        }
+        for r in 0..self.terminal_rows.len() {
+            let i = self.terminal_rows[r];
+            let c = self.x[nn][i] - self.terminal_target[i];
+            self.lam_t[r] = (self.lam_t[r] + self.pen_t[r] * c).clamp(-lmax, lmax);
+            self.pen_t[r] = (self.pen_t[r] * phi).min(pmax);
+        }
+    }
+
+    /// Control constraint `i`: `(value, is_equality)`; bounds first, then slacks `s = 0`.
+    pub(super) fn control_constraint(&self, i: usize, u: &DVector<f64>) -> (f64, bool) {
+        let pb = self.constraints.input_len();
+        if i < pb {
+            (self.constraints.input(i, u).0, false)
+        } else {
+            (u[self.m + i - pb], true)
+        }
+    }
+
+    /// The largest violation of the current trajectory.
+    pub fn max_violation(&self) -> f64 {
+        let (px, pu, nn) = (
+            self.constraints.state_len(),
+            self.control_len(),
+            self.intervals,
+        );
+        let mut v: f64 = 0.0;
+        for k in 1..=nn {
+            for i in 0..px {
+                v = v.max(self.constraints.state(i, &self.x[k], self.inflation[k]).0);
+            }
+        }
+        for k in 0..nn {
+            for i in 0..pu {
+                let (c, eq) = self.control_constraint(i, &self.u[k]);
+                v = v.max(if eq { c.abs() } else { c });
+            }
+        }
+        for &i in &self.terminal_rows {
+            v = v.max((self.x[nn][i] - self.terminal_target[i]).abs());
+        }
+        v
+    }
+
+    fn cost_only(&self) -> f64 {
+        (0..=self.intervals)
+            .map(|k| self.stage_cost(k, &self.x[k], self.u.get(k)))
+            .sum()
+    }
+
+    /// `½(x−x_g)ᵀQ(x−x_g) + ½(u−u_ref)ᵀR(u−u_ref)` (terminal: `Q_f`, no input).
+    pub(super) fn stage_cost(&self, k: usize, x: &DVector<f64>, u: Option<&DVector<f64>>) -> f64 {
+        let s = &self.settings;
+        let terminal = k == self.intervals;
+        let q = if terminal {
+            s.terminal_cost
+        } else {
+            s.state_cost
+        };
+        let mut j = 0.0;
+        for i in 0..self.n {
+            j += 0.5 * q * (x[i] - self.x_ref[i]).powi(2);
+        }
+        if !terminal && let Some(u) = u {
+            for i in 0..self.m {
+                j += 0.5 * s.input_cost * (u[i] - self.u_ref[i]).powi(2);
+            }
+            for i in self.m..u.len() {
+                j += 0.5 * s.slack_cost * u[i] * u[i];
+            }
+        }
+        j
+    }
+}
