@@ -1,8 +1,310 @@
-//! placeholder
+//! BIT* as a [`Planner`] (`type = "bit_star"` in a world file).
+
+use std::time::Instant;
+
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
-/// BIT* settings.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-pub struct BitStarSettings {}
-/// BIT*.
+
+use super::search::{SearchParams, search};
+use super::steer::Steering;
+use super::tree::Tree;
+use crate::error::{Error, Result};
+use crate::plan::altro::{AltroPlanner, AltroSettings};
+use crate::plan::graph::SearchGraph;
+use crate::plan::preflight::preflight;
+use crate::plan::problem::{
+    Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
+};
+use crate::plan::verify::{VerifySettings, verify};
+use crate::spec::PlannerSpec;
+use crate::trajectory::Trajectory;
+
+/// BIT*'s options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BitStarSettings {
+    /// Samples per batch (`m`).
+    pub batch_size: usize,
+    /// Largest number of batches (the iteration budget; the time budget also applies).
+    pub max_batches: usize,
+    /// `η` of the connection radius.
+    pub rewire_factor: f64,
+    /// Cap on the connection radius (m): longer edges are slow and rarely solve.
+    pub max_edge_length: f64,
+    /// Nominal speed `v_nom` (m/s) of the edge duration `T_e = max(T_min, ‖Δp‖/v_nom)`.
+    pub nominal_speed: f64,
+    /// Shortest edge duration `T_min` (s).
+    pub min_edge_duration: f64,
+    /// `w_u` of the edge cost `T_e + w_u ∫‖u − u_trim‖² dt`.
+    pub effort_weight: f64,
+    /// Stop at the first solution instead of using the whole budget.
+    pub stop_at_first_solution: bool,
+    /// The steering solver's options.
+    pub steering: AltroSettings,
+}
+
+impl Default for BitStarSettings {
+    fn default() -> Self {
+        Self {
+            batch_size: 50,
+            max_batches: 20,
+            rewire_factor: 1.1,
+            max_edge_length: 1.0,
+            nominal_speed: 0.3,
+            min_edge_duration: 1.0,
+            effort_weight: 0.01,
+            stop_at_first_solution: false,
+            steering: AltroSettings::default(),
+        }
+    }
+}
+
+impl BitStarSettings {
+    /// Checks every option, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        if self.batch_size == 0 {
+            return Err(Error::setting(
+                "batch_size",
+                "expected at least 1 sample per batch",
+            ));
+        }
+        if self.max_batches == 0 {
+            return Err(Error::setting("max_batches", "expected at least 1 batch"));
+        }
+        for (name, v) in [
+            ("rewire_factor", self.rewire_factor),
+            ("max_edge_length", self.max_edge_length),
+            ("nominal_speed", self.nominal_speed),
+            ("min_edge_duration", self.min_edge_duration),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::setting(
+                    name,
+                    format!("expected a finite number > 0, got {v}"),
+                ));
+            }
+        }
+        if !(self.effort_weight.is_finite() && self.effort_weight >= 0.0) {
+            return Err(Error::setting(
+                "effort_weight",
+                format!("expected a finite number ≥ 0, got {}", self.effort_weight),
+            ));
+        }
+        self.steering
+            .validate()
+            .map_err(|e| crate::plan::altro::prefix("steering", e))
+    }
+}
+
+/// The BIT* planner.
 #[derive(Debug, Clone)]
-pub struct BitStarPlanner {}
+pub struct BitStarPlanner {
+    settings: BitStarSettings,
+    problem: Option<ProblemSettings>,
+}
+
+impl BitStarPlanner {
+    /// A planner with these settings (checked).
+    pub fn new(settings: BitStarSettings) -> Result<Self> {
+        settings.validate()?;
+        Ok(Self {
+            settings,
+            problem: None,
+        })
+    }
+
+    /// With the problem settings a world file gave.
+    pub fn with_problem_settings(mut self, problem: ProblemSettings) -> Result<Self> {
+        problem.validate()?;
+        self.problem = Some(problem);
+        Ok(self)
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &BitStarSettings {
+        &self.settings
+    }
+}
+
+impl Planner for BitStarPlanner {
+    fn name(&self) -> &str {
+        "bit_star"
+    }
+
+    fn problem_settings(&self) -> Option<&ProblemSettings> {
+        self.problem.as_ref()
+    }
+
+    fn plan(&self, problem: &PlanningProblem<'_>) -> Result<Plan> {
+        let started = Instant::now();
+        if let Some(reason) = preflight(problem) {
+            return Plan::infeasible(problem, reason);
+        }
+        let s = &self.settings;
+        let solver = AltroPlanner::new(s.steering.clone())?.solver(problem)?;
+        let mut steer = Steering::new(
+            problem,
+            solver,
+            s.nominal_speed,
+            s.min_edge_duration,
+            s.effort_weight,
+        );
+        let system = problem.model.system();
+        let [ix, iy] = system.position_coordinates();
+        let mut goal_state = problem.start.clone();
+        goal_state[ix] = problem.goal.position.x;
+        goal_state[iy] = problem.goal.position.y;
+        let mut tree = Tree::new(
+            problem.start.clone(),
+            system.position(&problem.start),
+            goal_state,
+            problem.goal.position,
+            s.nominal_speed,
+            s.min_edge_duration,
+        );
+        let params = SearchParams {
+            batch_size: s.batch_size,
+            max_batches: s.max_batches,
+            rewire_factor: s.rewire_factor,
+            max_edge_length: s.max_edge_length,
+            stop_at_first_solution: s.stop_at_first_solution,
+            sample_margin: s.steering.safety_margin,
+        };
+        let outcome = search(
+            problem,
+            &mut tree,
+            &mut steer,
+            &params,
+            started + problem.time_budget,
+        );
+        let graph = graph_of(&tree, [ix, iy]);
+        let goal = tree.goal;
+        let stats = |cost: f64, violation: f64| PlanStats {
+            cost,
+            constraint_violation: violation,
+            iterations: outcome.batches,
+            solve_time: started.elapsed().as_secs_f64(),
+        };
+        if !tree.nodes[goal].in_tree {
+            let mut plan = Plan::infeasible(
+                problem,
+                format!(
+                    "no path to the goal after {} batches ({} of {} edges steered)",
+                    outcome.batches, steer.accepted, steer.attempts
+                ),
+            )?;
+            plan.status = PlanStatus::MaxIterations;
+            plan.stats = stats(f64::INFINITY, f64::INFINITY);
+            plan.graph = Some(graph);
+            return Ok(plan);
+        }
+        let trajectory = concatenate(&tree, goal, system.angle_coordinates())?;
+        let verification = verify(problem, &trajectory, &VerifySettings::default());
+        let (status, detail) = if verification.passed {
+            (PlanStatus::Solved, None)
+        } else {
+            (
+                PlanStatus::FailedVerification,
+                Some(verification.describe()),
+            )
+        };
+        let mut plan_stats = stats(tree.nodes[goal].g, 0.0);
+        plan_stats.constraint_violation = 0.0;
+        Ok(Plan {
+            status,
+            trajectory,
+            stats: plan_stats,
+            verification: Some(verification),
+            graph: Some(graph),
+            detail: detail.or(outcome
+                .first_solution_time
+                .map(|t| format!("first solution after {t:.3} s"))),
+        })
+    }
+}
+
+/// The edges of the best path, end to end (each edge's last knot is the next one's first).
+fn concatenate(tree: &Tree, goal: usize, angles: &[usize]) -> Result<Trajectory> {
+    let path = tree.path_to(goal);
+    let edges: Vec<_> = path[1..]
+        .iter()
+        .filter_map(|&i| tree.nodes[i].edge.as_ref())
+        .collect();
+    let n = tree.nodes[goal].state.len();
+    let m = edges[0].inputs.nrows();
+    let knots: usize = edges.iter().map(|e| e.inputs.ncols()).sum::<usize>() + 1;
+    let mut states = DMatrix::zeros(n, knots);
+    let mut inputs = DMatrix::zeros(m, knots);
+    let mut times = Vec::with_capacity(knots);
+    let (mut t, mut col) = (0.0, 0);
+    for e in &edges {
+        for k in 0..e.inputs.ncols() {
+            states.set_column(col, &e.states.column(k));
+            inputs.set_column(col, &e.inputs.column(k));
+            times.push(t + k as f64 * e.time_step);
+            col += 1;
+        }
+        t += e.inputs.ncols() as f64 * e.time_step;
+    }
+    let last = edges[edges.len() - 1];
+    states.set_column(col, &last.states.column(last.inputs.ncols()));
+    inputs.set_column(col, &last.inputs.column(last.inputs.ncols() - 1));
+    times.push(t);
+    Trajectory::new(times, states, inputs, angles.to_vec())
+}
+
+fn graph_of(tree: &Tree, [ix, iy]: [usize; 2]) -> SearchGraph {
+    let mut g = SearchGraph::default();
+    for node in tree.nodes.iter().filter(|n| !n.removed) {
+        let p = [node.position.x, node.position.y];
+        if node.in_tree {
+            g.vertices.push(p);
+        } else {
+            g.samples.push(p);
+        }
+        if let Some(e) = &node.edge {
+            g.edges.push(
+                (0..e.states.ncols())
+                    .map(|k| [e.states[(ix, k)], e.states[(iy, k)]])
+                    .collect(),
+            );
+        }
+    }
+    g
+}
+
+/// `[planner] type = "bit_star"`: the problem settings and BIT*'s options.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BitStarSpec {
+    /// Knot spacing of the steered edges (s).
+    pub time_step: f64,
+    /// Wall-clock budget (s, default 30).
+    #[serde(default = "default_budget")]
+    pub time_budget: f64,
+    /// Tube radius until a certificate gives one (m, default 0.25).
+    #[serde(default = "crate::plan::altro::default_tube")]
+    pub tube_radius: f64,
+    /// BIT*'s options.
+    #[serde(default)]
+    pub search: BitStarSettings,
+}
+
+fn default_budget() -> f64 {
+    30.0
+}
+
+#[typetag::serde(name = "bit_star")]
+impl PlannerSpec for BitStarSpec {
+    fn build(&self) -> Result<Box<dyn Planner>> {
+        let planner = BitStarPlanner::new(self.search.clone())
+            .map_err(|e| crate::plan::altro::prefix("search", e))?
+            .with_problem_settings(ProblemSettings {
+                horizon: self.time_budget.max(self.time_step),
+                time_step: self.time_step,
+                time_budget: self.time_budget,
+                tube_radius: self.tube_radius,
+            })?;
+        Ok(Box::new(planner))
+    }
+}
