@@ -1,6 +1,7 @@
 //! Command-line arguments and dispatch (design.md §6).
 
 mod check;
+mod plan;
 mod render;
 
 use std::path::PathBuf;
@@ -24,6 +25,18 @@ enum Command {
         /// The world file (TOML).
         world: PathBuf,
     },
+    /// Plan with the world file's [planner] (ALTRO or BIT*) around the tube-inflated
+    /// obstacles; writes DIR/plan.csv, DIR/plan.json and DIR/plan.svg.
+    Plan {
+        /// The world file (TOML).
+        world: PathBuf,
+        /// Tube radius ρ (m); default: the planner section's `tube_radius`.
+        #[arg(long)]
+        rho: Option<f64>,
+        /// Output directory (written to a temporary directory, then renamed into place).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Draw a world file's obstacles, bounds, start and goal.
     Render {
         /// The world file (TOML).
@@ -39,5 +52,6 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
     match cli.command {
         Command::Check { world } => check::run(&world),
         Command::Render { world, out } => render::run(&world, &out),
+        Command::Plan { world, rho, out } => plan::run(&world, rho, &out),
     }
 }

@@ -48,6 +48,38 @@ pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
+/// Calls `write(tmp)` to fill a temporary sibling directory of `dir`, then renames it to
+/// `dir` (replacing an existing `dir`, which is moved aside first and removed after). On
+/// failure the temporary directory is removed and `dir` is untouched. Missing parents of
+/// `dir` are created.
+pub fn write_dir_atomically(dir: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    if let Some(parent) = dir.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    }
+    let tmp = temporary_sibling(dir);
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    let result = write(&tmp).and_then(|()| {
+        if dir.exists() {
+            let old = dir.with_file_name(format!(
+                ".{}.{}.old",
+                dir.file_name().and_then(|s| s.to_str()).unwrap_or("output"),
+                std::process::id()
+            ));
+            std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
+            std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))?;
+            let _ = std::fs::remove_dir_all(&old);
+            Ok(())
+        } else {
+            std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))
+        }
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

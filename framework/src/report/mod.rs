@@ -5,6 +5,6 @@ mod figure;
 mod font;
 mod world_figure;
 
-pub use atomic::{write_atomically, write_file_atomically};
+pub use atomic::{write_atomically, write_dir_atomically, write_file_atomically};
 pub use figure::FigureFormat;
 pub use world_figure::WorldFigure;

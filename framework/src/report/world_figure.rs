@@ -1,21 +1,33 @@
 //! The world figure: bounds, obstacles (gray), start and goal, drawn to PNG or SVG with the
-//! same data aspect ratio on both axes. Later stages overlay plans, tubes and runs on it.
+//! same data aspect ratio on both axes. Overlays: obstacles inflated by the tube and the
+//! vehicle (dashed outlines), planned paths (dashed), and a planner's search graph.
 
 use std::path::Path;
 
 use nalgebra::Point2;
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use super::figure::FigureFormat;
 use super::font::ensure_fonts;
 use crate::error::{Error, Result};
-use crate::plan::GoalRegion;
+use crate::plan::{GoalRegion, SearchGraph};
 use crate::world::{Shape, World};
 
 const OBSTACLE: RGBColor = RGBColor(150, 150, 150);
 const GOAL: RGBColor = RGBColor(30, 150, 60);
 const START: RGBColor = RGBColor(30, 80, 200);
+const INFLATED: RGBColor = RGBColor(200, 90, 60);
+const GRAPH: RGBColor = RGBColor(120, 160, 220);
+const PATH: RGBColor = RGBColor(200, 30, 30);
+
+/// A polyline drawn over the world.
+#[derive(Debug, Clone)]
+struct Overlay {
+    points: Vec<(f64, f64)>,
+    label: String,
+}
 
 /// A picture of a world.
 #[derive(Debug)]
@@ -26,6 +38,56 @@ pub struct WorldFigure<'a> {
     title: String,
     axis_labels: [String; 2],
     width: u32,
+    inflation: Option<f64>,
+    paths: Vec<Overlay>,
+    graph: Option<SearchGraph>,
+}
+
+/// An arc of radius `r` around `c` from angle `a0` to `a1` (counter-clockwise).
+fn arc(c: Point2<f64>, r: f64, a0: f64, a1: f64, out: &mut Vec<(f64, f64)>) {
+    let steps = (((a1 - a0) / 0.15).ceil() as usize).max(1);
+    for k in 0..=steps {
+        let a = a0 + (a1 - a0) * k as f64 / steps as f64;
+        out.push((c.x + r * a.cos(), c.y + r * a.sin()));
+    }
+}
+
+/// The outline of a convex polygon (counter-clockwise) grown by `m`: its edges pushed out
+/// along their normals, joined by arcs (the Minkowski sum with a disc).
+fn grown_convex(pts: &[Point2<f64>], m: f64) -> Vec<(f64, f64)> {
+    let k = pts.len();
+    let normal = |i: usize| {
+        let d = (pts[(i + 1) % k] - pts[i]).normalize();
+        d.y.atan2(d.x) - std::f64::consts::FRAC_PI_2
+    };
+    let mut out = Vec::new();
+    for (i, p) in pts.iter().enumerate() {
+        let a0 = normal((i + k - 1) % k);
+        let mut a1 = normal(i);
+        while a1 < a0 {
+            a1 += std::f64::consts::TAU;
+        }
+        arc(*p, m, a0, a1, &mut out);
+    }
+    out.push(out[0]);
+    out
+}
+
+/// The outlines of one obstacle grown by `m` (a wall: one capsule outline per segment).
+fn inflated_outlines(shape: &Shape, m: f64) -> Vec<Vec<(f64, f64)>> {
+    match shape {
+        Shape::Circle { center, radius } => {
+            vec![circle_points(Point2::new(center[0], center[1]), radius + m)]
+        }
+        Shape::Wall { points, thickness } => points
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (Point2::new(w[0][0], w[0][1]), Point2::new(w[1][0], w[1][1]));
+                grown_convex(&[a, b], 0.5 * thickness + m)
+            })
+            .collect(),
+        other => vec![grown_convex(&other.outline(), m)],
+    }
 }
 
 fn circle_points(c: Point2<f64>, r: f64) -> Vec<(f64, f64)> {
@@ -79,7 +141,31 @@ impl<'a> WorldFigure<'a> {
             title: title.into(),
             axis_labels: ["x [m]".into(), "y [m]".into()],
             width: 1000,
+            inflation: None,
+            paths: Vec::new(),
+            graph: None,
         }
+    }
+
+    /// Also outlines every obstacle grown by `margin` (`ρ + r_vehicle`), dashed.
+    pub fn inflated_obstacles(mut self, margin: f64) -> Self {
+        self.inflation = Some(margin);
+        self
+    }
+
+    /// Draws a planned path (dashed) with a legend label.
+    pub fn planned_path(mut self, points: &[Point2<f64>], label: impl Into<String>) -> Self {
+        self.paths.push(Overlay {
+            points: points.iter().map(|p| (p.x, p.y)).collect(),
+            label: label.into(),
+        });
+        self
+    }
+
+    /// Draws a planner's search graph (edges thin, vertices as dots).
+    pub fn search_graph(mut self, graph: &SearchGraph) -> Self {
+        self.graph = Some(graph.clone());
+        self
     }
 
     /// Names the axes (default `x [m]`, `y [m]`).
@@ -155,6 +241,54 @@ impl<'a> WorldFigure<'a> {
             )?
             .label("obstacles")
             .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], OBSTACLE.filled()));
+        if let Some(m) = self.inflation {
+            let outlines: Vec<_> = self
+                .world
+                .obstacles()
+                .iter()
+                .flat_map(|s| inflated_outlines(s, m))
+                .collect();
+            chart
+                .draw_series(
+                    outlines
+                        .into_iter()
+                        .map(|p| DashedPathElement::new(p, 4, 3, INFLATED.stroke_width(1))),
+                )?
+                .label(format!("inflated by ρ + r_vehicle = {m:.3} m"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], INFLATED));
+        }
+        if let Some(g) = &self.graph {
+            chart
+                .draw_series(g.edges.iter().map(|e| {
+                    PathElement::new(
+                        e.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+                        GRAPH.stroke_width(1),
+                    )
+                }))?
+                .label("search tree")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], GRAPH));
+            chart.draw_series(
+                g.vertices
+                    .iter()
+                    .map(|p| Circle::new((p[0], p[1]), 2, GRAPH.filled())),
+            )?;
+            chart.draw_series(
+                g.samples
+                    .iter()
+                    .map(|p| Circle::new((p[0], p[1]), 1, BLACK.mix(0.4).filled())),
+            )?;
+        }
+        for path in &self.paths {
+            chart
+                .draw_series(std::iter::once(DashedPathElement::new(
+                    path.points.clone(),
+                    8,
+                    4,
+                    PATH.stroke_width(2),
+                )))?
+                .label(path.label.as_str())
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], PATH.stroke_width(2)));
+        }
         chart
             .draw_series(std::iter::once(PathElement::new(
                 circle_points(self.goal.position, self.goal.radius),
