@@ -3,8 +3,9 @@
 //!
 //! * Obstacles, inflated by `ι_k = ρ(t_k) + r_vehicle + margin` at knot `k`:
 //!   discs natively, `(r_j + ι_k)² − ‖p_k − o_j‖² ≤ 0`; every other shape (boxes, polygons,
-//!   walls) through the signed clearance `c(p)` of a world holding only those shapes,
-//!   `ι_k − c(p_k) ≤ 0` with gradient `−∇c(p_k)` (smooth away from the medial axis).
+//!   walls) through the signed clearance `c_j(p)` of each shape on its own,
+//!   `ι_k − c_j(p_k) ≤ 0` with gradient `−∇c_j(p_k)` (the distance to a convex set is C¹
+//!   outside it; a wall's is smooth away from its own medial axis).
 //! * Tightened state bounds `l_i − x_i ≤ 0`, `x_i − u_i ≤ 0` for the finite entries, and the
 //!   world's rectangle for the position shrunk by `ι_k`.
 //! * Tightened input bounds on `u_k`; with the infeasible start, the slack controls `s_k = 0`.
@@ -37,7 +38,8 @@ enum StateConstraint {
         center: [f64; 2],
         radius: f64,
     },
-    Clearance,
+    /// The clearance of one non-disc obstacle (index into `others`).
+    Clearance(usize),
 }
 
 /// One input constraint on `u_k` (the first `m` entries of the solver's control).
@@ -76,8 +78,9 @@ impl Terminal {
 pub struct ConstraintSet {
     state: Vec<StateConstraint>,
     input: Vec<InputConstraint>,
-    /// Only the non-disc shapes (queried through rapier); `None` if there are none.
-    others: Option<World>,
+    /// One world per non-disc shape (queried through rapier), so that each clearance is the
+    /// distance to one convex piece (or one wall) and stays smooth where pieces meet.
+    others: Vec<World>,
     position: [usize; 2],
 }
 
@@ -110,15 +113,12 @@ impl ConstraintSet {
                     center: *center,
                     radius: *radius,
                 }),
-                other => others.push(other.clone()),
+                other => {
+                    state.push(StateConstraint::Clearance(others.len()));
+                    others.push(World::new(*world.bounds(), vec![other.clone()])?);
+                }
             }
         }
-        let others = if others.is_empty() {
-            None
-        } else {
-            state.push(StateConstraint::Clearance);
-            Some(World::new(*world.bounds(), others)?)
-        };
         let mut input = Vec::new();
         for j in 0..input_bounds.dim() {
             if input_bounds.lower[j].is_finite() {
@@ -169,9 +169,9 @@ impl ConstraintSet {
                     Gradient::Position([-2.0 * dx, -2.0 * dy]),
                 )
             }
-            StateConstraint::Clearance => {
+            StateConstraint::Clearance(w) => {
                 let p = Point2::new(x[ix], x[iy]);
-                match self.others.as_ref().and_then(|w| w.nearest_obstacle(&p)) {
+                match self.others[w].nearest_obstacle(&p) {
                     Some(n) => (
                         inflation - n.clearance,
                         Gradient::Position([-n.gradient.x, -n.gradient.y]),

@@ -1,14 +1,15 @@
 //! The inner loop of ALTRO: iLQR on the augmented Lagrangian (math.md §8.1).
 //!
 //! Backward pass from `P_N = ∇²ℓ_N`, `p_N = ∇ℓ_N`:
-//! `Q_xx = ℓ_xx + AᵀP′A`, `Q_uu = ℓ_uu + BᵀP′B + ρI`, `Q_ux = BᵀP′A`, `Q_x = ℓ_x + Aᵀp′`,
+//! `Q_xx = ℓ_xx + AᵀP′A`, `Q_uu = ℓ_uu + BᵀP′B + ρI`, `Q_ux = ℓ_ux + BᵀP′A`, `Q_x = ℓ_x + Aᵀp′`,
 //! `Q_u = ℓ_u + Bᵀp′`; `K = −Q_uu⁻¹Q_ux`, `d = −Q_uu⁻¹Q_u`;
 //! `P = Q_xx + KᵀQ_uuK + KᵀQ_ux + Q_uxᵀK`, `p = Q_x + KᵀQ_uu d + KᵀQ_u + Q_uxᵀd`;
 //! `ΔV₁ += dᵀQ_u`, `ΔV₂ += ½dᵀQ_uu d`. A failed Cholesky of `Q_uu` multiplies `ρ` by 10 and
 //! restarts. Forward pass `u_k = ū_k + K_k(x_k − x̄_k) + αd_k`, `α ∈ {1, ½, …}`, accepted when
 //! `z = ΔL_A / (−αΔV₁ − α²ΔV₂)` lies in the line-search interval. The constraint Hessians are
-//! the Gauss–Newton terms `I_μ ∇c ∇cᵀ` (constraint curvature dropped), and `ℓ_ux = 0`
-//! because every constraint involves either the state or the control of a knot.
+//! the Gauss–Newton terms `I_μ ∇c ∇cᵀ` (constraint curvature dropped); `ℓ_ux` comes only
+//! from the optional path term, since every constraint involves either the state or the
+//! control of a knot.
 
 use std::time::Instant;
 
@@ -26,6 +27,9 @@ pub(super) struct Workspace {
     lx: DVector<f64>,
     luu: DMatrix<f64>,
     lu: DVector<f64>,
+    lux: DMatrix<f64>,
+    gx: DMatrix<f64>,
+    gu: DMatrix<f64>,
     qxx: DMatrix<f64>,
     qux: DMatrix<f64>,
     quu: DMatrix<f64>,
@@ -48,6 +52,9 @@ impl Workspace {
             lx: DVector::zeros(n),
             luu: DMatrix::zeros(mc, mc),
             lu: DVector::zeros(mc),
+            lux: DMatrix::zeros(mc, n),
+            gx: DMatrix::zeros(2, n),
+            gu: DMatrix::zeros(2, mc),
             qxx: DMatrix::zeros(n, n),
             qux: DMatrix::zeros(mc, n),
             quu: DMatrix::zeros(mc, mc),
@@ -177,6 +184,7 @@ impl Altro {
         let mut total = 0.0;
         for k in 0..=nn {
             total += self.stage_cost(k, &xs[k], us.get(k).filter(|_| k < nn));
+            total += self.path_term(xs, k);
             if k >= 1 {
                 for i in 0..px {
                     let (c, _) = self.constraints.state(i, &xs[k], self.inflation[k]);
@@ -250,6 +258,7 @@ impl Altro {
             return;
         }
         ws.luu.fill(0.0);
+        ws.lux.fill(0.0);
         let u = &self.u[k];
         for i in 0..self.mc {
             let (w, r0) = if i < self.m {
@@ -284,6 +293,33 @@ impl Altro {
                 Gradient::Position(_) => unreachable!("control constraints act on one axis"),
             }
         }
+        if s.path_cost > 0.0 {
+            // Δ = p(x_{k+1}) − p(x_k) with x_{k+1} = φ(x_k, u_k): ∂Δ/∂x = P(A − I),
+            // ∂Δ/∂u = PB; Gauss–Newton terms of ½ (w_p/h) ‖Δ‖².
+            let w = s.path_cost / self.h;
+            let (a, b) = (&self.a[k], &self.b[k]);
+            let mut delta = [0.0; 2];
+            for (r, &i) in pos.iter().enumerate() {
+                delta[r] = self.x[k + 1][i] - self.x[k][i];
+                for j in 0..self.n {
+                    ws.gx[(r, j)] = a[(i, j)] - if i == j { 1.0 } else { 0.0 };
+                }
+                for j in 0..self.mc {
+                    ws.gu[(r, j)] = b[(i, j)];
+                }
+            }
+            for (r, d) in delta.iter().enumerate() {
+                for j in 0..self.n {
+                    ws.lx[j] += w * d * ws.gx[(r, j)];
+                }
+                for j in 0..self.mc {
+                    ws.lu[j] += w * d * ws.gu[(r, j)];
+                }
+            }
+            ws.lxx.gemm_tr(w, &ws.gx, &ws.gx, 1.0);
+            ws.luu.gemm_tr(w, &ws.gu, &ws.gu, 1.0);
+            ws.lux.gemm_tr(w, &ws.gu, &ws.gx, 1.0);
+        }
     }
 
     /// The backward pass with regularisation `reg`; `None` if some `Q_uu` is not PD.
@@ -303,7 +339,8 @@ impl Altro {
             ws.qxx.gemm_tr(1.0, a, &ws.pa, 1.0);
             ws.quu.copy_from(&ws.luu);
             ws.quu.gemm_tr(1.0, b, &ws.pb, 1.0);
-            ws.qux.gemm_tr(1.0, b, &ws.pa, 0.0);
+            ws.qux.copy_from(&ws.lux);
+            ws.qux.gemm_tr(1.0, b, &ws.pa, 1.0);
             ws.qx.copy_from(&ws.lx);
             ws.qx.gemv_tr(1.0, a, &ws.p_vec, 1.0);
             ws.qu.copy_from(&ws.lu);

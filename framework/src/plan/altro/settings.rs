@@ -14,6 +14,9 @@ pub struct AltroSettings {
     pub input_cost: f64,
     /// Weight of `Q_f = q_f I` on the final state.
     pub terminal_cost: f64,
+    /// Weight `w_p` of the path term `½ (w_p/h) Σ_k ‖p_{k+1} − p_k‖²` (≈ `½ w_p ∫‖ṗ‖² dt`),
+    /// which for a fixed horizon is smallest for the shortest path at uniform speed.
+    pub path_cost: f64,
     /// Altro.jl `constraint_tolerance` for the solved status. Altro.jl's 1e-6 is reached
     /// after its projected-Newton polish, which is not implemented; 1e-4 is what the
     /// augmented-Lagrangian phase alone meets, and the safety margin absorbs it.
@@ -61,6 +64,7 @@ impl Default for AltroSettings {
             state_cost: 1e-2,
             input_cost: 1e-2,
             terminal_cost: 10.0,
+            path_cost: 0.0,
             constraint_tolerance: 1e-4,
             cost_tolerance: 1e-4,
             cost_tolerance_intermediate: 1e-3,
@@ -89,6 +93,7 @@ impl AltroSettings {
             ("state_cost", self.state_cost, true),
             ("input_cost", self.input_cost, false),
             ("terminal_cost", self.terminal_cost, true),
+            ("path_cost", self.path_cost, true),
             ("constraint_tolerance", self.constraint_tolerance, false),
             ("cost_tolerance", self.cost_tolerance, false),
             (

@@ -386,8 +386,18 @@ impl Altro {
 
     fn cost_only(&self) -> f64 {
         (0..=self.intervals)
-            .map(|k| self.stage_cost(k, &self.x[k], self.u.get(k)))
+            .map(|k| self.stage_cost(k, &self.x[k], self.u.get(k)) + self.path_term(&self.x, k))
             .sum()
+    }
+
+    /// `½ (w_p/h) ‖p_{k+1} − p_k‖²` (zero at the last knot).
+    pub(super) fn path_term(&self, xs: &[DVector<f64>], k: usize) -> f64 {
+        if k >= self.intervals || self.settings.path_cost == 0.0 {
+            return 0.0;
+        }
+        let [ix, iy] = self.constraints.position();
+        let (dx, dy) = (xs[k + 1][ix] - xs[k][ix], xs[k + 1][iy] - xs[k][iy]);
+        0.5 * self.settings.path_cost / self.h * (dx * dx + dy * dy)
     }
 
     /// `½(x−x_g)ᵀQ(x−x_g) + ½(u−u_ref)ᵀR(u−u_ref)` (terminal: `Q_f`, no input).
