@@ -31,7 +31,7 @@ enum Command {
         /// The world file (TOML).
         world: PathBuf,
         /// Tube radius ρ (m); default: the planner section's `tube_radius`.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         rho: Option<f64>,
         /// Output directory (written to a temporary directory, then renamed into place).
         #[arg(long)]
