@@ -456,7 +456,8 @@ impl Altro {
                 })
                 .sum::<f64>()
                 / nn as f64;
-            if gradient < self.settings.gradient_tolerance_intermediate {
+            if gradient < 1e-12 {
+                // Nothing left to improve: the step is numerically zero.
                 out.converged = true;
                 return out;
             }
@@ -487,7 +488,9 @@ impl Altro {
                     merit = new;
                     reg = if reg > reg_min { reg / 10.0 } else { 0.0 };
                     fresh = true;
-                    if dj.abs() < self.settings.cost_tolerance_intermediate {
+                    if dj.abs() < self.settings.cost_tolerance_intermediate
+                        && gradient < self.settings.gradient_tolerance_intermediate
+                    {
                         out.converged = true;
                         return out;
                     }

@@ -1,4 +1,8 @@
-//! ALTRO's settings, with the Altro.jl defaults (math.md §8.1, `src/solver_opts.jl`).
+//! ALTRO's settings, with the Altro.jl defaults (math.md §8.1; `src/solver_opts.jl` of
+//! `RoboticExplorationLab/Altro.jl`, whose `SolverOptions` give `cost_tolerance_intermediate
+//! = 1e-4`, `gradient_tolerance_intermediate = 1`, a line-search interval `[1e-8, 10]`,
+//! `iterations_inner = 300`, `iterations = 1000`, `iterations_outer = 30`; math.md's
+//! `1e-3` and `[1e-4, 10]` differ from that file and are not used).
 
 use serde::{Deserialize, Serialize};
 
@@ -23,9 +27,11 @@ pub struct AltroSettings {
     pub constraint_tolerance: f64,
     /// Altro.jl `cost_tolerance`.
     pub cost_tolerance: f64,
-    /// Altro.jl `cost_tolerance_intermediate`: inner-loop stop on `|ΔJ|`.
+    /// Altro.jl `cost_tolerance_intermediate`: the inner loop has converged when `|ΔJ|` is
+    /// below it *and* the step is below `gradient_tolerance_intermediate`.
     pub cost_tolerance_intermediate: f64,
-    /// Altro.jl `gradient_tolerance_intermediate`: inner-loop stop on the step `d`.
+    /// Altro.jl `gradient_tolerance_intermediate`, on the step measure
+    /// `mean_k max_i |d_{k,i}| / (|u_{k,i}| + 1)`.
     pub gradient_tolerance_intermediate: f64,
     /// Altro.jl `penalty_initial` (`μ₀`).
     pub penalty_initial: f64,
@@ -67,8 +73,8 @@ impl Default for AltroSettings {
             path_cost: 0.0,
             constraint_tolerance: 1e-4,
             cost_tolerance: 1e-4,
-            cost_tolerance_intermediate: 1e-3,
-            gradient_tolerance_intermediate: 1e-5,
+            cost_tolerance_intermediate: 1e-4,
+            gradient_tolerance_intermediate: 1.0,
             penalty_initial: 1.0,
             penalty_scaling: 10.0,
             penalty_max: 1e8,
