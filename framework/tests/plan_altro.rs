@@ -210,3 +210,48 @@ fn verification_reports_where_a_tampered_plan_fails() {
     );
     assert!(v.min_clearance_minus_rho < 0.0);
 }
+
+/// Records every event.
+#[derive(Debug, Default)]
+struct Recorder(std::sync::Mutex<Vec<cl1::plan::PlanEvent>>);
+
+impl cl1::plan::PlanObserver for Recorder {
+    fn observe(&self, event: &cl1::plan::PlanEvent) {
+        self.0.lock().unwrap().push(event.clone());
+    }
+}
+
+#[test]
+fn an_observer_sees_every_outer_iteration_until_the_constraints_hold() {
+    let case = forest();
+    let recorder = std::sync::Arc::new(Recorder::default());
+    let planner = AltroPlanner::new(AltroSettings {
+        path_cost: 1.0,
+        ..AltroSettings::default()
+    })
+    .unwrap()
+    .with_observer(recorder.clone());
+    let plan = planner.plan(&problem(&case, 0.25, 8.0, 0.08)).unwrap();
+    assert_eq!(plan.status, PlanStatus::Solved);
+    let events = recorder.0.lock().unwrap();
+    assert!(events.len() >= 2, "{events:?}");
+    let mut last_iterations = 0;
+    for (i, e) in events.iter().enumerate() {
+        let cl1::plan::PlanEvent::AltroOuterIteration {
+            outer,
+            iterations,
+            violation,
+            ..
+        } = e
+        else {
+            panic!("only ALTRO events: {e:?}")
+        };
+        assert_eq!(*outer, i + 1);
+        assert!(*iterations >= last_iterations);
+        last_iterations = *iterations;
+        if i + 1 == events.len() {
+            assert!(*violation <= AltroSettings::default().constraint_tolerance);
+            assert_eq!(*iterations, plan.stats.iterations);
+        }
+    }
+}

@@ -91,3 +91,41 @@ fn the_shipped_bug_trap_planner_is_bit_star() {
     let settings = planner.problem_settings().unwrap();
     assert_eq!((settings.time_step, settings.tube_radius), (0.1, 0.1));
 }
+
+/// Records every event.
+#[derive(Debug, Default)]
+struct Recorder(std::sync::Mutex<Vec<cl1::plan::PlanEvent>>);
+
+impl cl1::plan::PlanObserver for Recorder {
+    fn observe(&self, event: &cl1::plan::PlanEvent) {
+        self.0.lock().unwrap().push(event.clone());
+    }
+}
+
+#[test]
+fn an_observer_sees_each_batch_and_each_improvement() {
+    use cl1::plan::PlanEvent;
+    let case = load("quadrotor_bugtrap");
+    let recorder = std::sync::Arc::new(Recorder::default());
+    let planner = bit_star(3, false).with_observer(recorder.clone());
+    let plan = plan(&case, &planner, 3);
+    assert_eq!(plan.status, PlanStatus::Solved, "{:?}", plan.detail);
+    let events = recorder.0.lock().unwrap();
+    let batches = events
+        .iter()
+        .filter(|e| matches!(e, PlanEvent::BitStarBatch { .. }))
+        .count();
+    assert_eq!(batches, plan.stats.iterations);
+    let costs: Vec<f64> = events
+        .iter()
+        .filter_map(|e| match e {
+            PlanEvent::BitStarImproved { cost, .. } => Some(*cost),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        !costs.is_empty() && costs.windows(2).all(|w| w[1] < w[0]),
+        "{costs:?}"
+    );
+    assert_eq!(*costs.last().unwrap(), plan.stats.cost);
+}

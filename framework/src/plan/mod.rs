@@ -5,6 +5,7 @@
 pub mod altro;
 pub mod bit_star;
 mod graph;
+mod observer;
 mod preflight;
 mod problem;
 pub mod verify;
@@ -12,6 +13,7 @@ pub mod verify;
 pub use altro::{AltroPlanner, AltroSettings};
 pub use bit_star::{BitStarPlanner, BitStarSettings};
 pub use graph::SearchGraph;
+pub use observer::{PlanEvent, PlanObserver};
 pub use preflight::preflight;
 pub use problem::{
     GoalRegion, Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings, TubeProfile,

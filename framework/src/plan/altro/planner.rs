@@ -1,6 +1,7 @@
 //! ALTRO as a [`Planner`] (`type = "altro"` in a world file): one solve over the whole
 //! horizon to a position-only goal, then the independent verification.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::DMatrix;
@@ -10,6 +11,7 @@ use super::constraints::{ConstraintSet, Terminal};
 use super::settings::AltroSettings;
 use super::solver::{Altro, AltroStatus, Initialization, SolveRequest};
 use crate::error::Result;
+use crate::plan::observer::PlanObserver;
 use crate::plan::preflight::preflight;
 use crate::plan::problem::{
     Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
@@ -24,6 +26,7 @@ pub struct AltroPlanner {
     settings: AltroSettings,
     problem: Option<ProblemSettings>,
     verify: VerifySettings,
+    observers: Vec<Arc<dyn PlanObserver>>,
 }
 
 impl AltroPlanner {
@@ -34,7 +37,14 @@ impl AltroPlanner {
             settings,
             problem: None,
             verify: VerifySettings::default(),
+            observers: Vec::new(),
         })
+    }
+
+    /// With an observer of every outer iteration.
+    pub fn with_observer(mut self, observer: Arc<dyn PlanObserver>) -> Self {
+        self.observers.push(observer);
+        self
     }
 
     /// With the problem settings a world file gave.
@@ -96,6 +106,9 @@ impl Planner for AltroPlanner {
             return Plan::infeasible(problem, reason);
         }
         let mut solver = self.solver(problem)?;
+        for o in &self.observers {
+            solver.add_observer(Arc::clone(o));
+        }
         let h = problem.time_step;
         let intervals = ((problem.horizon / h).round() as usize).max(1);
         let terminal = Terminal::Position(problem.goal.position);

@@ -6,6 +6,7 @@
 //! violation is below the constraint tolerance. Every buffer is sized once for the largest
 //! horizon seen; a solve allocates nothing after its first call at that size.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
@@ -15,6 +16,7 @@ use super::constraints::{ConstraintSet, Terminal};
 use super::dynamics::Discretization;
 use super::settings::AltroSettings;
 use crate::learned::LearnedModel;
+use crate::plan::observer::{PlanEvent, PlanObserver, notify};
 
 /// How an ALTRO solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -109,6 +111,7 @@ pub struct Altro {
     pub(super) pen_t: Vec<f64>,
     pub(super) disc: Discretization,
     pub(super) ws: super::ilqr::Workspace,
+    observers: Vec<Arc<dyn PlanObserver>>,
 }
 
 impl Altro {
@@ -147,7 +150,13 @@ impl Altro {
             pen_u: Vec::new(),
             lam_t: Vec::new(),
             pen_t: Vec::new(),
+            observers: Vec::new(),
         }
+    }
+
+    /// Reports each outer iteration to `observer` as well.
+    pub fn add_observer(&mut self, observer: Arc<dyn PlanObserver>) {
+        self.observers.push(observer);
     }
 
     /// The settings.
@@ -255,6 +264,15 @@ impl Altro {
             let inner = self.inner_loop(budget.min(self.settings.iterations_inner), req.deadline);
             iterations += inner.iterations;
             let violation = self.max_violation();
+            if !self.observers.is_empty() {
+                let event = PlanEvent::AltroOuterIteration {
+                    outer,
+                    iterations,
+                    cost: self.cost_only(),
+                    violation,
+                };
+                notify(&self.observers, event);
+            }
             if violation <= self.settings.constraint_tolerance && inner.converged {
                 status = AltroStatus::Solved;
                 break;

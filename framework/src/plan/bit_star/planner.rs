@@ -1,5 +1,6 @@
 //! BIT* as a [`Planner`] (`type = "bit_star"` in a world file).
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::DMatrix;
@@ -11,6 +12,7 @@ use super::tree::Tree;
 use crate::error::{Error, Result};
 use crate::plan::altro::{AltroPlanner, AltroSettings};
 use crate::plan::graph::SearchGraph;
+use crate::plan::observer::PlanObserver;
 use crate::plan::preflight::preflight;
 use crate::plan::problem::{
     Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
@@ -101,6 +103,7 @@ impl BitStarSettings {
 pub struct BitStarPlanner {
     settings: BitStarSettings,
     problem: Option<ProblemSettings>,
+    observers: Vec<Arc<dyn PlanObserver>>,
 }
 
 impl BitStarPlanner {
@@ -110,7 +113,14 @@ impl BitStarPlanner {
         Ok(Self {
             settings,
             problem: None,
+            observers: Vec::new(),
         })
+    }
+
+    /// With an observer of every batch and improvement.
+    pub fn with_observer(mut self, observer: Arc<dyn PlanObserver>) -> Self {
+        self.observers.push(observer);
+        self
     }
 
     /// With the problem settings a world file gave.
@@ -176,6 +186,7 @@ impl Planner for BitStarPlanner {
             &mut steer,
             &params,
             started + problem.time_budget,
+            &self.observers,
         );
         let graph = graph_of(&tree, [ix, iy]);
         let goal = tree.goal;

@@ -8,6 +8,7 @@
 //! `r = min(r_max, 2η(1+½)^{½}(λ(X_f̂)/π)^{½}(log q/q)^{½})`, then alternate vertex expansion
 //! and the best edge of `Q_E` (lexicographic `g_T(v)+ĉ+ĥ`, then `g_T(v)+ĉ`, then `g_T(v)`).
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::{DVector, Point2};
@@ -16,6 +17,7 @@ use rand::{RngExt, SeedableRng};
 
 use super::steer::Steering;
 use super::tree::Tree;
+use crate::plan::observer::{PlanEvent, PlanObserver, notify};
 use crate::plan::problem::PlanningProblem;
 
 /// Search parameters.
@@ -48,6 +50,7 @@ pub(super) fn search(
     steer: &mut Steering<'_, '_>,
     params: &SearchParams,
     deadline: Instant,
+    observers: &[Arc<dyn PlanObserver>],
 ) -> SearchOutcome {
     let started = Instant::now();
     let mut rng = StdRng::seed_from_u64(problem.seed);
@@ -105,6 +108,23 @@ pub(super) fn search(
                 * (area / std::f64::consts::PI).sqrt()
                 * (q.ln() / q).sqrt())
             .min(params.max_edge_length);
+            let vertices = tree
+                .nodes
+                .iter()
+                .filter(|n| n.in_tree && !n.removed)
+                .count();
+            let event = PlanEvent::BitStarBatch {
+                batch: out.batches,
+                vertices,
+                samples: tree
+                    .nodes
+                    .iter()
+                    .filter(|n| !n.in_tree && !n.removed)
+                    .count(),
+                radius,
+                best_cost: c_best,
+            };
+            notify(observers, event);
         }
         // Expand vertices while the best vertex could beat the best edge.
         while let Some((vi, vkey)) = best_vertex(tree, &q_v) {
@@ -154,9 +174,11 @@ pub(super) fn search(
             q_e.retain(|&(w, y)| y != x || tree.nodes[w].g + tree.c_hat(w, y) < gx);
             if tree.nodes[goal].g < c_best {
                 c_best = tree.nodes[goal].g;
+                let time = started.elapsed().as_secs_f64();
                 if out.first_solution_time.is_none() {
-                    out.first_solution_time = Some(started.elapsed().as_secs_f64());
+                    out.first_solution_time = Some(time);
                 }
+                notify(observers, PlanEvent::BitStarImproved { cost: c_best, time });
             }
         }
     }
