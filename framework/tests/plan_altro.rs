@@ -255,3 +255,52 @@ fn an_observer_sees_every_outer_iteration_until_the_constraints_hold() {
         }
     }
 }
+
+#[test]
+fn without_a_safety_margin_the_motion_between_knots_fails_verification() {
+    // Constraints hold at the knots only; the arcs between them cut into the inflated discs
+    // by a few millimetres, which the dense check finds.
+    let case = forest();
+    let planner = AltroPlanner::new(AltroSettings {
+        path_cost: 1.0,
+        safety_margin: 0.0,
+        ..AltroSettings::default()
+    })
+    .unwrap();
+    let plan = planner.plan(&problem(&case, 0.25, 8.0, 0.16)).unwrap();
+    assert_eq!(
+        plan.status,
+        PlanStatus::FailedVerification,
+        "{:?}",
+        plan.detail
+    );
+    let v = plan.verification.as_ref().unwrap();
+    assert!(
+        v.failures
+            .iter()
+            .all(|f| matches!(f, VerificationFailure::Collision { .. })),
+        "{:?}",
+        v.failures
+    );
+    assert!(plan.detail.as_deref().unwrap().contains("collision at t ="));
+    assert!(v.min_clearance_minus_rho < case.model.system().vehicle_radius());
+    assert!(v.min_clearance_minus_rho > case.model.system().vehicle_radius() - 0.02);
+}
+
+#[test]
+fn an_iteration_cap_gives_max_iterations_not_solved() {
+    let case = forest();
+    let planner = AltroPlanner::new(AltroSettings {
+        iterations: 3,
+        ..AltroSettings::default()
+    })
+    .unwrap();
+    let plan = planner.plan(&problem(&case, 0.25, 8.0, 0.08)).unwrap();
+    assert_eq!(plan.status, PlanStatus::MaxIterations);
+    assert_eq!(plan.stats.iterations, 3);
+    assert!(
+        plan.detail.as_deref().unwrap().contains("MaxIterations"),
+        "{:?}",
+        plan.detail
+    );
+}

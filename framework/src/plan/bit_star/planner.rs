@@ -311,6 +311,8 @@ impl PlannerSpec for BitStarSpec {
         let planner = BitStarPlanner::new(self.search.clone())
             .map_err(|e| crate::plan::altro::prefix("search", e))?
             .with_problem_settings(ProblemSettings {
+                // BIT* has no fixed horizon (each edge has its own duration); the field is
+                // filled with the budget so that the settings validate, and is not used.
                 horizon: self.time_budget.max(self.time_step),
                 time_step: self.time_step,
                 time_budget: self.time_budget,
