@@ -166,7 +166,7 @@ pub enum PlanStatus {
     MaxIterations,
     /// No admissible trajectory was found (or none exists: see [`Plan::detail`]).
     Infeasible,
-    /// The planner converged, but the independent check of [`crate::plan::verify`] found
+    /// The planner converged, but the independent check of [`crate::plan::verify()`] found
     /// a collision, a bound or a dynamics defect; [`Plan::verification`] says where.
     FailedVerification,
 }
