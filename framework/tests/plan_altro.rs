@@ -304,3 +304,32 @@ fn an_iteration_cap_gives_max_iterations_not_solved() {
         plan.detail
     );
 }
+
+#[test]
+fn a_decaying_tube_is_kept_clear_at_each_time() {
+    // δ̂(t) from 0.35 m down to 0.15 m over 4 s (math.md §8.3, the UUB capped by ρ).
+    let case = forest();
+    let tube = cl1::plan::TubeProfile::Decaying {
+        rho: 0.35,
+        samples: vec![(0.0, 0.35), (4.0, 0.15)],
+    };
+    let settings = cl1::plan::ProblemSettings {
+        horizon: 8.0,
+        time_step: 0.08,
+        time_budget: 60.0,
+        tube_radius: 0.35,
+    };
+    let p =
+        cl1::plan::PlanningProblem::for_experiment(&case.exp, &case.model, tube.clone(), &settings)
+            .unwrap();
+    let plan = altro(&case).plan(&p).unwrap();
+    assert_eq!(plan.status, PlanStatus::Solved, "{:?}", plan.detail);
+    let system = case.model.system();
+    let r_v = system.vehicle_radius();
+    let (times, xs) = (plan.trajectory.times(), plan.trajectory.states());
+    for (k, t) in times.iter().enumerate() {
+        let p = system.position(&xs.column(k).into_owned());
+        let c = case.exp.world.clearance(&p);
+        assert!(c >= tube.radius_at(*t) + r_v, "knot {k}: clearance {c}");
+    }
+}

@@ -134,7 +134,24 @@ impl Experiment {
             "planner",
             self.planner
                 .as_ref()
-                .map_or("none".into(), |p| p.name().to_string()),
+                .map_or("none".into(), |p| match p.problem_settings() {
+                    Some(q) if p.name() == "altro" => format!(
+                        "{}, horizon {} s at {} s, budget {} s, ρ = {} m",
+                        p.name(),
+                        q.horizon,
+                        q.time_step,
+                        q.time_budget,
+                        q.tube_radius
+                    ),
+                    Some(q) => format!(
+                        "{}, edge step {} s, budget {} s, ρ = {} m",
+                        p.name(),
+                        q.time_step,
+                        q.time_budget,
+                        q.tube_radius
+                    ),
+                    None => p.name().to_string(),
+                }),
         );
         let modes: Vec<&str> = self.monte_carlo.modes.iter().map(|m| m.as_str()).collect();
         row(
