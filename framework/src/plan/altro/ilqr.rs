@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::constraints::Gradient;
+use super::cholesky::{cholesky, cholesky_solve_column, cholesky_solve_vector};
 use super::solver::Altro;
 
 /// Buffers of the backward pass.
@@ -23,13 +23,13 @@ use super::solver::Altro;
 pub(super) struct Workspace {
     p: DMatrix<f64>,
     p_vec: DVector<f64>,
-    lxx: DMatrix<f64>,
-    lx: DVector<f64>,
-    luu: DMatrix<f64>,
-    lu: DVector<f64>,
-    lux: DMatrix<f64>,
-    gx: DMatrix<f64>,
-    gu: DMatrix<f64>,
+    pub(super) lxx: DMatrix<f64>,
+    pub(super) lx: DVector<f64>,
+    pub(super) luu: DMatrix<f64>,
+    pub(super) lu: DVector<f64>,
+    pub(super) lux: DMatrix<f64>,
+    pub(super) gx: DMatrix<f64>,
+    pub(super) gu: DMatrix<f64>,
     qxx: DMatrix<f64>,
     qux: DMatrix<f64>,
     quu: DMatrix<f64>,
@@ -78,250 +78,7 @@ pub(super) struct Inner {
     pub stalled: bool,
 }
 
-/// The augmented-Lagrangian weight `I_μ` of one constraint.
-fn active(c: f64, lam: f64, mu: f64, equality: bool) -> f64 {
-    if equality || c >= 0.0 || lam > 0.0 {
-        mu
-    } else {
-        0.0
-    }
-}
-
-/// Adds `w ∇c` to `lx` and `iμ ∇c∇cᵀ` to `lxx`.
-fn add(
-    lx: &mut DVector<f64>,
-    lxx: &mut DMatrix<f64>,
-    g: Gradient,
-    w: f64,
-    imu: f64,
-    pos: [usize; 2],
-) {
-    match g {
-        Gradient::Axis(j, s) => {
-            lx[j] += w * s;
-            lxx[(j, j)] += imu * s * s;
-        }
-        Gradient::Position(gp) => {
-            for a in 0..2 {
-                lx[pos[a]] += w * gp[a];
-                for b in 0..2 {
-                    lxx[(pos[a], pos[b])] += imu * gp[a] * gp[b];
-                }
-            }
-        }
-    }
-}
-
-/// In-place Cholesky `LLᵀ` of a small SPD matrix (lower triangle); false if not PD.
-fn cholesky(a: &mut DMatrix<f64>) -> bool {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    true
-}
-
-/// Solves `LLᵀ y = b` in place for one column `b` of `cols`.
-fn cholesky_solve_column(l: &DMatrix<f64>, b: &mut DMatrix<f64>, col: usize) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[(i, col)];
-        for k in 0..i {
-            s -= l[(i, k)] * b[(k, col)];
-        }
-        b[(i, col)] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[(i, col)];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[(k, col)];
-        }
-        b[(i, col)] = s / l[(i, i)];
-    }
-}
-
-fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-}
-
 impl Altro {
-    /// `L_A` of the trajectory `(xs, us)` under the current duals and penalties.
-    fn merit(&self, xs: &[DVector<f64>], us: &[DVector<f64>]) -> f64 {
-        let (px, pu, nn) = (
-            self.constraints.state_len(),
-            self.control_len(),
-            self.intervals,
-        );
-        let mut total = 0.0;
-        for k in 0..=nn {
-            total += self.stage_cost(k, &xs[k], us.get(k).filter(|_| k < nn));
-            total += self.path_term(xs, k);
-            if k >= 1 {
-                for i in 0..px {
-                    let (c, _) = self.constraints.state(i, &xs[k], self.inflation[k]);
-                    let j = k * px + i;
-                    let (l, mu) = (self.lam_x[j], self.pen_x[j]);
-                    total += l * c + 0.5 * active(c, l, mu, false) * c * c;
-                }
-            }
-            if k < nn {
-                for i in 0..pu {
-                    let (c, eq) = self.control_constraint(i, &us[k]);
-                    let j = k * pu + i;
-                    let (l, mu) = (self.lam_u[j], self.pen_u[j]);
-                    total += l * c + 0.5 * active(c, l, mu, eq) * c * c;
-                }
-            }
-        }
-        for (r, &i) in self.terminal_rows.iter().enumerate() {
-            let c = xs[nn][i] - self.terminal_target[i];
-            total += self.lam_t[r] * c + 0.5 * self.pen_t[r] * c * c;
-        }
-        total
-    }
-
-    /// The quadratic expansion of `L_A` at knot `k` of the current trajectory into the
-    /// workspace (`ℓ_x`, `ℓ_xx`, and for `k < N` also `ℓ_u`, `ℓ_uu`).
-    fn expand(&mut self, k: usize) {
-        let s = &self.settings;
-        let nn = self.intervals;
-        let pos = self.constraints.position();
-        let ws = &mut self.ws;
-        let q = if k == nn {
-            s.terminal_cost
-        } else {
-            s.state_cost
-        };
-        ws.lxx.fill(0.0);
-        for i in 0..self.n {
-            ws.lx[i] = q * (self.x[k][i] - self.x_ref[i]);
-            ws.lxx[(i, i)] = q;
-        }
-        if k >= 1 {
-            let px = self.constraints.state_len();
-            for i in 0..px {
-                let (c, g) = self.constraints.state(i, &self.x[k], self.inflation[k]);
-                let j = k * px + i;
-                let imu = active(c, self.lam_x[j], self.pen_x[j], false);
-                add(
-                    &mut ws.lx,
-                    &mut ws.lxx,
-                    g,
-                    self.lam_x[j] + imu * c,
-                    imu,
-                    pos,
-                );
-            }
-        }
-        if k == nn {
-            for (r, &i) in self.terminal_rows.iter().enumerate() {
-                let c = self.x[nn][i] - self.terminal_target[i];
-                let g = Gradient::Axis(i, 1.0);
-                add(
-                    &mut ws.lx,
-                    &mut ws.lxx,
-                    g,
-                    self.lam_t[r] + self.pen_t[r] * c,
-                    self.pen_t[r],
-                    pos,
-                );
-            }
-            return;
-        }
-        ws.luu.fill(0.0);
-        ws.lux.fill(0.0);
-        let u = &self.u[k];
-        for i in 0..self.mc {
-            let (w, r0) = if i < self.m {
-                (s.input_cost, self.u_ref[i])
-            } else {
-                (s.slack_cost, 0.0)
-            };
-            ws.lu[i] = w * (u[i] - r0);
-            ws.luu[(i, i)] = w;
-        }
-        let pb = self.constraints.input_len();
-        let pu = pb + (self.mc - self.m);
-        for i in 0..pu {
-            let j = k * pu + i;
-            let (c, g, eq) = if i < pb {
-                let (c, g) = self.constraints.input(i, u);
-                (c, g, false)
-            } else {
-                (
-                    u[self.m + i - pb],
-                    Gradient::Axis(self.m + i - pb, 1.0),
-                    true,
-                )
-            };
-            let imu = active(c, self.lam_u[j], self.pen_u[j], eq);
-            let w = self.lam_u[j] + imu * c;
-            match g {
-                Gradient::Axis(a, sg) => {
-                    ws.lu[a] += w * sg;
-                    ws.luu[(a, a)] += imu * sg * sg;
-                }
-                Gradient::Position(_) => unreachable!("control constraints act on one axis"),
-            }
-        }
-        if s.path_cost > 0.0 {
-            // Δ = p(x_{k+1}) − p(x_k) with x_{k+1} = φ(x_k, u_k): ∂Δ/∂x = P(A − I),
-            // ∂Δ/∂u = PB; Gauss–Newton terms of ½ (w_p/h) ‖Δ‖².
-            let w = s.path_cost / self.h;
-            let (a, b) = (&self.a[k], &self.b[k]);
-            let mut delta = [0.0; 2];
-            for (r, &i) in pos.iter().enumerate() {
-                delta[r] = self.x[k + 1][i] - self.x[k][i];
-                for j in 0..self.n {
-                    ws.gx[(r, j)] = a[(i, j)] - if i == j { 1.0 } else { 0.0 };
-                }
-                for j in 0..self.mc {
-                    ws.gu[(r, j)] = b[(i, j)];
-                }
-            }
-            for (r, d) in delta.iter().enumerate() {
-                for j in 0..self.n {
-                    ws.lx[j] += w * d * ws.gx[(r, j)];
-                }
-                for j in 0..self.mc {
-                    ws.lu[j] += w * d * ws.gu[(r, j)];
-                }
-            }
-            ws.lxx.gemm_tr(w, &ws.gx, &ws.gx, 1.0);
-            ws.luu.gemm_tr(w, &ws.gu, &ws.gu, 1.0);
-            ws.lux.gemm_tr(w, &ws.gu, &ws.gx, 1.0);
-        }
-    }
-
     /// The backward pass with regularisation `reg`; `None` if some `Q_uu` is not PD.
     fn backward(&mut self, reg: f64) -> Option<(f64, f64)> {
         let nn = self.intervals;

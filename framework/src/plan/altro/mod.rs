@@ -10,8 +10,11 @@
 //! bounds are the tightened ones of the problem, and the terminal constraint holds the
 //! position only (the car cannot stop) or the whole state (BIT* edges).
 
+mod cholesky;
 mod constraints;
+mod duals;
 mod dynamics;
+mod expansion;
 mod ilqr;
 mod planner;
 mod settings;
