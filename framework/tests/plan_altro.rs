@@ -333,3 +333,27 @@ fn a_decaying_tube_is_kept_clear_at_each_time() {
         assert!(c >= tube.radius_at(*t) + r_v, "knot {k}: clearance {c}");
     }
 }
+
+#[test]
+fn the_infeasible_start_from_the_straight_line_also_crosses_the_forest() {
+    // The straight line runs through the first disc; the slack controls make it a valid
+    // first iterate and are driven to zero (equality constraints s_k = 0).
+    let case = forest();
+    let planner = AltroPlanner::new(AltroSettings {
+        path_cost: 1.0,
+        infeasible_start: true,
+        ..AltroSettings::default()
+    })
+    .unwrap();
+    let plan = planner.plan(&problem(&case, 0.25, 8.0, 0.08)).unwrap();
+    assert_eq!(
+        plan.status,
+        PlanStatus::Solved,
+        "{:?} {:?}",
+        plan.detail,
+        plan.stats
+    );
+    let (defect, margin) = recheck(&case, &plan, 0.25);
+    assert!(defect < 1e-3, "defect {defect:e} (slack left over)");
+    assert!(margin >= 0.0, "margin {margin}");
+}
