@@ -3,6 +3,7 @@
 mod check;
 mod learn;
 mod metric;
+mod plan;
 mod render;
 
 use std::path::PathBuf;
@@ -32,6 +33,18 @@ enum Command {
     Metric {
         #[command(subcommand)]
         command: MetricCommand,
+    },
+    /// Plan with the world file's [planner] (ALTRO or BIT*) around the tube-inflated
+    /// obstacles; writes DIR/plan.csv, DIR/plan.json and DIR/plan.svg.
+    Plan {
+        /// The world file (TOML).
+        world: PathBuf,
+        /// Tube radius ρ (m); default: the planner section's `tube_radius`.
+        #[arg(long, allow_negative_numbers = true)]
+        rho: Option<f64>,
+        /// Output directory (written to a temporary directory, then renamed into place).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Draw a world file's obstacles, bounds, start and goal.
     Render {
@@ -142,5 +155,6 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
                 out,
             } => metric::eval(&path, &states, &out),
         },
+        Command::Plan { world, rho, out } => plan::run(&world, rho, &out),
     }
 }
