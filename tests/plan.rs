@@ -178,3 +178,45 @@ fn planner_settings_errors_name_the_line_and_field() {
         assert!(err.contains("bad.toml:"), "a line number: {err}");
     }
 }
+
+/// With `--data-size N` the plan is made on the learned model `f + Bν`: the car's learned
+/// drag ν_a ≈ −0.1 v² means the planned acceleration input carries about +0.1 v² more than
+/// the nominal plan needs to hold its speed profile.
+#[test]
+fn planning_on_the_learned_mean_compensates_the_drag() {
+    let dir = tempfile::tempdir().unwrap();
+    let learned_dir = dir.path().join("learned");
+    let out = cl1(&[
+        "plan",
+        "worlds/dubins_forest.toml",
+        "--data-size",
+        "25",
+        "--out",
+        learned_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(learned_dir.join("plan.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["data_size"], 25);
+    assert_eq!(json["status"], "solved");
+    // Along the plan, v̇ = a + ν_a(v) with ν_a ≈ −0.1 v²: re-derive v̇ from the states and
+    // check that the inputs exceed it by the learned drag.
+    let csv = std::fs::read_to_string(learned_dir.join("plan.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let mut worst: f64 = 0.0;
+    for w in rows.windows(2).take(rows.len() - 2) {
+        let (dt, v0, v1, a) = (w[1][0] - w[0][0], w[0][4], w[1][4], w[0][6]);
+        let vdot = (v1 - v0) / dt;
+        let drag = -0.1 * (0.5 * (v0 + v1)).powi(2);
+        worst = worst.max((vdot - (a + drag)).abs());
+    }
+    assert!(
+        worst < 0.02,
+        "the plan's speed obeys a + ν(v) with the learned drag (worst {worst})"
+    );
+}

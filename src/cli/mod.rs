@@ -42,6 +42,9 @@ enum Command {
         /// Tube radius ρ (m); default: the planner section's `tube_radius`.
         #[arg(long, allow_negative_numbers = true)]
         rho: Option<f64>,
+        /// Plan on the learned mean of this many samples of the world's truth.
+        #[arg(long)]
+        data_size: Option<usize>,
         /// Output directory (written to a temporary directory, then renamed into place).
         #[arg(long)]
         out: PathBuf,
@@ -155,6 +158,11 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
                 out,
             } => metric::eval(&path, &states, &out),
         },
-        Command::Plan { world, rho, out } => plan::run(&world, rho, &out),
+        Command::Plan {
+            world,
+            rho,
+            data_size,
+            out,
+        } => plan::run(&world, rho, data_size, &out),
     }
 }

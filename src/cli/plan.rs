@@ -1,5 +1,6 @@
-//! `cl1 plan WORLD [--rho R] --out DIR`: plan with the world file's `[planner]` on the
-//! learned model (the nominal model until a GP is given) and write `DIR/plan.csv`,
+//! `cl1 plan WORLD [--rho R] [--data-size N] --out DIR`: plan with the world file's
+//! `[planner]` on the learned model `f + Bν` (ν the GP mean of `N` samples of the world's
+//! truth; the nominal model without `--data-size`) and write `DIR/plan.csv`,
 //! `DIR/plan.json` and `DIR/plan.svg` (and `plan.png`), the directory renamed into place when complete.
 //! Exit 0 when the plan is solved (and verified), 1 when it is not (outputs still written).
 
@@ -14,7 +15,12 @@ use cl1::spec::Experiment;
 use cl1::{Error, LearnedModel};
 
 /// Plans and writes the outputs.
-pub fn run(world: &Path, rho: Option<f64>, out: &Path) -> cl1::Result<ExitCode> {
+pub fn run(
+    world: &Path,
+    rho: Option<f64>,
+    data_size: Option<usize>,
+    out: &Path,
+) -> cl1::Result<ExitCode> {
     let experiment = Experiment::load(world)?;
     let planner = experiment.planner.as_ref().ok_or_else(|| {
         Error::setting(
@@ -38,7 +44,14 @@ pub fn run(world: &Path, rho: Option<f64>, out: &Path) -> cl1::Result<ExitCode> 
             format!("expected a radius ≥ 0 (m), got {rho}"),
         ));
     }
-    let model = LearnedModel::nominal(Arc::clone(&experiment.system));
+    let model = match data_size {
+        // The learned mean of N samples of the world's truth (math.md §1.2: plan with f + Bν).
+        Some(n) if n > 0 => {
+            let gp = cl1::gp::learn_for_experiment(&experiment, n, true)?;
+            LearnedModel::with_mean(Arc::clone(&experiment.system), Arc::new(gp))
+        }
+        _ => LearnedModel::nominal(Arc::clone(&experiment.system)),
+    };
     let problem = PlanningProblem::for_experiment(
         &experiment,
         &model,
@@ -48,7 +61,7 @@ pub fn run(world: &Path, rho: Option<f64>, out: &Path) -> cl1::Result<ExitCode> 
     let plan = planner.plan(&problem)?;
     write_dir_atomically(out, |dir| {
         write_csv(&dir.join("plan.csv"), &experiment, &plan)?;
-        let json = summary(&experiment, planner.name(), rho, &problem, &plan);
+        let json = summary(data_size, &experiment, planner.name(), rho, &problem, &plan);
         let text = serde_json::to_string_pretty(&json).expect("a JSON value serialises");
         std::fs::write(dir.join("plan.json"), text + "\n").map_err(|e| Error::io(dir, e))?;
         figure(&dir.join("plan.svg"), &experiment, rho, &problem, &plan)?;
@@ -96,6 +109,7 @@ fn write_csv(path: &Path, experiment: &Experiment, plan: &Plan) -> cl1::Result<(
 }
 
 fn summary(
+    data_size: Option<usize>,
     experiment: &Experiment,
     planner: &str,
     rho: f64,
@@ -115,6 +129,7 @@ fn summary(
         "iterations": plan.stats.iterations,
         "time": plan.stats.solve_time,
         "rho": rho,
+        "data_size": data_size.unwrap_or(0),
         "vehicle_radius": problem.vehicle_radius,
         "constraint_violation": finite(plan.stats.constraint_violation),
         "max_dynamics_defect": v.map(|v| v.max_defect),

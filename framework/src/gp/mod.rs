@@ -4,6 +4,7 @@
 
 mod bound_constants;
 mod data;
+mod experiment_data;
 mod fit;
 mod likelihood;
 mod multi;
@@ -16,6 +17,7 @@ pub use bound_constants::{
     probabilistic_lipschitz,
 };
 pub use data::Dataset;
+pub use experiment_data::{experiment_dataset, learn_for_experiment};
 pub use fit::{FitReport, FitSettings, fit_hyperparameters};
 pub use likelihood::log_marginal_likelihood_with_gradient;
 pub use multi::MultiOutputGp;

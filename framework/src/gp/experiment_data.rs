@@ -1,0 +1,88 @@
+//! Learning for an experiment: the world file's `[learning]` settings applied to data drawn
+//! from its `[truth]` (math.md §1.4), giving the GP whose mean `ν` the planner and the
+//! controller use. Data sets are nested (the first `N` of one seeded draw), so batch sizes
+//! `0 < 25 < 100` share points.
+
+use super::data::Dataset;
+use super::fit::{FitSettings, fit_hyperparameters};
+use super::multi::{MultiOutputGp, select_rows};
+use crate::error::{Error, Result};
+use crate::spec::Experiment;
+
+/// The largest batch the experiment asks for (the size of the one seeded draw).
+fn pool_size(experiment: &Experiment, n: usize) -> usize {
+    experiment
+        .learning
+        .as_ref()
+        .and_then(|l| l.batches.iter().max().copied())
+        .unwrap_or(0)
+        .max(n)
+}
+
+/// The data of the experiment's truth: `pool` samples from its seed, of which the first `n`
+/// are returned.
+pub fn experiment_dataset(experiment: &Experiment, n: usize) -> Result<Dataset> {
+    let truth = experiment.truth.as_ref().ok_or_else(|| {
+        Error::setting(
+            "truth",
+            "learning needs a [truth] section to draw data from",
+        )
+    })?;
+    let learning = experiment
+        .learning
+        .as_ref()
+        .ok_or_else(|| Error::setting("learning", "learning needs a [learning] section"))?;
+    let system = experiment.system.as_ref();
+    let data = Dataset::from_truth(
+        system,
+        truth.as_ref(),
+        &system.state_bounds(),
+        pool_size(experiment, n),
+        learning.noise_std,
+        experiment.seed,
+    )?;
+    Ok(data.first(n))
+}
+
+/// The GP of `n` data points for the experiment: hyperparameters fitted on those points by
+/// maximum marginal likelihood when `fit` (and `n ≥ 10`), else the world file's values.
+pub fn learn_for_experiment(experiment: &Experiment, n: usize, fit: bool) -> Result<MultiOutputGp> {
+    let learning = experiment
+        .learning
+        .as_ref()
+        .ok_or_else(|| Error::setting("learning", "learning needs a [learning] section"))?;
+    let data = experiment_dataset(experiment, n)?;
+    if !fit || n < 10 {
+        return MultiOutputGp::fit(
+            learning.kernel.as_ref(),
+            learning.noise_std,
+            learning.inputs.clone(),
+            &data.states,
+            &data.targets,
+        );
+    }
+    let inputs = select_rows(&data.states, &learning.inputs);
+    let outputs = (0..data.targets.ncols())
+        .map(|i| {
+            let settings = FitSettings {
+                restarts: 3,
+                seed: experiment.seed.wrapping_add(i as u64),
+                fit_noise: false,
+                ..FitSettings::default()
+            };
+            fit_hyperparameters(
+                learning.kernel.as_ref(),
+                learning.noise_std,
+                &inputs,
+                &data.targets.column(i).into_owned(),
+                &settings,
+            )
+            .map(|r| r.0)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    MultiOutputGp::from_outputs(
+        outputs,
+        learning.inputs.clone(),
+        experiment.system.state_dim(),
+    )
+}
