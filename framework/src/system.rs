@@ -21,6 +21,11 @@ pub trait AnalyticJacobians: Send + Sync {
     fn df_dx(&self, x: &DVector<f64>, out: &mut DMatrix<f64>);
     /// `∂B/∂x_k (x)`, an `n × m` matrix (zero for the built-in models, whose `B` is constant).
     fn db_dx(&self, x: &DVector<f64>, k: usize, out: &mut DMatrix<f64>);
+    /// Whether `B` does not depend on `x` (every `∂B/∂x_k = 0`), so callers may skip the
+    /// `n` calls to [`AnalyticJacobians::db_dx`] (both built-in models: math.md §1.3).
+    fn input_matrix_is_constant(&self) -> bool {
+        false
+    }
 }
 
 /// A control-affine model `ẋ = f(x) + B(x) u` (math.md §1.1).

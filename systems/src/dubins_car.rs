@@ -204,6 +204,10 @@ impl ControlAffineSystem for DubinsCar {
 }
 
 impl AnalyticJacobians for DubinsCar {
+    fn input_matrix_is_constant(&self) -> bool {
+        true
+    }
+
     fn df_dx(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
         let (theta, v) = (x[2], x[3]);
         let (s, c) = theta.sin_cos();

@@ -321,6 +321,10 @@ impl ControlAffineSystem for PlanarQuadrotor {
 }
 
 impl AnalyticJacobians for PlanarQuadrotor {
+    fn input_matrix_is_constant(&self) -> bool {
+        true
+    }
+
     fn df_dx(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
         let g = self.params.gravity;
         let (phi, vx, vz, phi_dot) = (x[2], x[3], x[4], x[5]);

@@ -97,6 +97,12 @@ fn check_jacobians(system: &dyn ControlAffineSystem, x: &DVector<f64>) {
         central_matrix_derivative(n, m, x, k, &mut db_numeric, |x, b| system.b(x, b));
         assert_eq!(db.shape(), (n, m));
         assert_relative_eq!(db, db_numeric, epsilon = 1e-7, max_relative = 1e-6);
+        if analytic.input_matrix_is_constant() {
+            assert!(
+                db_numeric.amax() < 1e-9,
+                "a model claiming constant B must have ∂B/∂x = 0"
+            );
+        }
     }
 }
 

@@ -85,7 +85,10 @@ impl Discretization {
             mean.mean_jacobian(&self.xs, &mut self.jnu);
             self.fx.gemm(1.0, &self.fu, &self.jnu, 1.0);
         }
-        for j in 0..n {
+        let constant_b = sys
+            .analytic_jacobians()
+            .is_some_and(|j| j.input_matrix_is_constant());
+        for j in (0..n).filter(|_| !constant_b) {
             sys.db_dx(&self.xs, j, &mut self.dbk);
             for i in 0..n {
                 let mut s = 0.0;
