@@ -4,50 +4,7 @@
 
 use nalgebra::DMatrix;
 
-/// Factors the symmetric positive definite `a` into its lower Cholesky factor, in place (the
-/// strict upper triangle is left untouched and never read). Returns `false` when a pivot is
-/// not positive (the matrix is not positive definite).
-pub fn cholesky(a: &mut DMatrix<f64>) -> bool {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if !(d > 0.0) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    true
-}
-
-/// Solves `LLᵀ y = v` in place, with `l` from [`cholesky`].
-pub fn cholesky_solve(l: &DMatrix<f64>, v: &mut [f64]) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = v[i];
-        for k in 0..i {
-            s -= l[(i, k)] * v[k];
-        }
-        v[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = v[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * v[k];
-        }
-        v[i] = s / l[(i, i)];
-    }
-}
+pub use crate::numerics::{small_cholesky as cholesky, small_cholesky_solve as cholesky_solve};
 
 /// `dst += a · src` for matrices of equal shape.
 pub fn add_scaled(dst: &mut DMatrix<f64>, a: f64, src: &DMatrix<f64>) {

@@ -154,6 +154,25 @@ pub(crate) fn select_rows(m: &DMatrix<f64>, rows: &[usize]) -> DMatrix<f64> {
 /// Stack space for GP inputs on the hot path (larger inputs fall back to the heap).
 const STACK: usize = 16;
 
+impl MultiOutputGp {
+    /// Calls `f(z, g)` with `z` the GP inputs of `x` and `g` a gradient buffer, both on the
+    /// stack for up to 16 inputs (no allocation on the control path).
+    fn with_inputs<R>(&self, x: &DVector<f64>, f: impl FnOnce(&[f64], &mut [f64]) -> R) -> R {
+        let d = self.input_coordinates.len();
+        let (mut zs, mut gs) = ([0.0; STACK], [0.0; STACK]);
+        let (mut zh, mut gh) = (Vec::new(), Vec::new());
+        let (z, g): (&mut [f64], &mut [f64]) = if d <= STACK {
+            (&mut zs[..d], &mut gs[..d])
+        } else {
+            zh.resize(d, 0.0);
+            gh.resize(d, 0.0);
+            (&mut zh, &mut gh)
+        };
+        self.gather(x, z);
+        f(z, g)
+    }
+}
+
 impl MatchedMean for MultiOutputGp {
     fn state_dim(&self) -> usize {
         self.state_dim
@@ -164,40 +183,22 @@ impl MatchedMean for MultiOutputGp {
     }
 
     fn mean(&self, x: &DVector<f64>, out: &mut DVector<f64>) {
-        let d = self.input_coordinates.len();
-        let (mut z, mut g) = ([0.0; STACK], [0.0; STACK]);
-        let (mut zh, mut gh) = (Vec::new(), Vec::new());
-        let (z, g): (&mut [f64], &mut [f64]) = if d <= STACK {
-            (&mut z[..d], &mut g[..d])
-        } else {
-            zh.resize(d, 0.0);
-            gh.resize(d, 0.0);
-            (&mut zh, &mut gh)
-        };
-        self.gather(x, z);
-        for (i, o) in self.outputs.iter().enumerate() {
-            out[i] = o.mean_and_gradient(z, g);
-        }
+        self.with_inputs(x, |z, g| {
+            for (i, o) in self.outputs.iter().enumerate() {
+                out[i] = o.mean_and_gradient(z, g);
+            }
+        });
     }
 
     fn mean_jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
-        let d = self.input_coordinates.len();
-        let (mut z, mut g) = ([0.0; STACK], [0.0; STACK]);
-        let (mut zh, mut gh) = (Vec::new(), Vec::new());
-        let (z, g): (&mut [f64], &mut [f64]) = if d <= STACK {
-            (&mut z[..d], &mut g[..d])
-        } else {
-            zh.resize(d, 0.0);
-            gh.resize(d, 0.0);
-            (&mut zh, &mut gh)
-        };
-        self.gather(x, z);
         out.fill(0.0);
-        for (i, o) in self.outputs.iter().enumerate() {
-            o.mean_and_gradient(z, g);
-            for (k, &j) in self.input_coordinates.iter().enumerate() {
-                out[(i, j)] = g[k];
+        self.with_inputs(x, |z, g| {
+            for (i, o) in self.outputs.iter().enumerate() {
+                o.mean_and_gradient(z, g);
+                for (k, &j) in self.input_coordinates.iter().enumerate() {
+                    out[(i, j)] = g[k];
+                }
             }
-        }
+        });
     }
 }

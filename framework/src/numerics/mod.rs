@@ -6,8 +6,10 @@ mod bounds;
 mod finite_diff;
 pub mod lapack;
 mod rk4;
+mod small_cholesky;
 
 pub use angles::{wrap_angle, wrap_angles};
 pub use bounds::Bounds;
 pub use finite_diff::{CENTRAL_STEP, central_jacobian, central_matrix_derivative};
 pub use rk4::Rk4;
+pub use small_cholesky::{small_cholesky, small_cholesky_solve};

@@ -4,66 +4,18 @@
 
 use nalgebra::{DMatrix, DVector};
 
-/// In-place Cholesky `LLᵀ` of a small SPD matrix (lower triangle); false if not PD.
-pub(super) fn cholesky(a: &mut DMatrix<f64>) -> bool {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    true
-}
+pub(super) use crate::numerics::small_cholesky as cholesky;
+use crate::numerics::small_cholesky_solve;
 
-/// Solves `LLᵀ y = b` in place for one column `b` of `cols`.
+/// Solves `LLᵀ y = b` in place for column `col` of `b`.
 pub(super) fn cholesky_solve_column(l: &DMatrix<f64>, b: &mut DMatrix<f64>, col: usize) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[(i, col)];
-        for k in 0..i {
-            s -= l[(i, k)] * b[(k, col)];
-        }
-        b[(i, col)] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[(i, col)];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[(k, col)];
-        }
-        b[(i, col)] = s / l[(i, i)];
-    }
+    let n = b.nrows();
+    small_cholesky_solve(l, &mut b.as_mut_slice()[col * n..(col + 1) * n]);
 }
 
 /// Solves `LLᵀ y = b` in place for a vector `b`.
 pub(super) fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
+    small_cholesky_solve(l, b.as_mut_slice());
 }
 
 #[cfg(test)]
