@@ -87,6 +87,11 @@ impl CcmController {
     pub fn reference_state(&self) -> &DVector<f64> {
         &self.x_d
     }
+    /// Replaces the learned model `f + Bν` (a new GP between runs), keeping the metric,
+    /// the reference and the geodesic warm start.
+    pub fn set_model(&mut self, model: LearnedModel) {
+        self.law = CcmLaw::new(model, self.metric.lambda());
+    }
 }
 
 impl Controller for CcmController {

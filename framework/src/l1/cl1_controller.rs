@@ -1,0 +1,99 @@
+//! The CL1-GP controller (seed §3; math.md §4.7, §5): `u = u_c + u_a`, with `u_c` the CCM law
+//! on the learned model `f̄ = f + Bν` and `u_a = −C(s)μ̂` the L1 augmentation compensating
+//! `h̃ = h − ν`. Without an augmentation it is the `ccm` mode of the experiments.
+//!
+//! Order at each sample `t_k` (measured `x_k`): propagate the predictor over the previous
+//! interval with the input that was applied, `u_c = u_d + k` from the geodesic, `u_a` from
+//! `x̃_k`, then `u = u_c + u_a` clamped to the input bounds (the predictor sees the clamped
+//! input, math.md §9; saturation voids the guarantee). A new GP is swapped in between runs by
+//! [`Cl1Controller::set_model`], with `Γ`/`T_s`, `ω` and the metric unchanged.
+
+use nalgebra::DVector;
+
+use super::augmentation::L1Augmentation;
+use crate::ccm::CcmController;
+use crate::error::Result;
+use crate::learned::LearnedModel;
+use crate::numerics::Bounds;
+use crate::sim::Controller;
+
+/// CCM feedback plus (optionally) the L1 augmentation.
+#[derive(Debug)]
+pub struct Cl1Controller {
+    ccm: CcmController,
+    l1: Option<L1Augmentation>,
+    model: LearnedModel,
+    period: f64,
+    input_bounds: Option<Bounds>,
+    last_x: DVector<f64>,
+    last_u: DVector<f64>,
+    started: bool,
+}
+
+impl Cl1Controller {
+    /// `ccm` and `l1` must be built on the same `model`; `period` is the control period.
+    pub fn new(
+        ccm: CcmController,
+        l1: Option<L1Augmentation>,
+        model: LearnedModel,
+        period: f64,
+        input_bounds: Option<Bounds>,
+    ) -> Self {
+        let (n, m) = (model.system().state_dim(), model.system().input_dim());
+        Self {
+            ccm,
+            l1,
+            model,
+            period,
+            input_bounds,
+            last_x: DVector::zeros(n),
+            last_u: DVector::zeros(m),
+            started: false,
+        }
+    }
+
+    /// Swaps in a new learned model for both the CCM law and the predictor.
+    pub fn set_model(&mut self, model: LearnedModel) {
+        self.ccm.set_model(model.clone());
+        self.model = model;
+    }
+
+    /// The CCM part (energy, geodesic statistics).
+    pub fn ccm(&self) -> &CcmController {
+        &self.ccm
+    }
+
+    /// The L1 part, if any.
+    pub fn augmentation(&self) -> Option<&L1Augmentation> {
+        self.l1.as_ref()
+    }
+}
+
+impl Controller for Cl1Controller {
+    fn reset(&mut self, t0: f64, x0: &DVector<f64>) {
+        self.ccm.reset(t0, x0);
+        if let Some(l1) = &mut self.l1 {
+            l1.reset(x0);
+        }
+        self.started = false;
+    }
+
+    fn control(&mut self, t: f64, x: &DVector<f64>, u: &mut DVector<f64>) -> Result<()> {
+        if let Some(l1) = &mut self.l1
+            && self.started
+        {
+            l1.propagate(&self.last_x, &self.last_u, &self.model, self.period);
+        }
+        self.ccm.control(t, x, u)?;
+        if let Some(l1) = &mut self.l1 {
+            *u += l1.adapt(x, &self.model, self.period);
+        }
+        if let Some(b) = &self.input_bounds {
+            b.clamp(u);
+        }
+        self.last_x.copy_from(x);
+        self.last_u.copy_from(u);
+        self.started = true;
+        Ok(())
+    }
+}
