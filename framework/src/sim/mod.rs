@@ -9,6 +9,8 @@
 //! run is a deterministic function of its inputs and seed. math.md §9 ("Sampling time and
 //! simulation"): plant at 1–2 ms with ZOH control.
 
+mod tube_monitor;
+
 use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
@@ -20,6 +22,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::numerics::{Rk4, wrap_angles};
 use crate::system::{ControlAffineSystem, Uncertainty};
+
+pub use tube_monitor::{TubeMonitor, TubeRecord, TubeViolation};
 
 /// Simulation settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
