@@ -9,8 +9,11 @@
 //! * Piecewise-constant law (§5.3): `μ̂_k = −B†(x_k) Φ(T)⁻¹ e^{A_mT} x̃_k`; for `A_m = −a_sI`
 //!   the gain is the scalar `a_s/(e^{a_sT} − 1)`.
 //! * Projection law (§5.2): `μ̂̇ = Γ Proj(μ̂, −B(x)ᵀPx̃)`, `A_mᵀP + PA_m = −I`, integrated
-//!   jointly with the predictor by RK4 sub-steps of length `≤ 1/√(Γλ_max(BᵀPB) + ‖A_m‖²)`
-//!   (the coupled loop is stiff for large `Γ`), then clipped radially to `θ_max`.
+//!   jointly with the predictor by RK4 sub-steps of length `≤ 1/√(Γ‖B‖_F²‖P‖ + ‖A_m‖²)`
+//!   (`‖BᵀPB‖ ≤ ‖B‖_F²‖P‖`; the coupled loop is stiff for large `Γ`), then clipped radially
+//!   to `θ_max`.
+//!
+//! Neither law allocates per control step (all work vectors live in the augmentation).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -20,9 +23,10 @@ use super::predictor::StatePredictor;
 use super::projection::project;
 use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
+use crate::numerics::Rk4;
 
 /// Which adaptation law, with its parameters.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Law {
     /// Piecewise-constant (sample-and-hold) law.
     PiecewiseConstant,
@@ -54,6 +58,20 @@ pub struct L1Augmentation {
     nu: DVector<f64>,
     drift: DVector<f64>,
     total_input: DVector<f64>,
+    joint: DVector<f64>,
+    joint_rk4: Rk4,
+    scratch: Scratch,
+}
+
+/// Work vectors of the projection law's sub-steps (no allocation per control step).
+#[derive(Debug)]
+struct Scratch {
+    mu: DVector<f64>,
+    xt: DVector<f64>,
+    dx: DVector<f64>,
+    px: DVector<f64>,
+    y: DVector<f64>,
+    pr: DVector<f64>,
 }
 
 impl L1Augmentation {
@@ -99,6 +117,16 @@ impl L1Augmentation {
             nu: DVector::zeros(m),
             drift: DVector::zeros(n),
             total_input: DVector::zeros(m),
+            joint: DVector::zeros(n + m),
+            joint_rk4: Rk4::new(n + m),
+            scratch: Scratch {
+                mu: DVector::zeros(m),
+                xt: DVector::zeros(n),
+                dx: DVector::zeros(n),
+                px: DVector::zeros(n),
+                y: DVector::zeros(m),
+                pr: DVector::zeros(m),
+            },
         })
     }
 
@@ -151,7 +179,7 @@ impl L1Augmentation {
     /// Advances the predictor (and the projection law's `μ̂`) over `dt` with the measured
     /// `x` and the applied total input `u` held.
     pub fn propagate(&mut self, x: &DVector<f64>, u: &DVector<f64>, model: &LearnedModel, dt: f64) {
-        match self.law.clone() {
+        match self.law {
             Law::PiecewiseConstant => {
                 self.total_drift(x, u, model);
                 self.predictor.propagate(x, &self.drift, dt);
@@ -191,39 +219,49 @@ impl L1Augmentation {
         // Drift without μ̂: f̄(x) + B u; μ̂ enters through B μ̂ at each sub-step.
         model.dynamics(x, u, &mut self.b, &mut self.nu, &mut self.drift);
         let (n, m) = (x.len(), self.mu_hat.len());
-        let btpb = self.b.transpose() * &self.p * &self.b;
-        let lam = btpb.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let am = self.predictor.a_m().norm();
+        let Self {
+            predictor,
+            b,
+            p,
+            drift,
+            mu_hat,
+            joint,
+            joint_rk4,
+            scratch,
+            ..
+        } = self;
+        // ‖BᵀPB‖ ≤ ‖B‖_F² ‖P‖_F bounds the loop gain; the sub-step keeps h·|eig| ≤ 1.
+        let lam = b.norm_squared() * p.norm();
+        let a_m = predictor.a_m();
+        let am = a_m.norm();
         let h_max = 1.0 / (rate * lam + am * am).sqrt().max(1e-12);
         let steps = (dt / h_max).ceil().max(1.0) as usize;
         let h = dt / steps as f64;
-        // State s = [x̂; μ̂] with s' = F(s).
-        let a_m = self.predictor.a_m().clone();
-        let (b, p, drift) = (&self.b, &self.p, &self.drift);
-        let deriv = |s: &DVector<f64>, out: &mut DVector<f64>| {
-            let x_hat = s.rows(0, n);
-            let mu = s.rows(n, m).into_owned();
-            let xt = x_hat - x;
-            let dx = drift + b * &mu + &a_m * &xt;
-            let y = -(b.transpose() * (p * &xt));
-            let mut pr = DVector::zeros(m);
-            project(&mu, &y, theta_max, eps, &mut pr);
-            out.rows_mut(0, n).copy_from(&dx);
-            out.rows_mut(n, m).copy_from(&(pr * rate));
-        };
-        let mut s = DVector::zeros(n + m);
-        s.rows_mut(0, n).copy_from(self.predictor.state());
-        s.rows_mut(n, m).copy_from(&self.mu_hat);
-        let mut rk = crate::numerics::Rk4::new(n + m);
+        // State s = [x̂; μ̂] with ṡ = (f̄ + Bu + Bμ̂ + A_m x̃, Γ Proj(μ̂, −BᵀPx̃)).
+        joint.rows_mut(0, n).copy_from(predictor.state());
+        joint.rows_mut(n, m).copy_from(mu_hat);
         for _ in 0..steps {
-            rk.step(&mut s, h, &deriv);
+            joint_rk4.step(joint, h, |st, out| {
+                scratch.mu.copy_from(&st.rows(n, m));
+                scratch.xt.copy_from(&st.rows(0, n));
+                scratch.xt -= x;
+                scratch.dx.copy_from(drift);
+                scratch.dx.gemv(1.0, b, &scratch.mu, 1.0);
+                scratch.dx.gemv(1.0, a_m, &scratch.xt, 1.0);
+                scratch.px.gemv(1.0, p, &scratch.xt, 0.0);
+                scratch.y.gemv_tr(-1.0, b, &scratch.px, 0.0);
+                project(&scratch.mu, &scratch.y, theta_max, eps, &mut scratch.pr);
+                out.rows_mut(0, n).copy_from(&scratch.dx);
+                out.rows_mut(n, m).copy_from(&scratch.pr);
+                out.rows_mut(n, m).scale_mut(rate);
+            });
         }
-        let x_hat = s.rows(0, n).into_owned();
-        self.predictor.reset(&x_hat);
-        self.mu_hat.copy_from(&s.rows(n, m));
-        let norm = self.mu_hat.norm();
+        scratch.dx.copy_from(&joint.rows(0, n));
+        predictor.reset(&scratch.dx);
+        mu_hat.copy_from(&joint.rows(n, m));
+        let norm = mu_hat.norm();
         if norm > theta_max {
-            self.mu_hat *= theta_max / norm;
+            *mu_hat *= theta_max / norm;
         }
     }
 }

@@ -86,6 +86,15 @@ fn triangular_solve(l: &DMatrix<f64>, b: &mut DMatrix<f64>, trans: u8) {
 
 /// Solves `L x = b` in place for one vector (BLAS `dtrsv`).
 pub fn solve_lower_vector_in_place(l: &DMatrix<f64>, x: &mut [f64]) {
+    triangular_vector_solve(l, x, b'N');
+}
+
+/// Solves `Lᵀ x = b` in place for one vector (BLAS `dtrsv`).
+pub fn solve_lower_transpose_vector_in_place(l: &DMatrix<f64>, x: &mut [f64]) {
+    triangular_vector_solve(l, x, b'T');
+}
+
+fn triangular_vector_solve(l: &DMatrix<f64>, x: &mut [f64], trans: u8) {
     let n = l.nrows();
     assert!(
         l.ncols() == n && x.len() == n,
@@ -98,25 +107,8 @@ pub fn solve_lower_vector_in_place(l: &DMatrix<f64>, x: &mut [f64]) {
     }
     let n32 = order(n);
     // SAFETY: `l` is a contiguous column-major n×n buffer (lda = n), `x` has n entries with
-    // unit stride.
-    unsafe { blas::dtrsv(b'L', b'N', b'N', n32, l.as_slice(), n32, x, 1) };
-}
-
-/// Solves `Lᵀ x = b` in place for one vector (BLAS `dtrsv`).
-pub fn solve_lower_transpose_vector_in_place(l: &DMatrix<f64>, x: &mut [f64]) {
-    let n = l.nrows();
-    assert!(
-        l.ncols() == n && x.len() == n,
-        "triangular solve: shapes {n}x{} and {}",
-        l.ncols(),
-        x.len()
-    );
-    if n == 0 {
-        return;
-    }
-    let n32 = order(n);
-    // SAFETY: as in `solve_lower_vector_in_place`.
-    unsafe { blas::dtrsv(b'L', b'T', b'N', n32, l.as_slice(), n32, x, 1) };
+    // unit stride; dtrsv only reads `l` and overwrites `x`.
+    unsafe { blas::dtrsv(b'L', trans, b'N', n32, l.as_slice(), n32, x, 1) };
 }
 
 /// `(LLᵀ)⁻¹` from the Cholesky factor `L` (LAPACK `dpotri`), symmetric.
