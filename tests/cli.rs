@@ -88,3 +88,30 @@ fn help_and_usage_errors() {
         "a missing argument is bad input"
     );
 }
+
+/// `cl1 bench --json` measures every part of the control step for both built-in systems
+/// (the numbers are reported, never asserted).
+#[test]
+fn bench_reports_every_part_of_the_control_step() {
+    let out = cl1(&["bench", "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let runs = v["benchmarks"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    for r in runs {
+        let parts = r["parts"].as_array().unwrap();
+        assert_eq!(parts.len(), 5);
+        assert!(parts.iter().all(|p| p["median_us"].as_f64().unwrap() > 0.0
+            && p["p99_us"].as_f64().unwrap() >= p["median_us"].as_f64().unwrap()));
+        assert!(
+            r["geodesic"].as_str().unwrap().contains("0 fallbacks"),
+            "{}",
+            r["geodesic"]
+        );
+    }
+}

@@ -1,5 +1,6 @@
 //! Command-line arguments and dispatch (design.md §6).
 
+mod bench;
 mod check;
 mod learn;
 mod metric;
@@ -22,6 +23,12 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The real-time budget: latency of each part of a CL1-GP control step.
+    Bench {
+        /// Print the measurements as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Validate a world file and summarise it (system, dimensions, obstacles, modes).
     Check {
         /// The world file (TOML).
@@ -120,6 +127,7 @@ enum MetricCommand {
 /// Runs one command.
 pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
     match cli.command {
+        Command::Bench { json } => bench::run(json),
         Command::Check { world } => check::run(&world),
         Command::Learn(args) => learn::run(&args),
         Command::Render { world, out } => render::run(&world, &out),
