@@ -1,6 +1,7 @@
 //! Command-line arguments and dispatch (design.md §6).
 
 mod bench;
+mod certify;
 mod check;
 mod learn;
 mod metric;
@@ -28,6 +29,20 @@ enum Command {
         /// Print the measurements as JSON.
         #[arg(long)]
         json: bool,
+    },
+    /// Certify the tube ρ (prior bound, then each GP batch with ω and Γ/T_s fixed).
+    Certify {
+        /// The world file (TOML).
+        world: PathBuf,
+        /// Output directory (default out/<world name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Target ε of the filter condition (m).
+        #[arg(long, default_value_t = 0.3)]
+        epsilon: f64,
+        /// Target ρ_a of the adaptation condition (m).
+        #[arg(long, default_value_t = 0.15)]
+        rho_a: f64,
     },
     /// Validate a world file and summarise it (system, dimensions, obstacles, modes).
     Check {
@@ -128,6 +143,12 @@ enum MetricCommand {
 pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
     match cli.command {
         Command::Bench { json } => bench::run(json),
+        Command::Certify {
+            world,
+            out,
+            epsilon,
+            rho_a,
+        } => certify::run(&world, out, epsilon, rho_a),
         Command::Check { world } => check::run(&world),
         Command::Learn(args) => learn::run(&args),
         Command::Render { world, out } => render::run(&world, &out),

@@ -259,7 +259,7 @@ pub fn recertify(
                 ),
             });
         }
-        if (next - rho).abs() <= 1e-10 * (1.0 + next) {
+        if (next - rho).abs() <= 1e-7 * (1.0 + next) {
             return Ok(TubeSolution {
                 rho: next,
                 rho_r,

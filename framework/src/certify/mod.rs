@@ -6,6 +6,7 @@ mod certificate;
 mod conditions;
 mod constants;
 mod design;
+mod experiment;
 
 pub use certificate::{BOUND_FORMS, TubeCertificate};
 pub use conditions::{
@@ -14,3 +15,4 @@ pub use conditions::{
 };
 pub use constants::TubeConstants;
 pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
+pub use experiment::{constants_fn, gp_bounds, sampled_model_constants, tube_set};

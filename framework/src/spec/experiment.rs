@@ -41,6 +41,8 @@ pub struct LearningSettings {
     pub delta: f64,
     /// State coordinates the GP sees.
     pub inputs: Vec<usize>,
+    /// Known deterministic bounds on `‖h‖`, `‖∂h/∂x‖`.
+    pub prior_bound: Option<super::schema::PriorBound>,
 }
 
 /// Checked `[controller]`.

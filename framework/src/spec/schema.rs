@@ -132,6 +132,20 @@ pub struct LearningSection {
     /// State coordinates the GP sees (default: all).
     #[serde(default)]
     pub inputs: Option<Vec<usize>>,
+    /// Known deterministic bounds on `‖h‖` and `‖∂h/∂x‖` over the state bounds (seed
+    /// Assumption 2; math.md §3.5: the certificate takes the minimum with the GP bounds).
+    #[serde(default)]
+    pub prior_bound: Option<PriorBound>,
+}
+
+/// `[learning.prior_bound]`: `sup ‖h‖ ≤ value`, `sup ‖∂h/∂x‖ ≤ jacobian`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PriorBound {
+    /// Bound on `‖h(x)‖`.
+    pub value: f64,
+    /// Bound on `‖∂h/∂x(x)‖`.
+    pub jacobian: f64,
 }
 
 fn default_batches() -> Vec<usize> {

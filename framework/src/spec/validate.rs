@@ -158,6 +158,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 noise_std: l.noise_std,
                 delta: l.delta,
                 inputs,
+                prior_bound: l.prior_bound,
             })
         }
     };

@@ -1,0 +1,144 @@
+//! Certifying an experiment (math.md §6.4): the constants of §6.2 for a world file's system,
+//! metric, learned model and controller, then the tube for the prior-only bound (`cl1`) — which
+//! fixes `ω` — and, with `ω` and `T_s`/`Γ` unchanged, for each GP batch (`cl1_gp`).
+//!
+//! `𝕏_ρ ⊆ 𝕏` for every `ρ` (the planner keeps `x_d` in `𝕏` tightened by `ρ`), so the
+//! suprema are taken over the system's state bounds `𝕏` (positions over the world's bounds):
+//! valid for every `ρ`, at some loss of tightness. The metric-derived suprema (`Δ_ΘB`,
+//! `Δ_B†`, `‖B‖`, `‖f̄‖`, the feedback gain of `Δ_{u_fb}`) are sampled, not proven; the GP bounds use the
+//! sampled supremum of §3.6. Both are recorded in the certificate's bound forms.
+
+use nalgebra::{DMatrix, DVector};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+use super::constants::TubeConstants;
+use crate::ccm::{Metric, sampled_feedback_bound};
+use crate::error::{Error, Result};
+use crate::gp::{BoundSettings, MultiOutputGp, SupremumMethod, UniformErrorBound};
+use crate::learned::LearnedModel;
+use crate::numerics::Bounds;
+use crate::spec::Experiment;
+
+/// The tube set `𝕏`: the system's state bounds with the positions bounded by the world.
+pub fn tube_set(experiment: &Experiment) -> Result<Bounds> {
+    let system = &experiment.system;
+    let mut b = system.state_bounds();
+    let w = experiment.world.bounds();
+    for (k, &i) in system.position_coordinates().iter().enumerate() {
+        b.lower[i] = b.lower[i].max(w.min[k]);
+        b.upper[i] = b.upper[i].min(w.max[k]);
+    }
+    if !b.is_compact() {
+        return Err(Error::setting(
+            "system",
+            format!("certification needs compact state bounds, got {b:?}"),
+        ));
+    }
+    Ok(b)
+}
+
+/// `Δ_h̃` and `Δ_∂h̃` of a GP on the tube set (its input coordinates), sampled supremum.
+pub fn gp_bounds(gp: &MultiOutputGp, set: &Bounds, delta: f64, seed: u64) -> Result<(f64, f64)> {
+    let coords = gp.input_coordinates();
+    let lo: Vec<f64> = coords.iter().map(|&i| set.lower[i]).collect();
+    let hi: Vec<f64> = coords.iter().map(|&i| set.upper[i]).collect();
+    let domain = Bounds::from_slices(&lo, &hi)?;
+    let bound = UniformErrorBound::new(gp, domain, BoundSettings::with_delta(delta))?;
+    let method = if gp.is_empty() {
+        SupremumMethod::Prior
+    } else {
+        SupremumMethod::Sampled {
+            samples: 2000,
+            seed,
+        }
+    };
+    let r = bound.supremum(&method)?;
+    Ok((r.value, r.gradient))
+}
+
+/// The metric- and model-derived suprema over `set` by `samples` seeded samples:
+/// `(Δ_ΘB, Δ_B†, sup‖B‖, sup‖f̄‖)`.
+pub fn sampled_model_constants(
+    metric: &Metric,
+    model: &LearnedModel,
+    set: &Bounds,
+    samples: usize,
+    seed: u64,
+) -> Result<(f64, f64, f64, f64)> {
+    let system = model.system();
+    if !system
+        .analytic_jacobians()
+        .is_some_and(|j| j.input_matrix_is_constant())
+    {
+        return Err(Error::setting(
+            "system",
+            format!(
+                "certification of `{}` needs a constant B (Δ_Ḃ† = 0)",
+                system.name()
+            ),
+        ));
+    }
+    let (n, m) = (system.state_dim(), system.input_dim());
+    let mut rng = StdRng::seed_from_u64(seed);
+    let (mut b, mut pinv, mut fbar, mut nu) = (
+        DMatrix::zeros(n, m),
+        DMatrix::zeros(m, n),
+        DVector::zeros(n),
+        DVector::zeros(m),
+    );
+    let zero = DVector::zeros(m);
+    let (mut theta_b, mut b_pinv, mut b_norm, mut drift) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for _ in 0..samples.max(1) {
+        let x = DVector::from_fn(n, |i, _| rng.random_range(set.lower[i]..=set.upper[i]));
+        let mm = metric.m(&x).ok_or_else(|| {
+            Error::setting(
+                "metric",
+                "W(x) is not positive definite inside the tube set",
+            )
+        })?;
+        model.dynamics(&x, &zero, &mut b, &mut nu, &mut fbar);
+        system.b_pinv(&x, &mut pinv);
+        let btmb = b.transpose() * &mm * &b;
+        theta_b = theta_b.max(btmb.symmetric_eigen().eigenvalues.max().max(0.0).sqrt());
+        b_pinv = b_pinv.max(pinv.singular_values().max());
+        b_norm = b_norm.max(b.singular_values().max());
+        drift = drift.max(fbar.norm());
+    }
+    Ok((theta_b, b_pinv, b_norm, drift))
+}
+
+/// Everything [`TubeConstants`] needs except `ρ`: a closure `ρ ↦ constants` for the design.
+#[allow(clippy::too_many_arguments)]
+pub fn constants_fn<'a>(
+    metric: &'a Metric,
+    model: &'a LearnedModel,
+    set: &'a Bounds,
+    h_bounds: (f64, f64),
+    u_d: f64,
+    seed: u64,
+) -> Result<impl FnMut(f64) -> Result<TubeConstants> + 'a> {
+    let (theta_b, b_pinv, b_norm, drift_norm) =
+        sampled_model_constants(metric, model, set, 2000, seed)?;
+    // §4.8: ‖k‖ ≤ d̄·(gain), linear in the distance. The gain is sampled once at unit
+    // radius (pairs within ±1 per coordinate) with a 10 % margin, so Δ_{u_fb}(ρ) = gain·ρ is
+    // monotone in ρ and the fixed point of `recertify` is well defined.
+    let gain = 1.1 * sampled_feedback_bound(metric, model, set, 1.0, 300, seed);
+    Ok(move |rho: f64| {
+        let u_feedback = gain * rho;
+        Ok(TubeConstants {
+            alpha_lower: metric.alpha_lower(),
+            alpha_upper: metric.alpha_upper(),
+            lambda: metric.lambda(),
+            theta_b,
+            b_pinv,
+            b_pinv_rate: 0.0,
+            b_norm,
+            drift_norm,
+            h_tilde: h_bounds.0,
+            h_tilde_jacobian: h_bounds.1,
+            u_d,
+            u_feedback,
+        })
+    })
+}

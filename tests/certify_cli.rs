@@ -1,0 +1,96 @@
+//! `cl1 certify WORLD --out DIR`: the forest's certificate (prior-only design, then each GP
+//! batch with ω and T_s fixed), its JSON contract, and a clear error for an impossible
+//! request.
+
+mod common;
+
+use common::cl1;
+
+#[test]
+fn the_forest_certifies_and_learning_shrinks_the_tube_without_retuning() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = cl1(&[
+        "certify",
+        "worlds/dubins_forest.toml",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("Δ_ΘB") && stdout.contains("mode cl1_gp"),
+        "{stdout}"
+    );
+    let doc: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("certificate.json")).unwrap(),
+    )
+    .unwrap();
+    let prior = &doc["prior"];
+    let rho0 = prior["rho"].as_f64().unwrap();
+    let omega = prior["solution"]["omega"].as_f64().unwrap();
+    assert!(
+        prior["solution"]["zeta_omega"].as_f64().unwrap() <= prior["epsilon"].as_f64().unwrap()
+    );
+    assert!(
+        prior["solution"]["zeta_adaptation"].as_f64().unwrap() <= prior["rho_a"].as_f64().unwrap()
+    );
+    assert!(
+        prior["bound_forms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|f| f.as_str().unwrap().contains("[DER]"))
+    );
+    let batches = doc["batches"].as_array().unwrap();
+    assert_eq!(
+        batches
+            .iter()
+            .map(|b| b["data_size"].as_u64().unwrap())
+            .collect::<Vec<_>>(),
+        [25, 100]
+    );
+    let mut last = rho0;
+    for b in batches {
+        let c = &b["certificate"];
+        assert_eq!(
+            c["solution"]["omega"].as_f64().unwrap(),
+            omega,
+            "ω is not retuned"
+        );
+        assert_eq!(
+            c["solution"]["law"], prior["solution"]["law"],
+            "the law is not retuned"
+        );
+        let rho = c["rho"].as_f64().unwrap();
+        assert!(rho < last, "more data, smaller tube: {rho} vs {last}");
+        last = rho;
+        assert!(!c["data_hash"].as_str().unwrap().is_empty());
+        let uub = c["uub"].as_array().unwrap();
+        assert!(uub.iter().all(|s| s[1].as_f64().unwrap() <= rho + 1e-12));
+    }
+}
+
+#[test]
+fn an_impossible_request_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = cl1(&[
+        "certify",
+        "worlds/dubins_forest.toml",
+        "--rho-a",
+        "0.001",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("infeasible") && stderr.contains("ρ_a = 1.0000e-3"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("certificate.json").exists());
+}
