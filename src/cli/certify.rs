@@ -14,19 +14,12 @@ use cl1::certify::{
     recertify, tube_set,
 };
 use cl1::gp::{MultiOutputGp, learn_for_experiment};
+use cl1::io::sha256_hex as hex;
 use cl1::plan::{PlanningProblem, TubeProfile};
 use cl1::report::write_file_atomically;
 use cl1::spec::{AdaptationLaw, Experiment};
 use cl1::{Error, LearnedModel, Result};
 use serde_json::json;
-use sha2::{Digest, Sha256};
-
-fn hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
 
 /// `max ‖u_d‖` of the world's plan on the nominal model (10 % margin), or the input bounds'
 /// largest norm without a planner.
@@ -135,7 +128,6 @@ pub fn run(world: &Path, out: Option<PathBuf>, epsilon: f64, rho_a: f64) -> Resu
             a_s: controller.a_s,
         },
     };
-    let bandwidth = Some(controller.filter.bandwidth()).filter(|_| false);
     let times: Vec<f64> = (0..=100).map(|k| 0.1 * k as f64).collect();
 
     // Prior only (mode cl1): the design fixes ω and the law.
@@ -153,11 +145,13 @@ pub fn run(world: &Path, out: Option<PathBuf>, epsilon: f64, rho_a: f64) -> Resu
     };
     let prior_h = known(gp_bounds(&prior_gp, &set, learning.delta, experiment.seed)?);
     let mut constants = constants_fn(&metric, &nominal, &set, prior_h, u_d, experiment.seed)?;
+    // The design chooses ω (the smallest with ζ_ω ≤ ε); the world's filter bandwidth is not
+    // imposed, since at 20 rad/s no ε of this size is reachable.
     let request = TubeRequest {
         initial_error: r0,
         epsilon,
         rho_a,
-        bandwidth,
+        bandwidth: None,
         law,
     };
     let prior = design(&request, &mut constants)?;

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::conditions::{derive, ultimate_bound};
 use super::design::TubeSolution;
 use crate::error::Result;
+use crate::plan::{TubeProfile, interpolate_samples};
 
 /// Which bound forms the certificate relies on (math.md tags; `[DER]` means derived for cl1,
 /// not the paper's unpublished statement).
@@ -86,14 +87,14 @@ impl TubeCertificate {
 
     /// `δ̂(ω, t)` capped at `ρ`, interpolated from the samples (held after the last).
     pub fn radius_at(&self, t: f64) -> f64 {
-        let k = self.uub.partition_point(|&(s, _)| s <= t);
-        match k {
-            0 => self.uub.first().map_or(self.rho, |s| s.1),
-            k if k >= self.uub.len() => self.uub.last().map_or(self.rho, |s| s.1),
-            k => {
-                let ((t0, r0), (t1, r1)) = (self.uub[k - 1], self.uub[k]);
-                r0 + (r1 - r0) * (t - t0) / (t1 - t0)
-            }
+        interpolate_samples(&self.uub, t).unwrap_or(self.rho)
+    }
+
+    /// The tube as a planner takes it: the sampled ultimate bound capped by `ρ`.
+    pub fn tube_profile(&self) -> TubeProfile {
+        TubeProfile::Decaying {
+            rho: self.rho,
+            samples: self.uub.clone(),
         }
     }
 }

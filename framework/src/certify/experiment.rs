@@ -9,8 +9,8 @@
 //! sampled supremum of §3.6. Both are recorded in the certificate's bound forms.
 
 use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
 use rand::rngs::StdRng;
-use rand::{RngExt, SeedableRng};
 
 use super::constants::TubeConstants;
 use crate::ccm::{Metric, sampled_feedback_bound};
@@ -90,7 +90,8 @@ pub fn sampled_model_constants(
     let zero = DVector::zeros(m);
     let (mut theta_b, mut b_pinv, mut b_norm, mut drift) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for _ in 0..samples.max(1) {
-        let x = DVector::from_fn(n, |i, _| rng.random_range(set.lower[i]..=set.upper[i]));
+        let mut x = DVector::zeros(n);
+        set.sample_into(&mut rng, &mut x);
         let mm = metric.m(&x).ok_or_else(|| {
             Error::setting(
                 "metric",

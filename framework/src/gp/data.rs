@@ -5,8 +5,8 @@
 //! user's log of states, inputs and measured state derivatives.
 
 use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
 use rand::rngs::StdRng;
-use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::error::{Error, Result};
@@ -109,22 +109,8 @@ impl Dataset {
         let (mut h, mut xdot, mut u) = (DVector::zeros(m), DVector::zeros(n), DVector::zeros(m));
         for k in 0..count {
             let mut x = DVector::zeros(n);
-            for i in 0..n {
-                let (lo, hi) = (sampling_box.lower[i], sampling_box.upper[i]);
-                x[i] = if lo.is_finite() && hi.is_finite() && hi > lo {
-                    rng.random_range(lo..=hi)
-                } else {
-                    0.0
-                };
-            }
-            for j in 0..m {
-                let (lo, hi) = (ub.lower[j], ub.upper[j]);
-                u[j] = if lo.is_finite() && hi.is_finite() && hi > lo {
-                    rng.random_range(lo..=hi)
-                } else {
-                    0.0
-                };
-            }
+            sampling_box.sample_into(&mut rng, &mut x);
+            ub.sample_into(&mut rng, &mut u);
             truth.h(&x, &mut h);
             let total = &u + &h;
             system.dynamics(&x, &total, &mut xdot);

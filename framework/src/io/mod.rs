@@ -1,5 +1,7 @@
-//! Data files: numeric CSV tables with a header row.
+//! Data files: numeric CSV tables with a header row, and content hashes.
 
 mod csv_table;
+mod digest;
 
 pub use csv_table::{Table, read_table, write_table};
+pub use digest::sha256_hex;

@@ -88,6 +88,20 @@ impl Bounds {
         Self::new(&self.lower + margin, &self.upper - margin)
     }
 
+    /// A uniform sample of the box into `out`; coordinates with an infinite or empty range
+    /// are set to 0 clamped into the box (e.g. a car's unbounded position).
+    pub fn sample_into(&self, rng: &mut impl rand::Rng, out: &mut DVector<f64>) {
+        use rand::RngExt;
+        for i in 0..self.dim() {
+            let (lo, hi) = (self.lower[i], self.upper[i]);
+            out[i] = if lo.is_finite() && hi.is_finite() && hi > lo {
+                rng.random_range(lo..=hi)
+            } else {
+                0.0f64.clamp(lo, hi)
+            };
+        }
+    }
+
     /// Whether every entry is finite (a compact box).
     pub fn is_compact(&self) -> bool {
         self.lower

@@ -16,6 +16,7 @@ pub use graph::SearchGraph;
 pub use observer::{PlanEvent, PlanObserver};
 pub use preflight::preflight;
 pub use problem::{
-    GoalRegion, Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings, TubeProfile,
+    GoalRegion, Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
+    TubeProfile, interpolate_samples,
 };
 pub use verify::{Verification, VerificationFailure, VerifySettings, verify};

@@ -56,17 +56,7 @@ impl TubeProfile {
         match self {
             TubeProfile::Constant(rho) => *rho,
             TubeProfile::Decaying { rho, samples } => {
-                let k = samples.partition_point(|&(s, _)| s <= t);
-                let r = match k {
-                    0 => samples.first().map_or(*rho, |s| s.1),
-                    k if k >= samples.len() => samples.last().map_or(*rho, |s| s.1),
-                    k => {
-                        let (t0, r0) = samples[k - 1];
-                        let (t1, r1) = samples[k];
-                        r0 + (r1 - r0) * (t - t0) / (t1 - t0)
-                    }
-                };
-                r.min(*rho)
+                interpolate_samples(samples, t).unwrap_or(*rho).min(*rho)
             }
         }
     }
@@ -85,6 +75,21 @@ impl TubeProfile {
     pub fn max_radius(&self) -> f64 {
         match self {
             TubeProfile::Constant(rho) | TubeProfile::Decaying { rho, .. } => *rho,
+        }
+    }
+}
+
+/// Piecewise-linear interpolation of `(t, value)` samples (times increasing), held before the
+/// first and after the last; `None` without samples.
+pub fn interpolate_samples(samples: &[(f64, f64)], t: f64) -> Option<f64> {
+    let k = samples.partition_point(|&(s, _)| s <= t);
+    match k {
+        _ if samples.is_empty() => None,
+        0 => Some(samples[0].1),
+        k if k >= samples.len() => Some(samples[samples.len() - 1].1),
+        k => {
+            let ((t0, r0), (t1, r1)) = (samples[k - 1], samples[k]);
+            Some(r0 + (r1 - r0) * (t - t0) / (t1 - t0))
         }
     }
 }

@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use nalgebra::{DVector, Point2};
-use sha2::{Digest, Sha256};
 
 use super::error::SpecError;
 use super::locate::{Locator, line_column};
@@ -130,8 +129,7 @@ impl Experiment {
             path,
             locator: &locator,
         };
-        let hash = Sha256::digest(src.as_bytes());
-        let file_hash = hash.iter().map(|b| format!("{b:02x}")).collect();
+        let file_hash = crate::io::sha256_hex(src.as_bytes());
         validate::check(file, &ctx, file_hash)
     }
 
