@@ -30,15 +30,32 @@ fn the_forest_certifies_and_learning_shrinks_the_tube_without_retuning() {
         &std::fs::read_to_string(dir.path().join("certificate.json")).unwrap(),
     )
     .unwrap();
-    let prior = &doc["prior"];
+    let certs = doc["certificates"].as_array().unwrap();
+    // The contract: one entry per mode and GP batch, with the named fields.
+    for c in certs {
+        for key in [
+            "mode",
+            "data_size",
+            "rho",
+            "rho_r",
+            "rho_a",
+            "epsilon",
+            "filter_bandwidth",
+            "sampling_period",
+            "delta",
+            "uub",
+            "constants",
+        ] {
+            assert!(c.get(key).is_some(), "missing `{key}` in {c}");
+        }
+    }
+    let prior = &certs[0];
+    assert_eq!(prior["mode"], "cl1");
+    assert_eq!(prior["data_size"], 0);
     let rho0 = prior["rho"].as_f64().unwrap();
-    let omega = prior["solution"]["omega"].as_f64().unwrap();
-    assert!(
-        prior["solution"]["zeta_omega"].as_f64().unwrap() <= prior["epsilon"].as_f64().unwrap()
-    );
-    assert!(
-        prior["solution"]["zeta_adaptation"].as_f64().unwrap() <= prior["rho_a"].as_f64().unwrap()
-    );
+    let omega = prior["filter_bandwidth"].as_f64().unwrap();
+    assert!(prior["zeta_omega"].as_f64().unwrap() <= prior["epsilon"].as_f64().unwrap());
+    assert!(prior["zeta_adaptation"].as_f64().unwrap() <= prior["rho_a"].as_f64().unwrap());
     assert!(
         prior["bound_forms"]
             .as_array()
@@ -46,32 +63,38 @@ fn the_forest_certifies_and_learning_shrinks_the_tube_without_retuning() {
             .iter()
             .any(|f| f.as_str().unwrap().contains("[DER]"))
     );
-    let batches = doc["batches"].as_array().unwrap();
+    let batches = &certs[1..];
     assert_eq!(
         batches
             .iter()
-            .map(|b| b["data_size"].as_u64().unwrap())
+            .map(|b| (b["mode"].as_str().unwrap(), b["data_size"].as_u64().unwrap()))
             .collect::<Vec<_>>(),
-        [25, 100]
+        [("cl1_gp", 25), ("cl1_gp", 100)]
     );
-    let mut last = rho0;
-    for b in batches {
-        let c = &b["certificate"];
+    let uub_tail = |c: &serde_json::Value| {
+        c["uub"].as_array().unwrap().last().unwrap()[1]
+            .as_f64()
+            .unwrap()
+    };
+    let (mut last, mut last_uub) = (rho0, uub_tail(prior));
+    for c in batches {
         assert_eq!(
-            c["solution"]["omega"].as_f64().unwrap(),
+            c["filter_bandwidth"].as_f64().unwrap(),
             omega,
             "ω is not retuned"
         );
-        assert_eq!(
-            c["solution"]["law"], prior["solution"]["law"],
-            "the law is not retuned"
-        );
+        assert_eq!(c["law"], prior["law"], "the law (T_s) is not retuned");
         let rho = c["rho"].as_f64().unwrap();
         assert!(rho < last, "more data, smaller tube: {rho} vs {last}");
         last = rho;
+        let u = uub_tail(c);
+        assert!(u < last_uub, "more data, smaller ultimate bound: {u} vs {last_uub}");
+        last_uub = u;
         assert!(!c["data_hash"].as_str().unwrap().is_empty());
         let uub = c["uub"].as_array().unwrap();
         assert!(uub.iter().all(|s| s[1].as_f64().unwrap() <= rho + 1e-12));
+        // The UUB decays: its last sample is below its first.
+        assert!(uub.last().unwrap()[1].as_f64().unwrap() < uub[0][1].as_f64().unwrap() + 1e-12);
     }
 }
 

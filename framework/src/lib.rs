@@ -16,6 +16,7 @@
 pub mod ccm;
 pub mod certify;
 pub mod error;
+pub mod experiment;
 pub mod gp;
 pub mod io;
 pub mod kernel;

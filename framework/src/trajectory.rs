@@ -162,6 +162,13 @@ impl Trajectory {
         out.copy_from(&self.inputs.column(self.interval(t)));
     }
 
+    /// `max_k ‖u_d(t_k)‖`: the input bound `Δ_{u_d}` of the plan (seed Assumption 1).
+    pub fn max_input_norm(&self) -> f64 {
+        (0..self.inputs.ncols())
+            .map(|k| self.inputs.column(k).norm())
+            .fold(0.0, f64::max)
+    }
+
     /// Total planar path length of the given position coordinates, summed over knots.
     pub fn path_length(&self, position: [usize; 2]) -> f64 {
         (1..self.len())

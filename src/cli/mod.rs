@@ -7,6 +7,7 @@ mod learn;
 mod metric;
 mod plan;
 mod render;
+mod run;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -18,8 +19,9 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "cl1", version, about, long_about = None)]
 pub struct Cli {
+    /// Without a command, `cl1` runs the embedded Dubins-car forest (`cl1 run`).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -37,12 +39,12 @@ enum Command {
         /// Output directory (default out/<world name>/).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Target ε of the filter condition (m).
-        #[arg(long, default_value_t = 0.3)]
-        epsilon: f64,
-        /// Target ρ_a of the adaptation condition (m).
-        #[arg(long, default_value_t = 0.15)]
-        rho_a: f64,
+        /// Target ε of the filter condition (m); overrides `[certificate].epsilon`.
+        #[arg(long)]
+        epsilon: Option<f64>,
+        /// Target ρ_a of the adaptation condition (m); overrides `[certificate].rho_a`.
+        #[arg(long)]
+        rho_a: Option<f64>,
     },
     /// Validate a world file and summarise it (system, dimensions, obstacles, modes).
     Check {
@@ -71,6 +73,9 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run a world's experiment end to end: learn, certify, plan, track a Monte Carlo in
+    /// every mode, and write results.json, the runs and the figures.
+    Run(Box<run::RunArgs>),
     /// Draw a world file's obstacles, bounds, start and goal.
     Render {
         /// The world file (TOML).
@@ -141,7 +146,11 @@ enum MetricCommand {
 
 /// Runs one command.
 pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return run::run(&run::RunArgs::default());
+    };
+    match command {
+        Command::Run(args) => run::run(&args),
         Command::Bench { json } => bench::run(json),
         Command::Certify {
             world,

@@ -191,6 +191,9 @@ impl SynthesisPreset {
         };
         let mut preset = preset.with_basis(basis);
         preset.settings.lambda = section.lambda;
+        if let Some(cap) = section.condition_cap {
+            preset.settings.condition_cap = Some(cap);
+        }
         Ok(preset)
     }
 

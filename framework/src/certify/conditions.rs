@@ -9,7 +9,8 @@
 //! * UUB: `δ̂(ω, T) = e^{−λT}(√(E₀/α̲) + Δ_ΘBΔ_h̃/(√α̲(ω − λ))) + Δ_ΘBΔ_ḣ̃/(√α̲λω) + ρ_a`,
 //!   `E₀ ≤ ᾱ r₀²`;
 //!
-//! with `Δ_ḣ̃ = Δ_∂h̃ Δ_ẋ`. The bound on the adaptive input, `θ_max`, is the projection
+//! with `Δ_ḣ̃ = Δ_∂h̃ Δ_ẋ` (`Δ_ẋ` over the GP's input coordinates, see
+//! [`TubeConstants::state_rate`]). The bound on the adaptive input, `θ_max`, is the projection
 //! radius `√(1 + ε_θ)Δ_h̃` for the projection law and `Δ_h̃ + ē_Ts` for the piecewise-constant
 //! law (`‖u_a‖ ≤ ‖C‖_L1 sup‖μ̂‖`, `‖C‖_L1 = 1`); the latter is solved in closed form since
 //! `ē_Ts` depends on `θ_max` through `Δ_ẋ`.
@@ -83,12 +84,12 @@ pub fn derive(c: &TubeConstants, law: &LawParameters) -> Result<Derived> {
             // θ = Δ + ē, ē = k[(1 − e^{−a_sT})Δ + 2TΔ_∂(F + B(U + θ + Δ))], k = ‖B†‖‖B‖.
             let k = c.b_pinv * c.b_norm;
             let d = c.h_tilde;
-            let lin = 2.0 * k * ts * c.h_tilde_jacobian * c.b_norm;
+            let lin = 2.0 * k * ts * c.h_tilde_jacobian * c.input_b_norm;
             if lin >= 1.0 {
                 return Err(Error::setting(
                     "sample_period",
                     format!(
-                        "T_s = {ts} s is too long for the piecewise-constant law: 2‖B†‖‖B‖T_sΔ_∂h̃‖B‖ = {lin:.3} ≥ 1"
+                        "T_s = {ts} s is too long for the piecewise-constant law: 2‖B†‖‖B‖T_sΔ_∂h̃‖B_I‖ = {lin:.3} ≥ 1"
                     ),
                 ));
             }
@@ -97,7 +98,7 @@ pub fn derive(c: &TubeConstants, law: &LawParameters) -> Result<Derived> {
                     + 2.0
                         * ts
                         * c.h_tilde_jacobian
-                        * (c.drift_norm + c.b_norm * (c.u_d + c.u_feedback + d)));
+                        * (c.input_drift_norm + c.input_b_norm * (c.u_d + c.u_feedback + d)));
             let theta_max = base / (1.0 - lin);
             let state_rate = c.state_rate(theta_max);
             let h_tilde_rate = c.h_tilde_jacobian * state_rate;

@@ -24,6 +24,13 @@ pub struct TubeConstants {
     pub b_norm: f64,
     /// `sup ‖f̄(x)‖` on `𝕏_ρ`.
     pub drift_norm: f64,
+    /// `sup ‖f̄_I(x)‖`: the drift of the coordinates `I` that `h̃` depends on (the GP's
+    /// inputs), on `𝕏_ρ`.
+    #[serde(default)]
+    pub input_drift_norm: f64,
+    /// `sup ‖B_I(x)‖`: the rows of `B` of those coordinates.
+    #[serde(default)]
+    pub input_b_norm: f64,
     /// `Δ_h̃ = Δ_{h−ν}` (math.md §3).
     pub h_tilde: f64,
     /// `Δ_∂h̃ = Δ_{∂(h−ν)}`.
@@ -46,6 +53,8 @@ impl TubeConstants {
             ("b_pinv_rate", self.b_pinv_rate),
             ("b_norm", self.b_norm),
             ("drift_norm", self.drift_norm),
+            ("input_drift_norm", self.input_drift_norm),
+            ("input_b_norm", self.input_b_norm),
             ("h_tilde", self.h_tilde),
             ("h_tilde_jacobian", self.h_tilde_jacobian),
             ("u_d", self.u_d),
@@ -74,9 +83,17 @@ impl TubeConstants {
         (self.alpha_upper / self.alpha_lower).sqrt()
     }
 
-    /// `Δ_ẋ = sup‖f̄‖ + sup‖B‖(Δ_{u_d} + Δ_{u_fb} + θ_max + Δ_h̃)` for an adaptive input bounded
-    /// by `theta_max`.
+    /// `Δ_ẋ`, the rate bound that `Δ_ḣ̃ = Δ_∂h̃ Δ_ẋ` needs, for an adaptive input bounded by
+    /// `theta_max` [DER, sharpened]: since `h̃ = h − ν` depends only on the GP's input
+    /// coordinates `x_I`, `d/dt h̃ = ∂h̃/∂x_I · ẋ_I`, so only the rate of those coordinates
+    /// enters: `Δ_ẋ = sup‖f̄_I‖ + sup‖B_I‖(Δ_{u_d} + Δ_{u_fb} + θ_max + Δ_h̃)`.
+    ///
+    /// math.md §6.2 writes the full-state `sup‖f̄‖ + sup‖B‖(…)`, which is also valid but, for
+    /// the planar quadrotor, multiplies every input by `‖B‖ = √2 l/J ≈ 92` although the
+    /// drag's inputs `(v_x, v_z)` see only `‖B_I‖ = √2/m ≈ 2.9`; the full form makes the
+    /// piecewise-constant law's condition `2‖B†‖‖B‖T_sΔ_∂h̃Δ_B < 1` unsatisfiable at 1 kHz.
     pub fn state_rate(&self, theta_max: f64) -> f64 {
-        self.drift_norm + self.b_norm * (self.u_d + self.u_feedback + theta_max + self.h_tilde)
+        self.input_drift_norm
+            + self.input_b_norm * (self.u_d + self.u_feedback + theta_max + self.h_tilde)
     }
 }

@@ -57,15 +57,33 @@ pub fn gp_bounds(gp: &MultiOutputGp, set: &Bounds, delta: f64, seed: u64) -> Res
     Ok((r.value, r.gradient))
 }
 
-/// The metric- and model-derived suprema over `set` by `samples` seeded samples:
-/// `(Δ_ΘB, Δ_B†, sup‖B‖, sup‖f̄‖)`.
+/// The metric- and model-derived suprema over a set (sampled).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelSuprema {
+    /// `Δ_ΘB = sup ‖M^{1/2}B‖`.
+    pub theta_b: f64,
+    /// `Δ_B† = sup ‖B†‖`.
+    pub b_pinv: f64,
+    /// `sup ‖B‖`.
+    pub b_norm: f64,
+    /// `sup ‖f̄‖`.
+    pub drift_norm: f64,
+    /// `sup ‖f̄_I‖` over the coordinates `I` the uncertainty depends on.
+    pub input_drift_norm: f64,
+    /// `sup ‖B_I‖`.
+    pub input_b_norm: f64,
+}
+
+/// The metric- and model-derived suprema over `set` by `samples` seeded samples; `inputs`
+/// are the coordinates `I` the uncertainty depends on (the GP's inputs).
 pub fn sampled_model_constants(
     metric: &Metric,
     model: &LearnedModel,
     set: &Bounds,
+    inputs: &[usize],
     samples: usize,
     seed: u64,
-) -> Result<(f64, f64, f64, f64)> {
+) -> Result<ModelSuprema> {
     let system = model.system();
     if !system
         .analytic_jacobians()
@@ -80,6 +98,13 @@ pub fn sampled_model_constants(
         ));
     }
     let (n, m) = (system.state_dim(), system.input_dim());
+    if let Some(&i) = inputs.iter().find(|&&i| i >= n) {
+        return Err(Error::Dimension {
+            what: format!("uncertainty input coordinate {i}"),
+            expected: n,
+            got: i + 1,
+        });
+    }
     let mut rng = StdRng::seed_from_u64(seed);
     let (mut b, mut pinv, mut fbar, mut nu) = (
         DMatrix::zeros(n, m),
@@ -88,7 +113,14 @@ pub fn sampled_model_constants(
         DVector::zeros(m),
     );
     let zero = DVector::zeros(m);
-    let (mut theta_b, mut b_pinv, mut b_norm, mut drift) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut s = ModelSuprema {
+        theta_b: 0.0,
+        b_pinv: 0.0,
+        b_norm: 0.0,
+        drift_norm: 0.0,
+        input_drift_norm: 0.0,
+        input_b_norm: 0.0,
+    };
     for _ in 0..samples.max(1) {
         let mut x = DVector::zeros(n);
         set.sample_into(&mut rng, &mut x);
@@ -101,26 +133,42 @@ pub fn sampled_model_constants(
         model.dynamics(&x, &zero, &mut b, &mut nu, &mut fbar);
         system.b_pinv(&x, &mut pinv);
         let btmb = b.transpose() * &mm * &b;
-        theta_b = theta_b.max(btmb.symmetric_eigen().eigenvalues.max().max(0.0).sqrt());
-        b_pinv = b_pinv.max(pinv.singular_values().max());
-        b_norm = b_norm.max(b.singular_values().max());
-        drift = drift.max(fbar.norm());
+        s.theta_b = s
+            .theta_b
+            .max(btmb.symmetric_eigen().eigenvalues.max().max(0.0).sqrt());
+        s.b_pinv = s.b_pinv.max(pinv.singular_values().max());
+        s.b_norm = s.b_norm.max(b.singular_values().max());
+        s.drift_norm = s.drift_norm.max(fbar.norm());
+        let rows = b.select_rows(inputs);
+        let input_b = if rows.nrows() == 0 {
+            0.0
+        } else {
+            rows.singular_values().max()
+        };
+        s.input_b_norm = s.input_b_norm.max(input_b);
+        let fi = inputs
+            .iter()
+            .map(|&i| fbar[i] * fbar[i])
+            .sum::<f64>()
+            .sqrt();
+        s.input_drift_norm = s.input_drift_norm.max(fi);
     }
-    Ok((theta_b, b_pinv, b_norm, drift))
+    Ok(s)
 }
 
-/// Everything [`TubeConstants`] needs except `ρ`: a closure `ρ ↦ constants` for the design.
+/// Everything [`TubeConstants`] needs except `ρ`: a closure `ρ ↦ constants` for the design;
+/// `inputs` are the coordinates the uncertainty depends on.
 #[allow(clippy::too_many_arguments)]
 pub fn constants_fn<'a>(
     metric: &'a Metric,
     model: &'a LearnedModel,
     set: &'a Bounds,
+    inputs: &[usize],
     h_bounds: (f64, f64),
     u_d: f64,
     seed: u64,
 ) -> Result<impl FnMut(f64) -> Result<TubeConstants> + 'a> {
-    let (theta_b, b_pinv, b_norm, drift_norm) =
-        sampled_model_constants(metric, model, set, 2000, seed)?;
+    let s = sampled_model_constants(metric, model, set, inputs, 2000, seed)?;
     // §4.8: ‖k‖ ≤ d̄·(gain), linear in the distance. The gain is sampled once at unit
     // radius (pairs within ±1 per coordinate) with a 10 % margin, so Δ_{u_fb}(ρ) = gain·ρ is
     // monotone in ρ and the fixed point of `recertify` is well defined.
@@ -131,11 +179,13 @@ pub fn constants_fn<'a>(
             alpha_lower: metric.alpha_lower(),
             alpha_upper: metric.alpha_upper(),
             lambda: metric.lambda(),
-            theta_b,
-            b_pinv,
+            theta_b: s.theta_b,
+            b_pinv: s.b_pinv,
             b_pinv_rate: 0.0,
-            b_norm,
-            drift_norm,
+            b_norm: s.b_norm,
+            drift_norm: s.drift_norm,
+            input_drift_norm: s.input_drift_norm,
+            input_b_norm: s.input_b_norm,
             h_tilde: h_bounds.0,
             h_tilde_jacobian: h_bounds.1,
             u_d,

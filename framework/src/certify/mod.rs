@@ -7,6 +7,7 @@ mod conditions;
 mod constants;
 mod design;
 mod experiment;
+mod pipeline;
 
 pub use certificate::{BOUND_FORMS, TubeCertificate};
 pub use conditions::{
@@ -15,4 +16,5 @@ pub use conditions::{
 };
 pub use constants::TubeConstants;
 pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
-pub use experiment::{constants_fn, gp_bounds, sampled_model_constants, tube_set};
+pub use experiment::{ModelSuprema, constants_fn, gp_bounds, sampled_model_constants, tube_set};
+pub use pipeline::{ExperimentCertificates, certify_experiment, plan_input_bound};

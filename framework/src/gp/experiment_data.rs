@@ -86,3 +86,32 @@ pub fn learn_for_experiment(experiment: &Experiment, n: usize, fit: bool) -> Res
         experiment.system.state_dim(),
     )
 }
+
+/// One GP batch of an experiment: the model learned from the first `data_size` samples and
+/// the SHA-256 of those samples (recorded in the certificate).
+#[derive(Debug, Clone)]
+pub struct LearnedBatch {
+    /// `N`.
+    pub data_size: usize,
+    /// The GP (hyperparameters fitted, then frozen).
+    pub gp: std::sync::Arc<MultiOutputGp>,
+    /// SHA-256 (hex) of the data's states and targets.
+    pub data_hash: String,
+}
+
+impl LearnedBatch {
+    /// Learns batch `n` of the experiment (math.md §1.4, §2.5).
+    pub fn learn(experiment: &Experiment, n: usize) -> Result<Self> {
+        let gp = learn_for_experiment(experiment, n, true)?;
+        let data = experiment_dataset(experiment, n)?;
+        let mut bytes = Vec::with_capacity(8 * (data.states.len() + data.targets.len()));
+        for v in data.states.iter().chain(data.targets.iter()) {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        Ok(Self {
+            data_size: n,
+            gp: std::sync::Arc::new(gp),
+            data_hash: crate::io::sha256_hex(&bytes),
+        })
+    }
+}

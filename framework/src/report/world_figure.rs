@@ -21,11 +21,22 @@ const START: RGBColor = RGBColor(30, 80, 200);
 const INFLATED: RGBColor = RGBColor(200, 90, 60);
 const GRAPH: RGBColor = RGBColor(120, 160, 220);
 const PATH: RGBColor = RGBColor(200, 30, 30);
+const TUBE: RGBColor = RGBColor(253, 205, 150);
+const RUN: RGBColor = RGBColor(40, 90, 220);
+const COLLISION: RGBColor = RGBColor(220, 20, 20);
 
 /// A polyline drawn over the world.
 #[derive(Debug, Clone)]
 struct Overlay {
     points: Vec<(f64, f64)>,
+    label: String,
+}
+
+/// A shaded tube: disc centres, radii and the legend label.
+#[derive(Debug, Clone)]
+struct Tube {
+    centres: Vec<(f64, f64)>,
+    radii: Vec<f64>,
     label: String,
 }
 
@@ -41,6 +52,10 @@ pub struct WorldFigure<'a> {
     inflation: Option<f64>,
     paths: Vec<Overlay>,
     graph: Option<SearchGraph>,
+    tube: Option<Tube>,
+    runs: Vec<Vec<(f64, f64)>>,
+    collisions: Vec<(f64, f64)>,
+    path_color: RGBColor,
 }
 
 /// An arc of radius `r` around `c` from angle `a0` to `a1` (counter-clockwise).
@@ -144,7 +159,94 @@ impl<'a> WorldFigure<'a> {
             inflation: None,
             paths: Vec::new(),
             graph: None,
+            tube: None,
+            runs: Vec::new(),
+            collisions: Vec::new(),
+            path_color: PATH,
         }
+    }
+
+    /// Shades the tube: a disc of radius `radii[k]` around every `centres[k]` (the union is
+    /// the tube's planar shadow), light orange, under everything else but the obstacles.
+    pub fn tube(
+        mut self,
+        centres: &[Point2<f64>],
+        radii: &[f64],
+        label: impl Into<String>,
+    ) -> Self {
+        self.tube = Some(Tube {
+            centres: centres.iter().map(|p| (p.x, p.y)).collect(),
+            radii: radii.to_vec(),
+            label: label.into(),
+        });
+        self
+    }
+
+    /// Draws tracked runs (thin blue lines).
+    pub fn runs(mut self, runs: Vec<Vec<Point2<f64>>>) -> Self {
+        self.runs = runs
+            .into_iter()
+            .map(|r| r.iter().map(|p| (p.x, p.y)).collect())
+            .collect();
+        self
+    }
+
+    /// Marks collisions (red diamonds).
+    pub fn collisions(mut self, points: &[Point2<f64>]) -> Self {
+        self.collisions = points.iter().map(|p| (p.x, p.y)).collect();
+        self
+    }
+
+    /// Draws planned paths in black (the paper's style) instead of red.
+    pub fn black_paths(mut self) -> Self {
+        self.path_color = BLACK;
+        self
+    }
+
+    /// Writes several figures side by side (or stacked, `vertical`) into one file.
+    pub fn save_panels(panels: &[WorldFigure<'_>], vertical: bool, path: &Path) -> Result<()> {
+        let Some(first) = panels.first() else {
+            return Err(Error::Figure {
+                path: path.to_path_buf(),
+                message: "no panels to draw".into(),
+            });
+        };
+        let format = FigureFormat::from_path(path)?;
+        ensure_fonts();
+        let (w, h) = first.size();
+        let k = panels.len() as u32;
+        let size = if vertical { (w, h * k) } else { (w * k, h) };
+        super::atomic::write_atomically(path, |tmp| {
+            let fail = |e: String| Error::Figure {
+                path: path.to_path_buf(),
+                message: e,
+            };
+            fn draw_all<DB: DrawingBackend>(
+                root: DrawingArea<DB, Shift>,
+                panels: &[WorldFigure<'_>],
+                vertical: bool,
+            ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+                let areas = if vertical {
+                    root.split_evenly((panels.len(), 1))
+                } else {
+                    root.split_evenly((1, panels.len()))
+                };
+                for (p, a) in panels.iter().zip(areas.iter()) {
+                    p.draw(a)?;
+                }
+                root.present()
+            }
+            match format {
+                FigureFormat::Png => {
+                    let root = BitMapBackend::new(tmp, size).into_drawing_area();
+                    draw_all(root, panels, vertical).map_err(|e| fail(e.to_string()))
+                }
+                FigureFormat::Svg => {
+                    let root = SVGBackend::new(tmp, size).into_drawing_area();
+                    draw_all(root, panels, vertical).map_err(|e| fail(e.to_string()))
+                }
+            }
+        })
     }
 
     /// Also outlines every obstacle grown by `margin` (`ρ + r_vehicle`), dashed.
@@ -227,6 +329,19 @@ impl<'a> WorldFigure<'a> {
             [(b.min[0], b.min[1]), (b.max[0], b.max[1])],
             BLACK.stroke_width(2),
         )))?;
+        if let Some(Tube {
+            centres,
+            radii,
+            label,
+        }) = &self.tube
+        {
+            chart
+                .draw_series(centres.iter().zip(radii).map(|(c, &r)| {
+                    Polygon::new(circle_points(Point2::new(c.0, c.1), r), TUBE.filled())
+                }))?
+                .label(label.as_str())
+                .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], TUBE.filled()));
+        }
         let polys: Vec<Vec<(f64, f64)>> = self
             .world
             .obstacles()
@@ -278,16 +393,46 @@ impl<'a> WorldFigure<'a> {
                     .map(|p| Circle::new((p[0], p[1]), 1, BLACK.mix(0.4).filled())),
             )?;
         }
+        for (i, run) in self.runs.iter().enumerate().rev() {
+            let series = chart.draw_series(std::iter::once(PathElement::new(
+                run.clone(),
+                RUN.stroke_width(1),
+            )))?;
+            if i == 0 {
+                series
+                    .label("runs")
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], RUN));
+            }
+        }
+        if !self.collisions.is_empty() {
+            chart
+                .draw_series(self.collisions.iter().map(|&(x, y)| {
+                    Polygon::new(
+                        vec![(x - 0.12, y), (x, y + 0.12), (x + 0.12, y), (x, y - 0.12)],
+                        COLLISION.filled(),
+                    )
+                }))?
+                .label("collision")
+                .legend(|(x, y)| {
+                    Polygon::new(
+                        vec![(x, y), (x + 6, y - 6), (x + 12, y), (x + 6, y + 6)],
+                        COLLISION.filled(),
+                    )
+                });
+        }
+        let path_color = self.path_color;
         for path in &self.paths {
             chart
                 .draw_series(std::iter::once(DashedPathElement::new(
                     path.points.clone(),
                     8,
                     4,
-                    PATH.stroke_width(2),
+                    path_color.stroke_width(2),
                 )))?
                 .label(path.label.as_str())
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], PATH.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 15, y)], path_color.stroke_width(2))
+                });
         }
         chart
             .draw_series(std::iter::once(PathElement::new(

@@ -39,6 +39,8 @@ pub struct TubeRecord {
     pub max_error: f64,
     /// The first collision time, if any (the run ends there).
     pub collision_time: Option<f64>,
+    /// `min_t` clearance of the vehicle's disc (m; `∞` without a world).
+    pub min_clearance: f64,
 }
 
 /// A [`Monitor`] of the tube around a reference trajectory.
@@ -84,6 +86,7 @@ impl<'a> TubeMonitor<'a> {
                 uub_violations: vec![],
                 max_error: 0.0,
                 collision_time: None,
+                min_clearance: f64::INFINITY,
             },
         }
     }
@@ -128,7 +131,9 @@ impl Monitor for TubeMonitor<'_> {
         }
         if let Some(world) = self.world {
             let p = nalgebra::Point2::new(x[self.position[0]], x[self.position[1]]);
-            if world.clearance(&p) < self.vehicle_radius {
+            let clearance = world.clearance(&p) - self.vehicle_radius;
+            r.min_clearance = r.min_clearance.min(clearance);
+            if clearance < 0.0 {
                 r.collision_time = Some(t);
                 return Verdict::Stop;
             }

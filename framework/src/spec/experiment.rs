@@ -9,7 +9,9 @@ use nalgebra::{DVector, Point2};
 
 use super::error::SpecError;
 use super::locate::{Locator, line_column};
-use super::schema::{AdaptationLaw, Mode, SimulationSection, SynthesisSection, WorldFile};
+use super::schema::{
+    AdaptationLaw, CertificateSection, Mode, SimulationSection, SynthesisSection, WorldFile,
+};
 use super::validate;
 use crate::error::{Error, Result};
 use crate::kernel::Kernel;
@@ -101,6 +103,8 @@ pub struct Experiment {
     pub learning: Option<LearningSettings>,
     /// Controller settings.
     pub controller: Option<ControllerSettings>,
+    /// The certificate's targets.
+    pub certificate: CertificateSection,
     /// The planner.
     pub planner: Option<Box<dyn Planner>>,
     /// Plant integration settings.

@@ -21,7 +21,7 @@ pub use error::SpecError;
 pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
 pub use locate::line_column;
 pub use schema::{
-    AdaptationLaw, BasisKind, ControllerSection, ExperimentSection, GoalSection, L1Section,
-    LearningSection, MetricSection, Mode, PriorBound, SimulationSection, SynthesisSection,
-    WorldFile, WorldSection,
+    AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection,
+    GoalSection, L1Section, LearningSection, MetricSection, Mode, PriorBound, SimulationSection,
+    SynthesisSection, WorldFile, WorldSection,
 };

@@ -37,6 +37,9 @@ pub struct WorldFile {
     /// Tracking controller settings.
     #[serde(default)]
     pub controller: Option<ControllerSection>,
+    /// The tube targets of the certificate.
+    #[serde(default)]
+    pub certificate: CertificateSection,
     /// The motion planner.
     #[serde(default)]
     pub planner: Option<Box<dyn PlannerSpec>>,
@@ -108,6 +111,10 @@ pub struct SynthesisSection {
     /// Polynomial degree (for `basis = "polynomial"`; default 2).
     #[serde(default = "default_degree")]
     pub degree: u32,
+    /// Cap on the condition number `w̄/w̲` of `W` (the tube's initial-error factor is
+    /// `√(ᾱ/α̲)`); default: the system preset's.
+    #[serde(default)]
+    pub condition_cap: Option<f64>,
 }
 
 fn default_degree() -> u32 {
@@ -201,6 +208,36 @@ pub struct L1Section {
 
 fn default_a_s() -> f64 {
     10.0
+}
+
+/// `[certificate]`: the targets of the prior-only design (math.md §6.4 step 1). The filter
+/// bandwidth `ω` is the world's `[controller.l1.filter]` one, checked against `ε`; the
+/// learned batches are then re-certified with `ω` and `T_s`/`Γ` fixed (step 8).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CertificateSection {
+    /// Target `ε` of the filter condition `ζ_ω ≤ ε` (m, default 0.3).
+    #[serde(default = "default_epsilon")]
+    pub epsilon: f64,
+    /// Target `ρ_a` of the adaptation condition `ζ_Γ` / `ζ_Ts ≤ ρ_a` (m, default 0.15).
+    #[serde(default = "default_rho_a")]
+    pub rho_a: f64,
+}
+
+fn default_epsilon() -> f64 {
+    0.3
+}
+fn default_rho_a() -> f64 {
+    0.15
+}
+
+impl Default for CertificateSection {
+    fn default() -> Self {
+        Self {
+            epsilon: default_epsilon(),
+            rho_a: default_rho_a(),
+        }
+    }
 }
 
 /// `[simulation]`.

@@ -103,6 +103,14 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                         format!("expected a positive contraction rate, got {}", s.lambda),
                     ));
                 }
+                if let Some(c) = s.condition_cap
+                    && !(c.is_finite() && c >= 1.0)
+                {
+                    return Err(ctx.err(
+                        "metric.synthesize.condition_cap",
+                        format!("expected a condition number ≥ 1, got {c}"),
+                    ));
+                }
                 MetricSource::Synthesize(s.clone())
             }
             (None, Some(f)) => {
@@ -232,6 +240,16 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         }
     };
 
+    let certificate = file.certificate;
+    for (field, v) in [
+        ("certificate.epsilon", certificate.epsilon),
+        ("certificate.rho_a", certificate.rho_a),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(ctx.err(field, format!("expected a positive radius (m), got {v}")));
+        }
+    }
+
     let planner = match &file.planner {
         None => None,
         Some(p) => Some(p.build().map_err(|e| ctx.within("planner", e))?),
@@ -270,6 +288,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         metric,
         learning,
         controller,
+        certificate,
         planner,
         simulation: file.simulation.clone(),
         monte_carlo,

@@ -1,0 +1,197 @@
+//! The figures of a run, each in PNG and SVG:
+//! * `tracks` — the paper's Fig. 4: one panel per mode (obstacles gray, the planned
+//!   trajectory dashed black, the tube shaded orange, the runs blue, collisions as red
+//!   diamonds); with a search graph (BIT*, Fig. 5) the tree's edges are drawn too;
+//! * `tracking_error` — `‖x − x_d‖` against time for every run with `ρ` and the decaying
+//!   bound, one panel per mode;
+//! * `gp_bound` — `Δ_h̃`, `Δ_∂h̃` and `ρ` against the data size.
+
+use std::path::Path;
+
+use nalgebra::Point2;
+
+use super::ExperimentOutcome;
+use crate::error::Result;
+use crate::report::{Panel, Series, WorldFigure, save_series_panels};
+use crate::spec::Experiment;
+
+const RUN: (u8, u8, u8) = (40, 90, 220);
+const RHO: (u8, u8, u8) = (220, 110, 20);
+const UUB: (u8, u8, u8) = (40, 160, 70);
+
+/// Writes every figure into `dir`.
+pub fn write_figures(
+    dir: &Path,
+    experiment: &Experiment,
+    outcome: &ExperimentOutcome,
+) -> Result<()> {
+    let system = &experiment.system;
+    let [px, py] = system.position_coordinates();
+    let mut panels = Vec::new();
+    for (m, traces) in outcome.modes.iter().zip(&outcome.traces) {
+        let r = &m.tracker.reference;
+        let centres: Vec<Point2<f64>> = (0..r.len())
+            .map(|k| Point2::new(r.states()[(px, k)], r.states()[(py, k)]))
+            .collect();
+        let radii = vec![m.tracker.rho; centres.len()];
+        let runs: Vec<Vec<Point2<f64>>> = traces
+            .iter()
+            .map(|t| {
+                (0..t.states.ncols())
+                    .map(|j| Point2::new(t.states[(px, j)], t.states[(py, j)]))
+                    .collect()
+            })
+            .collect();
+        let results = outcome
+            .results
+            .modes
+            .iter()
+            .find(|x| x.label == m.label())
+            .map_or(&[][..], |x| &x.runs[..]);
+        let collisions: Vec<Point2<f64>> = traces
+            .iter()
+            .zip(results)
+            .filter(|(_, r)| r.collided)
+            .filter_map(|(t, _)| runs_last(t, px, py))
+            .collect();
+        let title = match m.data_size {
+            0 => format!("{}: ρ = {:.3} m", m.label(), m.tracker.rho),
+            n => format!("{} (N = {n}): ρ = {:.3} m", m.mode.as_str(), m.tracker.rho),
+        };
+        let mut fig = WorldFigure::new(
+            &experiment.world,
+            experiment.start_position(),
+            experiment.goal,
+            title,
+        )
+        .tube(&centres, &radii, "tube")
+        .runs(runs)
+        .collisions(&collisions)
+        .black_paths()
+        .planned_path(&centres, "plan");
+        if let Some(g) = &m.plan.graph {
+            fig = fig.search_graph(g);
+        }
+        panels.push(fig);
+    }
+    let vertical = {
+        let [dx, dy] = experiment.world.bounds().size();
+        dx > 1.5 * dy
+    };
+    for ext in ["png", "svg"] {
+        WorldFigure::save_panels(&panels, vertical, &dir.join(format!("tracks.{ext}")))?;
+    }
+
+    let error_panels: Vec<Panel> = outcome
+        .modes
+        .iter()
+        .zip(&outcome.traces)
+        .map(|(m, traces)| {
+            let mut series: Vec<Series> = traces
+                .iter()
+                .enumerate()
+                .map(|(k, t)| Series {
+                    points: t
+                        .times
+                        .iter()
+                        .copied()
+                        .zip(t.errors.iter().copied())
+                        .collect(),
+                    label: if k == 0 {
+                        "‖x − x_d‖".into()
+                    } else {
+                        String::new()
+                    },
+                    color: RUN,
+                    dashed: false,
+                    markers: false,
+                })
+                .collect();
+            let end = traces
+                .iter()
+                .filter_map(|t| t.times.last().copied())
+                .fold(m.tracker.reference.duration(), f64::max);
+            series.push(Series {
+                points: vec![(0.0, m.tracker.rho), (end, m.tracker.rho)],
+                label: "ρ".into(),
+                color: RHO,
+                dashed: true,
+                markers: false,
+            });
+            let steps = 200;
+            series.push(Series {
+                points: (0..=steps)
+                    .map(|i| {
+                        let t = end * i as f64 / steps as f64;
+                        (t, m.tracker.bound.at(t).min(m.tracker.rho))
+                    })
+                    .collect(),
+                label: if m.certificate.is_some() {
+                    "UUB δ̂(ω, t)".into()
+                } else {
+                    "nominal √(ᾱ/α̲) r₀ e^(−λt)".into()
+                },
+                color: UUB,
+                dashed: true,
+                markers: false,
+            });
+            Panel {
+                title: format!("{}: tracking error", m.label()),
+                x_label: "t [s]".into(),
+                y_label: "‖x − x_d‖".into(),
+                series,
+            }
+        })
+        .collect();
+    for ext in ["png", "svg"] {
+        save_series_panels(&dir.join(format!("tracking_error.{ext}")), &error_panels)?;
+    }
+
+    let b = &outcome.results.gp_bounds;
+    let pts = |f: &dyn Fn(&super::GpBoundSummary) -> f64| -> Vec<(f64, f64)> {
+        b.iter().map(|g| (g.data_size as f64, f(g))).collect()
+    };
+    let bound_panel = Panel {
+        title: format!(
+            "{}: uniform GP bound and tube against the data size",
+            experiment.name
+        ),
+        x_label: "N (data points)".into(),
+        y_label: "bound".into(),
+        series: vec![
+            Series {
+                points: pts(&|g| g.h_tilde),
+                label: "Δ_h̃".into(),
+                color: RUN,
+                dashed: false,
+                markers: true,
+            },
+            Series {
+                points: pts(&|g| g.h_tilde_jacobian),
+                label: "Δ_∂h̃".into(),
+                color: UUB,
+                dashed: false,
+                markers: true,
+            },
+            Series {
+                points: pts(&|g| g.rho),
+                label: "ρ [m]".into(),
+                color: RHO,
+                dashed: true,
+                markers: true,
+            },
+        ],
+    };
+    for ext in ["png", "svg"] {
+        save_series_panels(
+            &dir.join(format!("gp_bound.{ext}")),
+            std::slice::from_ref(&bound_panel),
+        )?;
+    }
+    Ok(())
+}
+
+fn runs_last(t: &super::RunTrace, px: usize, py: usize) -> Option<Point2<f64>> {
+    let j = t.states.ncols().checked_sub(1)?;
+    Some(Point2::new(t.states[(px, j)], t.states[(py, j)]))
+}

@@ -1,0 +1,506 @@
+//! The paper's experiments end to end (seed §4; design.md §6–7): for a world file, **learn**
+//! each GP batch of `[learning]` (data seeded) → **certify** (the prior design fixes `ω` and
+//! `T_s`/`Γ`, every batch is re-certified with them fixed) → **plan** one trajectory per
+//! mode with its own tube → **track** a Monte Carlo of random initial states in every mode
+//! → the results.
+//!
+//! The modes (seed Fig. 4):
+//! * `ccm` — the CCM law on the nominal model, planned with the nominal CCM tube
+//!   `√(ᾱ/α̲) r₀`, as if there were no uncertainty;
+//! * `cl1` — CCM + L1 on the nominal model, planned with the prior-bound `ρ`;
+//! * `cl1_gp` — the learned mean `f + Bν` in the planner and the controller, L1 with the
+//!   GP bounds, planned with that batch's `ρ` (one mode entry per batch `N > 0`).
+//!
+//! Runs are simulated in parallel (rayon) but each is a pure function of its seed and the
+//! results are collected in order, so the outcome does not depend on the number of threads.
+
+mod figures;
+mod monte_carlo;
+mod outputs;
+mod results;
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+pub use monte_carlo::{
+    DecayingBound, L1Design, RunTrace, Tracker, initial_state, run_seed, simulate_run,
+};
+pub use outputs::{CSV_RATE_HZ, results_json, write_outputs};
+pub use results::{
+    ExperimentResults, GpBoundSummary, ModeResult, ModeSummary, PlanSummary, RunResult, WorldInfo,
+};
+
+use crate::ccm::{Metric, metric_for_world};
+use crate::certify::{
+    ExperimentCertificates, LawParameters, TubeCertificate, certify_experiment, plan_input_bound,
+};
+use crate::error::{Error, Result};
+use crate::gp::LearnedBatch;
+use crate::l1::Law;
+use crate::learned::LearnedModel;
+use crate::plan::{Plan, PlanningProblem, ProblemSettings, TubeProfile};
+use crate::spec::{Experiment, Mode};
+
+/// Overrides of the world file's `[experiment]` (the command line's).
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Monte Carlo runs per mode.
+    pub runs: Option<usize>,
+    /// Master seed.
+    pub seed: Option<u64>,
+    /// Worker threads for the runs (default: all cores).
+    pub jobs: Option<usize>,
+    /// Modes to run.
+    pub modes: Option<Vec<Mode>>,
+}
+
+/// Progress reporting of the long stages (the command line draws bars).
+pub trait Progress: Sync {
+    /// A stage of `total` steps begins.
+    fn begin(&self, stage: &str, total: u64);
+    /// One step of the current stage is done.
+    fn advance(&self);
+    /// The current stage is done.
+    fn end(&self);
+}
+
+/// No progress reporting.
+pub struct Silent;
+
+impl Progress for Silent {
+    fn begin(&self, _: &str, _: u64) {}
+    fn advance(&self) {}
+    fn end(&self) {}
+}
+
+/// Wall-clock time of one stage (reported, never written to `results.json`).
+#[derive(Debug, Clone)]
+pub struct StageTime {
+    /// Stage name.
+    pub name: &'static str,
+    /// Seconds.
+    pub seconds: f64,
+}
+
+/// One mode entry: a mode with its model, tube and plan.
+#[derive(Debug)]
+pub struct ModeRun {
+    /// The mode.
+    pub mode: Mode,
+    /// GP data points (0 for `ccm` and `cl1`).
+    pub data_size: usize,
+    /// The tube and tracking setup.
+    pub tracker: Tracker,
+    /// The plan.
+    pub plan: Plan,
+    /// The certificate (`None` for `ccm`).
+    pub certificate: Option<TubeCertificate>,
+}
+
+impl ModeRun {
+    /// `ccm`, `cl1`, or `cl1_gp_n<N>`.
+    pub fn label(&self) -> String {
+        label(self.mode, self.data_size)
+    }
+}
+
+fn label(mode: Mode, data_size: usize) -> String {
+    match mode {
+        Mode::Cl1Gp => format!("cl1_gp_n{data_size}"),
+        m => m.as_str().to_string(),
+    }
+}
+
+/// Everything a run of an experiment produced.
+#[derive(Debug)]
+pub struct ExperimentOutcome {
+    /// `results.json`.
+    pub results: ExperimentResults,
+    /// The modes with their plans.
+    pub modes: Vec<ModeRun>,
+    /// The traces, per mode, per run.
+    pub traces: Vec<Vec<RunTrace>>,
+    /// The certificates.
+    pub certificates: ExperimentCertificates,
+    /// The metric used.
+    pub metric: Arc<Metric>,
+    /// Wall-clock time per stage.
+    pub timings: Vec<StageTime>,
+}
+
+fn planner_settings(experiment: &Experiment) -> Result<ProblemSettings> {
+    let planner = experiment.planner.as_ref().ok_or_else(|| {
+        Error::setting(
+            "planner",
+            "`cl1 run` needs a [planner] section to plan with",
+        )
+    })?;
+    Ok(planner
+        .problem_settings()
+        .cloned()
+        .unwrap_or(ProblemSettings {
+            horizon: 10.0,
+            time_step: 0.1,
+            time_budget: 10.0,
+            tube_radius: 0.25,
+        }))
+}
+
+fn plan_mode(experiment: &Experiment, model: &LearnedModel, rho: f64) -> Result<Plan> {
+    let settings = planner_settings(experiment)?;
+    let planner = experiment
+        .planner
+        .as_ref()
+        .expect("checked by planner_settings");
+    let problem =
+        PlanningProblem::for_experiment(experiment, model, TubeProfile::Constant(rho), &settings)?;
+    planner.plan(&problem)
+}
+
+/// The L1 design of a certified mode: the world's law and filter with the certificate's
+/// parameters (`ω` is the world's filter bandwidth, checked by the certificate).
+fn l1_design(experiment: &Experiment, cert: &TubeCertificate) -> Result<L1Design> {
+    let c = experiment.controller.as_ref().ok_or_else(|| {
+        Error::setting(
+            "controller",
+            "modes cl1 and cl1_gp need a [controller] section",
+        )
+    })?;
+    let law = match cert.solution.law {
+        LawParameters::PiecewiseConstant { .. } => Law::PiecewiseConstant,
+        LawParameters::Projection {
+            rate,
+            epsilon_theta,
+            ..
+        } => Law::Projection {
+            rate,
+            theta_max: cert.solution.derived.theta_max,
+            epsilon: epsilon_theta,
+        },
+    };
+    Ok(L1Design {
+        law,
+        a_s: c.a_s,
+        filter: c.filter.box_clone(),
+    })
+}
+
+fn timed<T>(timings: &mut Vec<StageTime>, name: &'static str, f: impl FnOnce() -> T) -> T {
+    let start = Instant::now();
+    let out = f();
+    timings.push(StageTime {
+        name,
+        seconds: start.elapsed().as_secs_f64(),
+    });
+    out
+}
+
+/// Runs the experiment: learn → certify → plan → track.
+pub fn run_experiment(
+    experiment: &mut Experiment,
+    options: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<ExperimentOutcome> {
+    if let Some(s) = options.seed {
+        experiment.seed = s;
+    }
+    if let Some(r) = options.runs {
+        if r == 0 {
+            return Err(Error::setting("--runs", "expected at least one run"));
+        }
+        experiment.monte_carlo.runs = r;
+    }
+    if let Some(m) = &options.modes {
+        if m.is_empty() {
+            return Err(Error::setting("--modes", "expected at least one mode"));
+        }
+        experiment.monte_carlo.modes = m.clone();
+    }
+    let experiment = &*experiment;
+    let mut timings = Vec::new();
+    let source = experiment
+        .metric
+        .as_ref()
+        .ok_or_else(|| Error::setting("metric", "`cl1 run` needs a [metric] section"))?;
+    let learning = experiment
+        .learning
+        .as_ref()
+        .ok_or_else(|| Error::setting("learning", "`cl1 run` needs a [learning] section"))?;
+
+    progress.begin("metric", 1);
+    let metric = timed(&mut timings, "metric", || {
+        metric_for_world(experiment.system.as_ref(), source)
+    })?;
+    let metric = Arc::new(metric.0);
+    progress.end();
+
+    let sizes: Vec<usize> = learning
+        .batches
+        .iter()
+        .copied()
+        .filter(|&n| n > 0)
+        .collect();
+    progress.begin("learning", sizes.len() as u64);
+    let batches = timed(&mut timings, "learning", || {
+        sizes
+            .iter()
+            .map(|&n| {
+                let b = LearnedBatch::learn(experiment, n);
+                progress.advance();
+                b
+            })
+            .collect::<Result<Vec<_>>>()
+    })?;
+    progress.end();
+
+    let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
+    let modes = &experiment.monte_carlo.modes;
+    let entries: Vec<(Mode, usize)> = modes
+        .iter()
+        .flat_map(|&m| match m {
+            Mode::Cl1Gp => sizes.iter().map(|&n| (m, n)).collect::<Vec<_>>(),
+            _ => vec![(m, 0)],
+        })
+        .collect();
+    if entries.is_empty() {
+        return Err(Error::setting(
+            "experiment.modes",
+            "mode `cl1_gp` needs a batch with N > 0 in [learning].batches",
+        ));
+    }
+
+    // Certify, plan every mode, and certify again if a plan needs more input than assumed.
+    progress.begin("certify + plan", 2 * entries.len() as u64 + 1);
+    let start = Instant::now();
+    let mut u_d = plan_input_bound(experiment, &nominal)?;
+    let mut certificates;
+    let mut planned: Vec<(Mode, usize, LearnedModel, f64, Plan)>;
+    let mut certify_time = 0.0;
+    let mut rounds = 0;
+    loop {
+        let t = Instant::now();
+        certificates = certify_experiment(experiment, &metric, &batches, u_d)?;
+        certify_time += t.elapsed().as_secs_f64();
+        progress.advance();
+        planned = Vec::with_capacity(entries.len());
+        for &(mode, n) in &entries {
+            let (model, rho) = match mode {
+                Mode::Ccm => (nominal.clone(), certificates.nominal_rho),
+                Mode::Cl1 => (nominal.clone(), certificates.prior.rho),
+                Mode::Cl1Gp => {
+                    let b = batches
+                        .iter()
+                        .find(|b| b.data_size == n)
+                        .expect("a batch per entry");
+                    let cert = certificates
+                        .for_data_size(n)
+                        .expect("a certificate per batch");
+                    (
+                        LearnedModel::with_mean(Arc::clone(&experiment.system), b.gp.clone()),
+                        cert.rho,
+                    )
+                }
+            };
+            let plan = plan_mode(experiment, &model, rho)?;
+            progress.advance();
+            planned.push((mode, n, model, rho, plan));
+        }
+        let needed = planned
+            .iter()
+            .filter(|p| p.0 != Mode::Ccm && p.4.status.is_solved())
+            .map(|p| p.4.trajectory.max_input_norm())
+            .fold(0.0, f64::max);
+        rounds += 1;
+        if needed <= u_d || rounds >= 2 {
+            break;
+        }
+        u_d = 1.1 * needed;
+    }
+    let total = start.elapsed().as_secs_f64();
+    timings.push(StageTime {
+        name: "certify",
+        seconds: certify_time,
+    });
+    timings.push(StageTime {
+        name: "plan",
+        seconds: total - certify_time,
+    });
+    progress.end();
+
+    let mut mode_runs = Vec::with_capacity(planned.len());
+    for (mode, n, model, rho, plan) in planned {
+        let (certificate, bound, l1) = match mode {
+            Mode::Ccm => (
+                None,
+                DecayingBound::Exponential {
+                    initial: certificates.nominal_rho,
+                    rate: metric.lambda(),
+                },
+                None,
+            ),
+            _ => {
+                let cert = certificates
+                    .for_data_size(n)
+                    .expect("a certificate per entry")
+                    .clone();
+                let l1 = l1_design(experiment, &cert)?;
+                (
+                    Some(cert.clone()),
+                    DecayingBound::Samples(cert.uub),
+                    Some(l1),
+                )
+            }
+        };
+        mode_runs.push(ModeRun {
+            mode,
+            data_size: n,
+            tracker: Tracker {
+                model,
+                reference: plan.trajectory.clone(),
+                rho,
+                bound,
+                l1,
+            },
+            plan,
+            certificate,
+        });
+    }
+
+    // Track: every (mode, run) pair on the pool, collected in order.
+    let runs = experiment.monte_carlo.runs;
+    let jobs: Vec<(usize, usize)> = mode_runs
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.plan.status.is_solved())
+        .flat_map(|(i, _)| (0..runs).map(move |k| (i, k)))
+        .collect();
+    progress.begin("tracking", jobs.len() as u64);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.jobs.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::setting("--jobs", e.to_string()))?;
+    let outputs = timed(&mut timings, "tracking", || {
+        pool.install(|| {
+            jobs.par_iter()
+                .map(|&(i, k)| {
+                    let r = simulate_run(experiment, &metric, &mode_runs[i].tracker, k);
+                    progress.advance();
+                    r
+                })
+                .collect::<Vec<_>>()
+        })
+    });
+    progress.end();
+
+    let mut per_mode: Vec<Vec<(RunResult, RunTrace)>> =
+        mode_runs.iter().map(|_| Vec::new()).collect();
+    for (&(i, _), out) in jobs.iter().zip(outputs) {
+        per_mode[i].push(out?);
+    }
+    let results = assemble(experiment, &certificates, &mode_runs, &per_mode);
+    let traces = per_mode
+        .into_iter()
+        .map(|v| v.into_iter().map(|(_, t)| t).collect())
+        .collect();
+    Ok(ExperimentOutcome {
+        results,
+        modes: mode_runs,
+        traces,
+        certificates,
+        metric,
+        timings,
+    })
+}
+
+fn plan_summary(
+    label: String,
+    planner: &str,
+    rho: f64,
+    plan: &Plan,
+    position: [usize; 2],
+) -> PlanSummary {
+    let status = serde_json::to_value(plan.status)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    PlanSummary {
+        mode: label,
+        planner: planner.to_string(),
+        status,
+        solved: plan.status.is_solved(),
+        cost: plan.stats.cost.is_finite().then_some(plan.stats.cost),
+        duration: plan.trajectory.duration(),
+        path_length: plan.trajectory.path_length(position),
+        rho,
+        max_input_norm: plan.trajectory.max_input_norm(),
+        min_clearance_minus_rho: plan
+            .verification
+            .as_ref()
+            .map(|v| v.min_clearance_minus_rho)
+            .filter(|v| v.is_finite()),
+        knots: plan.trajectory.len(),
+        detail: plan.detail.clone(),
+    }
+}
+
+fn assemble(
+    experiment: &Experiment,
+    certificates: &ExperimentCertificates,
+    modes: &[ModeRun],
+    per_mode: &[Vec<(RunResult, RunTrace)>],
+) -> ExperimentResults {
+    let planner = experiment.planner.as_ref().map_or("", |p| p.name());
+    let position = experiment.system.position_coordinates();
+    let mut safe = true;
+    let mut mode_results = Vec::with_capacity(modes.len());
+    for (m, runs) in modes.iter().zip(per_mode) {
+        let runs: Vec<RunResult> = runs.iter().map(|(r, _)| r.clone()).collect();
+        let summary = ModeSummary::of(&runs);
+        if m.certificate.is_some()
+            && (!m.plan.status.is_solved() || summary.collisions > 0 || summary.tube_violations > 0)
+        {
+            safe = false;
+        }
+        mode_results.push(ModeResult {
+            name: m.mode.as_str().to_string(),
+            label: m.label(),
+            data_size: m.data_size,
+            rho: m.tracker.rho,
+            certified: m.certificate.is_some(),
+            filter_bandwidth: m.certificate.as_ref().map(|c| c.solution.omega),
+            runs,
+            summary,
+        });
+    }
+    let mut gp_bounds = vec![GpBoundSummary {
+        data_size: 0,
+        h_tilde: certificates.prior.solution.constants.h_tilde,
+        h_tilde_jacobian: certificates.prior.solution.constants.h_tilde_jacobian,
+        rho: certificates.prior.rho,
+    }];
+    gp_bounds.extend(certificates.batches.iter().map(|(n, c)| GpBoundSummary {
+        data_size: *n,
+        h_tilde: c.solution.constants.h_tilde,
+        h_tilde_jacobian: c.solution.constants.h_tilde_jacobian,
+        rho: c.rho,
+    }));
+    ExperimentResults {
+        world: WorldInfo {
+            name: experiment.name.clone(),
+            file_hash: experiment.file_hash.clone(),
+        },
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        seed: experiment.seed,
+        runs_per_mode: experiment.monte_carlo.runs,
+        certificates: certificates.entries(),
+        gp_bounds,
+        plans: modes
+            .iter()
+            .map(|m| plan_summary(m.label(), planner, m.tracker.rho, &m.plan, position))
+            .collect(),
+        modes: mode_results,
+        certified_runs_safe: safe,
+    }
+}

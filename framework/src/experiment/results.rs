@@ -1,0 +1,171 @@
+//! The results of `cl1 run` (design.md §7): `results.json` as serde types. Everything here
+//! is a deterministic function of the world file and the seed — no wall-clock times — so
+//! the same seed gives byte-identical files for any number of worker threads.
+
+use serde::{Deserialize, Serialize};
+
+/// One Monte Carlo run of one mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// The run's index `k` within its mode (runs with the same `k` share `x₀`).
+    pub index: usize,
+    /// The seed that drew `x₀`.
+    pub seed: u64,
+    /// The initial state.
+    pub x0: Vec<f64>,
+    /// Whether the vehicle's position came within the goal radius without a collision.
+    pub reached_goal: bool,
+    /// Whether the vehicle's disc touched an obstacle (the run ends there).
+    pub collided: bool,
+    /// Time of the collision (s).
+    pub collision_time: Option<f64>,
+    /// `max_t ‖x(t) − x_d(t)‖`.
+    pub max_error: f64,
+    /// `min_t` clearance between the vehicle's disc and the obstacles (m).
+    pub min_clearance: f64,
+    /// `max ‖x − x_d‖ / ρ`.
+    pub max_error_over_rho: f64,
+    /// Control samples with `‖x − x_d‖ > ρ`.
+    pub tube_violations: usize,
+    /// The first such sample's time (s).
+    pub first_violation_time: Option<f64>,
+    /// Control samples with `‖x − x_d‖` above the decaying bound `min(δ̂(ω, t), ρ)`.
+    pub uub_violations: usize,
+    /// `‖x − x_d‖` at the end of the run.
+    pub final_error: f64,
+    /// Control steps simulated.
+    pub steps: usize,
+}
+
+/// What a mode's runs add up to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModeSummary {
+    /// Runs.
+    pub runs: usize,
+    /// Runs that reached the goal.
+    pub reached_goal: usize,
+    /// Runs that collided.
+    pub collisions: usize,
+    /// Runs with at least one tube violation.
+    pub runs_with_tube_violations: usize,
+    /// Control samples outside `ρ`, over all runs.
+    pub tube_violations: usize,
+    /// `max` over runs of `max ‖x − x_d‖ / ρ`.
+    pub max_error_over_rho: f64,
+    /// Mean over runs of `max ‖x − x_d‖`.
+    pub mean_max_error: f64,
+}
+
+impl ModeSummary {
+    /// The summary of `runs`.
+    pub fn of(runs: &[RunResult]) -> Self {
+        Self {
+            runs: runs.len(),
+            reached_goal: runs.iter().filter(|r| r.reached_goal).count(),
+            collisions: runs.iter().filter(|r| r.collided).count(),
+            runs_with_tube_violations: runs.iter().filter(|r| r.tube_violations > 0).count(),
+            tube_violations: runs.iter().map(|r| r.tube_violations).sum(),
+            max_error_over_rho: runs
+                .iter()
+                .map(|r| r.max_error_over_rho)
+                .fold(0.0, f64::max),
+            mean_max_error: runs.iter().map(|r| r.max_error).sum::<f64>()
+                / runs.len().max(1) as f64,
+        }
+    }
+}
+
+/// A mode's plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanSummary {
+    /// The mode label it belongs to.
+    pub mode: String,
+    /// The planner.
+    pub planner: String,
+    /// How it finished (`solved`, `max_iterations`, `infeasible`, `failed_verification`).
+    pub status: String,
+    /// Whether it may be tracked.
+    pub solved: bool,
+    /// Its cost (`null` if not finite).
+    pub cost: Option<f64>,
+    /// Duration (s).
+    pub duration: f64,
+    /// Planar path length (m).
+    pub path_length: f64,
+    /// The tube radius it kept clear (m).
+    pub rho: f64,
+    /// `max ‖u_d‖` along the plan (the certificate assumed `≤ Δ_{u_d}`).
+    pub max_input_norm: f64,
+    /// Independent check: `min clearance − ρ − r_vehicle` (m).
+    pub min_clearance_minus_rho: Option<f64>,
+    /// Knots.
+    pub knots: usize,
+    /// The planner's own message, if any.
+    pub detail: Option<String>,
+}
+
+/// One mode (and GP batch) of the experiment with its runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModeResult {
+    /// `ccm`, `cl1` or `cl1_gp`.
+    pub name: String,
+    /// Unique label: the name, with `_n<N>` for `cl1_gp` (used in file names).
+    pub label: String,
+    /// GP data points of the model (0: none).
+    pub data_size: usize,
+    /// The tube radius the mode planned with and is monitored against (m).
+    pub rho: f64,
+    /// Whether `ρ` is certified (false for `ccm`: it ignores the uncertainty).
+    pub certified: bool,
+    /// The filter bandwidth `ω` (rad/s; `null` for `ccm`).
+    pub filter_bandwidth: Option<f64>,
+    /// The runs.
+    pub runs: Vec<RunResult>,
+    /// Their summary.
+    pub summary: ModeSummary,
+}
+
+/// The whole `results.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExperimentResults {
+    /// World name and file hash.
+    pub world: WorldInfo,
+    /// cl1's version.
+    pub version: String,
+    /// The master seed.
+    pub seed: u64,
+    /// Monte Carlo runs per mode.
+    pub runs_per_mode: usize,
+    /// The `certificate.json` entries.
+    pub certificates: Vec<serde_json::Value>,
+    /// The GP bound `(N, Δ_h̃, Δ_∂h̃)` per data size (N = 0: prior).
+    pub gp_bounds: Vec<GpBoundSummary>,
+    /// One plan per mode.
+    pub plans: Vec<PlanSummary>,
+    /// The modes with their runs.
+    pub modes: Vec<ModeResult>,
+    /// Whether every certified run stayed in its tube and hit nothing (exit status 0).
+    pub certified_runs_safe: bool,
+}
+
+/// The GP bounds of one data size.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GpBoundSummary {
+    /// `N`.
+    pub data_size: usize,
+    /// `Δ_h̃`.
+    pub h_tilde: f64,
+    /// `Δ_∂h̃`.
+    pub h_tilde_jacobian: f64,
+    /// `ρ` certified with it.
+    pub rho: f64,
+}
+
+/// Which world the results are of.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorldInfo {
+    /// `name`.
+    pub name: String,
+    /// SHA-256 of the world file.
+    pub file_hash: String,
+}

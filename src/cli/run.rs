@@ -1,0 +1,181 @@
+//! `cl1 run [WORLD] [--out DIR] [--runs N] [--seed S] [--jobs J] [--modes ..] [--quiet]
+//! [--json]`: the paper's experiments end to end (learn → certify → plan → track → report).
+//! Without WORLD it runs the embedded copy of `worlds/dubins_forest.toml`.
+//!
+//! Outputs go to DIR (default `out/<world name>/`), written into a temporary directory and
+//! renamed into place only when complete, so an interrupted run leaves no partial output.
+//! Exit status: 0 when every certified (`cl1`, `cl1_gp`) run stayed in its tube and hit
+//! nothing, 1 when one did not (the results are still written), 2 on bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use cl1::experiment::{
+    ExperimentOutcome, Progress, RunOptions, Silent, results_json, run_experiment, write_outputs,
+};
+use cl1::report::write_dir_atomically;
+use cl1::spec::{Experiment, Mode};
+use cl1::{Error, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// The embedded default experiment.
+const FOREST: &str = include_str!("../../worlds/dubins_forest.toml");
+
+/// The command's arguments.
+#[derive(Debug, Default, clap::Args)]
+pub struct RunArgs {
+    /// The world file (TOML); default: the embedded Dubins-car forest.
+    pub world: Option<PathBuf>,
+    /// Output directory (default out/<world name>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Monte Carlo runs per mode (default: the world file's, 10).
+    #[arg(long)]
+    pub runs: Option<usize>,
+    /// Master seed (default: the world file's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads for the runs (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Comma-separated modes: ccm,cl1,cl1_gp (default: the world file's).
+    #[arg(long, value_delimiter = ',')]
+    pub modes: Option<Vec<String>>,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print results.json to stdout (implies no progress bars and no table).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// indicatif bars, one per stage, on stderr.
+struct Bars {
+    current: Mutex<Option<ProgressBar>>,
+}
+
+impl Progress for Bars {
+    fn begin(&self, stage: &str, total: u64) {
+        let bar = ProgressBar::new(total);
+        bar.set_style(
+            ProgressStyle::with_template("{prefix:>15} [{bar:30}] {pos}/{len} {elapsed_precise}")
+                .expect("a valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(stage.to_string());
+        bar.enable_steady_tick(Duration::from_millis(200));
+        *self.current.lock().expect("progress lock") = Some(bar);
+    }
+    fn advance(&self) {
+        if let Some(b) = &*self.current.lock().expect("progress lock") {
+            b.inc(1);
+        }
+    }
+    fn end(&self) {
+        if let Some(b) = self.current.lock().expect("progress lock").take() {
+            b.finish();
+        }
+    }
+}
+
+fn parse_modes(names: &[String]) -> Result<Vec<Mode>> {
+    names
+        .iter()
+        .map(|n| match n.trim() {
+            "ccm" => Ok(Mode::Ccm),
+            "cl1" => Ok(Mode::Cl1),
+            "cl1_gp" => Ok(Mode::Cl1Gp),
+            other => Err(Error::setting(
+                "--modes",
+                format!("unknown mode `{other}`; expected ccm, cl1 or cl1_gp"),
+            )),
+        })
+        .collect()
+}
+
+fn load(world: Option<&Path>) -> Result<Experiment> {
+    match world {
+        Some(p) => Experiment::load(p),
+        None => Experiment::parse(FOREST, Path::new("worlds/dubins_forest.toml (embedded)")),
+    }
+}
+
+fn table(outcome: &ExperimentOutcome) {
+    println!(
+        "\n{:<14} {:>8} {:>9} {:>10} {:>10} {:>13} {:>10}",
+        "mode", "ρ [m]", "success", "collided", "tube viol", "max ‖e‖/ρ", "plan cost"
+    );
+    for (m, p) in outcome.results.modes.iter().zip(&outcome.results.plans) {
+        let s = &m.summary;
+        println!(
+            "{:<14} {:>8.3} {:>5}/{:<3} {:>10} {:>10} {:>13.3} {:>10}",
+            m.label,
+            m.rho,
+            s.reached_goal,
+            s.runs,
+            s.collisions,
+            s.runs_with_tube_violations,
+            s.max_error_over_rho,
+            p.cost
+                .map_or_else(|| p.status.clone(), |c| format!("{c:.3}")),
+        );
+    }
+}
+
+/// Runs `cl1 run`.
+pub fn run(args: &RunArgs) -> Result<ExitCode> {
+    let start = Instant::now();
+    let mut experiment = load(args.world.as_deref())?;
+    if args.jobs == Some(0) {
+        return Err(Error::setting("--jobs", "expected at least one thread"));
+    }
+    let options = RunOptions {
+        runs: args.runs,
+        seed: args.seed,
+        jobs: args.jobs,
+        modes: args.modes.as_deref().map(parse_modes).transpose()?,
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));
+    let quiet = args.quiet || args.json;
+    let bars = Bars {
+        current: Mutex::new(None),
+    };
+    let progress: &dyn Progress = if quiet { &Silent } else { &bars };
+    let outcome = run_experiment(&mut experiment, &options, progress)?;
+    let write_start = Instant::now();
+    write_dir_atomically(&out, |dir| write_outputs(dir, &experiment, &outcome))?;
+    let write_time = write_start.elapsed().as_secs_f64();
+    if args.json {
+        print!("{}", results_json(&outcome));
+    } else {
+        table(&outcome);
+        let stages: Vec<String> = outcome
+            .timings
+            .iter()
+            .map(|s| format!("{} {:.2} s", s.name, s.seconds))
+            .chain(std::iter::once(format!("outputs {write_time:.2} s")))
+            .collect();
+        println!(
+            "\n{}: {} in {:.2} s ({}); wrote {}",
+            experiment.name,
+            if outcome.results.certified_runs_safe {
+                "every certified run stayed in its tube"
+            } else {
+                "A CERTIFIED RUN LEFT ITS TUBE OR COLLIDED"
+            },
+            start.elapsed().as_secs_f64(),
+            stages.join(", "),
+            out.display()
+        );
+    }
+    Ok(if outcome.results.certified_runs_safe {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
