@@ -1,0 +1,229 @@
+//! `cl1 run`: the paper's Dubins-car experiment (Fig. 4) end to end from its world file, the
+//! results contract, determinism across `--jobs`, no partial output after an interrupt, the
+//! exit statuses, and the no-argument default.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::{cl1, repo_root, write};
+use serde_json::Value;
+
+fn results(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
+}
+
+fn mode<'a>(r: &'a Value, label: &str) -> &'a Value {
+    r["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["label"] == label)
+        .unwrap_or_else(|| panic!("no mode `{label}`"))
+}
+
+fn plan<'a>(r: &'a Value, label: &str) -> &'a Value {
+    r["plans"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["mode"] == label)
+        .unwrap()
+}
+
+#[test]
+fn the_forest_reproduces_fig4() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("forest");
+    let o = cl1(&[
+        "run",
+        "worlds/dubins_forest.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = results(&out);
+    assert_eq!(r["world"]["name"], "dubins_forest");
+    assert_eq!(r["runs_per_mode"], 10);
+    assert_eq!(r["certified_runs_safe"], true);
+    // ccm plans as if there were no drag with the nominal tube: most of its runs collide.
+    let ccm = mode(&r, "ccm");
+    assert_eq!(ccm["certified"], false);
+    assert!(ccm["summary"]["collisions"].as_u64().unwrap() >= 6, "{}", ccm["summary"]);
+    // cl1 and cl1_gp: none collides, none leaves its tube, all reach the goal.
+    for label in ["cl1", "cl1_gp_n25", "cl1_gp_n100"] {
+        let m = mode(&r, label);
+        let s = &m["summary"];
+        assert_eq!(s["runs"], 10, "{label}");
+        assert_eq!(s["collisions"], 0, "{label}: {s}");
+        assert_eq!(s["tube_violations"], 0, "{label}: {s}");
+        assert_eq!(s["reached_goal"], 10, "{label}: {s}");
+        assert!(s["max_error_over_rho"].as_f64().unwrap() < 1.0);
+        for run in m["runs"].as_array().unwrap() {
+            for key in [
+                "seed",
+                "x0",
+                "reached_goal",
+                "collided",
+                "collision_time",
+                "max_error",
+                "max_error_over_rho",
+                "tube_violations",
+                "steps",
+            ] {
+                assert!(run.get(key).is_some(), "run lacks `{key}`");
+            }
+        }
+    }
+    // Learning shrinks the tube, and the plan in the smaller tube is no costlier.
+    let rho = |l: &str| mode(&r, l)["rho"].as_f64().unwrap();
+    assert!(rho("cl1_gp_n100") < rho("cl1_gp_n25") && rho("cl1_gp_n25") < rho("cl1"));
+    let cost = |l: &str| plan(&r, l)["cost"].as_f64().unwrap();
+    assert!(cost("cl1_gp_n100") <= cost("cl1") && cost("cl1_gp_n25") <= cost("cl1"));
+    // The same initial states in every mode (runs with the same index share x₀).
+    assert_eq!(mode(&r, "ccm")["runs"][3]["x0"], mode(&r, "cl1")["runs"][3]["x0"]);
+    // Outputs: one CSV per run with the contract's columns, figures in PNG and SVG.
+    let csv = std::fs::read_to_string(out.join("runs/cl1_gp_n100_0.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with("t,p_x") && header.ends_with("error,rho,uub"), "{header}");
+    assert!(csv.lines().count() > 100);
+    assert_eq!(std::fs::read_dir(out.join("runs")).unwrap().count(), 4 * 10);
+    for f in ["tracks", "tracking_error", "gp_bound"] {
+        for ext in ["png", "svg"] {
+            let meta = std::fs::metadata(out.join(format!("{f}.{ext}"))).unwrap();
+            assert!(meta.len() > 1000, "{f}.{ext}");
+        }
+    }
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("cl1_gp_n100") && table.contains("tracking"), "{table}");
+}
+
+#[test]
+fn the_same_seed_gives_identical_results_for_any_number_of_jobs() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut texts = Vec::new();
+    for jobs in ["1", "2"] {
+        let out = dir.path().join(format!("j{jobs}"));
+        let o = cl1(&[
+            "run",
+            "worlds/dubins_forest.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--runs",
+            "3",
+            "--jobs",
+            jobs,
+            "--seed",
+            "5",
+            "--quiet",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        texts.push(std::fs::read(out.join("results.json")).unwrap());
+    }
+    assert_eq!(texts[0], texts[1]);
+    let r: Value = serde_json::from_slice(&texts[0]).unwrap();
+    assert_eq!(r["seed"], 5);
+    assert_eq!(mode(&r, "cl1")["runs"].as_array().unwrap().len(), 3);
+}
+
+#[test]
+fn json_goes_to_stdout() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("j");
+    let o = cl1(&[
+        "run",
+        "worlds/dubins_forest.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--runs",
+        "1",
+        "--modes",
+        "cl1",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let printed: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(printed, results(&out));
+    assert_eq!(printed["modes"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn an_interrupted_run_leaves_no_partial_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("interrupted");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cl1"))
+        .args(["run", "worlds/dubins_forest.toml", "--quiet", "--out"])
+        .arg(&out)
+        .current_dir(repo_root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(600));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!out.exists(), "a killed run left {}", out.display());
+}
+
+#[test]
+fn a_certified_run_that_leaves_its_tube_exits_1_with_its_results() {
+    // A truth 5× beyond the prior bound the certificate assumed (3 v² ≫ 0.625): the input
+    // saturates and the cl1 runs leave the tube. The results are still written.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo_root().join("worlds/dubins_forest.toml"))
+        .unwrap()
+        .replace("coefficient = 0.1", "coefficient = 3.0");
+    let world = write(dir.path(), "strong_drag.toml", &text);
+    let out = dir.path().join("o");
+    let o = cl1(&[
+        "run",
+        world.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--runs",
+        "2",
+        "--modes",
+        "cl1",
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = results(&out);
+    assert_eq!(r["certified_runs_safe"], false);
+    let s = &mode(&r, "cl1")["summary"];
+    assert!(s["tube_violations"].as_u64().unwrap() > 0 || s["collisions"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn bad_arguments_exit_2_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never");
+    let o_str = out.to_str().unwrap();
+    for args in [
+        vec!["run", "worlds/missing.toml", "--out", o_str],
+        vec!["run", "worlds/dubins_forest.toml", "--modes", "lqr", "--out", o_str],
+        vec!["run", "worlds/dubins_forest.toml", "--jobs", "0", "--out", o_str],
+        vec!["run", "worlds/dubins_forest.toml", "--runs", "0", "--out", o_str],
+    ] {
+        let o = cl1(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn without_arguments_cl1_runs_the_embedded_forest() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cl1"))
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = results(&dir.path().join("out/dubins_forest"));
+    assert_eq!(r["world"]["name"], "dubins_forest");
+    assert_eq!(r["modes"].as_array().unwrap().len(), 4);
+}
