@@ -67,7 +67,10 @@ fn the_forest_certifies_and_learning_shrinks_the_tube_without_retuning() {
     assert_eq!(
         batches
             .iter()
-            .map(|b| (b["mode"].as_str().unwrap(), b["data_size"].as_u64().unwrap()))
+            .map(|b| (
+                b["mode"].as_str().unwrap(),
+                b["data_size"].as_u64().unwrap()
+            ))
             .collect::<Vec<_>>(),
         [("cl1_gp", 25), ("cl1_gp", 100)]
     );
@@ -88,7 +91,10 @@ fn the_forest_certifies_and_learning_shrinks_the_tube_without_retuning() {
         assert!(rho < last, "more data, smaller tube: {rho} vs {last}");
         last = rho;
         let u = uub_tail(c);
-        assert!(u < last_uub, "more data, smaller ultimate bound: {u} vs {last_uub}");
+        assert!(
+            u < last_uub,
+            "more data, smaller ultimate bound: {u} vs {last_uub}"
+        );
         last_uub = u;
         assert!(!c["data_hash"].as_str().unwrap().is_empty());
         let uub = c["uub"].as_array().unwrap();

@@ -44,7 +44,12 @@ fn the_forest_reproduces_fig4() {
         out.to_str().unwrap(),
         "--quiet",
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let r = results(&out);
     assert_eq!(r["world"]["name"], "dubins_forest");
     assert_eq!(r["runs_per_mode"], 10);
@@ -52,7 +57,11 @@ fn the_forest_reproduces_fig4() {
     // ccm plans as if there were no drag with the nominal tube: most of its runs collide.
     let ccm = mode(&r, "ccm");
     assert_eq!(ccm["certified"], false);
-    assert!(ccm["summary"]["collisions"].as_u64().unwrap() >= 6, "{}", ccm["summary"]);
+    assert!(
+        ccm["summary"]["collisions"].as_u64().unwrap() >= 6,
+        "{}",
+        ccm["summary"]
+    );
     // cl1 and cl1_gp: none collides, none leaves its tube, all reach the goal.
     for label in ["cl1", "cl1_gp_n25", "cl1_gp_n100"] {
         let m = mode(&r, label);
@@ -84,11 +93,17 @@ fn the_forest_reproduces_fig4() {
     let cost = |l: &str| plan(&r, l)["cost"].as_f64().unwrap();
     assert!(cost("cl1_gp_n100") <= cost("cl1") && cost("cl1_gp_n25") <= cost("cl1"));
     // The same initial states in every mode (runs with the same index share x₀).
-    assert_eq!(mode(&r, "ccm")["runs"][3]["x0"], mode(&r, "cl1")["runs"][3]["x0"]);
+    assert_eq!(
+        mode(&r, "ccm")["runs"][3]["x0"],
+        mode(&r, "cl1")["runs"][3]["x0"]
+    );
     // Outputs: one CSV per run with the contract's columns, figures in PNG and SVG.
     let csv = std::fs::read_to_string(out.join("runs/cl1_gp_n100_0.csv")).unwrap();
     let header = csv.lines().next().unwrap();
-    assert!(header.starts_with("t,p_x") && header.ends_with("error,rho,uub"), "{header}");
+    assert!(
+        header.starts_with("t,p_x") && header.ends_with("error,rho,uub"),
+        "{header}"
+    );
     assert!(csv.lines().count() > 100);
     assert_eq!(std::fs::read_dir(out.join("runs")).unwrap().count(), 4 * 10);
     for f in ["tracks", "tracking_error", "gp_bound"] {
@@ -98,7 +113,10 @@ fn the_forest_reproduces_fig4() {
         }
     }
     let table = String::from_utf8_lossy(&o.stdout);
-    assert!(table.contains("cl1_gp_n100") && table.contains("tracking"), "{table}");
+    assert!(
+        table.contains("cl1_gp_n100") && table.contains("tracking"),
+        "{table}"
+    );
 }
 
 #[test]
@@ -120,7 +138,12 @@ fn the_same_seed_gives_identical_results_for_any_number_of_jobs() {
             "5",
             "--quiet",
         ]);
-        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         texts.push(std::fs::read(out.join("results.json")).unwrap());
     }
     assert_eq!(texts[0], texts[1]);
@@ -144,7 +167,12 @@ fn json_goes_to_stdout() {
         "cl1",
         "--json",
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let printed: Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(printed, results(&out));
     assert_eq!(printed["modes"].as_array().unwrap().len(), 1);
@@ -189,7 +217,12 @@ fn a_certified_run_that_leaves_its_tube_exits_1_with_its_results() {
         "cl1",
         "--quiet",
     ]);
-    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let r = results(&out);
     assert_eq!(r["certified_runs_safe"], false);
     let s = &mode(&r, "cl1")["summary"];
@@ -203,12 +236,38 @@ fn bad_arguments_exit_2_and_write_nothing() {
     let o_str = out.to_str().unwrap();
     for args in [
         vec!["run", "worlds/missing.toml", "--out", o_str],
-        vec!["run", "worlds/dubins_forest.toml", "--modes", "lqr", "--out", o_str],
-        vec!["run", "worlds/dubins_forest.toml", "--jobs", "0", "--out", o_str],
-        vec!["run", "worlds/dubins_forest.toml", "--runs", "0", "--out", o_str],
+        vec![
+            "run",
+            "worlds/dubins_forest.toml",
+            "--modes",
+            "lqr",
+            "--out",
+            o_str,
+        ],
+        vec![
+            "run",
+            "worlds/dubins_forest.toml",
+            "--jobs",
+            "0",
+            "--out",
+            o_str,
+        ],
+        vec![
+            "run",
+            "worlds/dubins_forest.toml",
+            "--runs",
+            "0",
+            "--out",
+            o_str,
+        ],
     ] {
         let o = cl1(&args);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(stderr.lines().count(), 1, "{stderr}");
         assert!(!out.exists());
@@ -222,7 +281,12 @@ fn without_arguments_cl1_runs_the_embedded_forest() {
         .current_dir(dir.path())
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let r = results(&dir.path().join("out/dubins_forest"));
     assert_eq!(r["world"]["name"], "dubins_forest");
     assert_eq!(r["modes"].as_array().unwrap().len(), 4);

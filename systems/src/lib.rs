@@ -24,9 +24,11 @@ pub mod planar_quadrotor;
 pub mod pvtol_drag_offset;
 pub mod quadratic_drag;
 mod registry;
+pub mod speed_polynomial;
 
 pub use dubins_car::{DubinsCar, DubinsCarParams};
 pub use planar_quadrotor::{PlanarQuadrotor, PlanarQuadrotorParams};
 pub use pvtol_drag_offset::{PvtolDragOffset, PvtolDragOffsetParams};
 pub use quadratic_drag::{QuadraticDrag, QuadraticDragParams};
 pub use registry::link;
+pub use speed_polynomial::{SpeedPolynomial, SpeedPolynomialParams};

@@ -8,7 +8,8 @@ use cl1::{ControlAffineSystem, Error, Result, Uncertainty};
 
 use crate::{
     DubinsCar, DubinsCarParams, PlanarQuadrotor, PlanarQuadrotorParams, PvtolDragOffset,
-    PvtolDragOffsetParams, QuadraticDrag, QuadraticDragParams,
+    PvtolDragOffsetParams, QuadraticDrag, QuadraticDragParams, SpeedPolynomial,
+    SpeedPolynomialParams,
 };
 
 #[typetag::serde(name = "dubins_car")]
@@ -48,6 +49,14 @@ impl UncertaintySpec for QuadraticDragParams {
     }
 }
 
+#[typetag::serde(name = "speed_polynomial")]
+impl UncertaintySpec for SpeedPolynomialParams {
+    fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
+        require(system, "speed_polynomial", "dubins_car")?;
+        Ok(Arc::new(SpeedPolynomial::new(self.clone())?))
+    }
+}
+
 #[typetag::serde(name = "pvtol_drag_offset")]
 impl UncertaintySpec for PvtolDragOffsetParams {
     fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
@@ -59,11 +68,12 @@ impl UncertaintySpec for PvtolDragOffsetParams {
 /// Referenced by the `cl1` binary so the linker keeps this crate's registrations (typetag
 /// collects them at start-up from every linked object that holds one). Returns the names
 /// registered here.
-pub fn link() -> [&'static str; 4] {
+pub fn link() -> [&'static str; 5] {
     [
         "dubins_car",
         "planar_quadrotor",
         "quadratic_drag",
+        "speed_polynomial",
         "pvtol_drag_offset",
     ]
 }

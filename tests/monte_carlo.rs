@@ -1,0 +1,117 @@
+//! Monte Carlo of the certificate (issue: L1 + certification): hundreds of seeded runs of the
+//! car tracking a feasible reference in an empty world, random initial errors within the
+//! certificate's `r₀`, under the paper's drag and under other uncertainties that share its
+//! prior bounds — zero tube violations for `cl1` and `cl1_gp`.
+
+mod common;
+
+use common::{cl1, repo_root, write};
+use serde_json::Value;
+
+/// The forest's settings without the trees, a shorter reference, a wider initial spread.
+fn empty_world(truth: &str, runs: usize, modes: &str) -> String {
+    let forest = std::fs::read_to_string(repo_root().join("worlds/dubins_forest.toml")).unwrap();
+    let mut out = String::new();
+    let mut skipping = false;
+    for line in forest.lines() {
+        if line.starts_with("obstacles = [") {
+            skipping = true;
+            out.push_str("obstacles = []\n");
+            continue;
+        }
+        if skipping {
+            skipping = line.trim() != "]";
+            continue;
+        }
+        let line = match line {
+            l if l.starts_with("name = ") => "name = \"car_monte_carlo\"".to_string(),
+            l if l.starts_with("goal = ") => {
+                "goal = { position = [6.0, 1.0], radius = 0.3 }".to_string()
+            }
+            l if l.starts_with("horizon = ") => "horizon = 4.5".to_string(),
+            l if l.starts_with("time_step = ") => "time_step = 0.045".to_string(),
+            l if l.starts_with("runs = ") => format!("runs = {runs}"),
+            l if l.starts_with("modes = ") => format!("modes = {modes}"),
+            l if l.starts_with("initial_error = ") => {
+                "initial_error = { position = 0.05, theta = 0.05, v = 0.05 }".to_string()
+            }
+            l => l.to_string(),
+        };
+        out.push_str(&line);
+        out.push('\n');
+    }
+    let world = out.replace(
+        "[truth]                      # what the simulator uses and the controller never sees\ntype = \"quadratic_drag\"\ncoefficient = 0.1",
+        &format!("[truth]\n{truth}"),
+    );
+    assert!(world.contains(truth), "the truth was not replaced");
+    world
+}
+
+fn run(world: &str, name: &str) -> Value {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), name, world);
+    let out = dir.path().join("out");
+    let o = cl1(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap()
+}
+
+fn assert_all_in_tube(r: &Value, min_runs: usize) {
+    for m in r["modes"].as_array().unwrap() {
+        let s = &m["summary"];
+        assert!(
+            s["runs"].as_u64().unwrap() as usize >= min_runs,
+            "{}",
+            m["label"]
+        );
+        assert_eq!(s["tube_violations"], 0, "{}: {s}", m["label"]);
+        assert_eq!(s["collisions"], 0, "{}: {s}", m["label"]);
+        assert!(s["max_error_over_rho"].as_f64().unwrap() < 1.0);
+        // The spread is real: the runs start off the plan.
+        assert!(s["mean_max_error"].as_f64().unwrap() > 0.01, "{s}");
+    }
+}
+
+#[test]
+fn two_hundred_car_runs_under_the_paper_drag_stay_in_their_tubes() {
+    let world = empty_world(
+        "type = \"quadratic_drag\"\ncoefficient = 0.1",
+        200,
+        "[\"cl1\", \"cl1_gp\"]",
+    );
+    assert!(world.contains("obstacles = []") && world.contains("runs = 200"));
+    let r = run(&world, "drag.toml");
+    assert_eq!(r["modes"].as_array().unwrap().len(), 3);
+    assert_all_in_tube(&r, 200);
+}
+
+#[test]
+fn other_admissible_uncertainties_with_the_prior_bounds_stay_in_the_cl1_tube() {
+    // ‖h‖ ≤ 0.625 and ‖∂h/∂x‖ ≤ 0.5 on v ≤ 2.5, as [learning.prior_bound] states:
+    // a turn-rate bias with an offset deceleration, and a forward push.
+    for (name, truth) in [
+        (
+            "bias.toml",
+            "type = \"speed_polynomial\"\nturn = [0.2]\naccel = [-0.25, -0.05]",
+        ),
+        (
+            "push.toml",
+            "type = \"speed_polynomial\"\nturn = [0.0, -0.1]\naccel = [0.0, 0.0, 0.08]",
+        ),
+    ] {
+        let r = run(&empty_world(truth, 100, "[\"cl1\"]"), name);
+        assert_all_in_tube(&r, 100);
+    }
+}
