@@ -221,6 +221,34 @@ fn zero_runs_and_missing_sections() {
 }
 
 #[test]
+fn bad_uncertainty_directions_and_certificate_targets() {
+    let learning = |d: &str| {
+        replaced(
+            "[experiment]",
+            &format!(
+                "[learning]\nkernel = {{ type = \"squared_exponential\" }}\ndirections = {d}\n\n[experiment]"
+            ),
+        )
+    };
+    rejects(
+        &learning("[[1.0, 1.0, 0.0]]"),
+        &["learning.directions", "2 finite components"],
+    );
+    rejects(
+        &learning("[[1.0, 1.0], [2.0, 2.0]]"),
+        &["learning.directions", "depends on"],
+    );
+    rejects(&learning("[[0.0, 0.0]]"), &["learning.directions", "zero"]);
+    rejects(
+        &replaced(
+            "[experiment]",
+            "[certificate]\nepsilon = -0.1\n\n[experiment]",
+        ),
+        &["certificate.epsilon", "positive"],
+    );
+}
+
+#[test]
 fn missing_world_file() {
     let out = cl1(&["check", "/nonexistent/world.toml"]);
     assert_eq!(out.status.code(), Some(2));

@@ -22,6 +22,7 @@ fn constants(h_tilde: f64) -> impl FnMut(f64) -> cl1::Result<TubeConstants> {
             drift_norm: 2.5,
             input_drift_norm: 0.0,
             input_b_norm: 1.0,
+            input_b_dir_norm: 1.0,
             h_tilde: h_tilde * (1.0 + 0.1 * rho),
             h_tilde_jacobian: 0.5 * h_tilde,
             u_d: 2.0,

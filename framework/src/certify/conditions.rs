@@ -84,12 +84,12 @@ pub fn derive(c: &TubeConstants, law: &LawParameters) -> Result<Derived> {
             // θ = Δ + ē, ē = k[(1 − e^{−a_sT})Δ + 2TΔ_∂(F + B(U + θ + Δ))], k = ‖B†‖‖B‖.
             let k = c.b_pinv * c.b_norm;
             let d = c.h_tilde;
-            let lin = 2.0 * k * ts * c.h_tilde_jacobian * c.input_b_norm;
+            let lin = 2.0 * k * ts * c.h_tilde_jacobian * c.input_b_dir_norm;
             if lin >= 1.0 {
                 return Err(Error::setting(
                     "sample_period",
                     format!(
-                        "T_s = {ts} s is too long for the piecewise-constant law: 2‖B†‖‖B‖T_sΔ_∂h̃‖B_I‖ = {lin:.3} ≥ 1"
+                        "T_s = {ts} s is too long for the piecewise-constant law: 2‖B†‖‖B‖T_sΔ_∂h̃‖B_I E‖ = {lin:.3} ≥ 1"
                     ),
                 ));
             }
@@ -98,7 +98,9 @@ pub fn derive(c: &TubeConstants, law: &LawParameters) -> Result<Derived> {
                     + 2.0
                         * ts
                         * c.h_tilde_jacobian
-                        * (c.input_drift_norm + c.input_b_norm * (c.u_d + c.u_feedback + d)));
+                        * (c.input_drift_norm
+                            + c.input_b_norm * (c.u_d + c.u_feedback)
+                            + c.input_b_dir_norm * d));
             let theta_max = base / (1.0 - lin);
             let state_rate = c.state_rate(theta_max);
             let h_tilde_rate = c.h_tilde_jacobian * state_rate;

@@ -31,6 +31,9 @@ pub struct TubeConstants {
     /// `sup ‖B_I(x)‖`: the rows of `B` of those coordinates.
     #[serde(default)]
     pub input_b_norm: f64,
+    /// `sup ‖B_I(x)E‖` along the uncertainty's directions `E` (`= ‖B_I‖` without them).
+    #[serde(default)]
+    pub input_b_dir_norm: f64,
     /// `Δ_h̃ = Δ_{h−ν}` (math.md §3).
     pub h_tilde: f64,
     /// `Δ_∂h̃ = Δ_{∂(h−ν)}`.
@@ -55,6 +58,7 @@ impl TubeConstants {
             ("drift_norm", self.drift_norm),
             ("input_drift_norm", self.input_drift_norm),
             ("input_b_norm", self.input_b_norm),
+            ("input_b_dir_norm", self.input_b_dir_norm),
             ("h_tilde", self.h_tilde),
             ("h_tilde_jacobian", self.h_tilde_jacobian),
             ("u_d", self.u_d),
@@ -86,7 +90,8 @@ impl TubeConstants {
     /// `Δ_ẋ`, the rate bound that `Δ_ḣ̃ = Δ_∂h̃ Δ_ẋ` needs, for an adaptive input bounded by
     /// `theta_max` [DER, sharpened]: since `h̃ = h − ν` depends only on the GP's input
     /// coordinates `x_I`, `d/dt h̃ = ∂h̃/∂x_I · ẋ_I`, so only the rate of those coordinates
-    /// enters: `Δ_ẋ = sup‖f̄_I‖ + sup‖B_I‖(Δ_{u_d} + Δ_{u_fb} + θ_max + Δ_h̃)`.
+    /// enters: `Δ_ẋ = sup‖f̄_I‖ + sup‖B_I‖(Δ_{u_d} + Δ_{u_fb}) + sup‖B_I E‖(θ_max + Δ_h̃)`
+    /// (`u_a + h̃ ∈ span E`; `E = I` without directions).
     ///
     /// math.md §6.2 writes the full-state `sup‖f̄‖ + sup‖B‖(…)`, which is also valid but, for
     /// the planar quadrotor, multiplies every input by `‖B‖ = √2 l/J ≈ 92` although the
@@ -94,6 +99,7 @@ impl TubeConstants {
     /// piecewise-constant law's condition `2‖B†‖‖B‖T_sΔ_∂h̃Δ_B < 1` unsatisfiable at 1 kHz.
     pub fn state_rate(&self, theta_max: f64) -> f64 {
         self.input_drift_norm
-            + self.input_b_norm * (self.u_d + self.u_feedback + theta_max + self.h_tilde)
+            + self.input_b_norm * (self.u_d + self.u_feedback)
+            + self.input_b_dir_norm * (theta_max + self.h_tilde)
     }
 }

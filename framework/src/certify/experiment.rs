@@ -72,15 +72,22 @@ pub struct ModelSuprema {
     pub input_drift_norm: f64,
     /// `sup ‖B_I‖`.
     pub input_b_norm: f64,
+    /// `sup ‖B_I E‖`.
+    pub input_b_dir_norm: f64,
 }
 
 /// The metric- and model-derived suprema over `set` by `samples` seeded samples; `inputs`
 /// are the coordinates `I` the uncertainty depends on (the GP's inputs).
+///
+/// With uncertainty directions `E` (`h = Eη`, `u_a ∈ span E`) every input matrix is taken
+/// along them [DER]: `Δ_ΘB = sup‖M^{1/2}BE‖`, `Δ_B† = sup‖EᵀB†‖`, `‖BE‖`, `‖B_I E‖` — the
+/// comparison inequality of math.md §6.3 only ever applies `B` to `u_a + h̃ ∈ span E`.
 pub fn sampled_model_constants(
     metric: &Metric,
     model: &LearnedModel,
     set: &Bounds,
     inputs: &[usize],
+    directions: Option<&DMatrix<f64>>,
     samples: usize,
     seed: u64,
 ) -> Result<ModelSuprema> {
@@ -105,13 +112,24 @@ pub fn sampled_model_constants(
             got: i + 1,
         });
     }
+    if let Some(e) = directions
+        && e.nrows() != m
+    {
+        return Err(Error::Dimension {
+            what: "uncertainty directions (rows = inputs)".into(),
+            expected: m,
+            got: e.nrows(),
+        });
+    }
+    let q = directions.map_or(m, |e| e.ncols());
     let mut rng = StdRng::seed_from_u64(seed);
-    let (mut b, mut pinv, mut fbar, mut nu) = (
+    let (mut b_full, mut pinv_full, mut fbar, mut nu) = (
         DMatrix::zeros(n, m),
         DMatrix::zeros(m, n),
         DVector::zeros(n),
         DVector::zeros(m),
     );
+    let (mut b, mut pinv) = (DMatrix::zeros(n, q), DMatrix::zeros(q, n));
     let zero = DVector::zeros(m);
     let mut s = ModelSuprema {
         theta_b: 0.0,
@@ -120,6 +138,7 @@ pub fn sampled_model_constants(
         drift_norm: 0.0,
         input_drift_norm: 0.0,
         input_b_norm: 0.0,
+        input_b_dir_norm: 0.0,
     };
     for _ in 0..samples.max(1) {
         let mut x = DVector::zeros(n);
@@ -130,8 +149,18 @@ pub fn sampled_model_constants(
                 "W(x) is not positive definite inside the tube set",
             )
         })?;
-        model.dynamics(&x, &zero, &mut b, &mut nu, &mut fbar);
-        system.b_pinv(&x, &mut pinv);
+        model.dynamics(&x, &zero, &mut b_full, &mut nu, &mut fbar);
+        system.b_pinv(&x, &mut pinv_full);
+        match directions {
+            Some(e) => {
+                b = &b_full * e;
+                pinv = e.transpose() * &pinv_full;
+            }
+            None => {
+                b.copy_from(&b_full);
+                pinv.copy_from(&pinv_full);
+            }
+        }
         let btmb = b.transpose() * &mm * &b;
         s.theta_b = s
             .theta_b
@@ -139,13 +168,16 @@ pub fn sampled_model_constants(
         s.b_pinv = s.b_pinv.max(pinv.singular_values().max());
         s.b_norm = s.b_norm.max(b.singular_values().max());
         s.drift_norm = s.drift_norm.max(fbar.norm());
-        let rows = b.select_rows(inputs);
-        let input_b = if rows.nrows() == 0 {
-            0.0
-        } else {
-            rows.singular_values().max()
+        let norm_of_rows = |m: &DMatrix<f64>| {
+            let rows = m.select_rows(inputs);
+            if rows.nrows() == 0 {
+                0.0
+            } else {
+                rows.singular_values().max()
+            }
         };
-        s.input_b_norm = s.input_b_norm.max(input_b);
+        s.input_b_norm = s.input_b_norm.max(norm_of_rows(&b_full));
+        s.input_b_dir_norm = s.input_b_dir_norm.max(norm_of_rows(&b));
         let fi = inputs
             .iter()
             .map(|&i| fbar[i] * fbar[i])
@@ -157,18 +189,20 @@ pub fn sampled_model_constants(
 }
 
 /// Everything [`TubeConstants`] needs except `ρ`: a closure `ρ ↦ constants` for the design;
-/// `inputs` are the coordinates the uncertainty depends on.
+/// `inputs` are the coordinates the uncertainty depends on, `directions` its input
+/// directions `E` (see [`sampled_model_constants`]).
 #[allow(clippy::too_many_arguments)]
 pub fn constants_fn<'a>(
     metric: &'a Metric,
     model: &'a LearnedModel,
     set: &'a Bounds,
     inputs: &[usize],
+    directions: Option<&DMatrix<f64>>,
     h_bounds: (f64, f64),
     u_d: f64,
     seed: u64,
 ) -> Result<impl FnMut(f64) -> Result<TubeConstants> + 'a> {
-    let s = sampled_model_constants(metric, model, set, inputs, 2000, seed)?;
+    let s = sampled_model_constants(metric, model, set, inputs, directions, 2000, seed)?;
     // §4.8: ‖k‖ ≤ d̄·(gain), linear in the distance. The gain is sampled once at unit
     // radius (pairs within ±1 per coordinate) with a 10 % margin, so Δ_{u_fb}(ρ) = gain·ρ is
     // monotone in ρ and the fixed point of `recertify` is well defined.
@@ -186,6 +220,7 @@ pub fn constants_fn<'a>(
             drift_norm: s.drift_norm,
             input_drift_norm: s.input_drift_norm,
             input_b_norm: s.input_b_norm,
+            input_b_dir_norm: s.input_b_dir_norm,
             h_tilde: h_bounds.0,
             h_tilde_jacobian: h_bounds.1,
             u_d,

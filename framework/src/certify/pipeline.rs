@@ -174,14 +174,16 @@ pub fn certify_experiment(
         learning.noise_std,
         learning.inputs.clone(),
         &nalgebra::DMatrix::zeros(experiment.system.state_dim(), 0),
-        &nalgebra::DMatrix::zeros(0, experiment.system.input_dim()),
+        &nalgebra::DMatrix::zeros(0, learning.outputs(experiment.system.input_dim())),
     )?;
+    let directions = learning.directions.as_ref();
     let prior_h = known(gp_bounds(&prior_gp, &set, learning.delta, experiment.seed)?);
     let mut constants = constants_fn(
         metric,
         &nominal,
         &set,
         &learning.inputs,
+        directions,
         prior_h,
         u_d,
         experiment.seed,
@@ -212,6 +214,7 @@ pub fn certify_experiment(
             &model,
             &set,
             batch.gp.input_coordinates(),
+            directions,
             h,
             u_d,
             experiment.seed,

@@ -184,6 +184,10 @@ fn l1_design(experiment: &Experiment, cert: &TubeCertificate) -> Result<L1Design
         law,
         a_s: c.a_s,
         filter: c.filter.box_clone(),
+        directions: experiment
+            .learning
+            .as_ref()
+            .and_then(|l| l.directions.clone()),
     })
 }
 

@@ -55,6 +55,8 @@ pub struct L1Design {
     pub a_s: f64,
     /// The low-pass filter (cloned per run).
     pub filter: Box<dyn Filter>,
+    /// The uncertainty's input directions `E`, if known (`u_a ∈ span E`).
+    pub directions: Option<DMatrix<f64>>,
 }
 
 /// Everything one mode's runs share.
@@ -145,12 +147,18 @@ pub fn simulate_run(
     )?;
     let l1 = match &tracker.l1 {
         None => None,
-        Some(d) => Some(L1Augmentation::new(
-            StatePredictor::diagonal(d.a_s, system.state_dim())?,
-            d.law,
-            d.filter.box_clone(),
-            system.input_dim(),
-        )?),
+        Some(d) => {
+            let l1 = L1Augmentation::new(
+                StatePredictor::diagonal(d.a_s, system.state_dim())?,
+                d.law,
+                d.filter.box_clone(),
+                system.input_dim(),
+            )?;
+            Some(match &d.directions {
+                Some(e) => l1.with_directions(e)?,
+                None => l1,
+            })
+        }
     };
     let mut controller = Cl1Controller::new(
         ccm,

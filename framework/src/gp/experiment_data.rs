@@ -20,7 +20,7 @@ fn pool_size(experiment: &Experiment, n: usize) -> usize {
 }
 
 /// The data of the experiment's truth: `pool` samples from its seed, of which the first `n`
-/// are returned.
+/// are returned; with uncertainty directions `E`, the targets are `η = Eᵀy` (`N × q`).
 pub fn experiment_dataset(experiment: &Experiment, n: usize) -> Result<Dataset> {
     let truth = experiment.truth.as_ref().ok_or_else(|| {
         Error::setting(
@@ -41,7 +41,11 @@ pub fn experiment_dataset(experiment: &Experiment, n: usize) -> Result<Dataset> 
         learning.noise_std,
         experiment.seed,
     )?;
-    Ok(data.first(n))
+    let mut data = data.first(n);
+    if let Some(e) = &learning.directions {
+        data.targets = &data.targets * e;
+    }
+    Ok(data)
 }
 
 /// The GP of `n` data points for the experiment: hyperparameters fitted on those points by
@@ -52,14 +56,18 @@ pub fn learn_for_experiment(experiment: &Experiment, n: usize, fit: bool) -> Res
         .as_ref()
         .ok_or_else(|| Error::setting("learning", "learning needs a [learning] section"))?;
     let data = experiment_dataset(experiment, n)?;
+    let attach = |gp: MultiOutputGp| match &learning.directions {
+        Some(e) => gp.with_directions(e.clone()),
+        None => Ok(gp),
+    };
     if !fit || n < 10 {
-        return MultiOutputGp::fit(
+        return attach(MultiOutputGp::fit(
             learning.kernel.as_ref(),
             learning.noise_std,
             learning.inputs.clone(),
             &data.states,
             &data.targets,
-        );
+        )?);
     }
     let inputs = select_rows(&data.states, &learning.inputs);
     let outputs = (0..data.targets.ncols())
@@ -80,11 +88,11 @@ pub fn learn_for_experiment(experiment: &Experiment, n: usize, fit: bool) -> Res
             .map(|r| r.0)
         })
         .collect::<Result<Vec<_>>>()?;
-    MultiOutputGp::from_outputs(
+    attach(MultiOutputGp::from_outputs(
         outputs,
         learning.inputs.clone(),
         experiment.system.state_dim(),
-    )
+    )?)
 }
 
 /// One GP batch of an experiment: the model learned from the first `data_size` samples and

@@ -10,12 +10,15 @@ use crate::error::{Error, Result};
 use crate::kernel::Kernel;
 use crate::learned::MatchedMean;
 
-/// One GP per output of `h`, over the state coordinates `input_coordinates`.
+/// One GP per output of `h`, over the state coordinates `input_coordinates`; or, with
+/// uncertainty directions `E` (`m × q`, orthonormal columns), one GP per component of `η`
+/// in `h = Eη`, the mean being `ν = E μ_η`.
 #[derive(Debug, Clone)]
 pub struct MultiOutputGp {
     outputs: Vec<GpOutput>,
     input_coordinates: Vec<usize>,
     state_dim: usize,
+    directions: Option<DMatrix<f64>>,
 }
 
 impl MultiOutputGp {
@@ -78,6 +81,7 @@ impl MultiOutputGp {
             outputs,
             input_coordinates,
             state_dim: n,
+            directions: None,
         })
     }
 
@@ -101,7 +105,33 @@ impl MultiOutputGp {
             outputs,
             input_coordinates,
             state_dim,
+            directions: None,
         })
+    }
+
+    /// The GP models `η` with `h = Eη` (`E`: `m × q`, one column per output, orthonormal).
+    pub fn with_directions(mut self, directions: DMatrix<f64>) -> Result<Self> {
+        if directions.ncols() != self.outputs.len() {
+            return Err(Error::Dimension {
+                what: "uncertainty directions (one column per GP output)".into(),
+                expected: self.outputs.len(),
+                got: directions.ncols(),
+            });
+        }
+        let gram = directions.transpose() * &directions;
+        if (gram - DMatrix::identity(directions.ncols(), directions.ncols())).amax() > 1e-9 {
+            return Err(Error::setting(
+                "directions",
+                "the uncertainty directions must be orthonormal",
+            ));
+        }
+        self.directions = Some(directions);
+        Ok(self)
+    }
+
+    /// `E`, if the GP models `η` in `h = Eη`.
+    pub fn directions(&self) -> Option<&DMatrix<f64>> {
+        self.directions.as_ref()
     }
 
     /// The outputs.
@@ -179,13 +209,27 @@ impl MatchedMean for MultiOutputGp {
     }
 
     fn input_dim(&self) -> usize {
-        self.outputs.len()
+        self.directions
+            .as_ref()
+            .map_or(self.outputs.len(), |e| e.nrows())
     }
 
     fn mean(&self, x: &DVector<f64>, out: &mut DVector<f64>) {
-        self.with_inputs(x, |z, g| {
-            for (i, o) in self.outputs.iter().enumerate() {
-                out[i] = o.mean_and_gradient(z, g);
+        self.with_inputs(x, |z, g| match &self.directions {
+            None => {
+                for (i, o) in self.outputs.iter().enumerate() {
+                    out[i] = o.mean_and_gradient(z, g);
+                }
+            }
+            // ν = Σ_i E_{:,i} μ_i
+            Some(e) => {
+                out.fill(0.0);
+                for (i, o) in self.outputs.iter().enumerate() {
+                    let mu = o.mean_and_gradient(z, g);
+                    for r in 0..e.nrows() {
+                        out[r] += e[(r, i)] * mu;
+                    }
+                }
             }
         });
     }
@@ -195,8 +239,19 @@ impl MatchedMean for MultiOutputGp {
         self.with_inputs(x, |z, g| {
             for (i, o) in self.outputs.iter().enumerate() {
                 o.mean_and_gradient(z, g);
-                for (k, &j) in self.input_coordinates.iter().enumerate() {
-                    out[(i, j)] = g[k];
+                match &self.directions {
+                    None => {
+                        for (k, &j) in self.input_coordinates.iter().enumerate() {
+                            out[(i, j)] = g[k];
+                        }
+                    }
+                    Some(e) => {
+                        for r in 0..e.nrows() {
+                            for (k, &j) in self.input_coordinates.iter().enumerate() {
+                                out[(r, j)] += e[(r, i)] * g[k];
+                            }
+                        }
+                    }
                 }
             }
         });

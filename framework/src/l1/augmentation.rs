@@ -61,6 +61,9 @@ pub struct L1Augmentation {
     joint: DVector<f64>,
     joint_rk4: Rk4,
     scratch: Scratch,
+    /// `EEᵀ`: the orthogonal projection onto the uncertainty's input directions, if known.
+    projection: Option<DMatrix<f64>>,
+    projected: DVector<f64>,
 }
 
 /// Work vectors of the projection law's sub-steps (no allocation per control step).
@@ -127,7 +130,26 @@ impl L1Augmentation {
                 y: DVector::zeros(m),
                 pr: DVector::zeros(m),
             },
+            projection: None,
+            projected: DVector::zeros(m),
         })
+    }
+
+    /// Compensates only along the uncertainty's input directions `E` (`m × q`, orthonormal
+    /// columns; `h = Eη`): the filter sees `EEᵀμ̂`, so `u_a ∈ span E`. Since `h̃ ∈ span E`,
+    /// `‖EEᵀμ̂ − h̃‖ ≤ ‖μ̂ − h̃‖`: the estimation-error bounds of §5 still hold, and the
+    /// certificate may use `‖M^{1/2}BE‖` in place of `‖M^{1/2}B‖`.
+    pub fn with_directions(mut self, directions: &DMatrix<f64>) -> Result<Self> {
+        let m = self.mu_hat.len();
+        if directions.nrows() != m {
+            return Err(Error::Dimension {
+                what: "uncertainty directions (rows = inputs)".into(),
+                expected: m,
+                got: directions.nrows(),
+            });
+        }
+        self.projection = Some(directions * directions.transpose());
+        Ok(self)
     }
 
     /// Starts a run from `x₀`: `x̂ = x₀`, `μ̂ = 0`, `u_f = 0` (math.md §9).
@@ -170,7 +192,14 @@ impl L1Augmentation {
             self.drift.gemv(1.0, gain, &self.x_tilde, 0.0);
             self.mu_hat.gemv(-1.0, &self.b_pinv, &self.drift, 0.0);
         }
-        self.filter.step(&self.mu_hat, dt, &mut self.u_f);
+        let input = match &self.projection {
+            Some(p) => {
+                self.projected.gemv(1.0, p, &self.mu_hat, 0.0);
+                &self.projected
+            }
+            None => &self.mu_hat,
+        };
+        self.filter.step(input, dt, &mut self.u_f);
         self.u_a.copy_from(&self.u_f);
         self.u_a.neg_mut();
         &self.u_a

@@ -44,6 +44,15 @@ pub struct LearningSettings {
     pub inputs: Vec<usize>,
     /// Known deterministic bounds on `‖h‖`, `‖∂h/∂x‖`.
     pub prior_bound: Option<super::schema::PriorBound>,
+    /// `E` (`m × q`, orthonormal columns): `h = Eη`; `None` is `E = I_m`.
+    pub directions: Option<nalgebra::DMatrix<f64>>,
+}
+
+impl LearningSettings {
+    /// The number of GP outputs `q` (components of `η`) for `m` input channels.
+    pub fn outputs(&self, m: usize) -> usize {
+        self.directions.as_ref().map_or(m, |e| e.ncols())
+    }
 }
 
 /// Checked `[controller]`.

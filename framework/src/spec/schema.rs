@@ -143,6 +143,12 @@ pub struct LearningSection {
     /// Assumption 2; math.md §3.5: the certificate takes the minimum with the GP bounds).
     #[serde(default)]
     pub prior_bound: Option<PriorBound>,
+    /// Input-space directions the uncertainty acts along, one row of length `m` each (e.g.
+    /// `[[1.0, 1.0]]` for a force on a quadrotor's thrust axis split over both rotors):
+    /// `h(x) = E η(x)` with `E` their orthonormal basis. One GP per component of `η`, and the
+    /// L1 estimate is projected onto `span E` (default: every input channel).
+    #[serde(default)]
+    pub directions: Option<Vec<Vec<f64>>>,
 }
 
 /// `[learning.prior_bound]`: `sup ‖h‖ ≤ value`, `sup ‖∂h/∂x‖ ≤ jacobian`.

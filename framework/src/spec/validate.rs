@@ -5,7 +5,7 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use nalgebra::{DVector, Point2};
+use nalgebra::{DMatrix, DVector, Point2};
 
 use super::error::SpecError;
 use super::experiment::{
@@ -160,6 +160,13 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 .kernel
                 .build(inputs.len())
                 .map_err(|e| ctx.within("learning.kernel", e))?;
+            let directions = match &l.directions {
+                None => None,
+                Some(rows) => Some(
+                    orthonormal_directions(rows, system.input_dim())
+                        .map_err(|reason| ctx.err("learning.directions", reason))?,
+                ),
+            };
             Some(LearningSettings {
                 kernel,
                 batches: l.batches.clone(),
@@ -167,6 +174,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 delta: l.delta,
                 inputs,
                 prior_bound: l.prior_bound,
+                directions,
             })
         }
     };
@@ -463,4 +471,39 @@ fn check_experiment(
         runs: e.runs,
         initial_error: spread,
     })
+}
+
+/// The orthonormal basis `E` (`m × q`) of the given input-space directions (Gram–Schmidt),
+/// or why they do not span a `q`-dimensional subspace of `ℝᵐ`.
+fn orthonormal_directions(
+    rows: &[Vec<f64>],
+    m: usize,
+) -> std::result::Result<DMatrix<f64>, String> {
+    if rows.is_empty() || rows.len() > m {
+        return Err(format!(
+            "expected 1 to {m} directions of length {m}, got {}",
+            rows.len()
+        ));
+    }
+    let mut e = DMatrix::zeros(m, rows.len());
+    for (j, r) in rows.iter().enumerate() {
+        if r.len() != m || r.iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "direction {j} must have {m} finite components (one per input), got {r:?}"
+            ));
+        }
+        let mut v = DVector::from_column_slice(r);
+        for k in 0..j {
+            let d = e.column(k).dot(&v);
+            v -= e.column(k) * d;
+        }
+        let norm = v.norm();
+        if norm <= 1e-9 * DVector::from_column_slice(r).norm().max(1e-300) {
+            return Err(format!(
+                "direction {j} is zero or depends on the ones before it: {r:?}"
+            ));
+        }
+        e.set_column(j, &(v / norm));
+    }
+    Ok(e)
 }
