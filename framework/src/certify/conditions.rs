@@ -81,7 +81,8 @@ pub fn derive(c: &TubeConstants, law: &LawParameters) -> Result<Derived> {
             sample_period: ts,
             a_s,
         } => {
-            // θ = Δ + ē, ē = k[(1 − e^{−a_sT})Δ + 2TΔ_∂(F + B(U + θ + Δ))], k = ‖B†‖‖B‖.
+            // θ = Δ + ē, ē = k[(1 − e^{−a_sT})Δ + 2TΔ_∂ Δ_ẋ(θ)], k = ‖B†‖‖B‖, with
+            // Δ_ẋ(θ) = Δ_ẋ(0) + ‖B_I E‖θ affine in θ: solved in closed form.
             let k = c.b_pinv * c.b_norm;
             let d = c.h_tilde;
             let lin = 2.0 * k * ts * c.h_tilde_jacobian * c.input_b_dir_norm;
@@ -95,12 +96,7 @@ pub fn derive(c: &TubeConstants, law: &LawParameters) -> Result<Derived> {
             }
             let base = d + k
                 * ((1.0 - (-a_s * ts).exp()) * d
-                    + 2.0
-                        * ts
-                        * c.h_tilde_jacobian
-                        * (c.input_drift_norm
-                            + c.input_b_norm * (c.u_d + c.u_feedback)
-                            + c.input_b_dir_norm * d));
+                    + 2.0 * ts * c.h_tilde_jacobian * c.state_rate(0.0));
             let theta_max = base / (1.0 - lin);
             let state_rate = c.state_rate(theta_max);
             let h_tilde_rate = c.h_tilde_jacobian * state_rate;

@@ -42,6 +42,15 @@ pub struct TubeConstants {
     pub u_d: f64,
     /// `Δ_{u_fb} ≥ ‖u_c − u_d‖` (math.md §4.8, with `d̄ = √ᾱ ρ`).
     pub u_feedback: f64,
+    /// The tube radius `ρ` these constants were evaluated for.
+    #[serde(default)]
+    pub rho: f64,
+    /// `Δ_{ẋ_d} ≥ ‖(f̄(x_d) + Bu_d)_I‖` along the plan, if assumed.
+    #[serde(default)]
+    pub reference_rate: Option<f64>,
+    /// `L_I = sup ‖∂f̄_I/∂x‖` (sampled).
+    #[serde(default)]
+    pub input_drift_lipschitz: f64,
 }
 
 impl TubeConstants {
@@ -63,6 +72,9 @@ impl TubeConstants {
             ("h_tilde_jacobian", self.h_tilde_jacobian),
             ("u_d", self.u_d),
             ("u_feedback", self.u_feedback),
+            ("rho", self.rho),
+            ("reference_rate", self.reference_rate.unwrap_or(0.0)),
+            ("input_drift_lipschitz", self.input_drift_lipschitz),
         ];
         if let Some((name, v)) = all.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
             return Err(Error::setting(
@@ -93,13 +105,21 @@ impl TubeConstants {
     /// enters: `Δ_ẋ = sup‖f̄_I‖ + sup‖B_I‖(Δ_{u_d} + Δ_{u_fb}) + sup‖B_I E‖(θ_max + Δ_h̃)`
     /// (`u_a + h̃ ∈ span E`; `E = I` without directions).
     ///
+    /// With a plan rate `Δ_{ẋ_d}` the drift and the plan's input are bounded together:
+    /// `ẋ_I = (f̄(x_d) + Bu_d)_I + (f̄_I(x) − f̄_I(x_d)) + B_I k + B_I(u_a + h̃)`, so
+    /// `Δ_ẋ ≤ Δ_{ẋ_d} + L_I ρ + ‖B_I‖Δ_{u_fb} + ‖B_I E‖(θ_max + Δ_h̃)` (constant `B`); the
+    /// smaller of the two forms is used.
+    ///
     /// math.md §6.2 writes the full-state `sup‖f̄‖ + sup‖B‖(…)`, which is also valid but, for
     /// the planar quadrotor, multiplies every input by `‖B‖ = √2 l/J ≈ 92` although the
     /// drag's inputs `(v_x, v_z)` see only `‖B_I‖ = √2/m ≈ 2.9`; the full form makes the
     /// piecewise-constant law's condition `2‖B†‖‖B‖T_sΔ_∂h̃Δ_B < 1` unsatisfiable at 1 kHz.
     pub fn state_rate(&self, theta_max: f64) -> f64 {
-        self.input_drift_norm
-            + self.input_b_norm * (self.u_d + self.u_feedback)
+        let general = self.input_drift_norm + self.input_b_norm * (self.u_d + self.u_feedback);
+        let along_plan = self.reference_rate.map(|r| {
+            r + self.input_drift_lipschitz * self.rho + self.input_b_norm * self.u_feedback
+        });
+        along_plan.map_or(general, |p| p.min(general))
             + self.input_b_dir_norm * (theta_max + self.h_tilde)
     }
 }

@@ -13,11 +13,13 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 
 use super::constants::TubeConstants;
+use super::plan_bounds::PlanBounds;
 use crate::ccm::{Metric, sampled_feedback_bound};
 use crate::error::{Error, Result};
 use crate::gp::{BoundSettings, MultiOutputGp, SupremumMethod, UniformErrorBound};
 use crate::learned::LearnedModel;
 use crate::numerics::Bounds;
+use crate::numerics::central_jacobian;
 use crate::spec::Experiment;
 
 /// The tube set `𝕏`: the system's state bounds with the positions bounded by the world.
@@ -74,6 +76,8 @@ pub struct ModelSuprema {
     pub input_b_norm: f64,
     /// `sup ‖B_I E‖`.
     pub input_b_dir_norm: f64,
+    /// `L_I = sup ‖∂f̄_I/∂x‖` (central differences).
+    pub input_drift_lipschitz: f64,
 }
 
 /// The metric- and model-derived suprema over `set` by `samples` seeded samples; `inputs`
@@ -139,7 +143,14 @@ pub fn sampled_model_constants(
         input_drift_norm: 0.0,
         input_b_norm: 0.0,
         input_b_dir_norm: 0.0,
+        input_drift_lipschitz: 0.0,
     };
+    let (mut jac, mut bw, mut nuw): (DMatrix<f64>, DMatrix<f64>, DVector<f64>) = (
+        DMatrix::zeros(inputs.len(), n),
+        DMatrix::zeros(n, m),
+        DVector::zeros(m),
+    );
+    let mut full_rate: DVector<f64> = DVector::zeros(n);
     for _ in 0..samples.max(1) {
         let mut x = DVector::zeros(n);
         set.sample_into(&mut rng, &mut x);
@@ -184,6 +195,15 @@ pub fn sampled_model_constants(
             .sum::<f64>()
             .sqrt();
         s.input_drift_norm = s.input_drift_norm.max(fi);
+        if !inputs.is_empty() {
+            central_jacobian(inputs.len(), &x, &mut jac, |x, out| {
+                model.dynamics(x, &zero, &mut bw, &mut nuw, &mut full_rate);
+                for (k, &i) in inputs.iter().enumerate() {
+                    out[k] = full_rate[i];
+                }
+            });
+            s.input_drift_lipschitz = s.input_drift_lipschitz.max(jac.singular_values().max());
+        }
     }
     Ok(s)
 }
@@ -199,7 +219,7 @@ pub fn constants_fn<'a>(
     inputs: &[usize],
     directions: Option<&DMatrix<f64>>,
     h_bounds: (f64, f64),
-    u_d: f64,
+    plan: PlanBounds,
     seed: u64,
 ) -> Result<impl FnMut(f64) -> Result<TubeConstants> + 'a> {
     let s = sampled_model_constants(metric, model, set, inputs, directions, 2000, seed)?;
@@ -223,8 +243,11 @@ pub fn constants_fn<'a>(
             input_b_dir_norm: s.input_b_dir_norm,
             h_tilde: h_bounds.0,
             h_tilde_jacobian: h_bounds.1,
-            u_d,
+            u_d: plan.input_norm,
             u_feedback,
+            rho,
+            reference_rate: plan.input_rate,
+            input_drift_lipschitz: s.input_drift_lipschitz,
         })
     })
 }

@@ -8,6 +8,7 @@ mod constants;
 mod design;
 mod experiment;
 mod pipeline;
+mod plan_bounds;
 
 pub use certificate::{BOUND_FORMS, TubeCertificate};
 pub use conditions::{
@@ -18,3 +19,4 @@ pub use constants::TubeConstants;
 pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
 pub use experiment::{ModelSuprema, constants_fn, gp_bounds, sampled_model_constants, tube_set};
 pub use pipeline::{ExperimentCertificates, certify_experiment, plan_input_bound};
+pub use plan_bounds::PlanBounds;

@@ -16,6 +16,7 @@ use super::certificate::TubeCertificate;
 use super::conditions::LawParameters;
 use super::design::{LawRequest, TubeRequest, design, recertify};
 use super::experiment::{constants_fn, gp_bounds, tube_set};
+use super::plan_bounds::PlanBounds;
 use crate::ccm::Metric;
 use crate::error::{Error, Result};
 use crate::gp::{LearnedBatch, MultiOutputGp};
@@ -34,8 +35,8 @@ pub struct ExperimentCertificates {
     pub prior: TubeCertificate,
     /// Mode `cl1_gp`: one certificate per GP batch `(N, certificate)`, `N > 0`.
     pub batches: Vec<(usize, TubeCertificate)>,
-    /// The `Δ_{u_d}` used.
-    pub input_bound: f64,
+    /// The plan bounds `Δ_{u_d}`, `Δ_{ẋ_d}` used.
+    pub plan_bounds: PlanBounds,
 }
 
 impl ExperimentCertificates {
@@ -86,9 +87,9 @@ fn entry(mode: &str, data_size: usize, c: &TubeCertificate) -> Value {
     v
 }
 
-/// `max ‖u_d‖` (10 % margin) of the world's plan on `model` with the planner's own tube
-/// radius, or the input box's largest norm without a (solved) plan.
-pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result<f64> {
+/// The bounds (10 % margin) of the world's plan on `model` with the planner's own tube
+/// radius ([`PlanBounds::of`]), or the input box's largest norm without a (solved) plan.
+pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result<PlanBounds> {
     let ib = experiment.system.input_bounds();
     let box_norm = ib
         .lower
@@ -98,10 +99,10 @@ pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result
         .sum::<f64>()
         .sqrt();
     let Some(planner) = &experiment.planner else {
-        return Ok(box_norm);
+        return Ok(PlanBounds::input(box_norm));
     };
     let Some(settings) = planner.problem_settings().cloned() else {
-        return Ok(box_norm);
+        return Ok(PlanBounds::input(box_norm));
     };
     let problem = PlanningProblem::for_experiment(
         experiment,
@@ -111,9 +112,13 @@ pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result
     )?;
     let plan = planner.plan(&problem)?;
     if !plan.status.is_solved() {
-        return Ok(box_norm);
+        return Ok(PlanBounds::input(box_norm));
     }
-    Ok(1.1 * plan.trajectory.max_input_norm())
+    let inputs = experiment
+        .learning
+        .as_ref()
+        .map_or_else(Vec::new, |l| l.inputs.clone());
+    Ok(PlanBounds::of(&plan.trajectory, model, &inputs).scaled(1.1))
 }
 
 /// Times at which the UUB is sampled: 101 points over the plan horizon (at least 10 s).
@@ -128,12 +133,13 @@ fn uub_times(experiment: &Experiment) -> Vec<f64> {
     (0..=100).map(|k| horizon * k as f64 / 100.0).collect()
 }
 
-/// Certifies the experiment for `batches` (the learned GPs, `N > 0`) with `Δ_{u_d} = u_d`.
+/// Certifies the experiment for `batches` (the learned GPs, `N > 0`) under the plan bounds
+/// `plan` (`Δ_{u_d}`, `Δ_{ẋ_d}`).
 pub fn certify_experiment(
     experiment: &Experiment,
     metric: &Metric,
     batches: &[LearnedBatch],
-    u_d: f64,
+    plan: PlanBounds,
 ) -> Result<ExperimentCertificates> {
     let learning = experiment
         .learning
@@ -185,7 +191,7 @@ pub fn certify_experiment(
         &learning.inputs,
         directions,
         prior_h,
-        u_d,
+        plan,
         experiment.seed,
     )?;
     let request = TubeRequest {
@@ -216,7 +222,7 @@ pub fn certify_experiment(
             batch.gp.input_coordinates(),
             directions,
             h,
-            u_d,
+            plan,
             experiment.seed,
         )?;
         let sol = recertify(omega, &fixed_law, r0, 10.0 * prior.rho, &mut constants)?;
@@ -234,6 +240,6 @@ pub fn certify_experiment(
         nominal_rho: (metric.alpha_upper() / metric.alpha_lower()).sqrt() * r0,
         prior,
         batches: certified,
-        input_bound: u_d,
+        plan_bounds: plan,
     })
 }

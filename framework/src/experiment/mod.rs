@@ -34,7 +34,8 @@ pub use results::{
 
 use crate::ccm::{Metric, metric_for_world};
 use crate::certify::{
-    ExperimentCertificates, LawParameters, TubeCertificate, certify_experiment, plan_input_bound,
+    ExperimentCertificates, LawParameters, PlanBounds, TubeCertificate, certify_experiment,
+    plan_input_bound,
 };
 use crate::error::{Error, Result};
 use crate::gp::LearnedBatch;
@@ -278,14 +279,15 @@ pub fn run_experiment(
     // Certify, plan every mode, and certify again if a plan needs more input than assumed.
     progress.begin("certify + plan", 2 * entries.len() as u64 + 1);
     let start = Instant::now();
-    let mut u_d = plan_input_bound(experiment, &nominal)?;
+    let mut assumed = plan_input_bound(experiment, &nominal)?;
+    let inputs = learning.inputs.clone();
     let mut certificates;
     let mut planned: Vec<(Mode, usize, LearnedModel, f64, Plan)>;
     let mut certify_time = 0.0;
     let mut rounds = 0;
     loop {
         let t = Instant::now();
-        certificates = certify_experiment(experiment, &metric, &batches, u_d)?;
+        certificates = certify_experiment(experiment, &metric, &batches, assumed)?;
         certify_time += t.elapsed().as_secs_f64();
         progress.advance();
         planned = Vec::with_capacity(entries.len());
@@ -311,16 +313,19 @@ pub fn run_experiment(
             progress.advance();
             planned.push((mode, n, model, rho, plan));
         }
+        // The certificate assumed bounds on every certified plan's ‖u_d‖ and ‖ẋ_d,I‖.
         let needed = planned
             .iter()
             .filter(|p| p.0 != Mode::Ccm && p.4.status.is_solved())
-            .map(|p| p.4.trajectory.max_input_norm())
-            .fold(0.0, f64::max);
+            .map(|p| PlanBounds::of(&p.4.trajectory, &p.2, &inputs))
+            .reduce(PlanBounds::max);
         rounds += 1;
-        if needed <= u_d || rounds >= 2 {
-            break;
+        match needed {
+            Some(b) if !b.within(&assumed) && rounds < 3 => {
+                assumed = assumed.max(b.scaled(1.1));
+            }
+            _ => break,
         }
-        u_d = 1.1 * needed;
     }
     let total = start.elapsed().as_secs_f64();
     timings.push(StageTime {
