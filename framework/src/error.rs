@@ -97,6 +97,14 @@ pub enum Error {
         /// What is wrong, with the line or field where known.
         message: String,
     },
+    /// A plugin library was refused, or a plugin component could not be built.
+    #[error("plugin {plugin}: {failure}")]
+    Plugin {
+        /// The library (its path) or plugin label.
+        plugin: String,
+        /// What failed.
+        failure: crate::plugin::PluginFailure,
+    },
     /// Drawing a figure failed.
     #[error("figure {path}: {message}")]
     Figure {
@@ -120,6 +128,7 @@ impl Error {
                 | Error::Data { .. }
                 | Error::Infeasible { .. }
                 | Error::BadFile { .. }
+                | Error::Plugin { .. }
         )
     }
 

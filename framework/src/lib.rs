@@ -7,7 +7,8 @@
 //! design notes for every equation).
 //!
 //! Extension points are object-safe traits: [`ControlAffineSystem`], [`Uncertainty`],
-//! [`Kernel`], [`Planner`] and [`Filter`]. World files choose implementations by `type`.
+//! [`Kernel`], [`Planner`] and [`Filter`]. World files choose implementations by `type`;
+//! [`plugin`] loads more of them from libraries at run time.
 //!
 //! Contraction metrics (synthesis, verification, geodesics, the CCM law) live in [`ccm`].
 #![warn(missing_docs)]
@@ -23,6 +24,7 @@ pub mod l1;
 pub mod learned;
 pub mod numerics;
 pub mod plan;
+pub mod plugin;
 pub mod report;
 pub mod sim;
 pub mod spec;

@@ -24,6 +24,7 @@ use crate::error::{Error, Result};
 use crate::kernel::{Kernel, SquaredExponential};
 use crate::l1::{Filter, FirstOrderLowPass};
 use crate::plan::Planner;
+use crate::plugin::PluginComponent;
 use crate::system::{ControlAffineSystem, Uncertainty};
 
 /// Configuration of a system model (`[system]`).
@@ -31,6 +32,11 @@ use crate::system::{ControlAffineSystem, Uncertainty};
 pub trait SystemSpec: Debug + Send + Sync {
     /// The model.
     fn build(&self) -> Result<Arc<dyn ControlAffineSystem>>;
+    /// The `type = "plugin"` component, resolved against the world file's `[[plugins]]`
+    /// instead of [`build`](Self::build) (`None` for every built-in component).
+    fn plugin_component(&self) -> Option<&PluginComponent> {
+        None
+    }
 }
 
 /// Configuration of the simulator's true uncertainty (`[truth]`).
@@ -38,6 +44,11 @@ pub trait SystemSpec: Debug + Send + Sync {
 pub trait UncertaintySpec: Debug + Send + Sync {
     /// The uncertainty, for the given system.
     fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>>;
+    /// The `type = "plugin"` component, resolved against the world file's `[[plugins]]`
+    /// instead of [`build`](Self::build) (`None` for every built-in component).
+    fn plugin_component(&self) -> Option<&PluginComponent> {
+        None
+    }
 }
 
 /// Configuration of a GP kernel (`[learning].kernel`).
@@ -45,6 +56,11 @@ pub trait UncertaintySpec: Debug + Send + Sync {
 pub trait KernelSpec: Debug + Send + Sync {
     /// The kernel on `input_dim` inputs.
     fn build(&self, input_dim: usize) -> Result<Box<dyn Kernel>>;
+    /// The `type = "plugin"` component, resolved against the world file's `[[plugins]]`
+    /// instead of [`build`](Self::build) (`None` for every built-in component).
+    fn plugin_component(&self) -> Option<&PluginComponent> {
+        None
+    }
 }
 
 /// Configuration of the L1 low-pass filter (`[controller].l1.filter`).
@@ -52,6 +68,11 @@ pub trait KernelSpec: Debug + Send + Sync {
 pub trait FilterSpec: Debug + Send + Sync {
     /// The filter.
     fn build(&self) -> Result<Box<dyn Filter>>;
+    /// The `type = "plugin"` component, resolved against the world file's `[[plugins]]`
+    /// instead of [`build`](Self::build) (`None` for every built-in component).
+    fn plugin_component(&self) -> Option<&PluginComponent> {
+        None
+    }
 }
 
 /// Configuration of a planner (`[planner]`).
@@ -59,6 +80,11 @@ pub trait FilterSpec: Debug + Send + Sync {
 pub trait PlannerSpec: Debug + Send + Sync {
     /// The planner.
     fn build(&self) -> Result<Box<dyn Planner>>;
+    /// The `type = "plugin"` component, resolved against the world file's `[[plugins]]`
+    /// instead of [`build`](Self::build) (`None` for every built-in component).
+    fn plugin_component(&self) -> Option<&PluginComponent> {
+        None
+    }
 }
 
 /// `type = "squared_exponential"`: initial hyperparameters (refined by fitting unless frozen).
@@ -115,9 +141,14 @@ impl FilterSpec for FirstOrderSpec {
 
 /// The registered system `name` with default parameters (the registry behind `type`); an
 /// unknown name is an error listing the known ones.
+///
+/// Systems of plugin libraries loaded from the command line (`--plugin`) are found by their
+/// factory name when no built-in has it.
 pub fn system_by_name(name: &str) -> Result<Arc<dyn ControlAffineSystem>> {
     let value = serde_json::json!({ "type": name });
-    let spec: Box<dyn SystemSpec> =
-        serde_json::from_value(value).map_err(|e| Error::setting("--system", e.to_string()))?;
-    spec.build()
+    match serde_json::from_value::<Box<dyn SystemSpec>>(value) {
+        Ok(spec) => spec.build(),
+        Err(e) => crate::plugin::system_factory(name)
+            .unwrap_or_else(|| Err(Error::setting("--system", e.to_string()))),
+    }
 }

@@ -46,6 +46,24 @@ pub struct WorldFile {
     /// Monte Carlo settings.
     #[serde(default)]
     pub experiment: ExperimentSection,
+    /// Plugin libraries that `type = "plugin"` components name (loaded before any component
+    /// is built; nothing else is loaded).
+    #[serde(default)]
+    pub plugins: Vec<PluginEntry>,
+}
+
+/// `[[plugins]]`: one plugin library.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PluginEntry {
+    /// The name components use (`plugin = "…"`).
+    pub name: String,
+    /// The library, relative to the world file; the platform's `lib` prefix and extension are
+    /// added when the path as written is not a file.
+    pub path: PathBuf,
+    /// SHA-256 of the library file (hex); a mismatch refuses to load it.
+    #[serde(default)]
+    pub sha256: Option<String>,
 }
 
 /// `[world]`.

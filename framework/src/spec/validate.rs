@@ -12,9 +12,10 @@ use super::experiment::{
     ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo,
 };
 use super::locate::Locator;
-use super::schema::{AdaptationLaw, Mode, WorldFile};
+use super::schema::{AdaptationLaw, Mode, PluginEntry, WorldFile};
 use crate::error::{Error, Result};
 use crate::plan::GoalRegion;
+use crate::plugin::{self, PluginFailure, PluginSet, component};
 use crate::sim::SimSettings;
 use crate::system::ControlAffineSystem;
 use crate::world::World;
@@ -64,12 +65,13 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     if file.name.trim().is_empty() {
         return Err(ctx.err("name", "expected a non-empty experiment name"));
     }
-    let system = file.system.build().map_err(|e| ctx.within("system", e))?;
+    let plugins = check_plugins(ctx, &file.plugins)?;
+    let system = component::build_system(file.system.as_ref(), &plugins)
+        .map_err(|e| ctx.within("system", e))?;
     let (n, m) = (system.state_dim(), system.input_dim());
     let truth = match &file.truth {
         Some(t) => {
-            let h = t
-                .build(system.as_ref())
+            let h = component::build_uncertainty(t.as_ref(), &plugins, system.as_ref())
                 .map_err(|e| ctx.within("truth", e))?;
             if h.state_dim() != n || h.input_dim() != m {
                 return Err(ctx.err(
@@ -148,9 +150,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                     format!("expected a probability in (0, 1), got {}", l.delta),
                 ));
             }
-            let kernel = l
-                .kernel
-                .build(inputs.len())
+            let kernel = component::build_kernel(l.kernel.as_ref(), &plugins, inputs.len())
                 .map_err(|e| ctx.within("learning.kernel", e))?;
             Some(LearningSettings {
                 kernel,
@@ -217,10 +217,8 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 }
                 _ => {}
             }
-            let filter =
-                c.l1.filter
-                    .build()
-                    .map_err(|e| ctx.within("controller.l1.filter", e))?;
+            let filter = component::build_filter(c.l1.filter.as_ref(), &plugins)
+                .map_err(|e| ctx.within("controller.l1.filter", e))?;
             Some(ControllerSettings {
                 rate_hz: c.rate_hz,
                 control_period: 1.0 / c.rate_hz,
@@ -234,7 +232,10 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
 
     let planner = match &file.planner {
         None => None,
-        Some(p) => Some(p.build().map_err(|e| ctx.within("planner", e))?),
+        Some(p) => Some(
+            component::build_planner(p.as_ref(), &plugins)
+                .map_err(|e| ctx.within("planner", e))?,
+        ),
     };
 
     let monte_carlo = check_experiment(ctx, &file, system.as_ref())?;
@@ -274,6 +275,35 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         simulation: file.simulation.clone(),
         monte_carlo,
     })
+}
+
+/// Loads the `[[plugins]]` libraries (paths relative to the world file) and binds their names.
+fn check_plugins(ctx: &Context<'_>, entries: &[PluginEntry]) -> Result<PluginSet> {
+    let mut set = PluginSet::new();
+    for (i, entry) in entries.iter().enumerate() {
+        let field = |key: &str| format!("plugins[{i}].{key}");
+        if entry.name.trim().is_empty() {
+            return Err(ctx.err(&field("name"), "expected a non-empty plugin name"));
+        }
+        let path = ctx.path.parent().unwrap_or(Path::new(".")).join(&entry.path);
+        let loaded = plugin::load_pinned(&path, entry.sha256.as_deref()).map_err(|e| {
+            let key = match &e {
+                Error::Plugin {
+                    failure: PluginFailure::HashMismatch { .. } | PluginFailure::BadHash { .. },
+                    ..
+                } => "sha256",
+                _ => "path",
+            };
+            ctx.err(&field(key), e.to_string())
+        })?;
+        if !set.insert(&entry.name, loaded) {
+            return Err(ctx.err(
+                &field("name"),
+                format!("the plugin name `{}` is declared twice", entry.name),
+            ));
+        }
+    }
+    Ok(set)
 }
 
 fn check_start(

@@ -1,0 +1,62 @@
+//! Runtime plugins: a registry of named component factories, filled by libraries loaded at
+//! run time (libloading) behind an ABI guard.
+//!
+//! Rust has no stable ABI, and typetag's registry does not cross a dynamically loaded library
+//! (deps.md §5). So built-in components stay typetag (`type = "dubins_car"`), and a plugin
+//! library registers explicit factories through one exported, `#[repr(C)]`
+//! [`PluginDeclaration`]. A world file uses them with `type = "plugin"`:
+//!
+//! ```toml
+//! [[plugins]]
+//! name = "pendulum"
+//! path = "../target/release/libcl1_pendulum"   # relative to the world file; extension added
+//! sha256 = "…"                                  # optional pin; a mismatch refuses to load
+//!
+//! [system]
+//! type = "plugin"
+//! plugin = "pendulum"
+//! name = "inverted_pendulum"
+//! params = { mass = 1.0 }
+//! ```
+//!
+//! The pieces, one per file:
+//!
+//! * [`declaration`]: the exported declaration, the versions it carries and
+//!   [`export_plugin!`](crate::export_plugin), which writes it and wraps registration in
+//!   `catch_unwind`;
+//! * [`registrar`]: what a plugin's registration function fills (factories by kind and name)
+//!   and the host logger it can keep;
+//! * [`loader`]: finding, hashing, opening and checking a library (the only `unsafe` code);
+//! * [`registry`]: the process-wide set of loaded libraries (never unloaded), the plugins a
+//!   world file names, and the built-in component names;
+//! * [`component`]: the `type = "plugin"` world-file component of every extension trait;
+//! * [`error`]: the typed failures ([`PluginFailure`]), all bad input (exit status 2).
+//!
+//! Rules (style.md, "Runtime plugins: the sharp edge"): the host checks the ABI version, the
+//! framework version and the compiler version before calling anything; factories take their
+//! parameters as a JSON string and parse them themselves; libraries are never unloaded, so
+//! every object, vtable and function pointer a plugin made stays valid; there is no
+//! `#[global_allocator]` anywhere (host and plugins both use the system allocator); a panic in
+//! a registration function or a factory is caught on the plugin's side and reported as an
+//! error. A panic inside a method of a plugin object is not caught (it crosses two copies of
+//! `std` and aborts the process): plugin objects report failures through their return values.
+
+pub mod component;
+pub mod declaration;
+pub mod error;
+pub mod loader;
+pub mod registrar;
+pub mod registry;
+
+pub use component::PluginComponent;
+pub use declaration::{
+    ABI_VERSION, DECLARATION_SYMBOL, FRAMEWORK_VERSION, PluginDeclaration, RUSTC_VERSION,
+    run_registration,
+};
+pub use error::PluginFailure;
+pub use loader::{LibraryInfo, resolve_library_path};
+pub use registrar::{ComponentKind, LogLevel, Logger, Registrar, parse_params, set_log_sink};
+pub use registry::{
+    LoadedPlugin, PluginSet, builtin_components, load, load_pinned, loaded_plugins,
+    system_factory,
+};

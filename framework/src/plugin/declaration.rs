@@ -1,0 +1,105 @@
+//! The one symbol a plugin library exports: a `#[repr(C)]` [`PluginDeclaration`] of plain C
+//! data (an integer and C strings) that the host can read and check *before* it trusts any
+//! Rust type across the boundary, plus the registration function it calls only after the
+//! check. [`export_plugin!`](crate::export_plugin) writes the declaration.
+//!
+//! Bump [`ABI_VERSION`] whenever a type that crosses the boundary changes shape: the
+//! [`Registrar`], a factory signature, or an extension trait ([`crate::ControlAffineSystem`],
+//! [`crate::Uncertainty`], [`crate::Kernel`], [`crate::Planner`], [`crate::Filter`]). The
+//! framework and compiler versions are checked as well, because Rust layouts are only equal
+//! for the same compiler and the same source.
+
+use std::ffi::c_char;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use super::registrar::Registrar;
+
+/// The plugin ABI version of this framework (bumped on any change of a boundary type).
+pub const ABI_VERSION: u32 = 1;
+
+/// The framework's version (`CARGO_PKG_VERSION` of `cl1`), NUL-terminated.
+pub const FRAMEWORK_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
+
+/// `rustc --version` of the compiler that built the framework (captured by `build.rs`),
+/// NUL-terminated.
+pub const RUSTC_VERSION: &str = concat!(env!("CL1_RUSTC_VERSION"), "\0");
+
+/// The name of the exported declaration symbol.
+pub const DECLARATION_SYMBOL: &str = "CL1_PLUGIN_DECLARATION";
+
+/// What a plugin library exports as [`DECLARATION_SYMBOL`].
+///
+/// The layout of the fields before `register` never changes, so that a host can read the
+/// versions of a library built for any ABI version and refuse it without calling anything.
+#[repr(C)]
+pub struct PluginDeclaration {
+    /// [`ABI_VERSION`] of the framework the library was built against.
+    pub abi_version: u32,
+    /// [`FRAMEWORK_VERSION`] of that framework (a NUL-terminated string).
+    pub framework_version: *const c_char,
+    /// [`RUSTC_VERSION`] of the compiler that built it (a NUL-terminated string).
+    pub rustc_version: *const c_char,
+    /// The plugin's own name (a NUL-terminated string).
+    pub name: *const c_char,
+    /// Fills the registrar; returns `false` when registration failed (the reason is in the
+    /// registrar). Called only after every version matched.
+    pub register: extern "C" fn(&mut Registrar) -> bool,
+}
+
+// SAFETY: the declaration is immutable static data; its pointers point to `'static`
+// NUL-terminated string literals of the library, which is never unloaded.
+unsafe impl Sync for PluginDeclaration {}
+
+/// Runs a plugin's registration function, catching a panic (this function is compiled into
+/// the plugin, so the plugin's own `std` catches its own panic) and recording it in the
+/// registrar. Returns whether registration succeeded. Used by
+/// [`export_plugin!`](crate::export_plugin).
+pub fn run_registration(registrar: &mut Registrar, register: fn(&mut Registrar)) -> bool {
+    match catch_unwind(AssertUnwindSafe(|| register(registrar))) {
+        Ok(()) => true,
+        Err(payload) => {
+            registrar.fail(format!("panicked: {}", panic_message(payload.as_ref())));
+            false
+        }
+    }
+}
+
+/// The text of a panic payload.
+pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic with a non-string payload".to_string()
+    }
+}
+
+/// Exports a plugin: `export_plugin!("my_plugin", register)` with
+/// `fn register(r: &mut cl1::plugin::Registrar)` writes the [`PluginDeclaration`] symbol with
+/// this framework's ABI, framework and compiler versions, and wraps `register` in
+/// `catch_unwind` (a panic becomes a registration error; the host goes on).
+///
+/// Use it once per library, in a crate with `crate-type = ["cdylib", "rlib"]`. The symbol is
+/// only emitted by the library that invokes the macro; the same crate can also be linked
+/// statically and its `register` called on a [`Registrar`] directly.
+#[macro_export]
+macro_rules! export_plugin {
+    ($name:literal, $register:path) => {
+        #[doc(hidden)]
+        extern "C" fn __cl1_plugin_register(registrar: &mut $crate::plugin::Registrar) -> bool {
+            $crate::plugin::run_registration(registrar, $register)
+        }
+
+        /// The cl1 plugin declaration of this library (read by the host before anything else).
+        #[unsafe(no_mangle)]
+        pub static CL1_PLUGIN_DECLARATION: $crate::plugin::PluginDeclaration =
+            $crate::plugin::PluginDeclaration {
+                abi_version: $crate::plugin::ABI_VERSION,
+                framework_version: $crate::plugin::FRAMEWORK_VERSION.as_ptr().cast(),
+                rustc_version: $crate::plugin::RUSTC_VERSION.as_ptr().cast(),
+                name: concat!($name, "\0").as_ptr().cast(),
+                register: __cl1_plugin_register,
+            };
+    };
+}

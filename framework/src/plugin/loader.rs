@@ -1,0 +1,204 @@
+//! Finding, pinning, opening and checking one plugin library. This file holds every `unsafe`
+//! block of the plugin system.
+//!
+//! Order matters: the file is hashed (and refused on a pin mismatch) *before* the dynamic
+//! loader opens it; the declaration's ABI, framework and compiler versions are compared
+//! before anything of the library is called; only then does its registration run. Opening a
+//! library runs its ELF initialisers (there is no way to read a symbol without opening it);
+//! a library is never closed, refused or not, because closing is practically never safe.
+
+use std::ffi::{CStr, c_char};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use super::declaration::{
+    ABI_VERSION, DECLARATION_SYMBOL, FRAMEWORK_VERSION, PluginDeclaration, RUSTC_VERSION,
+};
+use super::error::PluginFailure;
+use super::registrar::Registrar;
+use crate::error::{Error, Result};
+
+/// What a loaded library declared, and where it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LibraryInfo {
+    /// The file that was opened (canonical).
+    pub path: PathBuf,
+    /// SHA-256 of the file's bytes (hex).
+    pub sha256: String,
+    /// The plugin's declared name.
+    pub name: String,
+    /// Its ABI version.
+    pub abi_version: u32,
+    /// The `cl1` version it was built against.
+    pub framework_version: String,
+    /// The compiler that built it.
+    pub rustc_version: String,
+    /// Wall time of hashing, opening, checking and registering.
+    pub load_time: Duration,
+}
+
+/// The file a plugin path names: the path itself if it is a file, else with the platform's
+/// library extension (`.so`, `.dylib`, `.dll`) added, else also with its `lib` prefix added
+/// to the file name. A missing file lists every candidate tried.
+pub fn resolve_library_path(path: &Path) -> std::result::Result<PathBuf, PluginFailure> {
+    let mut candidates = vec![path.to_path_buf()];
+    let suffix = std::env::consts::DLL_SUFFIX;
+    let prefix = std::env::consts::DLL_PREFIX;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    if !name.is_empty() && !name.ends_with(suffix) {
+        candidates.push(path.with_file_name(format!("{name}{suffix}")));
+        if !prefix.is_empty() && !name.starts_with(prefix) {
+            candidates.push(path.with_file_name(format!("{prefix}{name}{suffix}")));
+        }
+    }
+    candidates
+        .iter()
+        .find(|c| c.is_file())
+        .map(|c| c.canonicalize().unwrap_or_else(|_| c.clone()))
+        .ok_or_else(|| PluginFailure::Missing {
+            tried: candidates.iter().map(|c| c.display().to_string()).collect(),
+        })
+}
+
+/// Checks that a pin is 64 hex digits and returns it in lower case.
+pub(crate) fn normalize_pin(pin: &str) -> std::result::Result<String, PluginFailure> {
+    let p = pin.trim().to_ascii_lowercase();
+    if p.len() == 64 && p.bytes().all(|b| b.is_ascii_hexdigit()) {
+        Ok(p)
+    } else {
+        Err(PluginFailure::BadHash {
+            given: pin.to_string(),
+        })
+    }
+}
+
+/// The text of a declaration string.
+///
+/// # Safety
+/// `ptr` is null or points to a NUL-terminated string that lives as long as the library.
+unsafe fn declared_string(
+    ptr: *const c_char,
+    field: &'static str,
+) -> std::result::Result<String, PluginFailure> {
+    if ptr.is_null() {
+        return Err(PluginFailure::BadDeclaration { field });
+    }
+    // SAFETY: non-null, and NUL-terminated static data of the open library (caller's contract).
+    let text = unsafe { CStr::from_ptr(ptr) };
+    text.to_str()
+        .map(str::to_string)
+        .map_err(|_| PluginFailure::BadDeclaration { field })
+}
+
+/// Hashes, opens and checks the library at `file` (already resolved), then runs its
+/// registration into a fresh [`Registrar`]. Any failure is an [`Error::Plugin`] naming `file`.
+pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Registrar)> {
+    let fail = |failure: PluginFailure| Error::Plugin {
+        plugin: file.display().to_string(),
+        failure,
+    };
+    let started = Instant::now();
+    let bytes = std::fs::read(file).map_err(|e| Error::io(file, e))?;
+    let sha256 = crate::io::sha256_hex(&bytes);
+    drop(bytes);
+    if let Some(pin) = pin {
+        let expected = normalize_pin(pin).map_err(fail)?;
+        if expected != sha256 {
+            return Err(fail(PluginFailure::HashMismatch {
+                expected,
+                actual: sha256,
+            }));
+        }
+    }
+
+    // SAFETY: opening a library runs its initialisers. The user named this file (world file
+    // or command line) and, if pinned, its hash matched; nothing else of it runs before the
+    // declaration is checked below. The library is leaked, never closed.
+    let library = unsafe { libloading::Library::new(file) }.map_err(|e| {
+        fail(PluginFailure::Open {
+            reason: std::error::Error::source(&e)
+                .map(|s| s.to_string())
+                .unwrap_or_else(|| format!("{e:?}")),
+        })
+    })?;
+    let library: &'static libloading::Library = Box::leak(Box::new(library));
+
+    // SAFETY: the symbol is read as a pointer to a `PluginDeclaration`; every cl1 plugin
+    // exports it with this type through `export_plugin!` (or by hand with the same
+    // `#[repr(C)]` layout, whose fields before `register` never change across ABI versions).
+    let symbol = unsafe { library.get::<*const PluginDeclaration>(DECLARATION_SYMBOL.as_bytes()) }
+        .map_err(|e| {
+            fail(PluginFailure::NoDeclaration {
+                symbol: DECLARATION_SYMBOL.to_string(),
+                reason: std::error::Error::source(&e)
+                    .map(|s| s.to_string())
+                    .unwrap_or_else(|| format!("{e:?}")),
+            })
+        })?;
+    let pointer: *const PluginDeclaration = *symbol;
+    if pointer.is_null() {
+        return Err(fail(PluginFailure::BadDeclaration {
+            field: "declaration",
+        }));
+    }
+    // SAFETY: the symbol's address is the static declaration inside the library, which stays
+    // mapped forever (leaked above); only its C fields are read before the ABI check.
+    let declaration: &'static PluginDeclaration = unsafe { &*pointer };
+    if declaration.abi_version != ABI_VERSION {
+        return Err(fail(PluginFailure::AbiMismatch {
+            plugin: declaration.abi_version,
+            host: ABI_VERSION,
+        }));
+    }
+    // SAFETY: with a matching ABI version the three pointers are NUL-terminated static
+    // strings of the library (export_plugin! writes them from string literals).
+    let (framework_version, rustc_version, name) = unsafe {
+        (
+            declared_string(declaration.framework_version, "framework version").map_err(fail)?,
+            declared_string(declaration.rustc_version, "compiler version").map_err(fail)?,
+            declared_string(declaration.name, "name").map_err(fail)?,
+        )
+    };
+    let host_framework = FRAMEWORK_VERSION.trim_end_matches('\0');
+    if framework_version != host_framework {
+        return Err(fail(PluginFailure::FrameworkMismatch {
+            plugin: framework_version,
+            host: host_framework.to_string(),
+        }));
+    }
+    let host_rustc = RUSTC_VERSION.trim_end_matches('\0');
+    if rustc_version != host_rustc {
+        return Err(fail(PluginFailure::CompilerMismatch {
+            plugin: rustc_version,
+            host: host_rustc.to_string(),
+        }));
+    }
+
+    let mut registrar = Registrar::new(&file.display().to_string());
+    // Same ABI, framework and compiler: `Registrar` has the same layout on both sides, and the
+    // registration function catches its own panics (export_plugin!).
+    let ok = (declaration.register)(&mut registrar);
+    if let Some(reason) = registrar.failure() {
+        return Err(fail(PluginFailure::RegistrationFailed {
+            message: reason.to_string(),
+        }));
+    }
+    if !ok {
+        return Err(fail(PluginFailure::RegistrationFailed {
+            message: "the registration function reported failure".to_string(),
+        }));
+    }
+    let info = LibraryInfo {
+        path: file.to_path_buf(),
+        sha256,
+        name,
+        abi_version: declaration.abi_version,
+        framework_version,
+        rustc_version,
+        load_time: started.elapsed(),
+    };
+    Ok((info, registrar))
+}

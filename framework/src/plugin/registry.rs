@@ -1,0 +1,254 @@
+//! The process-wide registry of loaded plugin libraries, the plugins one world file names,
+//! and the names of the built-in (typetag) components.
+//!
+//! A library is opened at most once per process (by canonical path) and never unloaded: the
+//! registry keeps it, so every object, vtable and function pointer it made stays valid for
+//! the life of the process. A world file's `[[plugins]]` names map to entries of this
+//! registry in a [`PluginSet`], so two world files may use the same name for different
+//! libraries.
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use super::error::PluginFailure;
+use super::loader::{self, LibraryInfo, normalize_pin, resolve_library_path};
+use super::registrar::{ComponentKind, Registrar};
+use crate::error::{Error, Result};
+use crate::spec::{FilterSpec, KernelSpec, PlannerSpec, SystemSpec, UncertaintySpec};
+use crate::system::ControlAffineSystem;
+
+/// One loaded, checked and registered library.
+#[derive(Debug)]
+pub struct LoadedPlugin {
+    info: LibraryInfo,
+    registrar: Registrar,
+}
+
+impl LoadedPlugin {
+    /// What the library declared, where it came from, and how long loading took.
+    pub fn info(&self) -> &LibraryInfo {
+        &self.info
+    }
+
+    /// Its factories.
+    pub fn registrar(&self) -> &Registrar {
+        &self.registrar
+    }
+
+    /// A plugin crate linked statically into this binary ("static first"): runs `register`
+    /// (a panic is caught and reported) and records the host's own versions. Nothing is
+    /// loaded; the result can be bound in a [`PluginSet`] like a loaded library.
+    pub fn linked(name: &str, register: fn(&mut Registrar)) -> Result<Arc<LoadedPlugin>> {
+        let label = format!("{name} (linked)");
+        let started = std::time::Instant::now();
+        let mut registrar = Registrar::new(&label);
+        let ok = super::declaration::run_registration(&mut registrar, register);
+        if let (false, _) | (_, Some(_)) = (ok, registrar.failure()) {
+            return Err(Error::Plugin {
+                plugin: label,
+                failure: PluginFailure::RegistrationFailed {
+                    message: registrar.failure().unwrap_or("failed").to_string(),
+                },
+            });
+        }
+        let info = LibraryInfo {
+            path: label.into(),
+            sha256: String::new(),
+            name: name.to_string(),
+            abi_version: super::declaration::ABI_VERSION,
+            framework_version: super::declaration::FRAMEWORK_VERSION
+                .trim_end_matches('\0')
+                .to_string(),
+            rustc_version: super::declaration::RUSTC_VERSION
+                .trim_end_matches('\0')
+                .to_string(),
+            load_time: started.elapsed(),
+        };
+        Ok(Arc::new(LoadedPlugin { info, registrar }))
+    }
+}
+
+static LOADED: Mutex<Vec<Arc<LoadedPlugin>>> = Mutex::new(Vec::new());
+
+/// Loads the library at `path` (see [`resolve_library_path`]) unless it is loaded already.
+pub fn load(path: &Path) -> Result<Arc<LoadedPlugin>> {
+    load_pinned(path, None)
+}
+
+/// [`load`], refusing a file whose SHA-256 is not `pin` (checked before the file is opened;
+/// for a library loaded earlier, against the hash of what was loaded).
+pub fn load_pinned(path: &Path, pin: Option<&str>) -> Result<Arc<LoadedPlugin>> {
+    let fail = |failure| Error::Plugin {
+        plugin: path.display().to_string(),
+        failure,
+    };
+    let file = resolve_library_path(path).map_err(fail)?;
+    let mut loaded = LOADED.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(p) = loaded.iter().find(|p| p.info.path == file) {
+        if let Some(pin) = pin {
+            let expected = normalize_pin(pin).map_err(fail)?;
+            if expected != p.info.sha256 {
+                return Err(fail(PluginFailure::HashMismatch {
+                    expected,
+                    actual: p.info.sha256.clone(),
+                }));
+            }
+        }
+        return Ok(p.clone());
+    }
+    let (info, registrar) = loader::open(&file, pin)?;
+    let plugin = Arc::new(LoadedPlugin { info, registrar });
+    loaded.push(plugin.clone());
+    Ok(plugin)
+}
+
+/// Every library loaded so far, in load order.
+pub fn loaded_plugins() -> Vec<Arc<LoadedPlugin>> {
+    LOADED.lock().unwrap_or_else(|e| e.into_inner()).clone()
+}
+
+/// The system `name` with default parameters (`{}`) from the loaded libraries, if one
+/// provides it; two libraries providing it is an error naming both.
+pub fn system_factory(name: &str) -> Option<Result<Arc<dyn ControlAffineSystem>>> {
+    let providers: Vec<_> = loaded_plugins()
+        .into_iter()
+        .filter(|p| p.registrar.has(ComponentKind::System, name))
+        .collect();
+    match providers.as_slice() {
+        [] => None,
+        [p] => Some(p.registrar.build_system(name, "{}")),
+        many => Some(Err(Error::setting(
+            "--system",
+            format!(
+                "`{name}` is provided by several plugins: {}",
+                many.iter()
+                    .map(|p| p.info.path.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ))),
+    }
+}
+
+/// The plugins one world file names: its `[[plugins]]` names, bound to loaded libraries.
+#[derive(Debug, Clone, Default)]
+pub struct PluginSet {
+    entries: Vec<(String, Arc<LoadedPlugin>)>,
+}
+
+impl PluginSet {
+    /// No plugins.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Binds `name` to `plugin`; `false` (and no change) if the name is bound already.
+    pub fn insert(&mut self, name: &str, plugin: Arc<LoadedPlugin>) -> bool {
+        if self.get(name).is_some() {
+            return false;
+        }
+        self.entries.push((name.to_string(), plugin));
+        true
+    }
+
+    /// The library bound to `name`.
+    pub fn get(&self, name: &str) -> Option<&LoadedPlugin> {
+        self.entries
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, p)| p.as_ref())
+    }
+
+    /// The bound names, in declaration order.
+    pub fn names(&self) -> Vec<&str> {
+        self.entries.iter().map(|(n, _)| n.as_str()).collect()
+    }
+
+    /// Whether no plugin is bound.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+}
+
+/// The names typetag knows for one component trait, read from its "unknown variant" message
+/// (typetag keeps no public list); `plugin` (the dispatch to plugin libraries) is left out.
+fn typetag_names(message: &str) -> Vec<String> {
+    let Some((_, expected)) = message.split_once("expected") else {
+        return Vec::new();
+    };
+    expected
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .filter(|n| *n != "plugin")
+        .map(str::to_string)
+        .collect()
+}
+
+/// Every built-in (typetag-registered) component linked into this binary, by kind.
+pub fn builtin_components() -> Vec<(ComponentKind, String)> {
+    const PROBE: &str = "\u{1}cl1-probe";
+    fn names<T: ?Sized>(parse: fn(serde_json::Value) -> serde_json::Result<Box<T>>) -> Vec<String> {
+        match parse(serde_json::json!({ "type": PROBE })) {
+            Ok(_) => Vec::new(),
+            Err(e) => typetag_names(&e.to_string()),
+        }
+    }
+    let per_kind = [
+        (ComponentKind::System, names::<dyn SystemSpec>(serde_json::from_value)),
+        (
+            ComponentKind::Uncertainty,
+            names::<dyn UncertaintySpec>(serde_json::from_value),
+        ),
+        (ComponentKind::Kernel, names::<dyn KernelSpec>(serde_json::from_value)),
+        (ComponentKind::Planner, names::<dyn PlannerSpec>(serde_json::from_value)),
+        (ComponentKind::Filter, names::<dyn FilterSpec>(serde_json::from_value)),
+    ];
+    per_kind
+        .into_iter()
+        .flat_map(|(k, ns)| ns.into_iter().map(move |n| (k, n)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn typetag_names_are_read_from_the_unknown_variant_message() {
+        let m = "unknown variant `x`, expected one of `altro`, `bit_star`, `plugin`";
+        assert_eq!(typetag_names(m), vec!["altro", "bit_star"]);
+        assert_eq!(typetag_names("unknown variant `x`, expected `first_order`"), vec!["first_order"]);
+        assert!(typetag_names("something else").is_empty());
+    }
+
+    #[test]
+    fn the_framework_builtins_are_listed() {
+        let all = builtin_components();
+        for (kind, name) in [
+            (ComponentKind::Kernel, "squared_exponential"),
+            (ComponentKind::Filter, "first_order"),
+            (ComponentKind::Planner, "altro"),
+            (ComponentKind::Planner, "bit_star"),
+        ] {
+            assert!(all.iter().any(|(k, n)| *k == kind && n == name), "{kind} {name} in {all:?}");
+        }
+        assert!(!all.iter().any(|(_, n)| n == "plugin"));
+    }
+
+    #[test]
+    fn a_missing_library_lists_the_candidates_and_is_bad_input() {
+        let e = load(Path::new("/nonexistent/dir/libnothing")).unwrap_err();
+        assert!(e.is_bad_input());
+        let text = e.to_string();
+        assert!(text.contains("libnothing"), "{text}");
+        assert!(text.contains(std::env::consts::DLL_SUFFIX), "{text}");
+        match e {
+            Error::Plugin {
+                failure: PluginFailure::Missing { tried },
+                ..
+            } => assert!(tried.len() >= 2, "{tried:?}"),
+            other => panic!("expected a missing-file error, got {other:?}"),
+        }
+    }
+}
