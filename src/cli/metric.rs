@@ -8,7 +8,6 @@
 use std::fmt::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
-use std::sync::Arc;
 
 use cl1::ccm::{
     Basis, Metric, SynthesisPreset, SynthesisSettings, VerifySettings, search_lambda, synthesize,
@@ -16,8 +15,8 @@ use cl1::ccm::{
 };
 use cl1::numerics::Bounds;
 use cl1::report::write_file_atomically;
-use cl1::spec::SystemSpec;
-use cl1::{ControlAffineSystem, Error, Result};
+use cl1::spec::system_by_name;
+use cl1::{Error, Result};
 use nalgebra::DVector;
 
 /// Options of `cl1 metric synth`.
@@ -39,13 +38,6 @@ pub struct SynthOptions {
     pub samples: Option<usize>,
     /// Condition-number cap.
     pub condition_cap: Option<f64>,
-}
-
-/// The system with default parameters registered under `name`.
-pub fn system_by_name(name: &str) -> Result<Arc<dyn ControlAffineSystem>> {
-    let spec: Box<dyn SystemSpec> = serde_json::from_value(serde_json::json!({ "type": name }))
-        .map_err(|e| Error::setting("--system", e.to_string()))?;
-    spec.build()
 }
 
 /// Parses `constant`, `car_trig[:H,V]`, `polynomial[:DEGREE][@I,J,..]`.

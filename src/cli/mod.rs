@@ -6,6 +6,7 @@ mod check;
 mod learn;
 mod metric;
 mod plan;
+mod plugins;
 mod render;
 
 use std::path::PathBuf;
@@ -20,6 +21,9 @@ use clap::{Parser, Subcommand};
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Load this plugin library first (repeatable); its systems become known to `--system`.
+    #[arg(long = "plugin", value_name = "PATH", global = true)]
+    plugins: Vec<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -71,6 +75,11 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Plugin libraries: what is built in and what a library (`--plugin PATH`) provides.
+    Plugins {
+        #[command(subcommand)]
+        command: PluginsCommand,
+    },
     /// Draw a world file's obstacles, bounds, start and goal.
     Render {
         /// The world file (TOML).
@@ -79,6 +88,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(Debug, Subcommand)]
+enum PluginsCommand {
+    /// The built-in components and, per `--plugin` library, its versions and components.
+    List,
 }
 
 #[derive(Debug, Subcommand)]
@@ -141,7 +156,15 @@ enum MetricCommand {
 
 /// Runs one command.
 pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
+    let libraries = cli
+        .plugins
+        .iter()
+        .map(|p| cl1::plugin::load(p))
+        .collect::<cl1::Result<Vec<_>>>()?;
     match cli.command {
+        Command::Plugins {
+            command: PluginsCommand::List,
+        } => plugins::list(&libraries),
         Command::Bench { json } => bench::run(json),
         Command::Certify {
             world,

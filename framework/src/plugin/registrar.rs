@@ -116,7 +116,8 @@ pub type LogSink = fn(LogLevel, &str, &str);
 
 static LOG_SINK: RwLock<Option<LogSink>> = RwLock::new(None);
 
-/// Replaces the host's handler of plugin log messages (`None`: one line on stderr).
+/// Replaces the host's handler of plugin log messages (`None`: warnings and information as
+/// one line on stderr each, debug messages dropped).
 pub fn set_log_sink(sink: Option<LogSink>) {
     *LOG_SINK.write().unwrap_or_else(|e| e.into_inner()) = sink;
 }
@@ -126,7 +127,10 @@ fn deliver(level: LogLevel, plugin: &str, message: &str) {
     let sink = *LOG_SINK.read().unwrap_or_else(|e| e.into_inner());
     match sink {
         Some(s) => s(level, plugin, message),
-        None => eprintln!("{} [plugin {plugin}] {message}", level.as_str()),
+        None if level != LogLevel::Debug => {
+            eprintln!("{} [plugin {plugin}] {message}", level.as_str())
+        }
+        None => {}
     }
 }
 
