@@ -55,7 +55,9 @@ pub enum PluginFailure {
         host: String,
     },
     /// The library was built by another compiler (there is no stable Rust ABI).
-    #[error("plugin built by `{plugin}`, host built by `{host}`; rebuild it with the host's toolchain")]
+    #[error(
+        "plugin built by `{plugin}`, host built by `{host}`; rebuild it with the host's toolchain"
+    )]
     CompilerMismatch {
         /// The library's compiler version.
         plugin: String,

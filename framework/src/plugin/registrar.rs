@@ -175,11 +175,7 @@ impl Logger {
 pub fn parse_params<T: serde::de::DeserializeOwned>(params: &str) -> Result<T> {
     serde_json::from_str(params).map_err(|e| {
         let text = e.to_string();
-        let message = text
-            .split(" at line ")
-            .next()
-            .unwrap_or(&text)
-            .to_string();
+        let message = text.split(" at line ").next().unwrap_or(&text).to_string();
         match message
             .strip_prefix("unknown field `")
             .and_then(|r| r.split('`').next())
@@ -192,7 +188,12 @@ pub fn parse_params<T: serde::de::DeserializeOwned>(params: &str) -> Result<T> {
 
 /// Runs a factory, turning a panic into [`PluginFailure::FactoryPanicked`]. Generic, hence
 /// instantiated (and its `catch_unwind` compiled) in the crate that registers the factory.
-fn guarded<T>(label: &str, kind: ComponentKind, name: &str, f: impl FnOnce() -> Result<T>) -> Result<T> {
+fn guarded<T>(
+    label: &str,
+    kind: ComponentKind,
+    name: &str,
+    f: impl FnOnce() -> Result<T>,
+) -> Result<T> {
     catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|payload| {
         Err(Error::Plugin {
             plugin: label.to_string(),
@@ -404,7 +405,12 @@ impl Registrar {
     }
 
     /// Builds the kernel `name` on `input_dim` inputs from `params` (JSON text).
-    pub fn build_kernel(&self, name: &str, params: &str, input_dim: usize) -> Result<Box<dyn Kernel>> {
+    pub fn build_kernel(
+        &self,
+        name: &str,
+        params: &str,
+        input_dim: usize,
+    ) -> Result<Box<dyn Kernel>> {
         match self.lookup(ComponentKind::Kernel, name) {
             Some(Factory::Kernel(f)) => f(params, input_dim),
             _ => Err(self.unknown(ComponentKind::Kernel, name)),

@@ -195,14 +195,26 @@ pub fn builtin_components() -> Vec<(ComponentKind, String)> {
         }
     }
     let per_kind = [
-        (ComponentKind::System, names::<dyn SystemSpec>(serde_json::from_value)),
+        (
+            ComponentKind::System,
+            names::<dyn SystemSpec>(serde_json::from_value),
+        ),
         (
             ComponentKind::Uncertainty,
             names::<dyn UncertaintySpec>(serde_json::from_value),
         ),
-        (ComponentKind::Kernel, names::<dyn KernelSpec>(serde_json::from_value)),
-        (ComponentKind::Planner, names::<dyn PlannerSpec>(serde_json::from_value)),
-        (ComponentKind::Filter, names::<dyn FilterSpec>(serde_json::from_value)),
+        (
+            ComponentKind::Kernel,
+            names::<dyn KernelSpec>(serde_json::from_value),
+        ),
+        (
+            ComponentKind::Planner,
+            names::<dyn PlannerSpec>(serde_json::from_value),
+        ),
+        (
+            ComponentKind::Filter,
+            names::<dyn FilterSpec>(serde_json::from_value),
+        ),
     ];
     per_kind
         .into_iter()
@@ -218,7 +230,10 @@ mod tests {
     fn typetag_names_are_read_from_the_unknown_variant_message() {
         let m = "unknown variant `x`, expected one of `altro`, `bit_star`, `plugin`";
         assert_eq!(typetag_names(m), vec!["altro", "bit_star"]);
-        assert_eq!(typetag_names("unknown variant `x`, expected `first_order`"), vec!["first_order"]);
+        assert_eq!(
+            typetag_names("unknown variant `x`, expected `first_order`"),
+            vec!["first_order"]
+        );
         assert!(typetag_names("something else").is_empty());
     }
 
@@ -231,7 +246,10 @@ mod tests {
             (ComponentKind::Planner, "altro"),
             (ComponentKind::Planner, "bit_star"),
         ] {
-            assert!(all.iter().any(|(k, n)| *k == kind && n == name), "{kind} {name} in {all:?}");
+            assert!(
+                all.iter().any(|(k, n)| *k == kind && n == name),
+                "{kind} {name} in {all:?}"
+            );
         }
         assert!(!all.iter().any(|(_, n)| n == "plugin"));
     }

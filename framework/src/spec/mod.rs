@@ -22,6 +22,6 @@ pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSou
 pub use locate::line_column;
 pub use schema::{
     AdaptationLaw, BasisKind, ControllerSection, ExperimentSection, GoalSection, L1Section,
-    LearningSection, MetricSection, Mode, PluginEntry, PriorBound, SimulationSection, SynthesisSection,
-    WorldFile, WorldSection,
+    LearningSection, MetricSection, Mode, PluginEntry, PriorBound, SimulationSection,
+    SynthesisSection, WorldFile, WorldSection,
 };

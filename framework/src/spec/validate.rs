@@ -233,8 +233,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     let planner = match &file.planner {
         None => None,
         Some(p) => Some(
-            component::build_planner(p.as_ref(), &plugins)
-                .map_err(|e| ctx.within("planner", e))?,
+            component::build_planner(p.as_ref(), &plugins).map_err(|e| ctx.within("planner", e))?,
         ),
     };
 
@@ -285,7 +284,11 @@ fn check_plugins(ctx: &Context<'_>, entries: &[PluginEntry]) -> Result<PluginSet
         if entry.name.trim().is_empty() {
             return Err(ctx.err(&field("name"), "expected a non-empty plugin name"));
         }
-        let path = ctx.path.parent().unwrap_or(Path::new(".")).join(&entry.path);
+        let path = ctx
+            .path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&entry.path);
         let loaded = plugin::load_pinned(&path, entry.sha256.as_deref()).map_err(|e| {
             let key = match &e {
                 Error::Plugin {

@@ -11,7 +11,10 @@ pub fn register(registrar: &mut Registrar) {
         let _ = std::fs::write(path, "panicking registration ran");
     }
     registrar.system("never_used", |_| {
-        Err(cl1::Error::setting("name", "the panicking fixture provides nothing"))
+        Err(cl1::Error::setting(
+            "name",
+            "the panicking fixture provides nothing",
+        ))
     });
     panic!("the fixture's registration panics on purpose");
 }

@@ -230,8 +230,7 @@ impl Kernel for Matern52 {
                 sf * constants::fourth_order_at_zero(a == b).sqrt() / (l[a] * l[b])
             }),
             second_derivative_lipschitz: DMatrix::from_fn(d, d, |a, b| {
-                constants::fourth_order_lipschitz(a == b) * s2
-                    / (l[a] * l[a] * l[b] * l[b] * lmin)
+                constants::fourth_order_lipschitz(a == b) * s2 / (l[a] * l[a] * l[b] * l[b] * lmin)
             }),
         })
     }

@@ -38,7 +38,10 @@ impl PendulumFriction {
         if !(params.friction.is_finite() && params.friction >= 0.0) {
             return Err(Error::setting(
                 "friction",
-                format!("expected a non-negative finite number, got {}", params.friction),
+                format!(
+                    "expected a non-negative finite number, got {}",
+                    params.friction
+                ),
             ));
         }
         if !params.gravity_error.is_finite() {
@@ -109,10 +112,12 @@ mod tests {
 
     #[test]
     fn negative_friction_is_refused() {
-        assert!(PendulumFriction::new(PendulumFrictionParams {
-            friction: -0.1,
-            gravity_error: 0.0
-        })
-        .is_err());
+        assert!(
+            PendulumFriction::new(PendulumFrictionParams {
+                friction: -0.1,
+                gravity_error: 0.0
+            })
+            .is_err()
+        );
     }
 }

@@ -57,7 +57,10 @@ impl InvertedPendulumParams {
         if self.max_angle >= std::f64::consts::FRAC_PI_2 {
             return Err(Error::setting(
                 "max_angle",
-                format!("expected an angle below π/2 (the pendulum stays above the pivot), got {}", self.max_angle),
+                format!(
+                    "expected an angle below π/2 (the pendulum stays above the pivot), got {}",
+                    self.max_angle
+                ),
             ));
         }
         Ok(())
@@ -185,7 +188,11 @@ mod tests {
         let mut f = DVector::zeros(2);
         p.f(&DVector::zeros(2), &mut f);
         assert_eq!(f.amax(), 0.0);
-        let (mut b, mut pinv, mut perp) = (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), DMatrix::zeros(0, 0));
+        let (mut b, mut pinv, mut perp) = (
+            DMatrix::zeros(0, 0),
+            DMatrix::zeros(0, 0),
+            DMatrix::zeros(0, 0),
+        );
         p.b(&x, &mut b);
         p.b_pinv(&x, &mut pinv);
         p.b_perp(&x, &mut perp);
@@ -201,11 +208,16 @@ mod tests {
             ..Default::default()
         })
         .unwrap_err();
-        assert!(matches!(e, Error::InvalidSetting { ref name, .. } if name == "length"), "{e}");
-        assert!(InvertedPendulum::new(InvertedPendulumParams {
-            max_angle: 2.0,
-            ..Default::default()
-        })
-        .is_err());
+        assert!(
+            matches!(e, Error::InvalidSetting { ref name, .. } if name == "length"),
+            "{e}"
+        );
+        assert!(
+            InvertedPendulum::new(InvertedPendulumParams {
+                max_angle: 2.0,
+                ..Default::default()
+            })
+            .is_err()
+        );
     }
 }

@@ -14,7 +14,6 @@ fn row(v: Vec<f64>) -> DMatrix<f64> {
     DMatrix::from_row_slice(1, v.len(), &v)
 }
 
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -102,11 +101,23 @@ fn lipschitz_constants_bound_sampled_derivatives_and_are_attained() {
             worst_h = worst_h.max(h.clone().symmetric_eigen().eigenvalues.amax());
         }
     }
-    assert!(worst_g <= lip.value * (1.0 + 1e-12), "{worst_g} > {}", lip.value);
-    assert!(worst_h <= lip.gradient * (1.0 + 1e-12), "{worst_h} > {}", lip.gradient);
+    assert!(
+        worst_g <= lip.value * (1.0 + 1e-12),
+        "{worst_g} > {}",
+        lip.value
+    );
+    assert!(
+        worst_h <= lip.gradient * (1.0 + 1e-12),
+        "{worst_h} > {}",
+        lip.gradient
+    );
     // Along the shortest lengthscale both are attained (to the sampling resolution).
     assert!(worst_g >= 0.999 * lip.value, "{worst_g} vs {}", lip.value);
-    assert!(worst_h >= 0.999 * lip.gradient, "{worst_h} vs {}", lip.gradient);
+    assert!(
+        worst_h >= 0.999 * lip.gradient,
+        "{worst_h} vs {}",
+        lip.gradient
+    );
 }
 
 /// `t ↦ k^{∂j}(x(t), 0)` and `t ↦ ∂⁴k/∂x_l∂x'_l∂x_j∂x'_j (x(t), 0)` along a line: their sampled
@@ -154,13 +165,18 @@ fn derivative_constants_bound_the_derivative_kernels() {
         for l in 0..2 {
             let at_zero = fourth([0.0, 0.0], l, j);
             let expect = c.second_derivative_std_max[(l, j)].powi(2);
-            assert!((at_zero - expect).abs() < 2e-3 * expect, "({l},{j}): {at_zero} vs {expect}");
+            assert!(
+                (at_zero - expect).abs() < 2e-3 * expect,
+                "({l},{j}): {at_zero} vs {expect}"
+            );
             for angle in [0.0, 0.7, 1.5707963, 2.2] {
                 let slope = (1..300)
                     .map(|i| {
                         let t = -2.0 + 4.0 * i as f64 / 300.0 + 1e-3;
                         let h = 1e-2;
-                        ((fourth(dir(t + h, angle), l, j) - fourth(dir(t - h, angle), l, j)) / (2.0 * h)).abs()
+                        ((fourth(dir(t + h, angle), l, j) - fourth(dir(t - h, angle), l, j))
+                            / (2.0 * h))
+                            .abs()
                     })
                     .fold(0.0, f64::max);
                 assert!(
@@ -190,9 +206,19 @@ fn the_gp_bound_constants_work_with_the_kernel() {
 
 #[test]
 fn bad_hyperparameters_name_their_key() {
-    assert!(matches!(Matern52::new(-1.0, vec![1.0]), Err(Error::InvalidSetting { ref name, .. }) if name == "signal_std"));
+    assert!(
+        matches!(Matern52::new(-1.0, vec![1.0]), Err(Error::InvalidSetting { ref name, .. }) if name == "signal_std")
+    );
     assert!(Matern52::new(1.0, vec![]).is_err());
-    let p = Matern52Params { signal_std: 1.0, lengthscales: Some(vec![1.0, 2.0]) };
-    assert!(matches!(Matern52::from_params(&p, 3), Err(Error::InvalidSetting { ref name, .. }) if name == "lengthscales"));
-    assert_eq!(Matern52::from_params(&p, 2).unwrap().lengthscales(), &[1.0, 2.0]);
+    let p = Matern52Params {
+        signal_std: 1.0,
+        lengthscales: Some(vec![1.0, 2.0]),
+    };
+    assert!(
+        matches!(Matern52::from_params(&p, 3), Err(Error::InvalidSetting { ref name, .. }) if name == "lengthscales")
+    );
+    assert_eq!(
+        Matern52::from_params(&p, 2).unwrap().lengthscales(),
+        &[1.0, 2.0]
+    );
 }

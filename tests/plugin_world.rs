@@ -1,0 +1,155 @@
+//! The plugin world `worlds/pendulum_upright.toml` (a system and its uncertainty from one
+//! plugin library, the GP kernel from another) runs: `cl1 check`, `cl1 plan`, `cl1 certify`,
+//! and the certified tube holds in closed loop on the true plant.
+
+mod common;
+mod plugin_support;
+
+use std::sync::Arc;
+
+use cl1::LearnedModel;
+use cl1::ccm::{CcmController, GeodesicSettings, metric_for_world};
+use cl1::plan::{PlanningProblem, TubeProfile};
+use cl1::sim::{SimSettings, Simulator};
+use cl1::spec::Experiment;
+use common::cl1;
+use nalgebra::DVector;
+
+fn ok(out: &std::process::Output) -> String {
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "stdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The shipped file itself, when the libraries sit where it expects them (`target/release`).
+#[test]
+fn the_shipped_plugin_world_checks() {
+    let expected = plugin_support::repo_root().join("target/release");
+    if plugin_support::profile_dir() != expected {
+        // Another target directory: the rewritten copy below covers the same file.
+        return;
+    }
+    plugin_support::pendulum();
+    plugin_support::matern();
+    let text = ok(&cl1(&["check", "worlds/pendulum_upright.toml"]));
+    assert!(
+        text.contains("system      inverted_pendulum: n = 2"),
+        "{text}"
+    );
+    assert!(text.contains("learning    matern52"), "{text}");
+}
+
+#[test]
+fn the_plugin_world_checks_plans_and_certifies_from_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = plugin_support::pendulum_world(dir.path(), |t| t);
+    let w = world.to_str().unwrap();
+    let text = ok(&cl1(&["check", w]));
+    assert!(text.contains("truth       pendulum_friction"), "{text}");
+
+    let cert = dir.path().join("cert");
+    let text = ok(&cl1(&["certify", w, "--out", cert.to_str().unwrap()]));
+    assert!(text.contains("mode cl1_gp"), "{text}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cert.join("certificate.json")).unwrap())
+            .unwrap();
+    let prior = doc["prior"]["rho"].as_f64().unwrap();
+    let batches = doc["batches"].as_array().unwrap();
+    let learned = batches.last().unwrap()["certificate"]["rho"]
+        .as_f64()
+        .unwrap();
+    assert!(prior.is_finite() && learned.is_finite() && learned > 0.0);
+    assert!(
+        learned < prior,
+        "learning shrinks the tube: {learned} vs {prior}"
+    );
+
+    let plan = dir.path().join("plan");
+    let rho = format!("{prior}");
+    let text = ok(&cl1(&[
+        "plan",
+        w,
+        "--rho",
+        &rho,
+        "--data-size",
+        "100",
+        "--out",
+        plan.to_str().unwrap(),
+    ]));
+    assert!(text.starts_with("altro: solved"), "{text}");
+    assert!(plan.join("plan.csv").is_file());
+}
+
+#[test]
+fn the_plugin_world_tracks_its_plan_inside_the_tube_in_closed_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let experiment = Experiment::load(plugin_support::pendulum_world(dir.path(), |t| t)).unwrap();
+    let system = Arc::clone(&experiment.system);
+    let truth = experiment.truth.clone().expect("the world has a truth");
+    let (metric, _) =
+        metric_for_world(system.as_ref(), experiment.metric.as_ref().unwrap()).unwrap();
+    let planner = experiment.planner.as_ref().unwrap();
+    let settings = planner.problem_settings().cloned().unwrap();
+    let rho = settings.tube_radius;
+    let model = LearnedModel::nominal(Arc::clone(&system));
+    let problem =
+        PlanningProblem::for_experiment(&experiment, &model, TubeProfile::Constant(rho), &settings)
+            .unwrap();
+    let plan = planner.plan(&problem).unwrap();
+    assert!(
+        plan.status.is_solved(),
+        "{:?}: {:?}",
+        plan.status,
+        plan.detail
+    );
+
+    let reference = plan.trajectory.clone();
+    let controller = CcmController::new(
+        Arc::new(metric),
+        model,
+        reference.clone(),
+        GeodesicSettings::default(),
+        Some(system.input_bounds()),
+    )
+    .unwrap();
+    let duration = reference.duration() + experiment.simulation.extra_time;
+    let mut sim = Simulator::new(
+        Arc::clone(&system),
+        Some(truth),
+        SimSettings {
+            plant_step: experiment.simulation.plant_step,
+            control_period: 1e-3,
+            duration,
+            seed: experiment.seed,
+            measurement_noise_std: 0.0,
+            saturate_inputs: true,
+        },
+    )
+    .unwrap();
+    // Start off the plan by the world's initial-error half-widths.
+    let x0 = &experiment.start + &experiment.monte_carlo.initial_error;
+    let mut controller = controller;
+    let record = sim.run(&x0, &mut controller, &mut ()).unwrap();
+    let mut x_d = DVector::zeros(2);
+    let mut worst: f64 = 0.0;
+    for (k, &t) in record.times.iter().enumerate() {
+        reference.state_at(t, &mut x_d);
+        worst = worst.max((record.states.column(k) - &x_d).norm());
+    }
+    let last = record.states.column(record.states.ncols() - 1);
+    eprintln!(
+        "closed loop: max ‖x − x_d‖ = {worst:.4} (ρ = {rho}), final state {:?}",
+        last.iter().collect::<Vec<_>>()
+    );
+    assert!(worst < rho, "the tube ρ = {rho} holds: max error {worst}");
+    let goal = &experiment.goal;
+    assert!(
+        (last[0] - goal.position.x).hypot(last[1] - goal.position.y) < goal.radius + 0.05,
+        "ends near upright: {last:?}"
+    );
+}
