@@ -140,7 +140,7 @@ fn derivative_constants_bound_the_derivative_kernels() {
     };
     // ∂⁴k/∂x_l²∂x_j² (= the 4th-order kernel at (x, 0)) by a second difference of H_jj along l.
     let fourth = |x: [f64; 2], l: usize, j: usize| {
-        let e = 1e-3;
+        let e = 2e-4;
         let mut xp = x;
         xp[l] += e;
         let mut xm = x;
@@ -148,7 +148,7 @@ fn derivative_constants_bound_the_derivative_kernels() {
         -(cross(xp, j) - 2.0 * cross(x, j) + cross(xm, j)) / (e * e)
     };
     for j in 0..2 {
-        for angle in [0.0, 0.4, 1.1, 1.5707963, 2.5] {
+        for angle in [0.0, 0.4, 1.1, std::f64::consts::FRAC_PI_2, 2.5] {
             let slope = (1..600)
                 .map(|i| {
                     let t = -3.0 + 6.0 * i as f64 / 600.0;
@@ -169,7 +169,7 @@ fn derivative_constants_bound_the_derivative_kernels() {
                 (at_zero - expect).abs() < 2e-3 * expect,
                 "({l},{j}): {at_zero} vs {expect}"
             );
-            for angle in [0.0, 0.7, 1.5707963, 2.2] {
+            for angle in [0.0, 0.7, std::f64::consts::FRAC_PI_2, 2.2] {
                 let slope = (1..300)
                     .map(|i| {
                         let t = -2.0 + 4.0 * i as f64 / 300.0 + 1e-3;
