@@ -1,6 +1,8 @@
 //! The plugin world `worlds/pendulum_upright.toml` (a system and its uncertainty from one
 //! plugin library, the GP kernel from another) runs: `cl1 check`, `cl1 plan`, `cl1 certify`,
-//! and the certified tube holds in closed loop on the true plant.
+//! and the planned tube holds in closed loop on the true plant. The file is used with its
+//! library paths pointed at this build's cdylibs (`plugin_support::pendulum_world`, which
+//! fails if the shipped paths change).
 
 mod common;
 mod plugin_support;
@@ -26,31 +28,18 @@ fn ok(out: &std::process::Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// The shipped file itself, when the libraries sit where it expects them (`target/release`).
-#[test]
-fn the_shipped_plugin_world_checks() {
-    let expected = plugin_support::repo_root().join("target/release");
-    if plugin_support::profile_dir() != expected {
-        // Another target directory: the rewritten copy below covers the same file.
-        return;
-    }
-    plugin_support::pendulum();
-    plugin_support::matern();
-    let text = ok(&cl1(&["check", "worlds/pendulum_upright.toml"]));
-    assert!(
-        text.contains("system      inverted_pendulum: n = 2"),
-        "{text}"
-    );
-    assert!(text.contains("learning    matern52"), "{text}");
-}
-
 #[test]
 fn the_plugin_world_checks_plans_and_certifies_from_the_cli() {
     let dir = tempfile::tempdir().unwrap();
     let world = plugin_support::pendulum_world(dir.path(), |t| t);
     let w = world.to_str().unwrap();
     let text = ok(&cl1(&["check", w]));
+    assert!(
+        text.contains("system      inverted_pendulum: n = 2"),
+        "{text}"
+    );
     assert!(text.contains("truth       pendulum_friction"), "{text}");
+    assert!(text.contains("learning    matern52"), "{text}");
 
     let cert = dir.path().join("cert");
     let text = ok(&cl1(&["certify", w, "--out", cert.to_str().unwrap()]));

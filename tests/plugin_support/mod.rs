@@ -28,14 +28,15 @@ fn file_name(lib: &str) -> String {
     )
 }
 
-/// The cdylib of workspace crate `package` (library name `lib`): `target/<profile>/` first,
-/// then `deps/`; built with `cargo build -p package` into the same target directory when
-/// neither exists (the build lock is free while tests run).
+/// The cdylib of workspace crate `package` (library name `lib`): `target/<profile>/deps/`
+/// first (the root package's dev-dependencies put it there, built with the same `cl1` as the
+/// tested binary), then `target/<profile>/`; built with `cargo build -p package` into the same
+/// target directory when neither exists (the build lock is free while tests run).
 pub fn library(package: &str, lib: &str) -> PathBuf {
     let dir = profile_dir();
     let name = file_name(lib);
     let _guard = BUILD.lock().unwrap_or_else(|e| e.into_inner());
-    for candidate in [dir.join(&name), dir.join("deps").join(&name)] {
+    for candidate in [dir.join("deps").join(&name), dir.join(&name)] {
         if candidate.is_file() {
             return candidate;
         }

@@ -148,7 +148,11 @@ pub fn system_by_name(name: &str) -> Result<Arc<dyn ControlAffineSystem>> {
     let value = serde_json::json!({ "type": name });
     match serde_json::from_value::<Box<dyn SystemSpec>>(value) {
         Ok(spec) => spec.build(),
-        Err(e) => crate::plugin::system_factory(name)
-            .unwrap_or_else(|| Err(Error::setting("--system", e.to_string()))),
+        Err(e) => crate::plugin::system_factory(name).unwrap_or_else(|| {
+            Err(Error::setting(
+                "--system",
+                format!("{e} (a plugin library's system needs `--plugin PATH`)"),
+            ))
+        }),
     }
 }
