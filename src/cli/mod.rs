@@ -6,6 +6,7 @@ mod check;
 mod learn;
 mod metric;
 mod plan;
+mod plugins;
 mod render;
 mod run;
 
@@ -22,6 +23,9 @@ pub struct Cli {
     /// Without a command, `cl1` runs the embedded Dubins-car forest (`cl1 run`).
     #[command(subcommand)]
     command: Option<Command>,
+    /// Load this plugin library first (repeatable); its systems become known to `--system`.
+    #[arg(long = "plugin", value_name = "PATH", global = true)]
+    plugins: Vec<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -73,6 +77,11 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Plugin libraries: what is built in and what a library (`--plugin PATH`) provides.
+    Plugins {
+        #[command(subcommand)]
+        command: PluginsCommand,
+    },
     /// Run a world's experiment end to end: learn, certify, plan, track a Monte Carlo in
     /// every mode, and write results.json, the runs and the figures.
     Run(Box<run::RunArgs>),
@@ -84,6 +93,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(Debug, Subcommand)]
+enum PluginsCommand {
+    /// The built-in components and, per `--plugin` library, its versions and components.
+    List,
 }
 
 #[derive(Debug, Subcommand)]
@@ -146,11 +161,19 @@ enum MetricCommand {
 
 /// Runs one command.
 pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
+    let libraries = cli
+        .plugins
+        .iter()
+        .map(|p| cl1::plugin::load(p))
+        .collect::<cl1::Result<Vec<_>>>()?;
     let Some(command) = cli.command else {
         return run::run(&run::RunArgs::default());
     };
     match command {
         Command::Run(args) => run::run(&args),
+        Command::Plugins {
+            command: PluginsCommand::List,
+        } => plugins::list(&libraries),
         Command::Bench { json } => bench::run(json),
         Command::Certify {
             world,
