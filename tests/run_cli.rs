@@ -291,3 +291,51 @@ fn without_arguments_cl1_runs_the_embedded_forest() {
     assert_eq!(r["world"]["name"], "dubins_forest");
     assert_eq!(r["modes"].as_array().unwrap().len(), 4);
 }
+
+#[test]
+fn the_bug_trap_reproduces_fig5() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("trap");
+    let o = cl1(&[
+        "run",
+        "worlds/quadrotor_bugtrap.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--runs",
+        "4",
+        "--quiet",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = results(&out);
+    // BIT* finds a way out of the trap for every data size, and the tube shrinks with data.
+    let mut last = f64::INFINITY;
+    for label in ["cl1", "cl1_gp_n25", "cl1_gp_n100"] {
+        let p = plan(&r, label);
+        assert_eq!(p["solved"], true, "{label}: {p}");
+        assert_eq!(p["planner"], "bit_star");
+        let m = mode(&r, label);
+        let rho = m["rho"].as_f64().unwrap();
+        assert!(rho < last, "{label}: ρ = {rho} after {last}");
+        last = rho;
+        let s = &m["summary"];
+        assert_eq!(s["tube_violations"], 0, "{label}: {s}");
+        assert_eq!(s["collisions"], 0, "{label}: {s}");
+        assert_eq!(s["reached_goal"], 4, "{label}: {s}");
+    }
+    // The GP bound shrinks from the prior to N = 25 to N = 100.
+    let b: Vec<f64> = r["gp_bounds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["h_tilde"].as_f64().unwrap())
+        .collect();
+    assert!(b.windows(2).all(|w| w[1] < w[0]), "{b:?}");
+    // The tracks figure carries the search graph.
+    let svg = std::fs::read_to_string(out.join("tracks.svg")).unwrap();
+    assert!(svg.contains("search tree"));
+}
