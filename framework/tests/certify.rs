@@ -27,6 +27,9 @@ fn constants(h_tilde: f64) -> impl FnMut(f64) -> cl1::Result<TubeConstants> {
             h_tilde_jacobian: 0.5 * h_tilde,
             u_d: 2.0,
             u_feedback: 3.0 * rho,
+            rho,
+            reference_rate: None,
+            input_drift_lipschitz: 0.0,
         })
     }
 }
@@ -198,4 +201,44 @@ fn impossible_requests_are_errors_with_the_numbers() {
         a_s: 10.0,
     };
     assert!(recertify(0.5, &law, 0.3, 5.0, &mut constants(0.1)).is_err());
+}
+
+#[test]
+fn the_state_rate_takes_the_tighter_of_the_general_and_the_along_plan_forms() {
+    let mut c = constants(0.4)(0.3).unwrap();
+    c.input_drift_norm = 9.81;
+    c.input_b_norm = 2.0;
+    c.input_b_dir_norm = 1.5;
+    c.input_drift_lipschitz = 10.0;
+    let theta = 0.2;
+    let general = 9.81 + 2.0 * (c.u_d + c.u_feedback) + 1.5 * (theta + c.h_tilde);
+    assert!((c.state_rate(theta) - general).abs() < 1e-12);
+    // A hovering plan: drift and input cancel, ‖ẋ_d,I‖ = 0.5.
+    c.reference_rate = Some(0.5);
+    let along = 0.5 + 10.0 * c.rho + 2.0 * c.u_feedback + 1.5 * (theta + c.h_tilde);
+    assert!(along < general);
+    assert!((c.state_rate(theta) - along).abs() < 1e-12);
+    // A plan rate above the general bound is never used.
+    c.reference_rate = Some(1e3);
+    assert!((c.state_rate(theta) - general).abs() < 1e-12);
+}
+
+#[test]
+fn the_piecewise_constant_theta_max_solves_its_fixed_point() {
+    let mut c = constants(0.4)(0.3).unwrap();
+    c.reference_rate = Some(0.7);
+    c.input_drift_lipschitz = 4.0;
+    let (ts, a_s) = (2e-3, 10.0);
+    let law = LawParameters::PiecewiseConstant {
+        sample_period: ts,
+        a_s,
+    };
+    let d = derive(&c, &law).unwrap();
+    // θ = Δ + ē(θ) with ē = ‖B†‖‖B‖[(1 − e^{−a_sT})Δ + 2TΔ_∂h̃Δ_ẋ(θ)].
+    let k = c.b_pinv * c.b_norm;
+    let e = k
+        * ((1.0 - (-a_s * ts).exp()) * c.h_tilde
+            + 2.0 * ts * c.h_tilde_jacobian * c.state_rate(d.theta_max));
+    assert!((d.theta_max - (c.h_tilde + e)).abs() < 1e-12);
+    assert!((d.adaptation_error - e).abs() < 1e-12);
 }
