@@ -1,10 +1,11 @@
-//! The shipped world files' `[metric] synthesize = …` sections produce verified metrics
-//! through [`cl1::ccm::metric_for_world`] (the presets of `SynthesisPreset`), and a metric
-//! file for another system is rejected.
+//! The shipped world files' `[metric]` sections (synthesised through the presets of
+//! `SynthesisPreset`, or a metric file) give metrics that verify on a denser grid, over a
+//! box that contains the world's tube set; a metric file for another system is rejected.
 
 use std::path::Path;
 
 use cl1::ccm::{VerifySettings, metric_for_world, verify};
+use cl1::certify::tube_set;
 use cl1::spec::{Experiment, MetricSource};
 
 fn world(name: &str) -> Experiment {
@@ -22,21 +23,34 @@ fn shipped_worlds_get_verified_metrics() {
             .as_ref()
             .expect("the shipped worlds have a [metric] section");
         let (metric, synthesis) = metric_for_world(exp.system.as_ref(), source).unwrap();
-        let s = synthesis.expect("synthesised");
-        eprintln!(
-            "{name}: λ = {}, {} samples, {:.2} s, w ∈ {:?}",
-            metric.lambda(),
-            s.samples,
-            s.seconds,
-            metric.w_bounds()
-        );
-        let report = verify(
-            exp.system.as_ref(),
-            &metric,
-            &VerifySettings::denser_than(&s.settings.points, 3, 300),
-        )
-        .unwrap();
+        let settings = match &synthesis {
+            Some(s) => {
+                eprintln!(
+                    "{name}: λ = {}, {} samples, {:.2} s, w ∈ {:?}",
+                    metric.lambda(),
+                    s.samples,
+                    s.seconds,
+                    metric.w_bounds()
+                );
+                VerifySettings::denser_than(&s.settings.points, 3, 300)
+            }
+            None => VerifySettings::uniform(&metric, 13, 300),
+        };
+        let report = verify(exp.system.as_ref(), &metric, &settings).unwrap();
         assert!(report.passed, "{name}: {:?}", report.failures);
+        // The certificate's suprema are taken over the tube set: the metric must hold there.
+        let set = tube_set(&exp).unwrap();
+        let domain = metric.domain();
+        for i in 0..set.lower.len() {
+            assert!(
+                domain.lower[i] <= set.lower[i] && set.upper[i] <= domain.upper[i],
+                "{name}: coordinate {i} of the tube set [{}, {}] is outside the metric's box [{}, {}]",
+                set.lower[i],
+                set.upper[i],
+                domain.lower[i],
+                domain.upper[i]
+            );
+        }
     }
 }
 

@@ -161,6 +161,36 @@ impl L1Augmentation {
         self.filter.reset(self.mu_hat.len());
     }
 
+    /// The adaptation law.
+    pub fn law(&self) -> Law {
+        self.law
+    }
+
+    /// The low-pass filter's bandwidth `ω`.
+    pub fn filter_bandwidth(&self) -> f64 {
+        self.filter.bandwidth()
+    }
+
+    /// The predictor's `A_m`.
+    pub fn predictor_matrix(&self) -> &DMatrix<f64> {
+        self.predictor.a_m()
+    }
+
+    /// A new projection radius `θ_max` for the projection law (after learning shrinks
+    /// `Δ_{h−ν}`); ignored by the piecewise-constant law.
+    pub fn set_projection_radius(&mut self, radius: f64) -> Result<()> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(Error::setting(
+                "theta_max",
+                format!("expected a positive projection radius, got {radius}"),
+            ));
+        }
+        if let Law::Projection { theta_max, .. } = &mut self.law {
+            *theta_max = radius;
+        }
+        Ok(())
+    }
+
     /// `μ̂`.
     pub fn estimate(&self) -> &DVector<f64> {
         &self.mu_hat

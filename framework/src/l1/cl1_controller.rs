@@ -10,9 +10,10 @@
 
 use nalgebra::DVector;
 
-use super::augmentation::L1Augmentation;
+use super::augmentation::{L1Augmentation, Law};
 use crate::ccm::CcmController;
-use crate::error::Result;
+use crate::certify::{LawParameters, TubeCertificate};
+use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
 use crate::numerics::Bounds;
 use crate::sim::Controller;
@@ -56,6 +57,74 @@ impl Cl1Controller {
     pub fn set_model(&mut self, model: LearnedModel) {
         self.ccm.set_model(model.clone());
         self.model = model;
+    }
+
+    /// Swaps in a new learned model **and** its certificate between runs or batches, in one
+    /// call (seed §3: no retuning). The certificate must keep the running controller's filter
+    /// bandwidth `ω`, predictor pole `a_s` and law (`T_s` = the control period, or `Γ`); the
+    /// projection law's radius follows the new bound `θ_max`. On a mismatch nothing changes.
+    pub fn swap(&mut self, model: LearnedModel, certificate: &TubeCertificate) -> Result<()> {
+        let s = &certificate.solution;
+        if let Some(l1) = &self.l1 {
+            let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0);
+            let a_s = -l1.predictor_matrix()[(0, 0)];
+            if !same(l1.filter_bandwidth(), s.omega) {
+                return Err(Error::setting(
+                    "certificate",
+                    format!(
+                        "the certificate is for ω = {} rad/s, the controller runs ω = {} rad/s: swapping never retunes",
+                        s.omega,
+                        l1.filter_bandwidth()
+                    ),
+                ));
+            }
+            let law_matches = match (l1.law(), s.law) {
+                (
+                    Law::PiecewiseConstant,
+                    LawParameters::PiecewiseConstant {
+                        sample_period,
+                        a_s: b,
+                    },
+                ) => same(sample_period, self.period) && same(a_s, b),
+                (
+                    Law::Projection { rate, .. },
+                    LawParameters::Projection {
+                        rate: r, a_s: b, ..
+                    },
+                ) => same(rate, r) && same(a_s, b),
+                _ => false,
+            };
+            if !law_matches {
+                return Err(Error::setting(
+                    "certificate",
+                    format!(
+                        "the certificate's law {:?} is not the controller's {:?} (T_s = {} s, a_s = {a_s}): swapping never retunes",
+                        s.law,
+                        l1.law(),
+                        self.period
+                    ),
+                ));
+            }
+        }
+        if model.system().state_dim() != self.model.system().state_dim()
+            || model.system().input_dim() != self.model.system().input_dim()
+        {
+            return Err(Error::Dimension {
+                what: "swapped model (n·m)".into(),
+                expected: self.model.system().state_dim() * self.model.system().input_dim(),
+                got: model.system().state_dim() * model.system().input_dim(),
+            });
+        }
+        if let Some(l1) = &mut self.l1 {
+            l1.set_projection_radius(s.derived.theta_max)?;
+        }
+        self.set_model(model);
+        Ok(())
+    }
+
+    /// The learned model the CCM law and the predictor use.
+    pub fn model(&self) -> &LearnedModel {
+        &self.model
     }
 
     /// The CCM part (energy, geodesic statistics).
