@@ -101,9 +101,22 @@ fn the_forest_reproduces_fig4() {
     let csv = std::fs::read_to_string(out.join("runs/cl1_gp_n100_0.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(
-        header.starts_with("t,p_x") && header.ends_with("error,rho,uub"),
+        header.starts_with("t,p_x") && header.ends_with("error,rho,uub,energy"),
         "{header}"
     );
+    // The energy bounds the error, ‖x − x_d‖ ≤ √(E/α̲), on every recorded sample (α̲ of the
+    // certificate's metric).
+    let alpha_lower = r["certificates"][0]["constants"]["alpha_lower"]
+        .as_f64()
+        .unwrap();
+    for line in csv.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let (err, energy) = (v[v.len() - 4], v[v.len() - 1]);
+        assert!(
+            err <= (energy / alpha_lower).sqrt() * (1.0 + 1e-6) + 1e-9,
+            "{line}"
+        );
+    }
     assert!(csv.lines().count() > 100);
     assert_eq!(std::fs::read_dir(out.join("runs")).unwrap().count(), 4 * 10);
     for f in ["tracks", "tracking_error", "gp_bound"] {

@@ -16,7 +16,7 @@ use crate::ccm::{CcmController, GeodesicSettings, Metric};
 use crate::error::Result;
 use crate::l1::{Cl1Controller, Filter, L1Augmentation, Law, StatePredictor};
 use crate::learned::LearnedModel;
-use crate::sim::{SimSettings, Simulator, TubeMonitor};
+use crate::sim::{Controller, SimSettings, Simulator, TubeMonitor};
 use crate::spec::Experiment;
 use crate::trajectory::Trajectory;
 
@@ -87,6 +87,25 @@ pub struct RunTrace {
     pub errors: Vec<f64>,
     /// `min(δ̂(ω, t), ρ)`.
     pub bound: Vec<f64>,
+    /// The Riemannian energy `E(x_d(t), x(t))` of the controller's geodesic.
+    pub energy: Vec<f64>,
+}
+
+/// The controller of a run, recording the Riemannian energy of every step.
+struct EnergyProbe {
+    inner: Cl1Controller,
+    energy: Vec<f64>,
+}
+
+impl Controller for EnergyProbe {
+    fn reset(&mut self, t0: f64, x0: &DVector<f64>) {
+        self.inner.reset(t0, x0);
+    }
+    fn control(&mut self, t: f64, x: &DVector<f64>, u: &mut DVector<f64>) -> Result<()> {
+        self.inner.control(t, x, u)?;
+        self.energy.push(self.inner.ccm().energy());
+        Ok(())
+    }
 }
 
 /// The seed of run `k` under master seed `seed` (SplitMix64 of both).
@@ -111,6 +130,10 @@ pub fn initial_state(experiment: &Experiment, start: &DVector<f64>, seed: u64) -
     })
 }
 
+fn settings_duration(tracker: &Tracker, experiment: &Experiment) -> f64 {
+    tracker.reference.duration() + experiment.simulation.extra_time
+}
+
 /// Simulates run `k` of a mode.
 pub fn simulate_run(
     experiment: &Experiment,
@@ -132,7 +155,7 @@ pub fn simulate_run(
     let settings = SimSettings {
         plant_step: experiment.simulation.plant_step,
         control_period: period,
-        duration: tracker.reference.duration() + experiment.simulation.extra_time,
+        duration: settings_duration(tracker, experiment),
         seed,
         measurement_noise_std: experiment.simulation.measurement_noise_std,
         saturate_inputs: experiment.simulation.saturate_inputs,
@@ -160,13 +183,17 @@ pub fn simulate_run(
             })
         }
     };
-    let mut controller = Cl1Controller::new(
-        ccm,
-        l1,
-        tracker.model.clone(),
-        period,
-        Some(system.input_bounds()),
-    );
+    let steps = (settings_duration(tracker, experiment) / period).ceil() as usize + 2;
+    let mut controller = EnergyProbe {
+        inner: Cl1Controller::new(
+            ccm,
+            l1,
+            tracker.model.clone(),
+            period,
+            Some(system.input_bounds()),
+        ),
+        energy: Vec::with_capacity(steps),
+    };
     let bound = |t: f64| tracker.bound.at(t);
     let mut monitor = TubeMonitor::new(
         &tracker.reference,
@@ -202,6 +229,7 @@ pub fn simulate_run(
         first_violation_time: tube.rho_violations.first().map(|v| v.time),
         uub_violations: tube.uub_violations.len(),
         final_error: tube.errors.last().copied().unwrap_or(0.0),
+        max_energy: controller.energy.iter().copied().fold(0.0, f64::max),
         steps: record.times.len(),
     };
     let trace = RunTrace {
@@ -210,6 +238,7 @@ pub fn simulate_run(
         inputs: record.inputs,
         errors: tube.errors,
         bound: tube.ultimate_bound,
+        energy: controller.energy,
     };
     Ok((result, trace))
 }

@@ -1,5 +1,5 @@
 //! Writing a run's outputs into a directory (design.md §7): `results.json`, one CSV per run
-//! (`runs/<label>_<k>.csv`: `t, x, x_d, u, ‖x − x_d‖, ρ, UUB`), and the figures. The caller
+//! (`runs/<label>_<k>.csv`: `t, x, x_d, u, ‖x − x_d‖, ρ, UUB, E`), and the figures. The caller
 //! hands a temporary directory that is renamed into place when everything is written.
 
 use std::fmt::Write as _;
@@ -56,7 +56,7 @@ fn run_csv(
         .iter()
         .for_each(|v| write!(s, ",{v}_d").expect("String"));
     (0..m).for_each(|i| write!(s, ",u_{i}").expect("String"));
-    s.push_str(",error,rho,uub\n");
+    s.push_str(",error,rho,uub,energy\n");
     let mut x_d = DVector::zeros(n);
     let mut next = 0.0;
     for (j, &t) in trace.times.iter().enumerate() {
@@ -73,7 +73,12 @@ fn run_csv(
             .chain(x_d.iter())
             .chain(trace.inputs.column(j).iter())
             .for_each(|v| write!(s, ",{v}").expect("String"));
-        writeln!(s, ",{},{rho},{}", trace.errors[j], trace.bound[j]).expect("String");
+        writeln!(
+            s,
+            ",{},{rho},{},{}",
+            trace.errors[j], trace.bound[j], trace.energy[j]
+        )
+        .expect("String");
     }
     s
 }

@@ -33,6 +33,9 @@ pub struct RunResult {
     pub uub_violations: usize,
     /// `‖x − x_d‖` at the end of the run.
     pub final_error: f64,
+    /// `max_t E(x_d(t), x(t))`, the Riemannian energy of the geodesic (`√E/√α̲` bounds the
+    /// error).
+    pub max_energy: f64,
     /// Control steps simulated.
     pub steps: usize,
 }
