@@ -4,7 +4,8 @@
 //!   diamonds); with a search graph (BIT*, Fig. 5) the tree's edges are drawn too;
 //! * `tracking_error` — `‖x − x_d‖` against time for every run with `ρ` and the decaying
 //!   bound, one panel per mode;
-//! * `gp_bound` — `Δ_h̃`, `Δ_∂h̃` and `ρ` against the data size.
+//! * `gp_bound` — `Δ_h̃`, `Δ_∂h̃` and `ρ` against the data size (labelled without combining
+//!   accents, which the bitmap font renderer cannot place).
 
 use std::path::Path;
 
@@ -127,7 +128,7 @@ pub fn write_figures(
                     })
                     .collect(),
                 label: if m.certificate.is_some() {
-                    "UUB δ̂(ω, t)".into()
+                    "UUB (decaying bound)".into()
                 } else {
                     "nominal √(ᾱ/α̲) r₀ e^(−λt)".into()
                 },
@@ -161,14 +162,14 @@ pub fn write_figures(
         series: vec![
             Series {
                 points: pts(&|g| g.h_tilde),
-                label: "Δ_h̃".into(),
+                label: "sup ‖h − ν‖".into(),
                 color: RUN,
                 dashed: false,
                 markers: true,
             },
             Series {
                 points: pts(&|g| g.h_tilde_jacobian),
-                label: "Δ_∂h̃".into(),
+                label: "sup ‖∂(h − ν)/∂x‖".into(),
                 color: UUB,
                 dashed: false,
                 markers: true,
