@@ -5,25 +5,47 @@
 
 mod common;
 
-use common::{cl1, repo_root, write};
+use common::{cl1, repo_root, results, write};
 use serde_json::Value;
 
-/// The forest's settings without the trees, a shorter reference, a wider initial spread.
-fn empty_world(truth: &str, runs: usize, modes: &str) -> String {
-    let forest = std::fs::read_to_string(repo_root().join("worlds/dubins_forest.toml")).unwrap();
+/// A shipped world without its obstacles: its `[planner]` table replaced by `planner` (if
+/// given) and each line passed through `edit` (`None` keeps it).
+fn empty_world(file: &str, planner: Option<&str>, edit: impl Fn(&str) -> Option<String>) -> String {
+    let text = std::fs::read_to_string(repo_root().join("worlds").join(file)).unwrap();
     let mut out = String::new();
-    let mut skipping = false;
-    for line in forest.lines() {
+    let (mut in_obstacles, mut in_planner) = (false, false);
+    for line in text.lines() {
         if line.starts_with("obstacles = [") {
-            skipping = true;
+            in_obstacles = true;
             out.push_str("obstacles = []\n");
             continue;
         }
-        if skipping {
-            skipping = line.trim() != "]";
+        if in_obstacles {
+            in_obstacles = line.trim() != "]";
             continue;
         }
-        let line = match line {
+        if let Some(p) = planner {
+            if line.starts_with("[planner]") {
+                in_planner = true;
+                out.push_str(p);
+                continue;
+            }
+            if in_planner && !line.starts_with('[') {
+                continue;
+            }
+            in_planner = false;
+        }
+        out.push_str(&edit(line).unwrap_or_else(|| line.to_string()));
+        out.push('\n');
+    }
+    assert!(out.contains("obstacles = []"));
+    out
+}
+
+/// The forest's settings without the trees, a shorter reference, a wider initial spread.
+fn empty_forest(truth: &str, runs: usize, modes: &str) -> String {
+    let out = empty_world("dubins_forest.toml", None, |l| {
+        Some(match l {
             l if l.starts_with("name = ") => "name = \"car_monte_carlo\"".to_string(),
             l if l.starts_with("goal = ") => {
                 "goal = { position = [6.0, 1.0], radius = 0.3 }".to_string()
@@ -35,11 +57,9 @@ fn empty_world(truth: &str, runs: usize, modes: &str) -> String {
             l if l.starts_with("initial_error = ") => {
                 "initial_error = { position = 0.05, theta = 0.05, v = 0.05 }".to_string()
             }
-            l => l.to_string(),
-        };
-        out.push_str(&line);
-        out.push('\n');
-    }
+            _ => return None,
+        })
+    });
     let world = out.replace(
         "[truth]                      # what the simulator uses and the controller never sees\ntype = \"quadratic_drag\"\ncoefficient = 0.1",
         &format!("[truth]\n{truth}"),
@@ -65,7 +85,7 @@ fn run(world: &str, name: &str) -> Value {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap()
+    results(&out)
 }
 
 fn assert_all_in_tube(r: &Value, min_runs: usize) {
@@ -86,7 +106,7 @@ fn assert_all_in_tube(r: &Value, min_runs: usize) {
 
 #[test]
 fn two_hundred_car_runs_under_the_paper_drag_stay_in_their_tubes() {
-    let world = empty_world(
+    let world = empty_forest(
         "type = \"quadratic_drag\"\ncoefficient = 0.1",
         200,
         "[\"cl1\", \"cl1_gp\"]",
@@ -111,7 +131,7 @@ fn other_admissible_uncertainties_with_the_prior_bounds_stay_in_the_cl1_tube() {
             "type = \"speed_polynomial\"\nturn = [0.0, -0.1]\naccel = [0.0, 0.0, 0.08]",
         ),
     ] {
-        let r = run(&empty_world(truth, 100, "[\"cl1\"]"), name);
+        let r = run(&empty_forest(truth, 100, "[\"cl1\"]"), name);
         assert_all_in_tube(&r, 100);
     }
 }
@@ -119,49 +139,28 @@ fn other_admissible_uncertainties_with_the_prior_bounds_stay_in_the_cl1_tube() {
 /// The bug trap's quadrotor (thrust-axis uncertainty, its metric and certificate settings) in
 /// an empty room, flying a short ALTRO hop.
 fn empty_room_quadrotor(runs: usize) -> String {
-    let text = std::fs::read_to_string(repo_root().join("worlds/quadrotor_bugtrap.toml")).unwrap();
     let metrics = repo_root().join("worlds/metrics");
-    let mut out = String::new();
-    let (mut skip_obstacles, mut skip_planner) = (false, false);
-    for line in text.lines() {
-        if line.starts_with("obstacles = [") {
-            skip_obstacles = true;
-            out.push_str("obstacles = []\n");
-            continue;
-        }
-        if skip_obstacles {
-            skip_obstacles = line.trim() != "]";
-            continue;
-        }
-        if line.starts_with("[planner]") {
-            skip_planner = true;
-            out.push_str(
-                "[planner]\ntype = \"altro\"\nhorizon = 4.0\ntime_step = 0.05\ntime_budget = 20.0\ntube_radius = 0.3\n\n",
-            );
-            continue;
-        }
-        if skip_planner {
-            skip_planner = !line.starts_with('[');
-            if skip_planner {
-                continue;
-            }
-        }
-        let line = match line {
-            l if l.starts_with("name = ") => "name = \"quadrotor_monte_carlo\"".to_string(),
-            l if l.starts_with("goal = ") => {
-                "goal = { position = [1.5, 0.8], radius = 0.2 }".to_string()
-            }
-            l if l.starts_with("runs = ") => format!("runs = {runs}"),
-            l if l.starts_with("modes = ") => "modes = [\"cl1\", \"cl1_gp\"]".to_string(),
-            l if l.starts_with("file = \"metrics/") => {
-                l.replace("metrics", metrics.to_str().unwrap())
-            }
-            l => l.to_string(),
-        };
-        out.push_str(&line);
-        out.push('\n');
-    }
-    assert!(out.contains("obstacles = []") && out.contains("type = \"altro\""));
+    let out = empty_world(
+        "quadrotor_bugtrap.toml",
+        Some(
+            "[planner]\ntype = \"altro\"\nhorizon = 4.0\ntime_step = 0.05\ntime_budget = 20.0\ntube_radius = 0.3\n\n",
+        ),
+        |l| {
+            Some(match l {
+                l if l.starts_with("name = ") => "name = \"quadrotor_monte_carlo\"".to_string(),
+                l if l.starts_with("goal = ") => {
+                    "goal = { position = [1.5, 0.8], radius = 0.2 }".to_string()
+                }
+                l if l.starts_with("runs = ") => format!("runs = {runs}"),
+                l if l.starts_with("modes = ") => "modes = [\"cl1\", \"cl1_gp\"]".to_string(),
+                l if l.starts_with("file = \"metrics/") => {
+                    l.replace("metrics", metrics.to_str().unwrap())
+                }
+                _ => return None,
+            })
+        },
+    );
+    assert!(out.contains("type = \"altro\""));
     assert!(out.contains("type = \"pvtol_drag_offset\""));
     out
 }

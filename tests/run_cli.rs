@@ -4,16 +4,11 @@
 
 mod common;
 
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::{cl1, repo_root, write};
+use common::{cl1, repo_root, results, write};
 use serde_json::Value;
-
-fn results(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
-}
 
 fn mode<'a>(r: &'a Value, label: &str) -> &'a Value {
     r["modes"]

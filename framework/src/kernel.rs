@@ -134,6 +134,41 @@ impl Clone for Box<dyn Kernel> {
     }
 }
 
+/// Checks the hyperparameters of a stationary ARD kernel: `σ_f` and every `ℓ_i` positive and
+/// finite, at least one lengthscale.
+pub fn check_hyperparameters(signal_std: f64, lengthscales: &[f64]) -> Result<()> {
+    if !(signal_std.is_finite() && signal_std > 0.0) {
+        return Err(Error::setting(
+            "signal_std",
+            format!("expected a positive number, got {signal_std}"),
+        ));
+    }
+    if lengthscales.is_empty() || lengthscales.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
+        return Err(Error::setting(
+            "lengthscales",
+            format!("expected one positive lengthscale per input, got {lengthscales:?}"),
+        ));
+    }
+    Ok(())
+}
+
+/// A world file's lengthscales for `input_dim` GP inputs: none (all 1), one shared value, or
+/// one per input.
+pub fn lengthscales_for(given: Option<&[f64]>, input_dim: usize) -> Result<Vec<f64>> {
+    match given {
+        None => Ok(vec![1.0; input_dim]),
+        Some([l]) => Ok(vec![*l; input_dim]),
+        Some(l) if l.len() == input_dim => Ok(l.to_vec()),
+        Some(l) => Err(Error::setting(
+            "lengthscales",
+            format!(
+                "expected 1 or {input_dim} lengthscales (one per GP input), got {}",
+                l.len()
+            ),
+        )),
+    }
+}
+
 /// The squared-exponential kernel with automatic relevance determination (one lengthscale
 /// per input coordinate).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -145,18 +180,7 @@ pub struct SquaredExponential {
 impl SquaredExponential {
     /// `σ_f` and `ℓ₁..ℓ_d`; all must be positive and finite.
     pub fn new(signal_std: f64, lengthscales: Vec<f64>) -> Result<Self> {
-        if !(signal_std.is_finite() && signal_std > 0.0) {
-            return Err(Error::setting(
-                "signal_std",
-                format!("expected a positive number, got {signal_std}"),
-            ));
-        }
-        if lengthscales.is_empty() || lengthscales.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
-            return Err(Error::setting(
-                "lengthscales",
-                format!("expected one positive lengthscale per input, got {lengthscales:?}"),
-            ));
-        }
+        check_hyperparameters(signal_std, &lengthscales)?;
         Ok(Self {
             signal_std,
             lengthscales,

@@ -2,40 +2,18 @@
 //! never retunes: the same ω and law are required, the projection radius follows the new
 //! bound, and a mismatch changes nothing.
 
+mod tube_common;
+
 use std::sync::Arc;
 
 use cl1::ccm::{CcmController, GeodesicSettings, analytic_car_metric};
-use cl1::certify::{LawRequest, TubeCertificate, TubeConstants, TubeRequest, design, recertify};
+use cl1::certify::{LawRequest, TubeCertificate, TubeRequest, design, recertify};
 use cl1::gp::{Dataset, MultiOutputGp};
 use cl1::l1::{Cl1Controller, L1Augmentation, Law, StatePredictor};
 use cl1::{ControlAffineSystem, FirstOrderLowPass, LearnedModel, SquaredExponential, Trajectory};
 use cl1_systems::{DubinsCar, QuadraticDrag};
 use nalgebra::DMatrix;
-
-fn constants(h: f64) -> impl FnMut(f64) -> cl1::Result<TubeConstants> {
-    move |rho| {
-        Ok(TubeConstants {
-            alpha_lower: 0.5,
-            alpha_upper: 2.0,
-            lambda: 1.0,
-            theta_b: 1.2,
-            b_pinv: 1.0,
-            b_pinv_rate: 0.0,
-            b_norm: 1.0,
-            drift_norm: 2.5,
-            input_drift_norm: 0.0,
-            input_b_norm: 1.0,
-            input_b_dir_norm: 1.0,
-            h_tilde: h,
-            h_tilde_jacobian: 0.5 * h,
-            u_d: 2.0,
-            u_feedback: 3.0 * rho,
-            rho,
-            reference_rate: None,
-            input_drift_lipschitz: 0.0,
-        })
-    }
-}
+use tube_common::car_like_constants as constants;
 
 /// The prior design (projection law) and a re-certification with a 10× smaller bound.
 fn certificates(omega: Option<f64>) -> (TubeCertificate, TubeCertificate) {

@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::sync::Arc;
 
-use cl1::plan::{Plan, PlanningProblem, ProblemSettings, TubeProfile};
+use cl1::plan::{Plan, PlanningProblem, TubeProfile};
 use cl1::report::{WorldFigure, write_dir_atomically};
 use cl1::spec::Experiment;
 use cl1::{Error, LearnedModel};
@@ -28,15 +28,7 @@ pub fn run(
             format!("{} has no [planner] section to plan with", world.display()),
         )
     })?;
-    let settings = planner
-        .problem_settings()
-        .cloned()
-        .unwrap_or(ProblemSettings {
-            horizon: 10.0,
-            time_step: 0.1,
-            time_budget: 10.0,
-            tube_radius: 0.25,
-        });
+    let settings = planner.problem_settings().cloned().unwrap_or_default();
     let rho = rho.unwrap_or(settings.tube_radius);
     if !(rho.is_finite() && rho >= 0.0) {
         return Err(Error::setting(
@@ -67,11 +59,10 @@ pub fn run(
         figure(&dir.join("plan.svg"), &experiment, rho, &problem, &plan)?;
         figure(&dir.join("plan.png"), &experiment, rho, &problem, &plan)
     })?;
-    let status = serde_json::to_value(plan.status).expect("a status serialises");
     println!(
         "{}: {} in {:.3} s, cost {:.4}, duration {:.2} s; wrote {}",
         planner.name(),
-        status.as_str().unwrap_or("?"),
+        plan.status.as_str(),
         plan.stats.solve_time,
         plan.stats.cost,
         plan.trajectory.duration(),
@@ -156,12 +147,11 @@ fn figure(
     let points: Vec<_> = (0..t.len())
         .map(|k| system.position(&t.states().column(k).into_owned()))
         .collect();
-    let status = serde_json::to_value(plan.status).expect("a status serialises");
     let title = format!(
         "{}: {} plan ({}), ρ = {rho} m",
         experiment.name,
         experiment.planner.as_ref().map_or("?", |p| p.name()),
-        status.as_str().unwrap_or("?")
+        plan.status.as_str()
     );
     let mut fig = WorldFigure::new(
         &experiment.world,

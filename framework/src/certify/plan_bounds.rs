@@ -32,10 +32,11 @@ impl PlanBounds {
     pub fn of(plan: &Trajectory, model: &LearnedModel, inputs: &[usize]) -> Self {
         let (n, m) = (plan.state_dim(), plan.input_dim());
         let (mut b, mut nu, mut dx) = (DMatrix::zeros(n, m), DVector::zeros(m), DVector::zeros(n));
+        let (mut x, mut u) = (DVector::zeros(n), DVector::zeros(m));
         let mut rate = 0.0f64;
         for k in 0..plan.len() {
-            let x = plan.states().column(k).into_owned();
-            let u = plan.inputs().column(k).into_owned();
+            x.copy_from(&plan.states().column(k));
+            u.copy_from(&plan.inputs().column(k));
             model.dynamics(&x, &u, &mut b, &mut nu, &mut dx);
             rate = rate.max(inputs.iter().map(|&i| dx[i] * dx[i]).sum::<f64>().sqrt());
         }

@@ -138,15 +138,16 @@ fn planner_settings(experiment: &Experiment) -> Result<ProblemSettings> {
             "`cl1 run` needs a [planner] section to plan with",
         )
     })?;
-    Ok(planner
-        .problem_settings()
-        .cloned()
-        .unwrap_or(ProblemSettings {
-            horizon: 10.0,
-            time_step: 0.1,
-            time_budget: 10.0,
-            tube_radius: 0.25,
-        }))
+    Ok(planner.problem_settings().cloned().unwrap_or_default())
+}
+
+/// A mode planned with its model and tube radius.
+struct Planned {
+    mode: Mode,
+    data_size: usize,
+    model: LearnedModel,
+    rho: f64,
+    plan: Plan,
 }
 
 fn plan_mode(experiment: &Experiment, model: &LearnedModel, rho: f64) -> Result<Plan> {
@@ -282,7 +283,7 @@ pub fn run_experiment(
     let mut assumed = plan_input_bound(experiment, &nominal)?;
     let inputs = learning.inputs.clone();
     let mut certificates;
-    let mut planned: Vec<(Mode, usize, LearnedModel, f64, Plan)>;
+    let mut planned: Vec<Planned>;
     let mut certify_time = 0.0;
     let mut rounds = 0;
     loop {
@@ -311,13 +312,19 @@ pub fn run_experiment(
             };
             let plan = plan_mode(experiment, &model, rho)?;
             progress.advance();
-            planned.push((mode, n, model, rho, plan));
+            planned.push(Planned {
+                mode,
+                data_size: n,
+                model,
+                rho,
+                plan,
+            });
         }
         // The certificate assumed bounds on every certified plan's ‖u_d‖ and ‖ẋ_d,I‖.
         let needed = planned
             .iter()
-            .filter(|p| p.0 != Mode::Ccm && p.4.status.is_solved())
-            .map(|p| PlanBounds::of(&p.4.trajectory, &p.2, &inputs))
+            .filter(|p| p.mode != Mode::Ccm && p.plan.status.is_solved())
+            .map(|p| PlanBounds::of(&p.plan.trajectory, &p.model, &inputs))
             .reduce(PlanBounds::max);
         rounds += 1;
         match needed {
@@ -339,7 +346,14 @@ pub fn run_experiment(
     progress.end();
 
     let mut mode_runs = Vec::with_capacity(planned.len());
-    for (mode, n, model, rho, plan) in planned {
+    for Planned {
+        mode,
+        data_size: n,
+        model,
+        rho,
+        plan,
+    } in planned
+    {
         let (certificate, bound, l1) = match mode {
             Mode::Ccm => (
                 None,
@@ -355,11 +369,8 @@ pub fn run_experiment(
                     .expect("a certificate per entry")
                     .clone();
                 let l1 = l1_design(experiment, &cert)?;
-                (
-                    Some(cert.clone()),
-                    DecayingBound::Samples(cert.uub),
-                    Some(l1),
-                )
+                let bound = DecayingBound::Samples(cert.uub.clone());
+                (Some(cert), bound, Some(l1))
             }
         };
         mode_runs.push(ModeRun {
@@ -430,14 +441,10 @@ fn plan_summary(
     plan: &Plan,
     position: [usize; 2],
 ) -> PlanSummary {
-    let status = serde_json::to_value(plan.status)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default();
     PlanSummary {
         mode: label,
         planner: planner.to_string(),
-        status,
+        status: plan.status.as_str().to_string(),
         solved: plan.status.is_solved(),
         cost: plan.stats.cost.is_finite().then_some(plan.stats.cost),
         duration: plan.trajectory.duration(),

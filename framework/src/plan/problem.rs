@@ -181,6 +181,16 @@ impl PlanStatus {
     pub fn is_solved(self) -> bool {
         self == PlanStatus::Solved
     }
+
+    /// The status as written in files (its serde name).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlanStatus::Solved => "solved",
+            PlanStatus::MaxIterations => "max_iterations",
+            PlanStatus::Infeasible => "infeasible",
+            PlanStatus::FailedVerification => "failed_verification",
+        }
+    }
 }
 
 /// Solver statistics of a plan.
@@ -252,6 +262,19 @@ pub struct ProblemSettings {
     pub time_budget: f64,
     /// Tube radius `ρ` (m) when no certificate gives one (`cl1 plan --rho` overrides it).
     pub tube_radius: f64,
+}
+
+/// The settings of a planner that does not state its own: 10 s at 0.1 s, 10 s of wall
+/// clock, `ρ = 0.25` m.
+impl Default for ProblemSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 10.0,
+            time_step: 0.1,
+            time_budget: 10.0,
+            tube_radius: 0.25,
+        }
+    }
 }
 
 impl ProblemSettings {

@@ -2,7 +2,53 @@
 
 use std::path::Path;
 
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::font::ensure_fonts;
 use crate::error::{Error, Result};
+
+/// Something that draws itself on a plotters area of any backend, presenting it when done.
+pub(crate) trait Drawing {
+    /// Draws on `root` (and presents it).
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>>;
+}
+
+/// Writes `drawing` at `size` pixels to `path` (PNG or SVG by extension), atomically.
+pub(crate) fn save_drawing(path: &Path, size: (u32, u32), drawing: &impl Drawing) -> Result<()> {
+    let format = FigureFormat::from_path(path)?;
+    ensure_fonts();
+    super::atomic::write_atomically(path, |tmp| {
+        let drawn = match format {
+            FigureFormat::Png => drawing
+                .draw_on(&BitMapBackend::new(tmp, size).into_drawing_area())
+                .map_err(|e| e.to_string()),
+            FigureFormat::Svg => drawing
+                .draw_on(&SVGBackend::new(tmp, size).into_drawing_area())
+                .map_err(|e| e.to_string()),
+        };
+        drawn.map_err(|message| Error::Figure {
+            path: path.to_path_buf(),
+            message,
+        })
+    })
+}
+
+/// The areas of `panels` equal panels of `root`, stacked (`vertical`) or side by side.
+pub(crate) fn panel_areas<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    panels: usize,
+    vertical: bool,
+) -> Vec<DrawingArea<DB, Shift>> {
+    if vertical {
+        root.split_evenly((panels, 1))
+    } else {
+        root.split_evenly((1, panels))
+    }
+}
 
 /// The two formats every figure is written in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -7,8 +7,7 @@ use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
-use super::figure::FigureFormat;
-use super::font::ensure_fonts;
+use super::figure::{Drawing, panel_areas, save_drawing};
 use crate::error::{Error, Result};
 
 /// One curve.
@@ -111,6 +110,22 @@ fn draw<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Line charts stacked as panels of one picture.
+struct Stacked<'a>(&'a [Panel]);
+
+impl Drawing for Stacked<'_> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        let areas = panel_areas(root, self.0.len(), true);
+        for (p, a) in self.0.iter().zip(areas.iter()) {
+            draw(a, p)?;
+        }
+        root.present()
+    }
+}
+
 /// Writes `panels` stacked vertically into one figure (format by extension), atomically.
 pub fn save_series_panels(path: &Path, panels: &[Panel]) -> Result<()> {
     if panels.is_empty() {
@@ -119,29 +134,5 @@ pub fn save_series_panels(path: &Path, panels: &[Panel]) -> Result<()> {
             message: "no panels to draw".into(),
         });
     }
-    let format = FigureFormat::from_path(path)?;
-    ensure_fonts();
-    let size = (900u32, 320 * panels.len() as u32);
-    super::atomic::write_atomically(path, |tmp| {
-        let fail = |e: String| Error::Figure {
-            path: path.to_path_buf(),
-            message: e,
-        };
-        fn all<DB: DrawingBackend>(
-            root: DrawingArea<DB, Shift>,
-            panels: &[Panel],
-        ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-            let areas = root.split_evenly((panels.len(), 1));
-            for (p, a) in panels.iter().zip(areas.iter()) {
-                draw(a, p)?;
-            }
-            root.present()
-        }
-        match format {
-            FigureFormat::Png => all(BitMapBackend::new(tmp, size).into_drawing_area(), panels)
-                .map_err(|e| fail(e.to_string())),
-            FigureFormat::Svg => all(SVGBackend::new(tmp, size).into_drawing_area(), panels)
-                .map_err(|e| fail(e.to_string())),
-        }
-    })
+    save_drawing(path, (900, 320 * panels.len() as u32), &Stacked(panels))
 }

@@ -9,8 +9,7 @@ use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
-use super::figure::FigureFormat;
-use super::font::ensure_fonts;
+use super::figure::{Drawing, panel_areas, save_drawing};
 use crate::error::{Error, Result};
 use crate::plan::{GoalRegion, SearchGraph};
 use crate::world::{Shape, World};
@@ -38,6 +37,25 @@ struct Tube {
     centres: Vec<(f64, f64)>,
     radii: Vec<f64>,
     label: String,
+}
+
+/// World figures drawn as panels of one picture.
+struct Panels<'a, 'w> {
+    panels: &'a [WorldFigure<'w>],
+    vertical: bool,
+}
+
+impl Drawing for Panels<'_, '_> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        let areas = panel_areas(root, self.panels.len(), self.vertical);
+        for (p, a) in self.panels.iter().zip(areas.iter()) {
+            p.draw(a)?;
+        }
+        root.present()
+    }
 }
 
 /// A picture of a world.
@@ -211,42 +229,10 @@ impl<'a> WorldFigure<'a> {
                 message: "no panels to draw".into(),
             });
         };
-        let format = FigureFormat::from_path(path)?;
-        ensure_fonts();
         let (w, h) = first.size();
         let k = panels.len() as u32;
         let size = if vertical { (w, h * k) } else { (w * k, h) };
-        super::atomic::write_atomically(path, |tmp| {
-            let fail = |e: String| Error::Figure {
-                path: path.to_path_buf(),
-                message: e,
-            };
-            fn draw_all<DB: DrawingBackend>(
-                root: DrawingArea<DB, Shift>,
-                panels: &[WorldFigure<'_>],
-                vertical: bool,
-            ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-                let areas = if vertical {
-                    root.split_evenly((panels.len(), 1))
-                } else {
-                    root.split_evenly((1, panels.len()))
-                };
-                for (p, a) in panels.iter().zip(areas.iter()) {
-                    p.draw(a)?;
-                }
-                root.present()
-            }
-            match format {
-                FigureFormat::Png => {
-                    let root = BitMapBackend::new(tmp, size).into_drawing_area();
-                    draw_all(root, panels, vertical).map_err(|e| fail(e.to_string()))
-                }
-                FigureFormat::Svg => {
-                    let root = SVGBackend::new(tmp, size).into_drawing_area();
-                    draw_all(root, panels, vertical).map_err(|e| fail(e.to_string()))
-                }
-            }
-        })
+        save_drawing(path, size, &Panels { panels, vertical })
     }
 
     /// Also outlines every obstacle grown by `margin` (`ρ + r_vehicle`), dashed.
@@ -286,25 +272,7 @@ impl<'a> WorldFigure<'a> {
 
     /// Writes the figure to `path` (format by extension) atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
-        let format = FigureFormat::from_path(path)?;
-        ensure_fonts();
-        let size = self.size();
-        super::atomic::write_atomically(path, |tmp| {
-            let fail = |e: String| Error::Figure {
-                path: path.to_path_buf(),
-                message: e,
-            };
-            match format {
-                FigureFormat::Png => {
-                    let root = BitMapBackend::new(tmp, size).into_drawing_area();
-                    self.draw(&root).map_err(|e| fail(e.to_string()))
-                }
-                FigureFormat::Svg => {
-                    let root = SVGBackend::new(tmp, size).into_drawing_area();
-                    self.draw(&root).map_err(|e| fail(e.to_string()))
-                }
-            }
-        })
+        Self::save_panels(std::slice::from_ref(self), false, path)
     }
 
     fn draw<DB: DrawingBackend>(

@@ -21,7 +21,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::kernel::{Kernel, SquaredExponential};
+use crate::kernel::{Kernel, SquaredExponential, lengthscales_for};
 use crate::l1::{Filter, FirstOrderLowPass};
 use crate::plan::Planner;
 use crate::plugin::PluginComponent;
@@ -106,20 +106,7 @@ fn one() -> f64 {
 #[typetag::serde(name = "squared_exponential")]
 impl KernelSpec for SquaredExponentialSpec {
     fn build(&self, input_dim: usize) -> Result<Box<dyn Kernel>> {
-        let ls = match &self.lengthscales {
-            None => vec![1.0; input_dim],
-            Some(l) if l.len() == 1 => vec![l[0]; input_dim],
-            Some(l) if l.len() == input_dim => l.clone(),
-            Some(l) => {
-                return Err(Error::setting(
-                    "lengthscales",
-                    format!(
-                        "expected 1 or {input_dim} lengthscales (one per GP input), got {}",
-                        l.len()
-                    ),
-                ));
-            }
-        };
+        let ls = lengthscales_for(self.lengthscales.as_deref(), input_dim)?;
         Ok(Box::new(SquaredExponential::new(self.signal_std, ls)?))
     }
 }

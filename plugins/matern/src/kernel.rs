@@ -5,7 +5,7 @@
 //! `∇_x k = φ w`, `∇²_x k = ψ wwᵀ + φ Λ⁻¹`, `∇_x∇_yᵀ k = −∇²_x k`,
 //! `∂k/∂log σ_f = 2k`, `∂k/∂log ℓ_i = −φ (x_i − y_i)²/ℓ_i²`. All are continuous at `r = 0`.
 
-use cl1::kernel::DerivativeConstants;
+use cl1::kernel::{DerivativeConstants, check_hyperparameters, lengthscales_for};
 use cl1::{Bounds, Error, Kernel, KernelLipschitz, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -38,18 +38,7 @@ pub struct Matern52 {
 impl Matern52 {
     /// `σ_f` and `ℓ₁..ℓ_d`, all positive and finite.
     pub fn new(signal_std: f64, lengthscales: Vec<f64>) -> Result<Self> {
-        if !(signal_std.is_finite() && signal_std > 0.0) {
-            return Err(Error::setting(
-                "signal_std",
-                format!("expected a positive number, got {signal_std}"),
-            ));
-        }
-        if lengthscales.is_empty() || lengthscales.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
-            return Err(Error::setting(
-                "lengthscales",
-                format!("expected one positive lengthscale per input, got {lengthscales:?}"),
-            ));
-        }
+        check_hyperparameters(signal_std, &lengthscales)?;
         Ok(Self {
             signal_std,
             lengthscales,
@@ -58,20 +47,7 @@ impl Matern52 {
 
     /// The kernel of `params` on `input_dim` inputs (one shared lengthscale is repeated).
     pub fn from_params(params: &Matern52Params, input_dim: usize) -> Result<Self> {
-        let ls = match &params.lengthscales {
-            None => vec![1.0; input_dim],
-            Some(l) if l.len() == 1 => vec![l[0]; input_dim],
-            Some(l) if l.len() == input_dim => l.clone(),
-            Some(l) => {
-                return Err(Error::setting(
-                    "lengthscales",
-                    format!(
-                        "expected 1 or {input_dim} lengthscales (one per GP input), got {}",
-                        l.len()
-                    ),
-                ));
-            }
-        };
+        let ls = lengthscales_for(params.lengthscales.as_deref(), input_dim)?;
         Self::new(params.signal_std, ls)
     }
 
