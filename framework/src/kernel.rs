@@ -152,6 +152,34 @@ pub fn check_hyperparameters(signal_std: f64, lengthscales: &[f64]) -> Result<()
     Ok(())
 }
 
+/// `θ = (log σ_f, log ℓ₁, .., log ℓ_d)` of a stationary ARD kernel.
+pub fn log_hyperparameters(signal_std: f64, lengthscales: &[f64]) -> DVector<f64> {
+    DVector::from_iterator(
+        1 + lengthscales.len(),
+        std::iter::once(signal_std.ln()).chain(lengthscales.iter().map(|l| l.ln())),
+    )
+}
+
+/// `(σ_f, ℓ)` from `θ = (log σ_f, log ℓ₁, .., log ℓ_d)`, checking its length `1 + d`
+/// (`kernel` names the kernel in the error).
+pub fn hyperparameters_from_log(
+    theta: &DVector<f64>,
+    input_dim: usize,
+    kernel: &str,
+) -> Result<(f64, Vec<f64>)> {
+    if theta.len() != 1 + input_dim {
+        return Err(Error::Dimension {
+            what: format!("{kernel} log-hyperparameters"),
+            expected: 1 + input_dim,
+            got: theta.len(),
+        });
+    }
+    Ok((
+        theta[0].exp(),
+        theta.iter().skip(1).map(|t| t.exp()).collect(),
+    ))
+}
+
 /// A world file's lengthscales for `input_dim` GP inputs: none (all 1), one shared value, or
 /// one per input.
 pub fn lengthscales_for(given: Option<&[f64]>, input_dim: usize) -> Result<Vec<f64>> {
@@ -259,25 +287,13 @@ impl Kernel for SquaredExponential {
     }
 
     fn log_hyperparameters(&self) -> DVector<f64> {
-        DVector::from_iterator(
-            1 + self.input_dim(),
-            std::iter::once(self.signal_std.ln()).chain(self.lengthscales.iter().map(|l| l.ln())),
-        )
+        log_hyperparameters(self.signal_std, &self.lengthscales)
     }
 
     fn set_log_hyperparameters(&mut self, theta: &DVector<f64>) -> Result<()> {
-        if theta.len() != 1 + self.input_dim() {
-            return Err(Error::Dimension {
-                what: "squared-exponential log-hyperparameters".into(),
-                expected: 1 + self.input_dim(),
-                got: theta.len(),
-            });
-        }
-        let candidate = Self::new(
-            theta[0].exp(),
-            theta.iter().skip(1).map(|t| t.exp()).collect(),
-        )?;
-        *self = candidate;
+        let (signal_std, lengthscales) =
+            hyperparameters_from_log(theta, self.input_dim(), "squared-exponential")?;
+        *self = Self::new(signal_std, lengthscales)?;
         Ok(())
     }
 

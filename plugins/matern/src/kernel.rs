@@ -5,8 +5,11 @@
 //! `∇_x k = φ w`, `∇²_x k = ψ wwᵀ + φ Λ⁻¹`, `∇_x∇_yᵀ k = −∇²_x k`,
 //! `∂k/∂log σ_f = 2k`, `∂k/∂log ℓ_i = −φ (x_i − y_i)²/ℓ_i²`. All are continuous at `r = 0`.
 
-use cl1::kernel::{DerivativeConstants, check_hyperparameters, lengthscales_for};
-use cl1::{Bounds, Error, Kernel, KernelLipschitz, Result};
+use cl1::kernel::{
+    DerivativeConstants, check_hyperparameters, hyperparameters_from_log, lengthscales_for,
+    log_hyperparameters,
+};
+use cl1::{Bounds, Kernel, KernelLipschitz, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -141,24 +144,13 @@ impl Kernel for Matern52 {
     }
 
     fn log_hyperparameters(&self) -> DVector<f64> {
-        DVector::from_iterator(
-            1 + self.input_dim(),
-            std::iter::once(self.signal_std.ln()).chain(self.lengthscales.iter().map(|l| l.ln())),
-        )
+        log_hyperparameters(self.signal_std, &self.lengthscales)
     }
 
     fn set_log_hyperparameters(&mut self, theta: &DVector<f64>) -> Result<()> {
-        if theta.len() != 1 + self.input_dim() {
-            return Err(Error::Dimension {
-                what: "Matérn 5/2 log-hyperparameters".into(),
-                expected: 1 + self.input_dim(),
-                got: theta.len(),
-            });
-        }
-        *self = Self::new(
-            theta[0].exp(),
-            theta.iter().skip(1).map(|t| t.exp()).collect(),
-        )?;
+        let (signal_std, lengthscales) =
+            hyperparameters_from_log(theta, self.input_dim(), "Matérn 5/2")?;
+        *self = Self::new(signal_std, lengthscales)?;
         Ok(())
     }
 

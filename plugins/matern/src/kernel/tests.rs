@@ -2,6 +2,7 @@
 //! Lipschitz and derivative-process constants bound what they claim to bound.
 
 use super::*;
+use cl1::Error;
 use cl1::gp::{BoundSettings, GpOutput, output_constants};
 use cl1::numerics::central_jacobian;
 use proptest::prelude::*;
