@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use cl1::ccm::metric_for_world;
 use cl1::certify::{TubeCertificate, certify_experiment, plan_input_bound};
-use cl1::gp::LearnedBatch;
+use cl1::gp::{FrozenHyperparameters, LearnedBatch};
 use cl1::report::write_file_atomically;
 use cl1::spec::Experiment;
 use cl1::{Error, LearnedModel, Result};
@@ -27,6 +27,7 @@ pub fn print(label: &str, c: &TubeCertificate) {
     println!("{label}");
     for (n, v) in [
         ("ρ", c.rho),
+        ("ρ_position (obstacle tube)", c.rho_position),
         ("ρ_r", c.rho_r),
         ("ρ_a", c.rho_a),
         ("ε", c.epsilon),
@@ -45,6 +46,10 @@ pub fn print(label: &str, c: &TubeCertificate) {
         ("sup ‖f̄_I‖", k.input_drift_norm),
         ("Δ_h̃", k.h_tilde),
         ("Δ_∂h̃", k.h_tilde_jacobian),
+        ("  GP's own Δ_h̃", c.h_bounds.map_or(f64::NAN, |h| h.gp_value)),
+        ("  GP's own Δ_∂h̃", c.h_bounds.map_or(f64::NAN, |h| h.gp_jacobian)),
+        ("  sup ‖ν‖", c.h_bounds.map_or(f64::NAN, |h| h.mean_sup)),
+        ("  sup ‖∂ν/∂x‖", c.h_bounds.map_or(f64::NAN, |h| h.mean_jacobian_sup)),
         ("Δ_u_d", k.u_d),
         ("Δ_u_fb", k.u_feedback),
         ("θ_max", s.derived.theta_max),
@@ -57,6 +62,14 @@ pub fn print(label: &str, c: &TubeCertificate) {
         ),
     ] {
         row(n, v);
+    }
+    if !c.rho_coordinates.is_empty() {
+        let margins: Vec<String> = c.rho_coordinates.iter().map(|r| format!("{r:.4}")).collect();
+        println!("  {:<34} [{}]", "ρ_i per coordinate", margins.join(", "));
+    }
+    if !c.input_margins.is_empty() {
+        let margins: Vec<String> = c.input_margins.iter().map(|r| format!("{r:.4}")).collect();
+        println!("  {:<34} [{}]", "input margins Δ_u_fb + θ_max‖e_j‖", margins.join(", "));
     }
 }
 
@@ -95,13 +108,28 @@ pub fn run(
     let (metric, _) = metric_for_world(experiment.system.as_ref(), source)?;
     let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
     let u_d = plan_input_bound(&experiment, &nominal)?;
+    // The hyperparameters are settled before any batch (given, or fitted on their own data).
+    let frozen = FrozenHyperparameters::for_experiment(&experiment)?;
     let batches = learning
         .batches
         .iter()
         .filter(|&&n| n > 0)
-        .map(|&n| LearnedBatch::learn(&experiment, n))
+        .map(|&n| LearnedBatch::learn(&experiment, &frozen, n))
         .collect::<Result<Vec<_>>>()?;
-    let certs = certify_experiment(&experiment, &metric, &batches, u_d)?;
+    let certs = certify_experiment(&experiment, &metric, &frozen, &batches, u_d)?;
+    let h = certs.hyperparameters.clone();
+    println!(
+        "hyperparameters: {}{}",
+        h.source,
+        match (h.fit_size, h.fit_seed) {
+            (Some(n), Some(s)) => format!(" on {n} separate samples (seed {s}), frozen for every batch"),
+            _ => " (the world file's values), frozen for every batch".into(),
+        }
+    );
+    println!(
+        "design: ε = {:.4}, ρ_a = {:.4} at ω = {:.1} rad/s (target ρ = {:.4} m); every mode below is the minimal ρ with that design",
+        certs.design.epsilon, certs.design.rho_a, certs.design.omega, certs.design.rho
+    );
     print(
         &format!("{} — prior-only bound (mode cl1)", experiment.name),
         &certs.prior,
@@ -116,14 +144,24 @@ pub fn run(
         );
     }
     println!(
-        "\nmode ccm: nominal tube √(ᾱ/α̲)·r₀ = {:.4} m (no uncertainty assumed)",
-        certs.nominal_rho
+        "\nmode ccm: nominal tube √(ᾱ/α̲)·r₀ = {:.4} m, position {:.4} m (no uncertainty assumed)",
+        certs.nominal_rho, certs.nominal_rho_position
     );
+    println!("\n{:<16} {:>10} {:>14}", "mode", "ρ (m)", "ρ_position (m)");
+    println!("{:<16} {:>10.4} {:>14.4}", "ccm (nominal)", certs.nominal_rho, certs.nominal_rho_position);
+    println!("{:<16} {:>10.4} {:>14.4}", "cl1", certs.prior.rho, certs.prior.rho_position);
+    for (n, c) in &certs.batches {
+        println!("{:<16} {:>10.4} {:>14.4}", format!("cl1_gp N = {n}"), c.rho, c.rho_position);
+    }
+    println!("(sampled, not proven: {})", cl1::certify::SAMPLED_CONSTANTS.join("; "));
     let doc = json!({
         "world": { "name": experiment.name, "file_hash": experiment.file_hash },
         "version": env!("CARGO_PKG_VERSION"),
         "initial_error": certs.initial_error,
         "nominal_rho": certs.nominal_rho,
+        "nominal_rho_position": certs.nominal_rho_position,
+        "design": certs.design_entry(),
+        "hyperparameters": certs.hyperparameters,
         "certificates": certs.entries(),
     });
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));

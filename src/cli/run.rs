@@ -102,22 +102,47 @@ fn load(world: Option<&Path>) -> Result<Experiment> {
     }
 }
 
+/// The summary table: `ρ` and the position tube side by side, runs that left any tube
+/// (`ρ`, `ρ_position` or a coordinate margin), saturated runs and whether that voids a
+/// certified guarantee.
 fn table(outcome: &ExperimentOutcome) {
     println!(
-        "\n{:<14} {:>8} {:>9} {:>10} {:>10} {:>13} {:>10}",
-        "mode", "ρ [m]", "success", "collided", "tube viol", "max ‖e‖/ρ", "plan cost"
+        "\n{:<14} {:>7} {:>7} {:>9} {:>9} {:>10} {:>11} {:>10} {:>15} {:>10}",
+        "mode",
+        "ρ [m]",
+        "ρ_pos",
+        "success",
+        "collided",
+        "left tube",
+        "max ‖e‖/ρ",
+        "saturated",
+        "guarantee",
+        "plan cost"
     );
     for (m, p) in outcome.results.modes.iter().zip(&outcome.results.plans) {
         let s = &m.summary;
+        let left = s
+            .runs_with_tube_violations
+            .max(s.runs_with_position_violations)
+            .max(s.runs_with_coordinate_violations);
+        let guarantee = match (m.certified, p.solved, s.guarantee_void) {
+            (false, _, _) => "not certified".to_string(),
+            (true, false, _) => "no plan".to_string(),
+            (true, true, 0) => "holds".to_string(),
+            (true, true, v) => format!("VOID ({v} runs)"),
+        };
         println!(
-            "{:<14} {:>8.3} {:>5}/{:<3} {:>10} {:>10} {:>13.3} {:>10}",
+            "{:<14} {:>7.3} {:>7.3} {:>5}/{:<3} {:>9} {:>10} {:>11.3} {:>10} {:>15} {:>10}",
             m.label,
             m.rho,
+            m.rho_position,
             s.reached_goal,
             s.runs,
             s.collisions,
-            s.runs_with_tube_violations,
+            left,
             s.max_error_over_rho,
+            s.saturated_runs,
+            guarantee,
             p.cost
                 .map_or_else(|| p.status.clone(), |c| format!("{c:.3}")),
         );
@@ -164,9 +189,12 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             "\n{}: {} in {:.2} s ({}); wrote {}",
             experiment.name,
             if outcome.results.certified_runs_safe {
-                "every certified run stayed in its tube"
+                "every certified mode planned, and every certified run stayed in its tubes without saturating".to_string()
             } else {
-                "A CERTIFIED RUN LEFT ITS TUBE OR COLLIDED"
+                format!(
+                    "CERTIFIED GUARANTEE NOT MET: {}",
+                    outcome.results.certified_failures.join("; ")
+                )
             },
             start.elapsed().as_secs_f64(),
             stages.join(", "),

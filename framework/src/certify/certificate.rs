@@ -4,8 +4,12 @@
 
 use serde::{Deserialize, Serialize};
 
+use nalgebra::DMatrix;
+
 use super::conditions::{derive, ultimate_bound};
 use super::design::TubeSolution;
+use super::directions::TubeDirections;
+use super::experiment::HBounds;
 use crate::error::Result;
 use crate::plan::{TubeProfile, interpolate_samples};
 
@@ -42,6 +46,20 @@ pub struct TubeCertificate {
     pub metric_hash: String,
     /// SHA-256 of the GP data (empty for prior-only bounds).
     pub data_hash: String,
+    /// `ρ_position = κ_P ρ ≤ ρ`: the bound on the position error `‖P(x − x_d)‖`, the tube
+    /// obstacles are cleared by ([`TubeDirections`]).
+    pub rho_position: f64,
+    /// `ρ_i = κ_i ρ ≤ ρ`: the bound on `|x_i − x_d,i|` per state coordinate (empty: `ρ` in
+    /// every coordinate).
+    pub rho_coordinates: Vec<f64>,
+    /// The factors `κ` and how they were obtained (absent: `κ = 1`).
+    pub directions: Option<TubeDirections>,
+    /// Per input channel, `Δ_{u_fb} + θ_max‖e_j‖` (`e_j` the channel's row of `E`): the share
+    /// of the actuator range the feedback and the adaptive input may take, by which the
+    /// planner's input bounds are tightened (empty: not computed).
+    pub input_margins: Vec<f64>,
+    /// `Δ_h̃`, `Δ_∂h̃` and where they came from (GP or prior plus mean).
+    pub h_bounds: Option<HBounds>,
 }
 
 impl TubeCertificate {
@@ -71,8 +89,9 @@ impl TubeCertificate {
                 )
             })
             .collect();
+        let rho = solution.rho;
         Ok(Self {
-            rho: solution.rho,
+            rho,
             rho_r: solution.rho_r,
             rho_a: solution.rho_a,
             epsilon: solution.epsilon,
@@ -82,7 +101,39 @@ impl TubeCertificate {
             bound_forms: BOUND_FORMS.iter().map(|s| s.to_string()).collect(),
             metric_hash,
             data_hash,
+            rho_position: rho,
+            rho_coordinates: Vec::new(),
+            directions: None,
+            input_margins: Vec::new(),
+            h_bounds: None,
         })
+    }
+
+    /// The per-direction radii `κ ρ` of `directions` (math: [`TubeDirections`]).
+    pub fn with_directions(mut self, directions: &TubeDirections) -> Self {
+        self.rho_position = directions.position(self.rho);
+        self.rho_coordinates = directions.coordinates(self.rho);
+        self.directions = Some(directions.clone());
+        self
+    }
+
+    /// The input margins `Δ_{u_fb} + θ_max‖e_j‖` for `m` channels with uncertainty directions
+    /// `E` (`None`: `E = I`, `‖e_j‖ = 1`).
+    pub fn with_input_margins(mut self, m: usize, directions: Option<&DMatrix<f64>>) -> Self {
+        let (fb, theta) = (
+            self.solution.constants.u_feedback,
+            self.solution.derived.theta_max,
+        );
+        self.input_margins = (0..m)
+            .map(|j| fb + theta * directions.map_or(1.0, |e| e.row(j).norm()))
+            .collect();
+        self
+    }
+
+    /// Records the `Δ_h̃`, `Δ_∂h̃` the solution used.
+    pub fn with_h_bounds(mut self, h: HBounds) -> Self {
+        self.h_bounds = Some(h);
+        self
     }
 
     /// `δ̂(ω, t)` capped at `ρ`, interpolated from the samples (held after the last).

@@ -2,15 +2,17 @@
 //! metric, learned model and controller, then the tube for the prior-only bound (`cl1`) — which
 //! fixes `ω` — and, with `ω` and `T_s`/`Γ` unchanged, for each GP batch (`cl1_gp`).
 //!
-//! `𝕏_ρ ⊆ 𝕏` for every `ρ` (the planner keeps `x_d` in `𝕏` tightened by `ρ`), so the
-//! suprema are taken over the system's state bounds `𝕏` (positions over the world's bounds):
-//! valid for every `ρ`, at some loss of tightness. The metric-derived suprema (`Δ_ΘB`,
-//! `Δ_B†`, `‖B‖`, `‖f̄‖`, the feedback gain of `Δ_{u_fb}`) are sampled, not proven; the GP bounds use the
-//! sampled supremum of §3.6. Both are recorded in the certificate's bound forms.
+//! `𝕏_ρ ⊆ 𝕏` for every `ρ` (the planner keeps `x_d` in `𝕏` tightened coordinate by
+//! coordinate by the tube's margins), so the suprema are taken over the system's state bounds
+//! `𝕏` (positions over the world's bounds): valid for every `ρ`, at some loss of tightness.
+//! The metric- and model-derived suprema (`Δ_ΘB`, `Δ_B†`, `‖B‖`, `‖f̄‖`, `L_I`, the feedback
+//! gain of `Δ_{u_fb}`), the GP bounds (the sampled supremum of §3.6) and the mean's suprema
+//! are **sampled**, not proven; the certificate lists them under `sampled_constants`.
 
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
+use serde::{Deserialize, Serialize};
 
 use super::constants::TubeConstants;
 use super::plan_bounds::PlanBounds;
@@ -40,13 +42,63 @@ pub fn tube_set(experiment: &Experiment) -> Result<Bounds> {
     Ok(b)
 }
 
-/// `Δ_h̃` and `Δ_∂h̃` of a GP on the tube set (its input coordinates), sampled supremum.
-pub fn gp_bounds(gp: &MultiOutputGp, set: &Bounds, delta: f64, seed: u64) -> Result<(f64, f64)> {
+/// The bounds `Δ_h̃ = Δ_{h−ν}` and `Δ_∂h̃ = Δ_{∂(h−ν)}` one certificate uses, with how each
+/// was obtained.
+///
+/// The GP's Theorem 3 bound holds with probability `≥ 1 − δ`; a known deterministic prior
+/// bound `‖h‖ ≤ B_h`, `‖∂h/∂x‖ ≤ B_∂` holds surely, so on the same event the certificate may
+/// take the smaller of the GP's bound and what the prior gives for `h − ν`:
+/// `‖h − ν‖ ≤ ‖h‖ + ‖ν‖ ≤ B_h + sup‖ν‖` and `‖∂(h − ν)‖ ≤ B_∂ + sup‖∂ν/∂x‖` (Frobenius, as
+/// the GP's Jacobian bound). For `N = 0`, `ν = 0` and the cap is the prior itself.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HBounds {
+    /// The GP's own value bound (Theorem 3, sampled supremum).
+    pub gp_value: f64,
+    /// The GP's own Jacobian bound.
+    pub gp_jacobian: f64,
+    /// `sup ‖ν‖` over the GP's input box (sampled; 0 without data).
+    pub mean_sup: f64,
+    /// `sup ‖∂ν/∂x‖_F` over the same box (sampled; 0 without data).
+    pub mean_jacobian_sup: f64,
+    /// The prior bound `(B_h, B_∂)`, if the world gives one.
+    pub prior: Option<(f64, f64)>,
+    /// `Δ_h̃ = min(gp_value, B_h + sup‖ν‖)`.
+    pub value: f64,
+    /// `Δ_∂h̃ = min(gp_jacobian, B_∂ + sup‖∂ν‖)`.
+    pub jacobian: f64,
+    /// Which of the two gave `value`.
+    pub value_source: BoundSource,
+    /// Which gave `jacobian`.
+    pub jacobian_source: BoundSource,
+}
+
+/// Which bound a capped `Δ` came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundSource {
+    /// The GP's Theorem 3 bound.
+    Gp,
+    /// The prior bound plus the supremum of the mean (the prior itself for `N = 0`).
+    PriorPlusMean,
+}
+
+/// Samples of the GP mean's supremum (same count as the GP bound's sampled supremum).
+const MEAN_SAMPLES: usize = 2000;
+
+/// `Δ_h̃` and `Δ_∂h̃` of a GP on the tube set (its input coordinates), the GP's bound by the
+/// sampled supremum of math.md §3.6, capped by the prior bound as [`HBounds`] states.
+pub fn gp_bounds(
+    gp: &MultiOutputGp,
+    set: &Bounds,
+    prior: Option<(f64, f64)>,
+    delta: f64,
+    seed: u64,
+) -> Result<HBounds> {
     let coords = gp.input_coordinates();
     let lo: Vec<f64> = coords.iter().map(|&i| set.lower[i]).collect();
     let hi: Vec<f64> = coords.iter().map(|&i| set.upper[i]).collect();
     let domain = Bounds::from_slices(&lo, &hi)?;
-    let bound = UniformErrorBound::new(gp, domain, BoundSettings::with_delta(delta))?;
+    let bound = UniformErrorBound::new(gp, domain.clone(), BoundSettings::with_delta(delta))?;
     let method = if gp.is_empty() {
         SupremumMethod::Prior
     } else {
@@ -56,7 +108,64 @@ pub fn gp_bounds(gp: &MultiOutputGp, set: &Bounds, delta: f64, seed: u64) -> Res
         }
     };
     let r = bound.supremum(&method)?;
-    Ok((r.value, r.gradient))
+    let (mean_sup, mean_jacobian_sup) = if gp.is_empty() {
+        (0.0, 0.0)
+    } else {
+        mean_suprema(gp, &domain, seed)
+    };
+    let pick = |gp_b: f64, cap: Option<f64>| match cap {
+        Some(c) if c < gp_b => (c, BoundSource::PriorPlusMean),
+        _ => (gp_b, BoundSource::Gp),
+    };
+    let (value, value_source) = pick(r.value, prior.map(|p| p.0 + mean_sup));
+    let (jacobian, jacobian_source) = pick(r.gradient, prior.map(|p| p.1 + mean_jacobian_sup));
+    Ok(HBounds {
+        gp_value: r.value,
+        gp_jacobian: r.gradient,
+        mean_sup,
+        mean_jacobian_sup,
+        prior,
+        value,
+        jacobian,
+        value_source,
+        jacobian_source,
+    })
+}
+
+/// `sup ‖ν‖` and `sup ‖∂ν/∂x‖_F` over `domain` (the GP's input coordinates) by seeded
+/// uniform samples and the box's corners. With directions `ν = Eμ`, `E` orthonormal, so
+/// `‖ν‖ = ‖μ‖` and `‖∂ν‖_F = ‖∂μ‖_F`.
+fn mean_suprema(gp: &MultiOutputGp, domain: &Bounds, seed: u64) -> (f64, f64) {
+    let d = domain.dim();
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x6D65_616E); // "mean"
+    let mut z = DVector::zeros(d);
+    let mut grad = vec![0.0; d];
+    let (mut value, mut jac) = (0.0f64, 0.0f64);
+    let mut visit = |z: &[f64]| {
+        let (mut v2, mut j2) = (0.0, 0.0);
+        for o in gp.outputs() {
+            let m = o.mean_and_gradient(z, &mut grad);
+            v2 += m * m;
+            j2 += grad.iter().map(|g| g * g).sum::<f64>();
+        }
+        value = value.max(v2.sqrt());
+        jac = jac.max(j2.sqrt());
+    };
+    for k in 0..(1usize << d.min(10)) {
+        for l in 0..d {
+            z[l] = if (k >> l) & 1 == 1 {
+                domain.upper[l]
+            } else {
+                domain.lower[l]
+            };
+        }
+        visit(z.as_slice());
+    }
+    for _ in 0..MEAN_SAMPLES {
+        domain.sample_into(&mut rng, &mut z);
+        visit(z.as_slice());
+    }
+    (value, jac)
 }
 
 /// The metric- and model-derived suprema over a set (sampled).
@@ -223,12 +332,15 @@ pub fn constants_fn<'a>(
     seed: u64,
 ) -> Result<impl FnMut(f64) -> Result<TubeConstants> + 'a> {
     let s = sampled_model_constants(metric, model, set, inputs, directions, 2000, seed)?;
-    // §4.8: ‖k‖ ≤ d̄·(gain), linear in the distance. The gain is sampled once at unit
-    // radius (pairs within ±1 per coordinate) with a 10 % margin, so Δ_{u_fb}(ρ) = gain·ρ is
-    // monotone in ρ and the fixed point of `recertify` is well defined.
+    // §4.8: ‖k‖ ≤ gain·D with D = √E the Riemannian distance, and inside the tube
+    // D ≤ D̄ = √α̲ ρ (every term of §6.3 bounds D; ρ = D̄/√α̲). The gain max ‖k‖/√E is sampled
+    // once at unit radius (pairs within ±1 per coordinate) with a 10 % margin, so
+    // Δ_{u_fb}(ρ) = gain·√α̲·ρ is monotone in ρ and the fixed point of `recertify` is well
+    // defined.
     let gain = 1.1 * sampled_feedback_bound(metric, model, set, 1.0, 300, seed);
+    let distance_per_rho = metric.alpha_lower().sqrt();
     Ok(move |rho: f64| {
-        let u_feedback = gain * rho;
+        let u_feedback = gain * distance_per_rho * rho;
         Ok(TubeConstants {
             alpha_lower: metric.alpha_lower(),
             alpha_upper: metric.alpha_upper(),

@@ -6,6 +6,7 @@ mod certificate;
 mod conditions;
 mod constants;
 mod design;
+mod directions;
 mod experiment;
 mod pipeline;
 mod plan_bounds;
@@ -17,6 +18,11 @@ pub use conditions::{
 };
 pub use constants::TubeConstants;
 pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
-pub use experiment::{ModelSuprema, constants_fn, gp_bounds, sampled_model_constants, tube_set};
-pub use pipeline::{ExperimentCertificates, certify_experiment, plan_input_bound};
+pub use directions::{DirectionMethod, TubeDirections};
+pub use experiment::{
+    BoundSource, HBounds, ModelSuprema, constants_fn, gp_bounds, sampled_model_constants, tube_set,
+};
+pub use pipeline::{
+    ExperimentCertificates, SAMPLED_CONSTANTS, certify_experiment, plan_input_bound,
+};
 pub use plan_bounds::PlanBounds;

@@ -14,12 +14,13 @@ use serde_json::{Value, json};
 
 use super::certificate::TubeCertificate;
 use super::conditions::LawParameters;
-use super::design::{LawRequest, TubeRequest, design, recertify};
-use super::experiment::{constants_fn, gp_bounds, tube_set};
+use super::design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
+use super::directions::TubeDirections;
+use super::experiment::{HBounds, constants_fn, gp_bounds, tube_set};
 use super::plan_bounds::PlanBounds;
 use crate::ccm::Metric;
 use crate::error::{Error, Result};
-use crate::gp::{LearnedBatch, MultiOutputGp};
+use crate::gp::{FrozenHyperparameters, HyperparameterRecord, LearnedBatch};
 use crate::learned::LearnedModel;
 use crate::plan::{PlanningProblem, TubeProfile};
 use crate::spec::{AdaptationLaw, Experiment};
@@ -31,12 +32,23 @@ pub struct ExperimentCertificates {
     pub initial_error: f64,
     /// Mode `ccm`'s tube `√(ᾱ/α̲) r₀` (no uncertainty assumed).
     pub nominal_rho: f64,
-    /// Mode `cl1`: the prior-only bound.
+    /// Its position part `κ_P √(ᾱ/α̲) r₀`.
+    pub nominal_rho_position: f64,
+    /// Its coordinate margins `κ_i √(ᾱ/α̲) r₀`.
+    pub nominal_rho_coordinates: Vec<f64>,
+    /// The prior design: the targets `ε`, `ρ_a` of `[certificate]` met at the world's `ω`,
+    /// which fixed `T_s`/`Γ` (its `ρ` is the target sum, not a certified minimum).
+    pub design: TubeSolution,
+    /// Mode `cl1`: the prior-only bound, certified by the minimal fixed point.
     pub prior: TubeCertificate,
     /// Mode `cl1_gp`: one certificate per GP batch `(N, certificate)`, `N > 0`.
     pub batches: Vec<(usize, TubeCertificate)>,
     /// The plan bounds `Δ_{u_d}`, `Δ_{ẋ_d}` used.
     pub plan_bounds: PlanBounds,
+    /// The GP hyperparameters every certificate used, and where they came from.
+    pub hyperparameters: HyperparameterRecord,
+    /// The per-direction factors `κ` of the metric.
+    pub directions: TubeDirections,
 }
 
 impl ExperimentCertificates {
@@ -50,13 +62,51 @@ impl ExperimentCertificates {
 
     /// The `certificate.json` entries: `cl1` (prior), then `cl1_gp` per batch.
     pub fn entries(&self) -> Vec<Value> {
-        let mut out = vec![entry("cl1", 0, &self.prior)];
-        out.extend(self.batches.iter().map(|(n, c)| entry("cl1_gp", *n, c)));
+        let mut out = vec![entry("cl1", 0, &self.prior, &self.hyperparameters)];
+        out.extend(
+            self.batches
+                .iter()
+                .map(|(n, c)| entry("cl1_gp", *n, c, &self.hyperparameters)),
+        );
         out
+    }
+
+    /// The prior design as `certificate.json` records it: the targets, the `ω` and law they
+    /// fixed, and the target sum `ρ` (not a certified radius).
+    pub fn design_entry(&self) -> Value {
+        let d = &self.design;
+        json!({
+            "rho_target": d.rho,
+            "epsilon_target": d.epsilon,
+            "rho_a_target": d.rho_a,
+            "filter_bandwidth": d.omega,
+            "law": d.law,
+        })
     }
 }
 
-fn entry(mode: &str, data_size: usize, c: &TubeCertificate) -> Value {
+/// The constants of a certificate that are sampled maxima rather than proven suprema.
+pub const SAMPLED_CONSTANTS: &[&str] = &[
+    "theta_b",
+    "b_pinv",
+    "b_norm",
+    "drift_norm",
+    "input_drift_norm",
+    "input_b_norm",
+    "input_b_dir_norm",
+    "input_drift_lipschitz",
+    "u_feedback (gain max |k|/sqrt(E))",
+    "h_tilde / h_tilde_jacobian (GP supremum, mean supremum)",
+    "directions (sup W_ii, sup lambda_max(P W P^T))",
+    "alpha_lower / alpha_upper (metric bounds verified on samples)",
+];
+
+fn entry(
+    mode: &str,
+    data_size: usize,
+    c: &TubeCertificate,
+    hyperparameters: &HyperparameterRecord,
+) -> Value {
     let s = &c.solution;
     let mut v = json!({
         "mode": mode,
@@ -77,6 +127,14 @@ fn entry(mode: &str, data_size: usize, c: &TubeCertificate) -> Value {
         "bound_forms": c.bound_forms,
         "metric_hash": c.metric_hash,
         "data_hash": c.data_hash,
+        "rho_position": c.rho_position,
+        "rho_coordinates": c.rho_coordinates,
+        "directions": c.directions,
+        "input_margins": c.input_margins,
+        "gp_bound": c.h_bounds,
+        "hyperparameters": hyperparameters,
+        "minimal": true,
+        "sampled_constants": SAMPLED_CONSTANTS,
     });
     match s.law {
         LawParameters::Projection { rate, .. } => v["adaptation_rate"] = json!(rate),
@@ -133,11 +191,17 @@ fn uub_times(experiment: &Experiment) -> Vec<f64> {
     (0..=100).map(|k| horizon * k as f64 / 100.0).collect()
 }
 
-/// Certifies the experiment for `batches` (the learned GPs, `N > 0`) under the plan bounds
-/// `plan` (`Δ_{u_d}`, `Δ_{ẋ_d}`).
+/// Certifies the experiment for `batches` (the learned GPs, `N > 0`, conditioned with the
+/// `hyperparameters` frozen before them) under the plan bounds `plan` (`Δ_{u_d}`, `Δ_{ẋ_d}`).
+///
+/// One procedure for every mode (math.md §6.4): the design ([`design`]) runs once, on the
+/// prior-only bound, and fixes `ω` (the world's filter) and the law's `T_s` or `Γ`; then the
+/// prior and every batch are certified by the same minimal fixed point ([`recertify`]) with
+/// that design unchanged, so "ρ shrinks with data" compares like with like.
 pub fn certify_experiment(
     experiment: &Experiment,
     metric: &Metric,
+    hyperparameters: &FrozenHyperparameters,
     batches: &[LearnedBatch],
     plan: PlanBounds,
 ) -> Result<ExperimentCertificates> {
@@ -168,29 +232,35 @@ pub fn certify_experiment(
         },
     };
     let times = uub_times(experiment);
-    // A known deterministic bound holds on its own event: take the minimum (math.md §3.5).
-    let known = |h: (f64, f64)| match learning.prior_bound {
-        Some(pb) => (h.0.min(pb.value), h.1.min(pb.jacobian)),
-        None => h,
+    let prior_bound = learning.prior_bound.map(|p| (p.value, p.jacobian));
+    let directions = learning.directions.as_ref();
+    let tube_directions = TubeDirections::of(metric, experiment.system.position_coordinates());
+    let m = experiment.system.input_dim();
+    let finish = |sol, data_hash: String, h: HBounds| -> Result<TubeCertificate> {
+        Ok(
+            TubeCertificate::new(sol, learning.delta, &times, metric_hash.clone(), data_hash)?
+                .with_directions(&tube_directions)
+                .with_input_margins(m, directions)
+                .with_h_bounds(h),
+        )
     };
 
-    // Prior only (mode cl1): the design checks the world's ω and fixes the law.
-    let prior_gp = MultiOutputGp::fit(
-        learning.kernel.as_ref(),
-        learning.noise_std,
-        learning.inputs.clone(),
-        &nalgebra::DMatrix::zeros(experiment.system.state_dim(), 0),
-        &nalgebra::DMatrix::zeros(0, learning.outputs(experiment.system.input_dim())),
+    // The prior-only GP (no data, the frozen hyperparameters): its bound capped by the prior.
+    let prior_gp = hyperparameters.condition(
+        experiment,
+        &crate::gp::Dataset {
+            states: nalgebra::DMatrix::zeros(experiment.system.state_dim(), 0),
+            targets: nalgebra::DMatrix::zeros(0, learning.outputs(m)),
+        },
     )?;
-    let directions = learning.directions.as_ref();
-    let prior_h = known(gp_bounds(&prior_gp, &set, learning.delta, experiment.seed)?);
+    let prior_h = gp_bounds(&prior_gp, &set, prior_bound, learning.delta, experiment.seed)?;
     let mut constants = constants_fn(
         metric,
         &nominal,
         &set,
         &learning.inputs,
         directions,
-        prior_h,
+        (prior_h.value, prior_h.jacobian),
         plan,
         experiment.seed,
     )?;
@@ -201,19 +271,17 @@ pub fn certify_experiment(
         bandwidth: Some(controller.filter.bandwidth()),
         law,
     };
-    let prior = design(&request, &mut constants)?;
-    let (omega, fixed_law) = (prior.omega, prior.law);
-    let prior = TubeCertificate::new(
-        prior,
-        learning.delta,
-        &times,
-        metric_hash.clone(),
-        String::new(),
-    )?;
+    // The design (targets ε, ρ_a) fixes ω and the law; its ρ = √(ᾱ/α̲)r₀ + ε + ρ_a is an
+    // upper bound of the minimal one and caps every re-certification.
+    let design = design(&request, &mut constants)?;
+    let (omega, fixed_law) = (design.omega, design.law);
+    let cap = 10.0 * design.rho;
+    let prior = recertify(omega, &fixed_law, r0, cap, &mut constants)?;
+    let prior = finish(prior, String::new(), prior_h)?;
 
     let mut certified = Vec::new();
     for batch in batches.iter().filter(|b| b.data_size > 0) {
-        let h = known(gp_bounds(&batch.gp, &set, learning.delta, experiment.seed)?);
+        let h = gp_bounds(&batch.gp, &set, prior_bound, learning.delta, experiment.seed)?;
         let model = LearnedModel::with_mean(Arc::clone(&experiment.system), batch.gp.clone());
         let mut constants = constants_fn(
             metric,
@@ -221,25 +289,24 @@ pub fn certify_experiment(
             &set,
             batch.gp.input_coordinates(),
             directions,
-            h,
+            (h.value, h.jacobian),
             plan,
             experiment.seed,
         )?;
-        let sol = recertify(omega, &fixed_law, r0, 10.0 * prior.rho, &mut constants)?;
-        let cert = TubeCertificate::new(
-            sol,
-            learning.delta,
-            &times,
-            metric_hash.clone(),
-            batch.data_hash.clone(),
-        )?;
-        certified.push((batch.data_size, cert));
+        let sol = recertify(omega, &fixed_law, r0, cap, &mut constants)?;
+        certified.push((batch.data_size, finish(sol, batch.data_hash.clone(), h)?));
     }
+    let nominal_rho = (metric.alpha_upper() / metric.alpha_lower()).sqrt() * r0;
     Ok(ExperimentCertificates {
         initial_error: r0,
-        nominal_rho: (metric.alpha_upper() / metric.alpha_lower()).sqrt() * r0,
+        nominal_rho,
+        nominal_rho_position: tube_directions.position(nominal_rho),
+        nominal_rho_coordinates: tube_directions.coordinates(nominal_rho),
+        design,
         prior,
         batches: certified,
         plan_bounds: plan,
+        hyperparameters: hyperparameters.record().clone(),
+        directions: tube_directions,
     })
 }

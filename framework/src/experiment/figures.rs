@@ -34,7 +34,7 @@ pub fn write_figures(
         let centres: Vec<Point2<f64>> = (0..r.len())
             .map(|k| Point2::new(r.states()[(px, k)], r.states()[(py, k)]))
             .collect();
-        let radii = vec![m.tracker.rho; centres.len()];
+        let radii = vec![m.tracker.tube.rho_position; centres.len()];
         let runs: Vec<Vec<Point2<f64>>> = traces
             .iter()
             .map(|t| {
@@ -56,8 +56,18 @@ pub fn write_figures(
             .filter_map(|(t, _)| runs_last(t, px, py))
             .collect();
         let title = match m.data_size {
-            0 => format!("{}: ρ = {:.3} m", m.label(), m.tracker.rho),
-            n => format!("{} (N = {n}): ρ = {:.3} m", m.mode.as_str(), m.tracker.rho),
+            0 => format!(
+                "{}: ρ = {:.3} m, position tube {:.3} m",
+                m.label(),
+                m.tracker.tube.rho,
+                m.tracker.tube.rho_position
+            ),
+            n => format!(
+                "{} (N = {n}): ρ = {:.3} m, position tube {:.3} m",
+                m.mode.as_str(),
+                m.tracker.tube.rho,
+                m.tracker.tube.rho_position
+            ),
         };
         let mut fig = WorldFigure::new(
             &experiment.world,
@@ -113,7 +123,7 @@ pub fn write_figures(
                 .filter_map(|t| t.times.last().copied())
                 .fold(m.tracker.reference.duration(), f64::max);
             series.push(Series {
-                points: vec![(0.0, m.tracker.rho), (end, m.tracker.rho)],
+                points: vec![(0.0, m.tracker.tube.rho), (end, m.tracker.tube.rho)],
                 label: "ρ".into(),
                 color: RHO,
                 dashed: true,
@@ -124,7 +134,7 @@ pub fn write_figures(
                 points: (0..=steps)
                     .map(|i| {
                         let t = end * i as f64 / steps as f64;
-                        (t, m.tracker.bound.at(t).min(m.tracker.rho))
+                        (t, m.tracker.bound.at(t).min(m.tracker.tube.rho))
                     })
                     .collect(),
                 label: if m.certificate.is_some() {

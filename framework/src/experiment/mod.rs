@@ -15,6 +15,7 @@
 //! results are collected in order, so the outcome does not depend on the number of threads.
 
 mod figures;
+mod mode_tube;
 mod monte_carlo;
 mod outputs;
 mod results;
@@ -24,6 +25,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+pub use mode_tube::ModeTube;
 pub use monte_carlo::{
     DecayingBound, L1Design, RunTrace, Tracker, initial_state, run_seed, simulate_run,
 };
@@ -38,7 +40,7 @@ use crate::certify::{
     plan_input_bound,
 };
 use crate::error::{Error, Result};
-use crate::gp::LearnedBatch;
+use crate::gp::{FrozenHyperparameters, LearnedBatch};
 use crate::l1::Law;
 use crate::learned::LearnedModel;
 use crate::plan::{Plan, PlanningProblem, ProblemSettings, TubeProfile};
@@ -146,19 +148,49 @@ struct Planned {
     mode: Mode,
     data_size: usize,
     model: LearnedModel,
-    rho: f64,
+    tube: ModeTube,
     plan: Plan,
 }
 
-fn plan_mode(experiment: &Experiment, model: &LearnedModel, rho: f64) -> Result<Plan> {
+/// Plans a mode: obstacles cleared by the position tube, each state bound tightened by its
+/// coordinate margin and each input bound by its channel's margin. A tube that leaves no
+/// admissible state or input is an infeasible plan (the run says so), not an error.
+fn plan_mode(experiment: &Experiment, model: &LearnedModel, tube: &ModeTube) -> Result<Plan> {
     let settings = planner_settings(experiment)?;
     let planner = experiment
         .planner
         .as_ref()
         .expect("checked by planner_settings");
+    let problem = PlanningProblem::for_experiment(
+        experiment,
+        model,
+        TubeProfile::Constant(tube.rho_position),
+        &settings,
+    );
+    let problem = match problem {
+        Ok(p) => p,
+        Err(e) => return infeasible_plan(experiment, model, &settings, e),
+    };
+    let margins = tube.margins();
+    if margins.input.is_empty() {
+        return planner.plan(&problem);
+    }
+    match problem.clone().with_margins(&margins) {
+        Ok(p) => planner.plan(&p),
+        Err(e) => Plan::infeasible(&problem, e.to_string()),
+    }
+}
+
+/// An infeasible plan for a tube that does not fit the model's state bounds at all.
+fn infeasible_plan(
+    experiment: &Experiment,
+    model: &LearnedModel,
+    settings: &ProblemSettings,
+    why: Error,
+) -> Result<Plan> {
     let problem =
-        PlanningProblem::for_experiment(experiment, model, TubeProfile::Constant(rho), &settings)?;
-    planner.plan(&problem)
+        PlanningProblem::for_experiment(experiment, model, TubeProfile::Constant(0.0), settings)?;
+    Plan::infeasible(&problem, why.to_string())
 }
 
 /// The L1 design of a certified mode: the world's law and filter with the certificate's
@@ -248,16 +280,20 @@ pub fn run_experiment(
         .copied()
         .filter(|&n| n > 0)
         .collect();
-    progress.begin("learning", sizes.len() as u64);
-    let batches = timed(&mut timings, "learning", || {
-        sizes
+    progress.begin("learning", sizes.len() as u64 + 1);
+    let (hyperparameters, batches) = timed(&mut timings, "learning", || {
+        // Hyperparameters first, never from a batch's data (Theorem 3); then every batch.
+        let frozen = FrozenHyperparameters::for_experiment(experiment)?;
+        progress.advance();
+        let batches = sizes
             .iter()
             .map(|&n| {
-                let b = LearnedBatch::learn(experiment, n);
+                let b = LearnedBatch::learn(experiment, &frozen, n);
                 progress.advance();
                 b
             })
-            .collect::<Result<Vec<_>>>()
+            .collect::<Result<Vec<_>>>()?;
+        Ok::<_, Error>((frozen, batches))
     })?;
     progress.end();
 
@@ -288,14 +324,19 @@ pub fn run_experiment(
     let mut rounds = 0;
     loop {
         let t = Instant::now();
-        certificates = certify_experiment(experiment, &metric, &batches, assumed)?;
+        certificates =
+            certify_experiment(experiment, &metric, &hyperparameters, &batches, assumed)?;
         certify_time += t.elapsed().as_secs_f64();
         progress.advance();
         planned = Vec::with_capacity(entries.len());
         for &(mode, n) in &entries {
-            let (model, rho) = match mode {
-                Mode::Ccm => (nominal.clone(), certificates.nominal_rho),
-                Mode::Cl1 => (nominal.clone(), certificates.prior.rho),
+            let (n_x, m_u) = (experiment.system.state_dim(), experiment.system.input_dim());
+            let (model, tube) = match mode {
+                Mode::Ccm => (nominal.clone(), ModeTube::nominal(&certificates, m_u)),
+                Mode::Cl1 => (
+                    nominal.clone(),
+                    ModeTube::certified(&certificates.prior, n_x),
+                ),
                 Mode::Cl1Gp => {
                     let b = batches
                         .iter()
@@ -306,17 +347,17 @@ pub fn run_experiment(
                         .expect("a certificate per batch");
                     (
                         LearnedModel::with_mean(Arc::clone(&experiment.system), b.gp.clone()),
-                        cert.rho,
+                        ModeTube::certified(cert, n_x),
                     )
                 }
             };
-            let plan = plan_mode(experiment, &model, rho)?;
+            let plan = plan_mode(experiment, &model, &tube)?;
             progress.advance();
             planned.push(Planned {
                 mode,
                 data_size: n,
                 model,
-                rho,
+                tube,
                 plan,
             });
         }
@@ -350,7 +391,7 @@ pub fn run_experiment(
         mode,
         data_size: n,
         model,
-        rho,
+        tube,
         plan,
     } in planned
     {
@@ -379,7 +420,7 @@ pub fn run_experiment(
             tracker: Tracker {
                 model,
                 reference: plan.trajectory.clone(),
-                rho,
+                tube,
                 bound,
                 l1,
             },
@@ -437,7 +478,7 @@ pub fn run_experiment(
 fn plan_summary(
     label: String,
     planner: &str,
-    rho: f64,
+    tube: &ModeTube,
     plan: &Plan,
     position: [usize; 2],
 ) -> PlanSummary {
@@ -449,7 +490,8 @@ fn plan_summary(
         cost: plan.stats.cost.is_finite().then_some(plan.stats.cost),
         duration: plan.trajectory.duration(),
         path_length: plan.trajectory.path_length(position),
-        rho,
+        rho: tube.rho,
+        rho_position: tube.rho_position,
         max_input_norm: plan.trajectory.max_input_norm(),
         min_clearance_minus_rho: plan
             .verification
@@ -461,6 +503,39 @@ fn plan_summary(
     }
 }
 
+/// What went wrong in a certified mode, one phrase each (empty: it planned, and every run
+/// stayed in all its tubes, hit nothing and never saturated).
+fn certified_failures(label: &str, plan: &Plan, s: &ModeSummary) -> Vec<String> {
+    let mut out = Vec::new();
+    if !plan.status.is_solved() {
+        out.push(format!(
+            "{label}: no certified plan ({}{})",
+            plan.status.as_str(),
+            plan.detail
+                .as_ref()
+                .map_or_else(String::new, |d| format!(": {d}"))
+        ));
+        return out;
+    }
+    let left = s
+        .runs_with_tube_violations
+        .max(s.runs_with_position_violations)
+        .max(s.runs_with_coordinate_violations);
+    if left > 0 {
+        out.push(format!("{label}: {left}/{} runs left a tube", s.runs));
+    }
+    if s.collisions > 0 {
+        out.push(format!("{label}: {}/{} runs collided", s.collisions, s.runs));
+    }
+    if s.guarantee_void > 0 {
+        out.push(format!(
+            "{label}: {}/{} runs saturated their input ({} steps): guarantee void",
+            s.guarantee_void, s.runs, s.saturated_steps
+        ));
+    }
+    out
+}
+
 fn assemble(
     experiment: &Experiment,
     certificates: &ExperimentCertificates,
@@ -469,21 +544,22 @@ fn assemble(
 ) -> ExperimentResults {
     let planner = experiment.planner.as_ref().map_or("", |p| p.name());
     let position = experiment.system.position_coordinates();
-    let mut safe = true;
+    let mut failures = Vec::new();
     let mut mode_results = Vec::with_capacity(modes.len());
     for (m, runs) in modes.iter().zip(per_mode) {
         let runs: Vec<RunResult> = runs.iter().map(|(r, _)| r.clone()).collect();
         let summary = ModeSummary::of(&runs);
-        if m.certificate.is_some()
-            && (!m.plan.status.is_solved() || summary.collisions > 0 || summary.tube_violations > 0)
-        {
-            safe = false;
+        if m.certificate.is_some() {
+            failures.extend(certified_failures(&m.label(), &m.plan, &summary));
         }
         mode_results.push(ModeResult {
             name: m.mode.as_str().to_string(),
             label: m.label(),
             data_size: m.data_size,
-            rho: m.tracker.rho,
+            rho: m.tracker.tube.rho,
+            rho_position: m.tracker.tube.rho_position,
+            rho_coordinates: m.tracker.tube.rho_coordinates.clone(),
+            input_margins: m.tracker.tube.input_margins.clone(),
             certified: m.certificate.is_some(),
             filter_bandwidth: m.certificate.as_ref().map(|c| c.solution.omega),
             runs,
@@ -495,12 +571,14 @@ fn assemble(
         h_tilde: certificates.prior.solution.constants.h_tilde,
         h_tilde_jacobian: certificates.prior.solution.constants.h_tilde_jacobian,
         rho: certificates.prior.rho,
+        rho_position: certificates.prior.rho_position,
     }];
     gp_bounds.extend(certificates.batches.iter().map(|(n, c)| GpBoundSummary {
         data_size: *n,
         h_tilde: c.solution.constants.h_tilde,
         h_tilde_jacobian: c.solution.constants.h_tilde_jacobian,
         rho: c.rho,
+        rho_position: c.rho_position,
     }));
     ExperimentResults {
         world: WorldInfo {
@@ -514,9 +592,13 @@ fn assemble(
         gp_bounds,
         plans: modes
             .iter()
-            .map(|m| plan_summary(m.label(), planner, m.tracker.rho, &m.plan, position))
+            .map(|m| plan_summary(m.label(), planner, &m.tracker.tube, &m.plan, position))
             .collect(),
         modes: mode_results,
-        certified_runs_safe: safe,
+        certified_runs_safe: failures.is_empty(),
+        certified_failures: failures,
+        design: certificates.design_entry(),
+        hyperparameters: serde_json::to_value(&certificates.hyperparameters)
+            .unwrap_or(serde_json::Value::Null),
     }
 }

@@ -11,13 +11,14 @@ use nalgebra::{DMatrix, DVector, Point2};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
+use super::mode_tube::ModeTube;
 use super::results::RunResult;
 use crate::ccm::{CcmController, GeodesicSettings, Metric};
 use crate::error::Result;
 use crate::l1::{Cl1Controller, Filter, L1Augmentation, Law, StatePredictor};
 use crate::learned::LearnedModel;
 use crate::sim::{Controller, SimSettings, Simulator, TubeMonitor};
-use crate::spec::Experiment;
+use crate::spec::{Experiment, InitialErrorDraw};
 use crate::trajectory::Trajectory;
 
 /// The decaying bound a run is watched against.
@@ -66,8 +67,8 @@ pub struct Tracker {
     pub model: LearnedModel,
     /// The plan `x_d`, `u_d`.
     pub reference: Trajectory,
-    /// The tube radius.
-    pub rho: f64,
+    /// The tube: `ρ`, its position and coordinate parts, the input margins.
+    pub tube: ModeTube,
     /// The decaying bound.
     pub bound: DecayingBound,
     /// The L1 augmentation (`None` for `ccm`).
@@ -116,18 +117,43 @@ pub fn run_seed(seed: u64, k: usize) -> u64 {
     z ^ (z >> 31)
 }
 
-/// `x₀ = x_d(0) + e`, `e` uniform in `±` the experiment's half-widths.
-pub fn initial_state(experiment: &Experiment, start: &DVector<f64>, seed: u64) -> DVector<f64> {
+/// `x₀ = x_d(0) + e` for run `k`, `e` drawn from the box of `±` the experiment's
+/// half-widths `w` as `[experiment].initial_error_draw` says: uniform in the box, or at a
+/// uniformly chosen vertex (`‖e‖ = r₀ = ‖w‖`), or alternating (even `k` uniform).
+pub fn initial_state(
+    experiment: &Experiment,
+    start: &DVector<f64>,
+    k: usize,
+    seed: u64,
+) -> DVector<f64> {
     let mut rng = StdRng::seed_from_u64(seed);
     let w = &experiment.monte_carlo.initial_error;
+    let vertex = match experiment.monte_carlo.initial_error_draw {
+        InitialErrorDraw::Uniform => false,
+        InitialErrorDraw::Vertices => true,
+        InitialErrorDraw::Mixed => k % 2 == 1,
+    };
     DVector::from_fn(start.len(), |i, _| {
-        let e = if w[i] > 0.0 {
-            rng.random_range(-w[i]..=w[i])
-        } else {
+        let e = if w[i] <= 0.0 {
             0.0
+        } else if vertex {
+            if rng.random_bool(0.5) { w[i] } else { -w[i] }
+        } else {
+            rng.random_range(-w[i]..=w[i])
         };
         start[i] + e
     })
+}
+
+/// `error / radius` (`∞` for a positive error in a zero tube, 0 for none).
+fn ratio(error: f64, radius: f64) -> f64 {
+    if radius > 0.0 {
+        error / radius
+    } else if error > 0.0 {
+        f64::INFINITY
+    } else {
+        0.0
+    }
 }
 
 fn settings_duration(tracker: &Tracker, experiment: &Experiment) -> f64 {
@@ -146,6 +172,7 @@ pub fn simulate_run(
     let x0 = initial_state(
         experiment,
         &tracker.reference.states().column(0).into_owned(),
+        k,
         seed,
     );
     let period = experiment
@@ -197,14 +224,16 @@ pub fn simulate_run(
     let bound = |t: f64| tracker.bound.at(t);
     let mut monitor = TubeMonitor::new(
         &tracker.reference,
-        tracker.rho,
+        tracker.tube.rho,
         bound,
         Some(&experiment.world),
         system.position_coordinates(),
         system.vehicle_radius(),
         system.angle_coordinates(),
-    );
+    )
+    .with_directions(tracker.tube.rho_position, &tracker.tube.rho_coordinates);
     let record = sim.run(&x0, &mut controller, &mut monitor)?;
+    let saturated_steps = controller.inner.saturated_steps();
     let tube = monitor.into_record();
     let goal = experiment.goal;
     let [px, py] = system.position_coordinates();
@@ -220,17 +249,20 @@ pub fn simulate_run(
         collision_time: tube.collision_time,
         max_error: tube.max_error,
         min_clearance: tube.min_clearance,
-        max_error_over_rho: if tracker.rho > 0.0 {
-            tube.max_error / tracker.rho
-        } else {
-            f64::INFINITY
-        },
+        max_error_over_rho: ratio(tube.max_error, tracker.tube.rho),
         tube_violations: tube.rho_violations.len(),
         first_violation_time: tube.rho_violations.first().map(|v| v.time),
         uub_violations: tube.uub_violations.len(),
         final_error: tube.errors.last().copied().unwrap_or(0.0),
         max_energy: controller.energy.iter().copied().fold(0.0, f64::max),
         steps: record.times.len(),
+        max_position_error: tube.max_position_error,
+        max_position_error_over_rho_position: ratio(tube.max_position_error, tube.rho_position),
+        position_violations: tube.position_violations,
+        max_coordinate_error_over_margin: tube.max_coordinate_ratio.clone(),
+        coordinate_violations: tube.coordinate_violations,
+        saturated_steps,
+        guarantee_void: tracker.tube.certified && saturated_steps > 0,
     };
     let trace = RunTrace {
         times: record.times,

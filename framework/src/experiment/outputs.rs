@@ -33,7 +33,7 @@ pub fn write_outputs(
     for (m, traces) in outcome.modes.iter().zip(&outcome.traces) {
         for (k, trace) in traces.iter().enumerate() {
             let path = runs.join(format!("{}_{k}.csv", m.label()));
-            let text = run_csv(experiment, &m.tracker.reference, m.tracker.rho, trace);
+            let text = run_csv(experiment, &m.tracker.reference, m.tracker.tube.rho, trace);
             std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
         }
     }

@@ -38,6 +38,21 @@ pub struct RunResult {
     pub max_energy: f64,
     /// Control steps simulated.
     pub steps: usize,
+    /// `max_t ‖P(x − x_d)‖`, the position error.
+    pub max_position_error: f64,
+    /// `max ‖P(x − x_d)‖ / ρ_position`.
+    pub max_position_error_over_rho_position: f64,
+    /// Control samples with `‖P(x − x_d)‖ > ρ_position`.
+    pub position_violations: usize,
+    /// Per state coordinate, `max |x_i − x_d,i| / ρ_i`.
+    pub max_coordinate_error_over_margin: Vec<f64>,
+    /// Control samples with some `|x_i − x_d,i| > ρ_i`.
+    pub coordinate_violations: usize,
+    /// Control steps whose input the actuator limits clipped. In a certified mode one such
+    /// step voids the guarantee (it assumes the input never saturates).
+    pub saturated_steps: usize,
+    /// A certified run whose input saturated: its tube was not guaranteed.
+    pub guarantee_void: bool,
 }
 
 /// What a mode's runs add up to.
@@ -57,6 +72,18 @@ pub struct ModeSummary {
     pub max_error_over_rho: f64,
     /// Mean over runs of `max ‖x − x_d‖`.
     pub mean_max_error: f64,
+    /// Runs with at least one sample outside `ρ_position`.
+    pub runs_with_position_violations: usize,
+    /// Runs with at least one sample outside a coordinate margin.
+    pub runs_with_coordinate_violations: usize,
+    /// `max` over runs of `max ‖P(x − x_d)‖ / ρ_position`.
+    pub max_position_error_over_rho_position: f64,
+    /// Runs whose input saturated at least once.
+    pub saturated_runs: usize,
+    /// Control steps with a saturated input, over all runs.
+    pub saturated_steps: usize,
+    /// Certified runs whose guarantee is void (their input saturated).
+    pub guarantee_void: usize,
 }
 
 impl ModeSummary {
@@ -74,6 +101,21 @@ impl ModeSummary {
                 .fold(0.0, f64::max),
             mean_max_error: runs.iter().map(|r| r.max_error).sum::<f64>()
                 / runs.len().max(1) as f64,
+            runs_with_position_violations: runs
+                .iter()
+                .filter(|r| r.position_violations > 0)
+                .count(),
+            runs_with_coordinate_violations: runs
+                .iter()
+                .filter(|r| r.coordinate_violations > 0)
+                .count(),
+            max_position_error_over_rho_position: runs
+                .iter()
+                .map(|r| r.max_position_error_over_rho_position)
+                .fold(0.0, f64::max),
+            saturated_runs: runs.iter().filter(|r| r.saturated_steps > 0).count(),
+            saturated_steps: runs.iter().map(|r| r.saturated_steps).sum(),
+            guarantee_void: runs.iter().filter(|r| r.guarantee_void).count(),
         }
     }
 }
@@ -95,11 +137,13 @@ pub struct PlanSummary {
     pub duration: f64,
     /// Planar path length (m).
     pub path_length: f64,
-    /// The tube radius it kept clear (m).
+    /// The tube radius `ρ` of the mode (m).
     pub rho: f64,
+    /// The position tube the obstacles were cleared by (m).
+    pub rho_position: f64,
     /// `max ‖u_d‖` along the plan (the certificate assumed `≤ Δ_{u_d}`).
     pub max_input_norm: f64,
-    /// Independent check: `min clearance − ρ − r_vehicle` (m).
+    /// Independent check: `min clearance − ρ_position − r_vehicle` (m).
     pub min_clearance_minus_rho: Option<f64>,
     /// Knots.
     pub knots: usize,
@@ -118,6 +162,12 @@ pub struct ModeResult {
     pub data_size: usize,
     /// The tube radius the mode planned with and is monitored against (m).
     pub rho: f64,
+    /// Its position part `ρ_position ≤ ρ` (the obstacle tube, m).
+    pub rho_position: f64,
+    /// Its margin per state coordinate `ρ_i ≤ ρ`.
+    pub rho_coordinates: Vec<f64>,
+    /// The planner's input bounds were tightened by these, per channel.
+    pub input_margins: Vec<f64>,
     /// Whether `ρ` is certified (false for `ccm`: it ignores the uncertainty).
     pub certified: bool,
     /// The filter bandwidth `ω` (rad/s; `null` for `ccm`).
@@ -147,8 +197,15 @@ pub struct ExperimentResults {
     pub plans: Vec<PlanSummary>,
     /// The modes with their runs.
     pub modes: Vec<ModeResult>,
-    /// Whether every certified run stayed in its tube and hit nothing (exit status 0).
+    /// Whether every certified mode planned, and every certified run stayed in all its
+    /// tubes, hit nothing and never saturated its input (exit status 0).
     pub certified_runs_safe: bool,
+    /// Why not, one phrase per problem of a certified mode (empty when safe).
+    pub certified_failures: Vec<String>,
+    /// The prior design (targets, the `ω` and law they fixed).
+    pub design: serde_json::Value,
+    /// The GP hyperparameters every batch used and where they came from.
+    pub hyperparameters: serde_json::Value,
 }
 
 /// The GP bounds of one data size.
@@ -162,6 +219,8 @@ pub struct GpBoundSummary {
     pub h_tilde_jacobian: f64,
     /// `ρ` certified with it.
     pub rho: f64,
+    /// `ρ_position` certified with it.
+    pub rho_position: f64,
 }
 
 /// Which world the results are of.

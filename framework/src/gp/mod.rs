@@ -17,7 +17,10 @@ pub use bound_constants::{
     probabilistic_lipschitz,
 };
 pub use data::Dataset;
-pub use experiment_data::{LearnedBatch, experiment_dataset, learn_for_experiment};
+pub use experiment_data::{
+    FrozenHyperparameters, HyperparameterRecord, LearnedBatch, OutputHyperparameters,
+    default_fit_seed, experiment_dataset, learn_for_experiment,
+};
 pub use fit::{FitReport, FitSettings, fit_hyperparameters};
 pub use likelihood::log_marginal_likelihood_with_gradient;
 pub use multi::MultiOutputGp;

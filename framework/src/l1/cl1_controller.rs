@@ -29,6 +29,7 @@ pub struct Cl1Controller {
     last_x: DVector<f64>,
     last_u: DVector<f64>,
     started: bool,
+    saturated_steps: usize,
 }
 
 impl Cl1Controller {
@@ -50,6 +51,7 @@ impl Cl1Controller {
             last_x: DVector::zeros(n),
             last_u: DVector::zeros(m),
             started: false,
+            saturated_steps: 0,
         }
     }
 
@@ -132,6 +134,12 @@ impl Cl1Controller {
         &self.ccm
     }
 
+    /// Control steps since the last reset whose input `u_c + u_a` lay outside the input
+    /// bounds and was clipped (each one voids a certified tube's guarantee).
+    pub fn saturated_steps(&self) -> usize {
+        self.saturated_steps
+    }
+
     /// The L1 part, if any.
     pub fn augmentation(&self) -> Option<&L1Augmentation> {
         self.l1.as_ref()
@@ -145,6 +153,7 @@ impl Controller for Cl1Controller {
             l1.reset(x0);
         }
         self.started = false;
+        self.saturated_steps = 0;
     }
 
     fn control(&mut self, t: f64, x: &DVector<f64>, u: &mut DVector<f64>) -> Result<()> {
@@ -158,6 +167,9 @@ impl Controller for Cl1Controller {
             *u += l1.adapt(x, &self.model, self.period);
         }
         if let Some(b) = &self.input_bounds {
+            if !b.contains(u) {
+                self.saturated_steps += 1;
+            }
             b.clamp(u);
         }
         self.last_x.copy_from(x);

@@ -161,6 +161,60 @@ impl<'a> PlanningProblem<'a> {
     }
 }
 
+/// How a certified tube enters the planner's bounds beyond the obstacle radius: a margin per
+/// state coordinate (`|x_i − x_d,i| ≤ margin_i` in the tube) and per input channel (the share
+/// of the actuator range the feedback and the adaptive input may take), so that `x_d ± margins`
+/// stays inside the state bounds and `u_d + u_fb + u_a` inside the input bounds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TubeMargins {
+    /// Per state coordinate.
+    pub state: Vec<f64>,
+    /// Per input channel.
+    pub input: Vec<f64>,
+}
+
+impl<'a> PlanningProblem<'a> {
+    /// The model's state bounds tightened by `margins.state` and its input bounds by
+    /// `margins.input` (replacing the tightening of [`PlanningProblem::for_experiment`]).
+    pub fn with_margins(mut self, margins: &TubeMargins) -> Result<Self> {
+        let system = self.model.system();
+        let (n, m) = (system.state_dim(), system.input_dim());
+        if margins.state.len() != n || margins.input.len() != m {
+            return Err(Error::Dimension {
+                what: "tube margins (state + input)".into(),
+                expected: n + m,
+                got: margins.state.len() + margins.input.len(),
+            });
+        }
+        self.state_bounds = system
+            .state_bounds()
+            .tightened(&DVector::from_column_slice(&margins.state))
+            .map_err(|_| {
+                Error::setting(
+                    "rho_coordinates",
+                    format!(
+                        "the tube's coordinate margins {:?} leave no admissible state inside the model's bounds",
+                        margins.state
+                    ),
+                )
+            })?;
+        self.input_bounds = system
+            .input_bounds()
+            .tightened(&DVector::from_column_slice(&margins.input))
+            .map_err(|_| {
+                Error::setting(
+                    "input_margins",
+                    format!(
+                        "the feedback and adaptive shares {:?} leave no admissible input inside the actuator limits {:?}",
+                        margins.input,
+                        system.input_bounds()
+                    ),
+                )
+            })?;
+        Ok(self)
+    }
+}
+
 /// How a planner finished.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

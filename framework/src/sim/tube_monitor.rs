@@ -41,6 +41,16 @@ pub struct TubeRecord {
     pub collision_time: Option<f64>,
     /// `min_t` clearance of the vehicle's disc (m; `∞` without a world).
     pub min_clearance: f64,
+    /// `max ‖P(x − x_d)‖` over the position coordinates.
+    pub max_position_error: f64,
+    /// The position tube `ρ_position` watched (`ρ` unless set).
+    pub rho_position: f64,
+    /// Samples with `‖P(x − x_d)‖ > ρ_position`.
+    pub position_violations: usize,
+    /// Per coordinate, `max |x_i − x_d,i| / ρ_i` (empty when no margins are watched).
+    pub max_coordinate_ratio: Vec<f64>,
+    /// Samples with some `|x_i − x_d,i| > ρ_i`.
+    pub coordinate_violations: usize,
 }
 
 /// A [`Monitor`] of the tube around a reference trajectory.
@@ -52,6 +62,7 @@ pub struct TubeMonitor<'a> {
     rho: f64,
     uub: Box<dyn Fn(f64) -> f64 + 'a>,
     angles: Vec<usize>,
+    margins: Vec<f64>,
     x_d: DVector<f64>,
     record: TubeRecord,
 }
@@ -78,6 +89,7 @@ impl<'a> TubeMonitor<'a> {
             rho,
             uub: Box::new(uub),
             angles: angle_coordinates.to_vec(),
+            margins: Vec::new(),
             record: TubeRecord {
                 times: vec![],
                 errors: vec![],
@@ -87,8 +99,22 @@ impl<'a> TubeMonitor<'a> {
                 max_error: 0.0,
                 collision_time: None,
                 min_clearance: f64::INFINITY,
+                max_position_error: 0.0,
+                rho_position: rho,
+                position_violations: 0,
+                max_coordinate_ratio: Vec::new(),
+                coordinate_violations: 0,
             },
         }
+    }
+
+    /// Also watches the per-direction tubes: `‖P(x − x_d)‖ ≤ rho_position` over the position
+    /// coordinates and `|x_i − x_d,i| ≤ margins[i]` per coordinate (angles wrapped).
+    pub fn with_directions(mut self, rho_position: f64, margins: &[f64]) -> Self {
+        self.record.rho_position = rho_position;
+        self.record.max_coordinate_ratio = vec![0.0; margins.len()];
+        self.margins = margins.to_vec();
+        self
     }
 
     /// What was recorded.
@@ -100,17 +126,39 @@ impl<'a> TubeMonitor<'a> {
 impl Monitor for TubeMonitor<'_> {
     fn observe(&mut self, t: f64, x: &DVector<f64>, _u: &DVector<f64>) -> Verdict {
         self.reference.state_at(t, &mut self.x_d);
-        let mut e2 = 0.0;
+        let r = &mut self.record;
+        let (mut e2, mut p2, mut outside) = (0.0, 0.0, false);
         for i in 0..x.len() {
             let mut d = x[i] - self.x_d[i];
             if self.angles.contains(&i) {
                 d = wrap_angle(d);
             }
             e2 += d * d;
+            if self.position.contains(&i) {
+                p2 += d * d;
+            }
+            if let Some(&margin) = self.margins.get(i) {
+                let ratio = if margin > 0.0 {
+                    d.abs() / margin
+                } else if d == 0.0 {
+                    0.0
+                } else {
+                    f64::INFINITY
+                };
+                r.max_coordinate_ratio[i] = r.max_coordinate_ratio[i].max(ratio);
+                outside |= ratio > 1.0;
+            }
         }
         let error = e2.sqrt();
+        let position_error = p2.sqrt();
+        r.max_position_error = r.max_position_error.max(position_error);
+        if position_error > r.rho_position {
+            r.position_violations += 1;
+        }
+        if outside {
+            r.coordinate_violations += 1;
+        }
         let bound = (self.uub)(t).min(self.rho);
-        let r = &mut self.record;
         r.times.push(t);
         r.errors.push(error);
         r.ultimate_bound.push(bound);

@@ -44,6 +44,8 @@ pub struct LearningSettings {
     pub inputs: Vec<usize>,
     /// Known deterministic bounds on `‖h‖`, `‖∂h/∂x‖`.
     pub prior_bound: Option<super::schema::PriorBound>,
+    /// The separate hyperparameter fit, or `None` for the kernel's given values.
+    pub fit: Option<super::schema::FitSection>,
     /// `E` (`m × q`, orthonormal columns): `h = Eη`; `None` is `E = I_m`.
     pub directions: Option<nalgebra::DMatrix<f64>>,
 }
@@ -79,8 +81,10 @@ pub struct MonteCarlo {
     pub modes: Vec<Mode>,
     /// Runs per mode.
     pub runs: usize,
-    /// Half-widths of the uniform initial error, per state coordinate.
+    /// Half-widths of the initial-error box, per state coordinate.
     pub initial_error: DVector<f64>,
+    /// How the errors are drawn from it.
+    pub initial_error_draw: super::schema::InitialErrorDraw,
 }
 
 /// A validated experiment, ready to run.

@@ -22,6 +22,7 @@ pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSou
 pub use locate::line_column;
 pub use schema::{
     AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection,
-    GoalSection, L1Section, LearningSection, MetricSection, Mode, PluginEntry, PriorBound,
+    FitSection, GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,
+    PriorBound,
     SimulationSection, SynthesisSection, WorldFile, WorldSection,
 };

@@ -161,6 +161,12 @@ pub struct LearningSection {
     /// Assumption 2; math.md §3.5: the certificate takes the minimum with the GP bounds).
     #[serde(default)]
     pub prior_bound: Option<PriorBound>,
+    /// Where the hyperparameters come from: absent, the kernel's values as written
+    /// (`given`); present, a maximum-likelihood fit on a separate data set of the truth,
+    /// independent of every batch (the uniform error bound needs hyperparameters that do not
+    /// depend on the data it is computed from). Every batch then uses the same frozen values.
+    #[serde(default)]
+    pub fit: Option<FitSection>,
     /// Input-space directions the uncertainty acts along, one row of length `m` each (e.g.
     /// `[[1.0, 1.0]]` for a force on a quadrotor's thrust axis split over both rotors):
     /// `h(x) = E η(x)` with `E` their orthonormal basis. One GP per component of `η`, and the
@@ -177,6 +183,29 @@ pub struct PriorBound {
     pub value: f64,
     /// Bound on `‖∂h/∂x(x)‖`.
     pub jacobian: f64,
+}
+
+/// `[learning.fit]`: the hyperparameters are fitted once, on `size` samples of the truth drawn
+/// with their own `seed`, and frozen before any batch is learned.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitSection {
+    /// Points of the separate fitting data set.
+    pub size: usize,
+    /// Seed of that data set (default: a stream of the experiment seed distinct from the
+    /// batches'); it must differ from the experiment's seed.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// Starts of the likelihood maximisation.
+    #[serde(default = "default_fit_restarts")]
+    pub restarts: usize,
+    /// Fit the noise `σ` too (default: keep `noise_std`).
+    #[serde(default)]
+    pub noise: bool,
+}
+
+fn default_fit_restarts() -> usize {
+    3
 }
 
 fn default_batches() -> Vec<usize> {
@@ -340,6 +369,24 @@ pub struct ExperimentSection {
     /// position coordinates. Unlisted states start exactly on the plan.
     #[serde(default)]
     pub initial_error: BTreeMap<String, f64>,
+    /// How the initial errors are drawn from that box (default `uniform`).
+    #[serde(default)]
+    pub initial_error_draw: InitialErrorDraw,
+}
+
+/// How a Monte Carlo run draws its initial error `e = x₀ − x_d(0)` from the box of
+/// half-widths `w` (`r₀ = ‖w‖` is what the certificate assumes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialErrorDraw {
+    /// Uniform in the box.
+    #[default]
+    Uniform,
+    /// A uniformly chosen vertex `±w` of the box: `‖e‖ = r₀`, the worst initial error the
+    /// certificate covers.
+    Vertices,
+    /// Even runs uniform in the box, odd runs at a vertex.
+    Mixed,
 }
 
 fn all_modes() -> Vec<Mode> {
@@ -355,6 +402,7 @@ impl Default for ExperimentSection {
             modes: all_modes(),
             runs: ten(),
             initial_error: BTreeMap::new(),
+            initial_error_draw: InitialErrorDraw::Uniform,
         }
     }
 }

@@ -167,6 +167,42 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                         .map_err(|reason| ctx.err("learning.directions", reason))?,
                 ),
             };
+            if let Some(pb) = &l.prior_bound {
+                for (field, v) in [("value", pb.value), ("jacobian", pb.jacobian)] {
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(ctx.err(
+                            &format!("learning.prior_bound.{field}"),
+                            format!("expected a finite bound ≥ 0, got {v}"),
+                        ));
+                    }
+                }
+            }
+            if let Some(fit) = &l.fit {
+                if !(10..=100_000).contains(&fit.size) {
+                    return Err(ctx.err(
+                        "learning.fit.size",
+                        format!(
+                            "expected between 10 and 100000 fitting points, got {}",
+                            fit.size
+                        ),
+                    ));
+                }
+                if !(1..=100).contains(&fit.restarts) {
+                    return Err(ctx.err(
+                        "learning.fit.restarts",
+                        format!("expected between 1 and 100 starts, got {}", fit.restarts),
+                    ));
+                }
+                if fit.seed == Some(file.seed) {
+                    return Err(ctx.err(
+                        "learning.fit.seed",
+                        format!(
+                            "the fitting data must be independent of the batches: choose a seed other than the experiment's {}",
+                            file.seed
+                        ),
+                    ));
+                }
+            }
             Some(LearningSettings {
                 kernel,
                 batches: l.batches.clone(),
@@ -174,6 +210,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 delta: l.delta,
                 inputs,
                 prior_bound: l.prior_bound,
+                fit: l.fit,
                 directions,
             })
         }
@@ -503,6 +540,7 @@ fn check_experiment(
         modes: e.modes.clone(),
         runs: e.runs,
         initial_error: spread,
+        initial_error_draw: e.initial_error_draw,
     })
 }
 
