@@ -1,7 +1,9 @@
-//! Monte Carlo of the certificate (issue: L1 + certification): hundreds of seeded runs of the
-//! car tracking a feasible reference in an empty world, random initial errors within the
-//! certificate's `r₀`, under the paper's drag and under other uncertainties that share its
-//! prior bounds — zero tube violations for `cl1` and `cl1_gp`.
+//! Monte Carlo of the certificate: hundreds of seeded runs of the car (600 = 200 per certified
+//! mode) and of the quadrotor (300 = 100 per certified mode) tracking a feasible reference in
+//! an empty world, initial errors filling the certified `r₀` (every other run at a vertex of
+//! the initial-error box, `‖e‖ = r₀`, the rest uniform in it), under the paper's uncertainty
+//! and under others that share its prior bounds — zero violations of `ρ`, of `rho_position`
+//! and of every coordinate margin, and no saturated input, in `cl1` and `cl1_gp`.
 
 mod common;
 
@@ -55,7 +57,8 @@ fn empty_forest(truth: &str, runs: usize, modes: &str) -> String {
             l if l.starts_with("runs = ") => format!("runs = {runs}"),
             l if l.starts_with("modes = ") => format!("modes = {modes}"),
             l if l.starts_with("initial_error = ") => {
-                "initial_error = { position = 0.05, theta = 0.05, v = 0.05 }".to_string()
+                "initial_error = { position = 0.05, theta = 0.05, v = 0.05 }\ninitial_error_draw = \"mixed\""
+                    .to_string()
             }
             _ => return None,
         })
@@ -97,8 +100,17 @@ fn assert_all_in_tube(r: &Value, min_runs: usize) {
             m["label"]
         );
         assert_eq!(s["tube_violations"], 0, "{}: {s}", m["label"]);
+        assert_eq!(s["runs_with_position_violations"], 0, "{}: {s}", m["label"]);
+        assert_eq!(
+            s["runs_with_coordinate_violations"], 0,
+            "{}: {s}",
+            m["label"]
+        );
+        assert_eq!(s["saturated_steps"], 0, "{}: {s}", m["label"]);
         assert_eq!(s["collisions"], 0, "{}: {s}", m["label"]);
         assert!(s["max_error_over_rho"].as_f64().unwrap() < 1.0);
+        assert!(s["max_position_error_over_rho_position"].as_f64().unwrap() < 1.0);
+
         // The spread is real: the runs start off the plan.
         assert!(s["mean_max_error"].as_f64().unwrap() > 0.001, "{s}");
     }
@@ -115,6 +127,24 @@ fn two_hundred_car_runs_under_the_paper_drag_stay_in_their_tubes() {
     let r = run(&world, "drag.toml");
     assert_eq!(r["modes"].as_array().unwrap().len(), 3);
     assert_all_in_tube(&r, 200);
+    // Every odd run starts at a vertex of the box around x_d(0) = (0, 0, 0, 1.5):
+    // ‖x₀ − x_d(0)‖ = r₀ = 0.1, the largest initial error the certificate covers.
+    let start = [0.0, 0.0, 0.0, 1.5];
+    for run in r["modes"][0]["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .skip(1)
+        .step_by(2)
+    {
+        let x0 = run["x0"].as_array().unwrap();
+        for (v, s) in x0.iter().zip(start) {
+            assert!(
+                ((v.as_f64().unwrap() - s).abs() - 0.05).abs() < 1e-12,
+                "{run}"
+            );
+        }
+    }
 }
 
 #[test]
@@ -153,6 +183,9 @@ fn empty_room_quadrotor(runs: usize) -> String {
                 }
                 l if l.starts_with("runs = ") => format!("runs = {runs}"),
                 l if l.starts_with("modes = ") => "modes = [\"cl1\", \"cl1_gp\"]".to_string(),
+                l if l.starts_with("initial_error = ") => {
+                    format!("{l}\ninitial_error_draw = \"mixed\"")
+                }
                 l if l.starts_with("file = \"metrics/") => {
                     l.replace("metrics", metrics.to_str().unwrap())
                 }

@@ -52,9 +52,24 @@ fn the_plugin_world_checks_plans_and_certifies_from_the_cli() {
     let prior = certs[0]["rho"].as_f64().unwrap();
     let learned = certs.last().unwrap()["rho"].as_f64().unwrap();
     assert!(prior.is_finite() && learned.is_finite() && learned > 0.0);
+    // The hyperparameters are frozen before the batches (fitted on their own data set), so
+    // the GP's own bound no longer grows with the data, and neither does the tube.
+    let h = &doc["hyperparameters"];
+    assert_eq!(h["source"], "fit", "{h}");
+    assert!(certs.iter().all(|c| &c["hyperparameters"] == h));
+    let gp = |k: usize| certs[k]["gp_bound"]["gp_value"].as_f64().unwrap();
+    assert_eq!(certs[1]["data_size"], 25);
+    assert_eq!(certs[2]["data_size"], 100);
     assert!(
-        learned < prior,
-        "learning shrinks the tube: {learned} vs {prior}"
+        gp(2) < gp(1),
+        "the GP bound shrinks with N: {} vs {}",
+        gp(2),
+        gp(1)
+    );
+    let rho25 = certs[1]["rho"].as_f64().unwrap();
+    assert!(
+        learned < rho25,
+        "more data, smaller tube: {learned} vs {rho25}"
     );
 
     let plan = dir.path().join("plan");
@@ -88,7 +103,7 @@ fn the_plugin_world_runs_end_to_end_with_cl1_run() {
         "--quiet",
     ]));
     assert!(
-        text.contains("every certified run stayed in its tube"),
+        text.contains("every certified run stayed in its tubes without saturating"),
         "{text}"
     );
     let r: serde_json::Value =
@@ -98,6 +113,7 @@ fn the_plugin_world_runs_end_to_end_with_cl1_run() {
         assert_eq!(m["summary"]["runs"], 4, "{}", m["label"]);
         if m["certified"] == true {
             assert_eq!(m["summary"]["tube_violations"], 0, "{}", m["label"]);
+            assert_eq!(m["summary"]["saturated_steps"], 0, "{}", m["label"]);
             assert_eq!(m["summary"]["reached_goal"], 4, "{}", m["label"]);
         }
     }

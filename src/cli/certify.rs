@@ -46,10 +46,19 @@ pub fn print(label: &str, c: &TubeCertificate) {
         ("sup ‖f̄_I‖", k.input_drift_norm),
         ("Δ_h̃", k.h_tilde),
         ("Δ_∂h̃", k.h_tilde_jacobian),
-        ("  GP's own Δ_h̃", c.h_bounds.map_or(f64::NAN, |h| h.gp_value)),
-        ("  GP's own Δ_∂h̃", c.h_bounds.map_or(f64::NAN, |h| h.gp_jacobian)),
+        (
+            "  GP's own Δ_h̃",
+            c.h_bounds.map_or(f64::NAN, |h| h.gp_value),
+        ),
+        (
+            "  GP's own Δ_∂h̃",
+            c.h_bounds.map_or(f64::NAN, |h| h.gp_jacobian),
+        ),
         ("  sup ‖ν‖", c.h_bounds.map_or(f64::NAN, |h| h.mean_sup)),
-        ("  sup ‖∂ν/∂x‖", c.h_bounds.map_or(f64::NAN, |h| h.mean_jacobian_sup)),
+        (
+            "  sup ‖∂ν/∂x‖",
+            c.h_bounds.map_or(f64::NAN, |h| h.mean_jacobian_sup),
+        ),
         ("Δ_u_d", k.u_d),
         ("Δ_u_fb", k.u_feedback),
         ("θ_max", s.derived.theta_max),
@@ -64,12 +73,20 @@ pub fn print(label: &str, c: &TubeCertificate) {
         row(n, v);
     }
     if !c.rho_coordinates.is_empty() {
-        let margins: Vec<String> = c.rho_coordinates.iter().map(|r| format!("{r:.4}")).collect();
+        let margins: Vec<String> = c
+            .rho_coordinates
+            .iter()
+            .map(|r| format!("{r:.4}"))
+            .collect();
         println!("  {:<34} [{}]", "ρ_i per coordinate", margins.join(", "));
     }
     if !c.input_margins.is_empty() {
         let margins: Vec<String> = c.input_margins.iter().map(|r| format!("{r:.4}")).collect();
-        println!("  {:<34} [{}]", "input margins Δ_u_fb + θ_max‖e_j‖", margins.join(", "));
+        println!(
+            "  {:<34} [{}]",
+            "input margins Δ_u_fb + θ_max‖e_j‖",
+            margins.join(", ")
+        );
     }
 }
 
@@ -122,7 +139,8 @@ pub fn run(
         "hyperparameters: {}{}",
         h.source,
         match (h.fit_size, h.fit_seed) {
-            (Some(n), Some(s)) => format!(" on {n} separate samples (seed {s}), frozen for every batch"),
+            (Some(n), Some(s)) =>
+                format!(" on {n} separate samples (seed {s}), frozen for every batch"),
             _ => " (the world file's values), frozen for every batch".into(),
         }
     );
@@ -148,12 +166,26 @@ pub fn run(
         certs.nominal_rho, certs.nominal_rho_position
     );
     println!("\n{:<16} {:>10} {:>14}", "mode", "ρ (m)", "ρ_position (m)");
-    println!("{:<16} {:>10.4} {:>14.4}", "ccm (nominal)", certs.nominal_rho, certs.nominal_rho_position);
-    println!("{:<16} {:>10.4} {:>14.4}", "cl1", certs.prior.rho, certs.prior.rho_position);
+    println!(
+        "{:<16} {:>10.4} {:>14.4}",
+        "ccm (nominal)", certs.nominal_rho, certs.nominal_rho_position
+    );
+    println!(
+        "{:<16} {:>10.4} {:>14.4}",
+        "cl1", certs.prior.rho, certs.prior.rho_position
+    );
     for (n, c) in &certs.batches {
-        println!("{:<16} {:>10.4} {:>14.4}", format!("cl1_gp N = {n}"), c.rho, c.rho_position);
+        println!(
+            "{:<16} {:>10.4} {:>14.4}",
+            format!("cl1_gp N = {n}"),
+            c.rho,
+            c.rho_position
+        );
     }
-    println!("(sampled, not proven: {})", cl1::certify::SAMPLED_CONSTANTS.join("; "));
+    println!(
+        "(sampled, not proven: {})",
+        cl1::certify::SAMPLED_CONSTANTS.join("; ")
+    );
     let doc = json!({
         "world": { "name": experiment.name, "file_hash": experiment.file_hash },
         "version": env!("CARGO_PKG_VERSION"),

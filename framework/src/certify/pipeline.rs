@@ -253,7 +253,13 @@ pub fn certify_experiment(
             targets: nalgebra::DMatrix::zeros(0, learning.outputs(m)),
         },
     )?;
-    let prior_h = gp_bounds(&prior_gp, &set, prior_bound, learning.delta, experiment.seed)?;
+    let prior_h = gp_bounds(
+        &prior_gp,
+        &set,
+        prior_bound,
+        learning.delta,
+        experiment.seed,
+    )?;
     let mut constants = constants_fn(
         metric,
         &nominal,
@@ -281,7 +287,13 @@ pub fn certify_experiment(
 
     let mut certified = Vec::new();
     for batch in batches.iter().filter(|b| b.data_size > 0) {
-        let h = gp_bounds(&batch.gp, &set, prior_bound, learning.delta, experiment.seed)?;
+        let h = gp_bounds(
+            &batch.gp,
+            &set,
+            prior_bound,
+            learning.delta,
+            experiment.seed,
+        )?;
         let model = LearnedModel::with_mean(Arc::clone(&experiment.system), batch.gp.clone());
         let mut constants = constants_fn(
             metric,

@@ -525,7 +525,10 @@ fn certified_failures(label: &str, plan: &Plan, s: &ModeSummary) -> Vec<String> 
         out.push(format!("{label}: {left}/{} runs left a tube", s.runs));
     }
     if s.collisions > 0 {
-        out.push(format!("{label}: {}/{} runs collided", s.collisions, s.runs));
+        out.push(format!(
+            "{label}: {}/{} runs collided",
+            s.collisions, s.runs
+        ));
     }
     if s.guarantee_void > 0 {
         out.push(format!(

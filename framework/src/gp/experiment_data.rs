@@ -160,7 +160,9 @@ impl FrozenHyperparameters {
                 },
             });
         };
-        let seed = fit.seed.unwrap_or_else(|| default_fit_seed(experiment.seed));
+        let seed = fit
+            .seed
+            .unwrap_or_else(|| default_fit_seed(experiment.seed));
         if seed == experiment.seed {
             return Err(Error::setting(
                 "learning.fit.seed",

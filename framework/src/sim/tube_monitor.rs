@@ -251,4 +251,36 @@ mod tests {
         assert_eq!(r.collision_time, Some(5.0));
         assert!((r.max_error - 0.5).abs() < 1e-12);
     }
+
+    #[test]
+    fn watches_the_position_tube_and_every_coordinate_margin() {
+        let reference = Trajectory::new(
+            vec![0.0, 10.0],
+            DMatrix::zeros(3, 2),
+            DMatrix::zeros(1, 2),
+            vec![2],
+        )
+        .unwrap();
+        let mut m = TubeMonitor::new(&reference, 1.0, |_| 1.0, None, [0, 1], 0.0, &[2])
+            .with_directions(0.5, &[0.4, 0.4, 0.2]);
+        let u = DVector::zeros(1);
+        // Inside all: |e| = (0.3, 0.3, 0.1).
+        m.observe(0.0, &DVector::from_vec(vec![0.3, 0.3, 0.1]), &u);
+        // Position 0.3√2 ≈ 0.42 < 0.5, but the heading 0.25 > 0.2 (wrapped: 2π + 0.25).
+        m.observe(
+            1.0,
+            &DVector::from_vec(vec![0.3, -0.3, std::f64::consts::TAU + 0.25]),
+            &u,
+        );
+        // Position 0.6 > 0.5 while every coordinate but x is inside.
+        m.observe(2.0, &DVector::from_vec(vec![0.6, 0.0, 0.0]), &u);
+        let r = m.into_record();
+        assert_eq!(r.position_violations, 1);
+        assert_eq!(r.coordinate_violations, 2);
+        assert!(r.rho_violations.is_empty());
+        assert!((r.max_position_error - 0.6).abs() < 1e-12);
+        assert!((r.max_coordinate_ratio[0] - 1.5).abs() < 1e-12);
+        assert!((r.max_coordinate_ratio[2] - 1.25).abs() < 1e-9);
+        assert!((r.max_coordinate_ratio[1] - 0.75).abs() < 1e-12);
+    }
 }

@@ -21,8 +21,7 @@ pub use error::SpecError;
 pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
 pub use locate::line_column;
 pub use schema::{
-    AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection,
-    FitSection, GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,
-    PriorBound,
-    SimulationSection, SynthesisSection, WorldFile, WorldSection,
+    AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection, FitSection,
+    GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,
+    PriorBound, SimulationSection, SynthesisSection, WorldFile, WorldSection,
 };
