@@ -107,6 +107,7 @@ fn assert_all_in_tube(r: &Value, min_runs: usize) {
             m["label"]
         );
         assert_eq!(s["saturated_steps"], 0, "{}: {s}", m["label"]);
+        assert_eq!(s["runs_with_uub_violations"], 0, "{}: {s}", m["label"]);
         assert_eq!(s["collisions"], 0, "{}: {s}", m["label"]);
         assert!(s["max_error_over_rho"].as_f64().unwrap() < 1.0);
         assert!(s["max_position_error_over_rho_position"].as_f64().unwrap() < 1.0);

@@ -1,6 +1,11 @@
-//! The `TubeCertificate`: what the controller guarantees, `‖x(t) − x_d(t)‖ ≤ ρ` for all `t`
-//! and `≤ δ̂(ω, t)` (decaying), with probability `≥ 1 − δ`, and every number that went into
-//! it, as JSON for the user's own planner.
+//! The `TubeCertificate`: what the controller guarantees, and every number that went into it,
+//! as JSON for the user's own planner. With probability `≥ 1 − δ` (the GP bound's event), for
+//! all `t ≥ 0`: `‖x − x_d‖ ≤ ρ`, `‖P(x − x_d)‖ ≤ ρ_position` over the position coordinates,
+//! `|x_i − x_d,i| ≤ ρ_i` per coordinate, and `‖x − x_d‖ ≤ δ̂(ω, t)` (decaying, capped at `ρ`) —
+//! provided the input never saturates (the planner keeps `input_margins` free), the plan
+//! respects the assumed `Δ_{u_d}`, `Δ_{ẋ_d}`, the state is measured without noise, and the
+//! sampled constants (`certify::SAMPLED_CONSTANTS`) are the suprema they stand for
+//! (docs/theory.md, "What the guarantee assumes").
 
 use serde::{Deserialize, Serialize};
 

@@ -1,11 +1,13 @@
-//! The constants of the tube conditions (math.md §6.2), all suprema over the tube set
-//! `𝕏_ρ` (the planning box enlarged by `ρ`).
+//! The constants of the tube conditions (math.md §6.2): suprema over a set containing every
+//! state of the tube — the system's state bounds `𝕏`, since the planner keeps `x_d` inside `𝕏`
+//! tightened by the tube's coordinate margins. Most are sampled maxima (see
+//! `certify::SAMPLED_CONSTANTS`), not proven suprema.
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
-/// Every constant §6.3 needs, evaluated on `𝕏_ρ`.
+/// Every constant §6.3 needs, evaluated on the tube set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TubeConstants {
     /// `α̲`: `α̲ I ⪯ M(x)`.
@@ -22,10 +24,10 @@ pub struct TubeConstants {
     pub b_pinv_rate: f64,
     /// `sup ‖B‖`.
     pub b_norm: f64,
-    /// `sup ‖f̄(x)‖` on `𝕏_ρ`.
+    /// `sup ‖f̄(x)‖` on the tube set.
     pub drift_norm: f64,
     /// `sup ‖f̄_I(x)‖`: the drift of the coordinates `I` that `h̃` depends on (the GP's
-    /// inputs), on `𝕏_ρ`.
+    /// inputs), on the tube set.
     #[serde(default)]
     pub input_drift_norm: f64,
     /// `sup ‖B_I(x)‖`: the rows of `B` of those coordinates.
@@ -40,7 +42,8 @@ pub struct TubeConstants {
     pub h_tilde_jacobian: f64,
     /// `Δ_{u_d} ≥ ‖u_d‖` along the plan.
     pub u_d: f64,
-    /// `Δ_{u_fb} ≥ ‖u_c − u_d‖` (math.md §4.8, with `d̄ = √ᾱ ρ`).
+    /// `Δ_{u_fb} ≥ ‖u_c − u_d‖`: the sampled gain `max ‖k‖/√E` times the Riemannian distance
+    /// bound `D̄ = √α̲ ρ` of the tube (every term of the tube bound bounds `D = √E`).
     pub u_feedback: f64,
     /// The tube radius `ρ` these constants were evaluated for.
     #[serde(default)]

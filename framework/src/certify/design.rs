@@ -1,13 +1,15 @@
 //! From constants to a tube (math.md §6.4 [DER]).
 //!
 //! * [`design`]: for targets `ε`, `ρ_a` and an initial-error bound `r₀`,
-//!   `ρ = √(ᾱ/α̲) r₀ + ε + ρ_a` (a fixed point when the metric bounds depend on `𝕏_ρ`), then
+//!   `ρ = √(ᾱ/α̲) r₀ + ε + ρ_a` (a fixed point when the constants depend on `ρ`), then
 //!   the smallest bandwidth `ω` with `ζ_ω ≤ ε` and the smallest `Γ` with `ζ_Γ ≤ ρ_a`
 //!   (projection law), or the check `ζ_Ts ≤ ρ_a` at the given `T_s` (piecewise-constant law).
-//! * [`recertify`]: after learning, with `ω` and `Γ`/`T_s` **fixed** (§6.4 step 8): the
+//! * [`recertify`]: with `ω` and `Γ`/`T_s` **fixed** by the design (§6.4 step 8), for the
+//!   prior and for every GP batch alike: the
 //!   smallest `ε = ζ_ω(ρ)`, `ρ_a = ζ_Γ(ρ)` by the fixed-point iteration
 //!   `ρ_{k+1} = √(ᾱ/α̲) r₀ + ζ_ω(ρ_k) + ζ_Γ(ρ_k)` from `ρ₀ = √(ᾱ/α̲) r₀`, which increases
-//!   monotonically to the smallest consistent `ρ` (the constants grow with `𝕏_ρ`).
+//!   monotonically to the smallest consistent `ρ` (the constants that depend on `ρ`,
+//!   `Δ_{u_fb} ∝ ρ` and `L_I ρ`, grow with it).
 //!
 //! Impossible requests are [`Error::Infeasible`] with the numbers.
 
@@ -79,7 +81,7 @@ pub struct TubeSolution {
     pub zeta_adaptation: f64,
     /// `θ_max`, `Δ_ẋ`, `Δ_ḣ̃`, the law's error term.
     pub derived: Derived,
-    /// The constants on `𝕏_ρ`.
+    /// The constants on the tube set.
     pub constants: TubeConstants,
     /// Fixed-point iterations used.
     pub iterations: usize,

@@ -1,8 +1,8 @@
-//! Certifying a whole experiment (math.md §6.4): the prior-only design of mode `cl1` fixes
-//! the filter bandwidth `ω` (the world's filter) and the law's `T_s`/`Γ`; every GP batch of
-//! `[learning]` is then re-certified with those fixed (mode `cl1_gp`, step 8: "no
-//! retuning"). Mode `ccm` gets the nominal CCM tube `√(ᾱ/α̲) r₀` — what the metric alone
-//! promises when there is no uncertainty.
+//! Certifying a whole experiment (math.md §6.4): the design on the prior-only bound fixes
+//! the filter bandwidth `ω` (the world's filter) and the law's `T_s`/`Γ`; the prior (mode
+//! `cl1`) and every GP batch of `[learning]` (mode `cl1_gp`) are then certified by the same
+//! minimal fixed point with those fixed (step 8: "no retuning"). Mode `ccm` gets the nominal
+//! CCM tube `√(ᾱ/α̲) r₀` — what the metric alone promises when there is no uncertainty.
 //!
 //! The certificates' JSON entries follow the `certificate.json` contract:
 //! `{"mode", "data_size", "rho", "rho_r", "rho_a", "epsilon", "filter_bandwidth",
@@ -96,7 +96,7 @@ pub const SAMPLED_CONSTANTS: &[&str] = &[
     "input_b_dir_norm",
     "input_drift_lipschitz",
     "u_feedback (gain max |k|/sqrt(E))",
-    "h_tilde / h_tilde_jacobian (GP supremum, mean supremum)",
+    "h_tilde / h_tilde_jacobian for N > 0 (GP supremum, mean supremum; N = 0 uses the exact prior std)",
     "directions (sup W_ii, sup lambda_max(P W P^T))",
     "alpha_lower / alpha_upper (metric bounds verified on samples)",
 ];

@@ -1,8 +1,11 @@
 //! The paper's experiments end to end (seed §4; design.md §6–7): for a world file, **learn**
-//! each GP batch of `[learning]` (data seeded) → **certify** (the prior design fixes `ω` and
-//! `T_s`/`Γ`, every batch is re-certified with them fixed) → **plan** one trajectory per
-//! mode with its own tube → **track** a Monte Carlo of random initial states in every mode
-//! → the results.
+//! the frozen hyperparameters, then each GP batch of `[learning]` (data seeded) → **certify**
+//! (the prior design fixes `ω` and `T_s`/`Γ`; the prior and every batch are certified by the
+//! same minimal fixed point with them fixed) → **plan** one trajectory per mode with its own
+//! tube (obstacles cleared by its position tube, state bounds tightened per coordinate, input
+//! bounds by the certified feedback and adaptive shares) → **track** a Monte Carlo of random
+//! initial states in every mode, watching every tube and counting saturated inputs → the
+//! results.
 //!
 //! The modes (seed Fig. 4):
 //! * `ccm` — the CCM law on the nominal model, planned with the nominal CCM tube
@@ -100,6 +103,9 @@ pub struct ModeRun {
     pub plan: Plan,
     /// The certificate (`None` for `ccm`).
     pub certificate: Option<TubeCertificate>,
+    /// Whether the plan respects the bounds `Δ_{u_d}`, `Δ_{ẋ_d}` the certificate assumed
+    /// (true for an unsolved plan, which is not tracked).
+    pub within_assumed_bounds: bool,
 }
 
 impl ModeRun {
@@ -395,6 +401,10 @@ pub fn run_experiment(
         plan,
     } in planned
     {
+        // After the last round a certified plan may still need more than was assumed: then
+        // its certificate does not cover it, and the results say so.
+        let within_assumed_bounds = !plan.status.is_solved()
+            || PlanBounds::of(&plan.trajectory, &model, &inputs).within(&assumed);
         let (certificate, bound, l1) = match mode {
             Mode::Ccm => (
                 None,
@@ -426,6 +436,7 @@ pub fn run_experiment(
             },
             plan,
             certificate,
+            within_assumed_bounds,
         });
     }
 
@@ -505,7 +516,12 @@ fn plan_summary(
 
 /// What went wrong in a certified mode, one phrase each (empty: it planned, and every run
 /// stayed in all its tubes, hit nothing and never saturated).
-fn certified_failures(label: &str, plan: &Plan, s: &ModeSummary) -> Vec<String> {
+fn certified_failures(
+    label: &str,
+    plan: &Plan,
+    within_assumed_bounds: bool,
+    s: &ModeSummary,
+) -> Vec<String> {
     let mut out = Vec::new();
     if !plan.status.is_solved() {
         out.push(format!(
@@ -517,12 +533,23 @@ fn certified_failures(label: &str, plan: &Plan, s: &ModeSummary) -> Vec<String> 
         ));
         return out;
     }
+    if !within_assumed_bounds {
+        out.push(format!(
+            "{label}: the plan needs more input or state rate than the certificate assumed (Δ_u_d, Δ_ẋ_d)"
+        ));
+    }
     let left = s
         .runs_with_tube_violations
         .max(s.runs_with_position_violations)
         .max(s.runs_with_coordinate_violations);
     if left > 0 {
         out.push(format!("{label}: {left}/{} runs left a tube", s.runs));
+    }
+    if s.runs_with_uub_violations > 0 {
+        out.push(format!(
+            "{label}: {}/{} runs exceeded the decaying bound δ̂(ω, t)",
+            s.runs_with_uub_violations, s.runs
+        ));
     }
     if s.collisions > 0 {
         out.push(format!(
@@ -553,7 +580,12 @@ fn assemble(
         let runs: Vec<RunResult> = runs.iter().map(|(r, _)| r.clone()).collect();
         let summary = ModeSummary::of(&runs);
         if m.certificate.is_some() {
-            failures.extend(certified_failures(&m.label(), &m.plan, &summary));
+            failures.extend(certified_failures(
+                &m.label(),
+                &m.plan,
+                m.within_assumed_bounds,
+                &summary,
+            ));
         }
         mode_results.push(ModeResult {
             name: m.mode.as_str().to_string(),
@@ -564,6 +596,7 @@ fn assemble(
             rho_coordinates: m.tracker.tube.rho_coordinates.clone(),
             input_margins: m.tracker.tube.input_margins.clone(),
             certified: m.certificate.is_some(),
+            within_assumed_bounds: m.within_assumed_bounds,
             filter_bandwidth: m.certificate.as_ref().map(|c| c.solution.omega),
             runs,
             summary,

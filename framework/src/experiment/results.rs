@@ -72,6 +72,8 @@ pub struct ModeSummary {
     pub max_error_over_rho: f64,
     /// Mean over runs of `max ‖x − x_d‖`.
     pub mean_max_error: f64,
+    /// Runs with at least one sample above the decaying bound `min(δ̂(ω, t), ρ)`.
+    pub runs_with_uub_violations: usize,
     /// Runs with at least one sample outside `ρ_position`.
     pub runs_with_position_violations: usize,
     /// Runs with at least one sample outside a coordinate margin.
@@ -101,6 +103,7 @@ impl ModeSummary {
                 .fold(0.0, f64::max),
             mean_max_error: runs.iter().map(|r| r.max_error).sum::<f64>()
                 / runs.len().max(1) as f64,
+            runs_with_uub_violations: runs.iter().filter(|r| r.uub_violations > 0).count(),
             runs_with_position_violations: runs
                 .iter()
                 .filter(|r| r.position_violations > 0)
@@ -170,6 +173,8 @@ pub struct ModeResult {
     pub input_margins: Vec<f64>,
     /// Whether `ρ` is certified (false for `ccm`: it ignores the uncertainty).
     pub certified: bool,
+    /// Whether the plan respects the `Δ_{u_d}`, `Δ_{ẋ_d}` its certificate assumed.
+    pub within_assumed_bounds: bool,
     /// The filter bandwidth `ω` (rad/s; `null` for `ccm`).
     pub filter_bandwidth: Option<f64>,
     /// The runs.

@@ -7,8 +7,10 @@
 //! `∂/∂z = (hi − lo) s(1 − s) ∂/∂θ`). Default box (math.md §2.5): `σ_f ∈ [10⁻³, 10²]·std(y)`,
 //! `ℓ_i ∈ [10⁻², 10²]·range_i`, `σ ∈ [10⁻⁴, 1]·std(y)` (floors keep it non-degenerate).
 //! The first start is the kernel's current hyperparameters; the others are uniform in the
-//! log-box from a seeded generator. The guarantee of §3 assumes known hyperparameters: fit on
-//! a first batch, then freeze (`FitSettings` is simply not applied to later batches).
+//! log-box from a seeded generator. The guarantee of §3 assumes hyperparameters that do not
+//! depend on the data the bound is computed from: an experiment fits them once, on a data set
+//! of its own (`[learning.fit]`, see `gp::FrozenHyperparameters`), and conditions every batch
+//! with them unchanged.
 
 use argmin::core::{CostFunction, Executor, Gradient, State};
 use argmin::solver::linesearch::MoreThuenteLineSearch;

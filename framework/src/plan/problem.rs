@@ -124,9 +124,11 @@ pub struct PlanningProblem<'a> {
 }
 
 impl<'a> PlanningProblem<'a> {
-    /// The problem of a world file: its world, start and goal, the model's bounds tightened
-    /// by the tube's largest radius `ρ` (math.md §8.3; input bounds as the model gives them
-    /// until a certificate supplies `Δ_ufb + θ_max`), the settings' horizon, step and budget.
+    /// The problem of a world file: its world, start and goal, the model's state bounds
+    /// tightened by the tube's largest radius `ρ` in every coordinate and its input bounds as
+    /// the model gives them (math.md §8.3), the settings' horizon, step and budget. A
+    /// certified tube replaces both tightenings with its own margins through
+    /// [`PlanningProblem::with_margins`].
     pub fn for_experiment(
         experiment: &'a Experiment,
         model: &'a LearnedModel,

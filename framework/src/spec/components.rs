@@ -87,7 +87,8 @@ pub trait PlannerSpec: Debug + Send + Sync {
     }
 }
 
-/// `type = "squared_exponential"`: initial hyperparameters (refined by fitting unless frozen).
+/// `type = "squared_exponential"`: the given hyperparameters (the starting point of
+/// `[learning.fit]` when the world fits them on their own data set).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SquaredExponentialSpec {

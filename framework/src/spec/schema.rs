@@ -158,7 +158,8 @@ pub struct LearningSection {
     #[serde(default)]
     pub inputs: Option<Vec<usize>>,
     /// Known deterministic bounds on `‖h‖` and `‖∂h/∂x‖` over the state bounds (seed
-    /// Assumption 2; math.md §3.5: the certificate takes the minimum with the GP bounds).
+    /// Assumption 2). Without data they cap the GP prior's bound; a batch with mean `ν` needs
+    /// `h − ν`, capped by `value + sup‖ν‖` and `jacobian + sup‖∂ν/∂x‖`.
     #[serde(default)]
     pub prior_bound: Option<PriorBound>,
     /// Where the hyperparameters come from: absent, the kernel's values as written
