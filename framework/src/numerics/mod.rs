@@ -2,6 +2,7 @@
 //! the RK4 step.
 
 mod angles;
+pub mod branch_and_bound;
 mod bounds;
 mod finite_diff;
 pub mod lapack;
