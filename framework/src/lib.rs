@@ -40,6 +40,6 @@ pub use l1::{Filter, FilterNorms, FirstOrderLowPass};
 pub use learned::{LearnedModel, MatchedMean};
 pub use numerics::Bounds;
 pub use plan::{GoalRegion, Plan, PlanStatus, Planner, PlanningProblem, TubeProfile};
-pub use system::{AnalyticJacobians, ControlAffineSystem, Uncertainty};
+pub use system::{AnalyticJacobians, ControlAffineSystem, DriftBounds, Uncertainty};
 pub use trajectory::Trajectory;
 pub use world::{Region, Shape, World};

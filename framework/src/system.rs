@@ -12,7 +12,7 @@ use std::fmt::Debug;
 
 use nalgebra::{DMatrix, DVector, Point2};
 
-use crate::numerics::{Bounds, central_jacobian, central_matrix_derivative};
+use crate::numerics::{Bounds, Interval, central_jacobian, central_matrix_derivative};
 
 /// Analytic Jacobians of a system, offered through
 /// [`ControlAffineSystem::analytic_jacobians`].
@@ -26,6 +26,20 @@ pub trait AnalyticJacobians: Send + Sync {
     fn input_matrix_is_constant(&self) -> bool {
         false
     }
+}
+
+/// Closed-form enclosures of the drift over a box, offered through
+/// [`ControlAffineSystem::drift_bounds`]: what the certificate needs to bound `sup ‖f‖`,
+/// `sup ‖f_I‖` and `sup ‖∂f_I/∂x‖` rigorously (by branch and bound over cells of the box)
+/// instead of sampling them.
+pub trait DriftBounds: Send + Sync {
+    /// The state coordinates `f` depends on (the search splits only these).
+    fn drift_coordinates(&self) -> &[usize];
+    /// For every `x` in the box `cell`: `range[i].lo ≤ f_i(x) ≤ range[i].hi` (`n` entries).
+    /// Coordinates outside [`DriftBounds::drift_coordinates`] may be unbounded.
+    fn drift_range(&self, cell: &Bounds, range: &mut [Interval]);
+    /// For every `x` in `cell`: `|∂f_i/∂x_j (x)| ≤ out[(i, j)]` (`n × n`).
+    fn drift_jacobian_abs(&self, cell: &Bounds, out: &mut DMatrix<f64>);
 }
 
 /// A control-affine model `ẋ = f(x) + B(x) u` (math.md §1.1).
@@ -77,6 +91,12 @@ pub trait ControlAffineSystem: Send + Sync + Debug {
     }
     /// Closed-form Jacobians, if the model has them.
     fn analytic_jacobians(&self) -> Option<&dyn AnalyticJacobians> {
+        None
+    }
+    /// Closed-form enclosures of `f` and `∂f/∂x` over boxes, if the model has them (the
+    /// certificate then bounds the drift's suprema rigorously; otherwise it samples them and
+    /// says so).
+    fn drift_bounds(&self) -> Option<&dyn DriftBounds> {
         None
     }
 

@@ -9,68 +9,115 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use cl1::ccm::metric_for_world;
-use cl1::certify::{TubeCertificate, certify_experiment, plan_input_bound};
+use cl1::certify::{
+    DirectionMethod, Method, TubeCertificate, certify_experiment, plan_input_bound,
+    sampled_constants,
+};
 use cl1::gp::{FrozenHyperparameters, LearnedBatch};
 use cl1::report::write_file_atomically;
-use cl1::spec::Experiment;
+use cl1::spec::{Experiment, Suprema};
 use cl1::{Error, LearnedModel, Result};
 use serde_json::json;
 
-fn row(name: &str, v: f64) {
-    println!("  {name:<34} {v:>14.6e}");
+fn row(name: &str, v: f64, method: Option<Method>) {
+    match method {
+        Some(m) => println!(
+            "  {name:<34} {v:>14.6e}  {:<22} {}",
+            m.as_str(),
+            if m.rigorous() { "" } else { "sampled" }
+        ),
+        None => println!("  {name:<34} {v:>14.6e}"),
+    }
 }
 
-/// Prints every constant of a certificate under `label`.
+/// Prints every constant of a certificate under `label`, with how it was obtained (a
+/// "sampled" mark on each that is not a proven bound).
 pub fn print(label: &str, c: &TubeCertificate) {
     let s = &c.solution;
     let k = &s.constants;
+    let p = |name: &str| Some(k.provenance.get(name));
     println!("{label}");
-    for (n, v) in [
-        ("ρ", c.rho),
-        ("ρ_position (obstacle tube)", c.rho_position),
-        ("ρ_r", c.rho_r),
-        ("ρ_a", c.rho_a),
-        ("ε", c.epsilon),
-        ("r₀", s.initial_error),
-        ("ω (rad/s)", s.omega),
-        ("ζ_ω", s.zeta_omega),
-        ("ζ_Γ / ζ_Ts", s.zeta_adaptation),
-        ("α̲", k.alpha_lower),
-        ("ᾱ", k.alpha_upper),
-        ("λ", k.lambda),
-        ("Δ_ΘB", k.theta_b),
-        ("Δ_B†", k.b_pinv),
-        ("sup ‖B‖", k.b_norm),
-        ("sup ‖B_I‖", k.input_b_norm),
-        ("sup ‖f̄‖", k.drift_norm),
-        ("sup ‖f̄_I‖", k.input_drift_norm),
-        ("Δ_h̃", k.h_tilde),
-        ("Δ_∂h̃", k.h_tilde_jacobian),
+    println!(
+        "  {:<34} {:>14}  {:<22} {}",
+        "", "value", "method", "sampled?"
+    );
+    for (n, v, m) in [
+        ("ρ", c.rho, None),
+        ("ρ_position (obstacle tube)", c.rho_position, None),
+        ("ρ_r", c.rho_r, None),
+        ("ρ_a", c.rho_a, None),
+        ("ε", c.epsilon, None),
+        ("r₀", s.initial_error, None),
+        ("ω (rad/s)", s.omega, None),
+        ("ζ_ω", s.zeta_omega, None),
+        ("ζ_Γ / ζ_Ts", s.zeta_adaptation, None),
+        ("α̲", k.alpha_lower, p("alpha_lower")),
+        ("ᾱ", k.alpha_upper, p("alpha_upper")),
+        ("λ", k.lambda, p("lambda")),
+        ("Δ_ΘB", k.theta_b, p("theta_b")),
+        ("Δ_B†", k.b_pinv, p("b_pinv")),
+        ("sup ‖B‖", k.b_norm, p("b_norm")),
+        ("sup ‖B_I‖", k.input_b_norm, p("input_b_norm")),
+        ("sup ‖f̄‖", k.drift_norm, p("drift_norm")),
+        ("sup ‖f̄_I‖", k.input_drift_norm, p("input_drift_norm")),
+        (
+            "L_I = sup ‖∂f̄_I/∂x‖",
+            k.input_drift_lipschitz,
+            p("input_drift_lipschitz"),
+        ),
+        ("Δ_h̃", k.h_tilde, p("h_tilde")),
+        ("Δ_∂h̃", k.h_tilde_jacobian, p("h_tilde_jacobian")),
         (
             "  GP's own Δ_h̃",
             c.h_bounds.map_or(f64::NAN, |h| h.gp_value),
+            c.h_bounds.map(|h| h.gp_method),
         ),
         (
             "  GP's own Δ_∂h̃",
             c.h_bounds.map_or(f64::NAN, |h| h.gp_jacobian),
+            c.h_bounds.map(|h| h.gp_method),
         ),
-        ("  sup ‖ν‖", c.h_bounds.map_or(f64::NAN, |h| h.mean_sup)),
+        (
+            "  sup ‖ν‖",
+            c.h_bounds.map_or(f64::NAN, |h| h.mean_sup),
+            c.h_bounds.map(|h| h.mean_method),
+        ),
         (
             "  sup ‖∂ν/∂x‖",
             c.h_bounds.map_or(f64::NAN, |h| h.mean_jacobian_sup),
+            c.h_bounds.map(|h| h.mean_method),
         ),
-        ("Δ_u_d", k.u_d),
-        ("Δ_u_fb", k.u_feedback),
-        ("θ_max", s.derived.theta_max),
-        ("Δ_ẋ (GP inputs)", s.derived.state_rate),
-        ("Δ_ḣ̃", s.derived.h_tilde_rate),
-        ("δ", c.delta),
+        ("Δ_u_d", k.u_d, p("u_d")),
+        (
+            "Δ_ẋ_d (plan rate)",
+            k.reference_rate.unwrap_or(f64::NAN),
+            k.reference_rate.and(p("reference_rate")),
+        ),
+        ("Δ_u_fb", k.u_feedback, p("u_feedback")),
+        ("θ_max", s.derived.theta_max, None),
+        ("Δ_ẋ (GP inputs)", s.derived.state_rate, None),
+        ("Δ_ḣ̃", s.derived.h_tilde_rate, None),
+        ("δ", c.delta, None),
         (
             "UUB at the last sample",
             c.uub.last().map_or(c.rho, |u| u.1),
+            None,
         ),
     ] {
-        row(n, v);
+        row(n, v, m);
+    }
+    if let Some(d) = &c.directions {
+        println!(
+            "  {:<34} {:>14.6e}  {:<22} {}",
+            "κ_P (position factor)",
+            d.position_factor,
+            format!("{:?}", d.method).to_lowercase(),
+            if d.method == DirectionMethod::Analytic {
+                ""
+            } else {
+                "sampled"
+            }
+        );
     }
     if !c.rho_coordinates.is_empty() {
         let margins: Vec<String> = c
@@ -88,6 +135,19 @@ pub fn print(label: &str, c: &TubeCertificate) {
             margins.join(", ")
         );
     }
+    let sampled = sampled_constants(c);
+    if sampled.is_empty() {
+        println!("  certificate: rigorous");
+    } else {
+        let names: Vec<String> = sampled
+            .iter()
+            .map(|(n, m)| format!("{n} ({})", m.as_str()))
+            .collect();
+        println!(
+            "  certificate: not rigorous — sampled: {}",
+            names.join(", ")
+        );
+    }
 }
 
 /// Runs `cl1 certify`.
@@ -96,8 +156,20 @@ pub fn run(
     out: Option<PathBuf>,
     epsilon: Option<f64>,
     rho_a: Option<f64>,
+    suprema: Option<&str>,
 ) -> Result<ExitCode> {
     let mut experiment = Experiment::load(world)?;
+    match suprema {
+        None => {}
+        Some("rigorous") => experiment.certificate.suprema = Suprema::Rigorous,
+        Some("sampled") => experiment.certificate.suprema = Suprema::Sampled,
+        Some(other) => {
+            return Err(Error::setting(
+                "--suprema",
+                format!("expected `rigorous` or `sampled`, got `{other}`"),
+            ));
+        }
+    }
     for (name, v) in [("--epsilon", epsilon), ("--rho-a", rho_a)] {
         if let Some(v) = v
             && !(v.is_finite() && v > 0.0)
@@ -182,10 +254,21 @@ pub fn run(
             c.rho_position
         );
     }
-    println!(
-        "(sampled, not proven: {})",
-        cl1::certify::SAMPLED_CONSTANTS.join("; ")
-    );
+    let all = std::iter::once(&certs.prior).chain(certs.batches.iter().map(|(_, c)| c));
+    let mut sampled: Vec<String> = all
+        .flat_map(|c| {
+            sampled_constants(c)
+                .into_iter()
+                .map(|(n, m)| format!("{n} ({})", m.as_str()))
+        })
+        .collect();
+    sampled.sort();
+    sampled.dedup();
+    if sampled.is_empty() {
+        println!("certificate: rigorous");
+    } else {
+        println!("certificate: not rigorous; sampled: {}", sampled.join(", "));
+    }
     let doc = json!({
         "world": { "name": experiment.name, "file_hash": experiment.file_hash },
         "version": env!("CARGO_PKG_VERSION"),

@@ -49,6 +49,9 @@ enum Command {
         /// Target ρ_a of the adaptation condition (m); overrides `[certificate].rho_a`.
         #[arg(long)]
         rho_a: Option<f64>,
+        /// How suprema are taken, `rigorous` or `sampled`; overrides `[certificate].suprema`.
+        #[arg(long)]
+        suprema: Option<String>,
     },
     /// Validate a world file and summarise it (system, dimensions, obstacles, modes).
     Check {
@@ -180,7 +183,8 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
             out,
             epsilon,
             rho_a,
-        } => certify::run(&world, out, epsilon, rho_a),
+            suprema,
+        } => certify::run(&world, out, epsilon, rho_a, suprema.as_deref()),
         Command::Check { world } => check::run(&world),
         Command::Learn(args) => learn::run(&args),
         Command::Render { world, out } => render::run(&world, &out),

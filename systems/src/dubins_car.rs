@@ -16,7 +16,8 @@
 
 use std::f64::consts::PI;
 
-use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, Error, Result};
+use cl1::numerics::Interval;
+use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, DriftBounds, Error, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -184,6 +185,10 @@ impl ControlAffineSystem for DubinsCar {
         Some(self)
     }
 
+    fn drift_bounds(&self) -> Option<&dyn DriftBounds> {
+        Some(self)
+    }
+
     fn b_pinv(&self, _x: &DVector<f64>, out: &mut DMatrix<f64>) {
         zeroed_matrix(out, Self::INPUT_DIM, Self::STATE_DIM);
         out[(0, 2)] = 1.0;
@@ -200,6 +205,34 @@ impl ControlAffineSystem for DubinsCar {
         self.f(x, out);
         out[2] += u[0];
         out[3] += u[1];
+    }
+}
+
+/// `f = (v cos θ, v sin θ, 0, 0)` and `∂f/∂x` (rows `(0, 0, −v sin θ, cos θ)`,
+/// `(0, 0, v cos θ, sin θ)`) enclosed by interval arithmetic over a box of `(θ, v)`.
+impl DriftBounds for DubinsCar {
+    fn drift_coordinates(&self) -> &[usize] {
+        &[2, 3]
+    }
+
+    fn drift_range(&self, cell: &Bounds, range: &mut [Interval]) {
+        let theta = Interval::new(cell.lower[2], cell.upper[2]);
+        let v = Interval::new(cell.lower[3], cell.upper[3]);
+        range[0] = v * theta.cos();
+        range[1] = v * theta.sin();
+        range[2] = Interval::point(0.0);
+        range[3] = Interval::point(0.0);
+    }
+
+    fn drift_jacobian_abs(&self, cell: &Bounds, out: &mut DMatrix<f64>) {
+        let theta = Interval::new(cell.lower[2], cell.upper[2]);
+        let v = Interval::new(cell.lower[3], cell.upper[3]);
+        let (s, c) = (theta.sin(), theta.cos());
+        zeroed_matrix(out, Self::STATE_DIM, Self::STATE_DIM);
+        out[(0, 2)] = (v * s).abs_max();
+        out[(0, 3)] = c.abs_max();
+        out[(1, 2)] = (v * c).abs_max();
+        out[(1, 3)] = s.abs_max();
     }
 }
 

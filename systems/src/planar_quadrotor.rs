@@ -26,7 +26,8 @@
 
 use std::f64::consts::PI;
 
-use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, Error, Result};
+use cl1::numerics::Interval;
+use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, DriftBounds, Error, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -294,6 +295,10 @@ impl ControlAffineSystem for PlanarQuadrotor {
         Some(self)
     }
 
+    fn drift_bounds(&self) -> Option<&dyn DriftBounds> {
+        Some(self)
+    }
+
     fn b_pinv(&self, _x: &DVector<f64>, out: &mut DMatrix<f64>) {
         let p = &self.params;
         let half_mass = 0.5 * p.mass;
@@ -317,6 +322,48 @@ impl ControlAffineSystem for PlanarQuadrotor {
         self.f(x, out);
         out[4] += (u[0] + u[1]) / p.mass;
         out[5] += p.arm * (u[0] - u[1]) / p.inertia;
+    }
+}
+
+/// `f = (v_x c − v_z s, v_x s + v_z c, φ̇, v_z φ̇ − g s, −v_x φ̇ − g c, 0)` (`s, c` of `φ`) and
+/// its Jacobian enclosed by interval arithmetic over a box of `(φ, v_x, v_z, φ̇)`.
+impl DriftBounds for PlanarQuadrotor {
+    fn drift_coordinates(&self) -> &[usize] {
+        &[2, 3, 4, 5]
+    }
+
+    fn drift_range(&self, cell: &Bounds, range: &mut [Interval]) {
+        let g = self.params.gravity;
+        let iv = |i: usize| Interval::new(cell.lower[i], cell.upper[i]);
+        let (phi, vx, vz, w) = (iv(2), iv(3), iv(4), iv(5));
+        let (s, c) = (phi.sin(), phi.cos());
+        range[0] = vx * c - vz * s;
+        range[1] = vx * s + vz * c;
+        range[2] = w;
+        range[3] = vz * w - s.scale(g);
+        range[4] = -(vx * w) - c.scale(g);
+        range[5] = Interval::point(0.0);
+    }
+
+    fn drift_jacobian_abs(&self, cell: &Bounds, out: &mut DMatrix<f64>) {
+        let g = self.params.gravity;
+        let iv = |i: usize| Interval::new(cell.lower[i], cell.upper[i]);
+        let (phi, vx, vz, w) = (iv(2), iv(3), iv(4), iv(5));
+        let (s, c) = (phi.sin(), phi.cos());
+        zeroed_matrix(out, Self::STATE_DIM, Self::STATE_DIM);
+        out[(0, 2)] = (-(vx * s) - vz * c).abs_max();
+        out[(0, 3)] = c.abs_max();
+        out[(0, 4)] = s.abs_max();
+        out[(1, 2)] = (vx * c - vz * s).abs_max();
+        out[(1, 3)] = s.abs_max();
+        out[(1, 4)] = c.abs_max();
+        out[(2, 5)] = 1.0;
+        out[(3, 2)] = c.scale(g).abs_max();
+        out[(3, 4)] = w.abs_max();
+        out[(3, 5)] = vz.abs_max();
+        out[(4, 2)] = s.scale(g).abs_max();
+        out[(4, 3)] = w.abs_max();
+        out[(4, 5)] = vx.abs_max();
     }
 }
 

@@ -242,3 +242,60 @@ fn a_wrong_pseudo_inverse_is_caught() {
     }
     check_model(&WrongPinv(PlanarQuadrotor::default()), &[0.5; 6], &[0.5; 2]);
 }
+
+/// The closed-form drift enclosures contain `f` and `|∂f/∂x|` at every sampled state of
+/// random cells.
+#[test]
+fn drift_enclosures_contain_the_sampled_drift_and_its_jacobian() {
+    use cl1::numerics::Interval;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+    let car = DubinsCar::new(Default::default()).unwrap();
+    let quad = PlanarQuadrotor::new(Default::default()).unwrap();
+    let mut rng = StdRng::seed_from_u64(9);
+    for sys in [&car as &dyn ControlAffineSystem, &quad] {
+        let n = sys.state_dim();
+        let bounds = sys
+            .drift_bounds()
+            .expect("built-in models enclose their drift");
+        let b = sys.state_bounds();
+        let (mut f, mut jac) = (DVector::zeros(n), DMatrix::zeros(n, n));
+        let (mut range, mut abs) = (vec![Interval::point(0.0); n], DMatrix::zeros(n, n));
+        let analytic = sys.analytic_jacobians().unwrap();
+        for _ in 0..200 {
+            let (mut lo, mut hi) = (DVector::zeros(n), DVector::zeros(n));
+            for i in 0..n {
+                let (l, h) = if b.lower[i].is_finite() {
+                    (b.lower[i], b.upper[i])
+                } else {
+                    (-5.0, 5.0)
+                };
+                let width = (h - l) * rng.random_range(0.0..0.5);
+                lo[i] = rng.random_range(l..=h - width);
+                hi[i] = lo[i] + width;
+            }
+            let cell = Bounds::new(lo.clone(), hi.clone()).unwrap();
+            bounds.drift_range(&cell, &mut range);
+            bounds.drift_jacobian_abs(&cell, &mut abs);
+            for _ in 0..50 {
+                let x = DVector::from_fn(n, |i, _| rng.random_range(lo[i]..=hi[i]));
+                sys.f(&x, &mut f);
+                analytic.df_dx(&x, &mut jac);
+                for i in 0..n {
+                    assert!(
+                        range[i].lo <= f[i] && f[i] <= range[i].hi,
+                        "{} f_{i}",
+                        sys.name()
+                    );
+                    for j in 0..n {
+                        assert!(
+                            jac[(i, j)].abs() <= abs[(i, j)],
+                            "{} ∂f_{i}/∂x_{j}",
+                            sys.name()
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

@@ -5,6 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::provenance::Provenance;
 use crate::error::{Error, Result};
 
 /// Every constant §6.3 needs, evaluated on the tube set.
@@ -51,9 +52,12 @@ pub struct TubeConstants {
     /// `Δ_{ẋ_d} ≥ ‖(f̄(x_d) + Bu_d)_I‖` along the plan, if assumed.
     #[serde(default)]
     pub reference_rate: Option<f64>,
-    /// `L_I = sup ‖∂f̄_I/∂x‖` (sampled).
+    /// `L_I = sup ‖∂f̄_I/∂x‖`.
     #[serde(default)]
     pub input_drift_lipschitz: f64,
+    /// How each constant was obtained (by field name).
+    #[serde(default)]
+    pub provenance: Provenance,
 }
 
 impl TubeConstants {

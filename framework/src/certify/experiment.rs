@@ -15,14 +15,16 @@ use rand::rngs::StdRng;
 use serde::{Deserialize, Serialize};
 
 use super::constants::TubeConstants;
+use super::model_bounds::drift_suprema;
 use super::plan_bounds::PlanBounds;
+use super::provenance::{Method, Provenance};
 use crate::ccm::{Metric, sampled_feedback_bound};
 use crate::error::{Error, Result};
 use crate::gp::{BoundSettings, MultiOutputGp, SupremumMethod, UniformErrorBound};
 use crate::learned::LearnedModel;
 use crate::numerics::Bounds;
 use crate::numerics::central_jacobian;
-use crate::spec::Experiment;
+use crate::spec::{Experiment, Suprema};
 
 /// The tube set `𝕏`: the system's state bounds with the positions bounded by the world.
 pub fn tube_set(experiment: &Experiment) -> Result<Bounds> {
@@ -70,6 +72,29 @@ pub struct HBounds {
     pub value_source: BoundSource,
     /// Which gave `jacobian`.
     pub jacobian_source: BoundSource,
+    /// How the GP's own suprema were taken.
+    pub gp_method: Method,
+    /// How the mean's suprema were taken.
+    pub mean_method: Method,
+}
+
+impl HBounds {
+    /// The method behind a bound from `source`: the GP's supremum method, or (prior plus mean)
+    /// the mean's method — the prior bound itself is given.
+    pub fn method(&self, source: BoundSource) -> Method {
+        match source {
+            BoundSource::Gp => self.gp_method,
+            BoundSource::PriorPlusMean => {
+                if self.mean_sup == 0.0 && self.mean_jacobian_sup == 0.0 {
+                    Method::Given
+                } else if self.mean_method.rigorous() {
+                    Method::Derived
+                } else {
+                    self.mean_method
+                }
+            }
+        }
+    }
 }
 
 /// Which bound a capped `Δ` came from.
@@ -129,6 +154,16 @@ pub fn gp_bounds(
         jacobian,
         value_source,
         jacobian_source,
+        gp_method: if gp.is_empty() {
+            Method::Prior
+        } else {
+            Method::Sampled
+        },
+        mean_method: if gp.is_empty() {
+            Method::Analytic
+        } else {
+            Method::Sampled
+        },
     })
 }
 
@@ -319,7 +354,16 @@ pub fn sampled_model_constants(
 
 /// Everything [`TubeConstants`] needs except `ρ`: a closure `ρ ↦ constants` for the design;
 /// `inputs` are the coordinates the uncertainty depends on, `directions` its input
-/// directions `E` (see [`sampled_model_constants`]).
+/// directions `E` (see [`sampled_model_constants`]), `h` the GP bounds of the model's mean.
+///
+/// With `suprema = Rigorous`, every constant that has a proven form takes it, and the
+/// provenance says which did:
+/// * a constant `B` makes `‖B‖`, `‖B†‖`, `‖B_I‖`, `‖B_I E‖` exact (`analytic`);
+/// * a system with [`crate::DriftBounds`] gets `sup ‖f̄‖`, `sup ‖f̄_I‖` and `L_I` by branch and
+///   bound plus the mean's suprema ([`super::model_bounds`]);
+/// * the plan rate `Δ_{ẋ_d}` covers the whole plan, not only its knots:
+///   `+ L_I·max_step/2`;
+/// * the rest keeps its sampled value and says so.
 #[allow(clippy::too_many_arguments)]
 pub fn constants_fn<'a>(
     metric: &'a Metric,
@@ -327,11 +371,86 @@ pub fn constants_fn<'a>(
     set: &'a Bounds,
     inputs: &[usize],
     directions: Option<&DMatrix<f64>>,
-    h_bounds: (f64, f64),
+    h: &HBounds,
     plan: PlanBounds,
+    suprema: Suprema,
     seed: u64,
 ) -> Result<impl FnMut(f64) -> Result<TubeConstants> + 'a> {
-    let s = sampled_model_constants(metric, model, set, inputs, directions, 2000, seed)?;
+    let mut s = sampled_model_constants(metric, model, set, inputs, directions, 2000, seed)?;
+    let mut p = Provenance::default();
+    let system = model.system();
+    let constant_b = system
+        .analytic_jacobians()
+        .is_some_and(|j| j.input_matrix_is_constant());
+    let b_method = if constant_b {
+        Method::Analytic
+    } else {
+        Method::Sampled
+    };
+    for name in [
+        "b_pinv",
+        "b_norm",
+        "input_b_norm",
+        "input_b_dir_norm",
+        "b_pinv_rate",
+    ] {
+        p.set(name, b_method);
+    }
+    for name in [
+        "theta_b",
+        "drift_norm",
+        "input_drift_norm",
+        "input_drift_lipschitz",
+    ] {
+        p.set(name, Method::Sampled);
+    }
+    // The mean's suprema: exact zeros for the nominal model.
+    let mean_method = if model.mean().is_none() {
+        Method::Analytic
+    } else {
+        h.mean_method
+    };
+    let (mean_sup, mean_jac_sup) = if model.mean().is_none() {
+        (0.0, 0.0)
+    } else {
+        (h.mean_sup, h.mean_jacobian_sup)
+    };
+    if suprema == Suprema::Rigorous
+        && constant_b
+        && let Some(d) = drift_suprema(system.as_ref(), set, inputs)?
+    {
+        // A search that ran out of cells still returns an upper bound (looser).
+        let bound = Method::BranchAndBound;
+        s.drift_norm = d.drift_norm + s.b_norm * mean_sup;
+        s.input_drift_norm = d.input_drift_norm + s.input_b_dir_norm * mean_sup;
+        s.input_drift_lipschitz = d.input_drift_jacobian + s.input_b_dir_norm * mean_jac_sup;
+        for name in ["drift_norm", "input_drift_norm", "input_drift_lipschitz"] {
+            p.derive(name, &[bound, mean_method]);
+        }
+    }
+    p.set("alpha_lower", Method::Sampled);
+    p.set("alpha_upper", Method::Sampled);
+    p.set("lambda", Method::SampledVerification);
+    p.set("h_tilde", h.method(h.value_source));
+    p.set("h_tilde_jacobian", h.method(h.jacobian_source));
+    p.set("u_d", Method::Plan);
+    p.set("rho", Method::Given);
+    p.set("u_feedback", Method::Sampled);
+    // Δ_{ẋ_d} at the knots, widened to the whole plan by L_I·max_step/2 when rigorous.
+    let reference_rate = match (suprema, plan.input_rate, plan.max_step) {
+        (Suprema::Rigorous, Some(r), Some(step)) => {
+            p.derive(
+                "reference_rate",
+                &[Method::Plan, p.get("input_drift_lipschitz")],
+            );
+            Some(r + 0.5 * s.input_drift_lipschitz * step)
+        }
+        (_, Some(r), _) => {
+            p.set("reference_rate", Method::PlanKnots);
+            Some(r)
+        }
+        (_, None, _) => None,
+    };
     // §4.8: ‖k‖ ≤ gain·D with D = √E the Riemannian distance, and inside the tube
     // D ≤ D̄ = √α̲ ρ (every term of §6.3 bounds D; ρ = D̄/√α̲). The gain max ‖k‖/√E is sampled
     // once at unit radius (pairs within ±1 per coordinate) with a 10 % margin, so
@@ -339,6 +458,7 @@ pub fn constants_fn<'a>(
     // defined.
     let gain = 1.1 * sampled_feedback_bound(metric, model, set, 1.0, 300, seed);
     let distance_per_rho = metric.alpha_lower().sqrt();
+    let (h_value, h_jacobian) = (h.value, h.jacobian);
     Ok(move |rho: f64| {
         let u_feedback = gain * distance_per_rho * rho;
         Ok(TubeConstants {
@@ -353,13 +473,14 @@ pub fn constants_fn<'a>(
             input_drift_norm: s.input_drift_norm,
             input_b_norm: s.input_b_norm,
             input_b_dir_norm: s.input_b_dir_norm,
-            h_tilde: h_bounds.0,
-            h_tilde_jacobian: h_bounds.1,
+            h_tilde: h_value,
+            h_tilde_jacobian: h_jacobian,
             u_d: plan.input_norm,
             u_feedback,
             rho,
-            reference_rate: plan.input_rate,
+            reference_rate,
             input_drift_lipschitz: s.input_drift_lipschitz,
+            provenance: p.clone(),
         })
     })
 }

@@ -8,8 +8,10 @@ mod constants;
 mod design;
 mod directions;
 mod experiment;
+mod model_bounds;
 mod pipeline;
 mod plan_bounds;
+mod provenance;
 
 pub use certificate::{BOUND_FORMS, TubeCertificate};
 pub use conditions::{
@@ -22,7 +24,10 @@ pub use directions::{DirectionMethod, TubeDirections};
 pub use experiment::{
     BoundSource, HBounds, ModelSuprema, constants_fn, gp_bounds, sampled_model_constants, tube_set,
 };
+pub use model_bounds::{DriftSuprema, drift_suprema};
 pub use pipeline::{
-    ExperimentCertificates, SAMPLED_CONSTANTS, certify_experiment, plan_input_bound,
+    ExperimentCertificates, certify_experiment, constants_with_provenance, plan_input_bound,
+    sampled_constants,
 };
 pub use plan_bounds::PlanBounds;
+pub use provenance::{Method, Provenance};

@@ -14,10 +14,12 @@ use serde_json::{Value, json};
 
 use super::certificate::TubeCertificate;
 use super::conditions::LawParameters;
+use super::constants::TubeConstants;
 use super::design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
 use super::directions::TubeDirections;
 use super::experiment::{HBounds, constants_fn, gp_bounds, tube_set};
 use super::plan_bounds::PlanBounds;
+use super::provenance::Method;
 use crate::ccm::Metric;
 use crate::error::{Error, Result};
 use crate::gp::{FrozenHyperparameters, HyperparameterRecord, LearnedBatch};
@@ -85,21 +87,36 @@ impl ExperimentCertificates {
     }
 }
 
-/// The constants of a certificate that are sampled maxima rather than proven suprema.
-pub const SAMPLED_CONSTANTS: &[&str] = &[
-    "theta_b",
-    "b_pinv",
-    "b_norm",
-    "drift_norm",
-    "input_drift_norm",
-    "input_b_norm",
-    "input_b_dir_norm",
-    "input_drift_lipschitz",
-    "u_feedback (gain max |k|/sqrt(E))",
-    "h_tilde / h_tilde_jacobian for N > 0 (GP supremum, mean supremum; N = 0 uses the exact prior std)",
-    "directions (sup W_ii, sup lambda_max(P W P^T))",
-    "alpha_lower / alpha_upper (metric bounds verified on samples)",
-];
+/// Every constant as `{"value", "method", "rigorous"}` (`reference_rate` is `null` when the
+/// general form of `Δ_ẋ` is used).
+pub fn constants_with_provenance(c: &TubeConstants) -> Value {
+    let Value::Object(map) = serde_json::to_value(c).unwrap_or(Value::Null) else {
+        return Value::Null;
+    };
+    let mut out = serde_json::Map::new();
+    for (name, value) in map {
+        if name == "provenance" || value.is_null() {
+            continue;
+        }
+        let m = c.provenance.get(&name);
+        out.insert(
+            name,
+            json!({ "value": value, "method": m.as_str(), "rigorous": m.rigorous() }),
+        );
+    }
+    Value::Object(out)
+}
+
+/// The constants of a certificate that are not proven bounds, with their methods.
+pub fn sampled_constants(c: &TubeCertificate) -> Vec<(String, Method)> {
+    let mut out = c.solution.constants.provenance.not_rigorous();
+    if let Some(d) = &c.directions
+        && d.method != super::DirectionMethod::Analytic
+    {
+        out.push(("directions".into(), Method::Sampled));
+    }
+    out
+}
 
 fn entry(
     mode: &str,
@@ -121,7 +138,8 @@ fn entry(
         "uub": c.uub.iter().map(|(t, r)| [*t, *r]).collect::<Vec<_>>(),
         "zeta_omega": s.zeta_omega,
         "zeta_adaptation": s.zeta_adaptation,
-        "constants": s.constants,
+        "constants": constants_with_provenance(&s.constants),
+        "rigorous": sampled_constants(c).is_empty(),
         "derived": s.derived,
         "law": s.law,
         "bound_forms": c.bound_forms,
@@ -134,7 +152,10 @@ fn entry(
         "gp_bound": c.h_bounds,
         "hyperparameters": hyperparameters,
         "minimal": true,
-        "sampled_constants": SAMPLED_CONSTANTS,
+        "sampled_constants": sampled_constants(c)
+            .iter()
+            .map(|(n, m)| format!("{n} ({})", m.as_str()))
+            .collect::<Vec<_>>(),
     });
     match s.law {
         LawParameters::Projection { rate, .. } => v["adaptation_rate"] = json!(rate),
@@ -266,8 +287,9 @@ pub fn certify_experiment(
         &set,
         &learning.inputs,
         directions,
-        (prior_h.value, prior_h.jacobian),
+        &prior_h,
         plan,
+        experiment.certificate.suprema,
         experiment.seed,
     )?;
     let request = TubeRequest {
@@ -301,8 +323,9 @@ pub fn certify_experiment(
             &set,
             batch.gp.input_coordinates(),
             directions,
-            (h.value, h.jacobian),
+            &h,
             plan,
+            experiment.certificate.suprema,
             experiment.seed,
         )?;
         let sol = recertify(omega, &fixed_law, r0, cap, &mut constants)?;

@@ -15,8 +15,16 @@ use crate::trajectory::Trajectory;
 pub struct PlanBounds {
     /// `Δ_{u_d}`.
     pub input_norm: f64,
-    /// `Δ_{ẋ_d}` over the coordinates `I` (`None`: not assumed; the general form is used).
+    /// `Δ_{ẋ_d}` over the coordinates `I` at the knots (`None`: not assumed; the general form
+    /// is used): `max_k max(‖g_k(x_k)‖, ‖g_k(x_{k+1})‖)`, `g_k(x) = (f̄(x) + Bu_{d,k})_I`.
     pub input_rate: Option<f64>,
+    /// `max_k ‖P_D(x_{k+1} − x_k)‖` (angles wrapped) over the coordinates `D` the learned drift
+    /// depends on (the system's drift coordinates and the GP's inputs; every coordinate when
+    /// the system does not name them): between knots the plan's state is within half of it
+    /// of a knot in those coordinates, so `Δ_{ẋ_d} + L_I·max_step/2` bounds the rate on the
+    /// whole plan (the input is held between knots, and `∂f̄_I/∂x` vanishes elsewhere).
+    #[serde(default)]
+    pub max_step: Option<f64>,
 }
 
 impl PlanBounds {
@@ -25,24 +33,53 @@ impl PlanBounds {
         Self {
             input_norm,
             input_rate: None,
+            max_step: None,
         }
     }
 
-    /// The bounds of `plan` on `model`: `max_k ‖u_d,k‖` and `max_k ‖(f̄(x_d,k) + Bu_d,k)_I‖`.
+    /// The bounds of `plan` on `model`: `max_k ‖u_d,k‖` (exact: the input is held between
+    /// knots), the rate at the knots with the held input at both ends of each interval, and
+    /// the largest step between knots.
     pub fn of(plan: &Trajectory, model: &LearnedModel, inputs: &[usize]) -> Self {
         let (n, m) = (plan.state_dim(), plan.input_dim());
         let (mut b, mut nu, mut dx) = (DMatrix::zeros(n, m), DVector::zeros(m), DVector::zeros(n));
         let (mut x, mut u) = (DVector::zeros(n), DVector::zeros(m));
-        let mut rate = 0.0f64;
+        let (mut rate, mut step) = (0.0f64, 0.0f64);
+        let angles = model.system().angle_coordinates();
+        let depends: Vec<usize> = match model.system().drift_bounds() {
+            Some(d) => (0..n)
+                .filter(|i| d.drift_coordinates().contains(i) || inputs.contains(i))
+                .collect(),
+            None => (0..n).collect(),
+        };
         for k in 0..plan.len() {
-            x.copy_from(&plan.states().column(k));
             u.copy_from(&plan.inputs().column(k));
-            model.dynamics(&x, &u, &mut b, &mut nu, &mut dx);
-            rate = rate.max(inputs.iter().map(|&i| dx[i] * dx[i]).sum::<f64>().sqrt());
+            for j in [k, k + 1] {
+                if j >= plan.len() {
+                    continue;
+                }
+                x.copy_from(&plan.states().column(j));
+                model.dynamics(&x, &u, &mut b, &mut nu, &mut dx);
+                rate = rate.max(inputs.iter().map(|&i| dx[i] * dx[i]).sum::<f64>().sqrt());
+            }
+            if k + 1 < plan.len() {
+                let d2: f64 = depends
+                    .iter()
+                    .map(|&i| {
+                        let mut d = plan.states()[(i, k + 1)] - plan.states()[(i, k)];
+                        if angles.contains(&i) {
+                            d = crate::numerics::wrap_angle(d);
+                        }
+                        d * d
+                    })
+                    .sum();
+                step = step.max(d2.sqrt());
+            }
         }
         Self {
             input_norm: plan.max_input_norm(),
             input_rate: Some(rate),
+            max_step: Some(step),
         }
     }
 
@@ -51,17 +88,20 @@ impl PlanBounds {
         Self {
             input_norm: factor * self.input_norm,
             input_rate: self.input_rate.map(|r| factor * r),
+            max_step: self.max_step.map(|s| factor * s),
         }
     }
 
     /// Whether `self` respects `assumed`.
     pub fn within(&self, assumed: &PlanBounds) -> bool {
+        let le = |mine: Option<f64>, theirs: Option<f64>| match (mine, theirs) {
+            (_, None) => true,
+            (Some(r), Some(a)) => r <= a,
+            (None, Some(_)) => false,
+        };
         self.input_norm <= assumed.input_norm
-            && match (self.input_rate, assumed.input_rate) {
-                (_, None) => true,
-                (Some(r), Some(a)) => r <= a,
-                (None, Some(_)) => false,
-            }
+            && le(self.input_rate, assumed.input_rate)
+            && le(self.max_step, assumed.max_step)
     }
 
     /// The componentwise maximum.
@@ -69,6 +109,10 @@ impl PlanBounds {
         Self {
             input_norm: self.input_norm.max(other.input_norm),
             input_rate: match (self.input_rate, other.input_rate) {
+                (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            },
+            max_step: match (self.max_step, other.max_step) {
                 (Some(a), Some(b)) => Some(a.max(b)),
                 (a, b) => a.or(b),
             },

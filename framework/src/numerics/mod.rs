@@ -2,9 +2,10 @@
 //! the RK4 step.
 
 mod angles;
-pub mod branch_and_bound;
 mod bounds;
+pub mod branch_and_bound;
 mod finite_diff;
+mod interval;
 pub mod lapack;
 mod rk4;
 mod small_cholesky;
@@ -12,5 +13,6 @@ mod small_cholesky;
 pub use angles::{wrap_angle, wrap_angles};
 pub use bounds::Bounds;
 pub use finite_diff::{CENTRAL_STEP, central_jacobian, central_matrix_derivative};
+pub use interval::Interval;
 pub use rk4::Rk4;
 pub use small_cholesky::{small_cholesky, small_cholesky_solve};

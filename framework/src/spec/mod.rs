@@ -23,5 +23,5 @@ pub use locate::line_column;
 pub use schema::{
     AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection, FitSection,
     GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,
-    PriorBound, SimulationSection, SynthesisSection, WorldFile, WorldSection,
+    PriorBound, SimulationSection, Suprema, SynthesisSection, WorldFile, WorldSection,
 };

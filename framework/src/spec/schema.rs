@@ -276,6 +276,22 @@ pub struct CertificateSection {
     /// Target `ρ_a` of the adaptation condition `ζ_Γ` / `ζ_Ts ≤ ρ_a` (m, default 0.15).
     #[serde(default = "default_rho_a")]
     pub rho_a: f64,
+    /// How the certificate's suprema are taken: `rigorous` (default: branch and bound with
+    /// proven cell bounds wherever the system, the metric and the kernel allow, sampled and
+    /// labelled elsewhere) or `sampled` (seeded random samples throughout, for comparison).
+    #[serde(default)]
+    pub suprema: Suprema,
+}
+
+/// How the certificate's suprema are taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Suprema {
+    /// Proven bounds wherever available.
+    #[default]
+    Rigorous,
+    /// Sampled maxima throughout.
+    Sampled,
 }
 
 fn default_epsilon() -> f64 {
@@ -290,6 +306,7 @@ impl Default for CertificateSection {
         Self {
             epsilon: default_epsilon(),
             rho_a: default_rho_a(),
+            suprema: Suprema::Rigorous,
         }
     }
 }

@@ -24,6 +24,7 @@ pub fn car_like_constants(h_tilde: f64) -> impl FnMut(f64) -> cl1::Result<TubeCo
             rho,
             reference_rate: None,
             input_drift_lipschitz: 0.0,
+            provenance: Default::default(),
         })
     }
 }
