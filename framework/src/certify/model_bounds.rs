@@ -13,7 +13,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::{Error, Result};
-use crate::numerics::branch_and_bound::{SearchSettings, maximize};
+use crate::numerics::branch_and_bound::{SearchSettings, cell_radius, maximize};
 use crate::numerics::{Bounds, Interval};
 use crate::system::{ControlAffineSystem, DriftBounds};
 
@@ -31,12 +31,16 @@ pub struct DriftSuprema {
     pub converged: bool,
 }
 
-/// The search settings: 0.5 % relative, at most 400 000 cells.
-const SETTINGS: SearchSettings = SearchSettings {
-    rel_tol: 0.005,
-    abs_tol: 1e-12,
-    max_cells: 400_000,
-};
+/// The search settings: 0.5 % relative for up to two drift coordinates, 2 % above (a ridge
+/// of maxima in `d` dimensions needs about `tol^{1−d}` first-order cells), at most 400 000
+/// cells.
+fn settings(dim: usize) -> SearchSettings {
+    SearchSettings {
+        rel_tol: if dim <= 2 { 0.005 } else { 0.02 },
+        abs_tol: 1e-12,
+        max_cells: 400_000,
+    }
+}
 
 /// Rigorous `sup ‖f‖`, `sup ‖f_I‖` and `sup ‖∂f_I/∂x‖_F` over the compact box `set` for a
 /// system with [`ControlAffineSystem::drift_bounds`]; `None` when it has none.
@@ -121,19 +125,32 @@ fn sup_norm(
 ) -> Result<(f64, bool)> {
     let n = system.state_dim();
     let mut range = vec![Interval::point(0.0); n];
+    let mut abs = DMatrix::zeros(n, n);
     let mut f = DVector::zeros(n);
-    let r = maximize(&search_domain(set, coords)?, &SETTINGS, |c, h| {
-        let (cell, mid) = full_cell(set, coords, c, h);
-        bounds.drift_range(&cell, &mut range);
-        system.f(&mid, &mut f);
-        let value = rows.iter().map(|&i| f[i] * f[i]).sum::<f64>().sqrt();
-        let upper = rows
-            .iter()
-            .map(|&i| range[i].abs_max().powi(2))
-            .sum::<f64>()
-            .sqrt();
-        (value, upper)
-    })?;
+    let r = maximize(
+        &search_domain(set, coords)?,
+        &settings(coords.len()),
+        |c, h| {
+            let (cell, mid) = full_cell(set, coords, c, h);
+            bounds.drift_range(&cell, &mut range);
+            bounds.drift_jacobian_abs(&cell, &mut abs);
+            system.f(&mid, &mut f);
+            let value = rows.iter().map(|&i| f[i] * f[i]).sum::<f64>().sqrt();
+            // Two enclosures, the smaller wins: the interval range of each row, and the mean
+            // value form ‖f_S(x)‖ ≤ ‖f_S(c)‖ + sup_cell ‖∂f_S/∂x‖_F · ‖x − c‖.
+            let by_range = rows
+                .iter()
+                .map(|&i| range[i].abs_max().powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let jac = rows
+                .iter()
+                .map(|&i| coords.iter().map(|&j| abs[(i, j)].powi(2)).sum::<f64>())
+                .sum::<f64>()
+                .sqrt();
+            (value, by_range.min(value + jac * cell_radius(h)))
+        },
+    )?;
     Ok((r.upper, r.converged))
 }
 
@@ -147,17 +164,21 @@ fn sup_jacobian(
     let n = system.state_dim();
     let mut abs = DMatrix::zeros(n, n);
     let mut jac = DMatrix::zeros(n, n);
-    let r = maximize(&search_domain(set, coords)?, &SETTINGS, |c, h| {
-        let (cell, mid) = full_cell(set, coords, c, h);
-        bounds.drift_jacobian_abs(&cell, &mut abs);
-        system.df_dx(&mid, &mut jac);
-        let frob = |m: &DMatrix<f64>| {
-            rows.iter()
-                .map(|&i| (0..n).map(|j| m[(i, j)] * m[(i, j)]).sum::<f64>())
-                .sum::<f64>()
-                .sqrt()
-        };
-        (frob(&jac), frob(&abs))
-    })?;
+    let r = maximize(
+        &search_domain(set, coords)?,
+        &settings(coords.len()),
+        |c, h| {
+            let (cell, mid) = full_cell(set, coords, c, h);
+            bounds.drift_jacobian_abs(&cell, &mut abs);
+            system.df_dx(&mid, &mut jac);
+            let frob = |m: &DMatrix<f64>| {
+                rows.iter()
+                    .map(|&i| (0..n).map(|j| m[(i, j)] * m[(i, j)]).sum::<f64>())
+                    .sum::<f64>()
+                    .sqrt()
+            };
+            (frob(&jac), frob(&abs))
+        },
+    )?;
     Ok((r.upper, r.converged))
 }

@@ -1,0 +1,140 @@
+//! Rigorous constants of the certificate against independent dense sampling: the drift's
+//! suprema of the built-in car and quadrotor by branch and bound over interval enclosures are
+//! never below a dense sampled maximum and within the search tolerance of it (0.5 % for the
+//! car's two drift coordinates, 2 % for the quadrotor's four), and the provenance of a
+//! certificate's constants says which are proven.
+
+use cl1::ControlAffineSystem;
+use cl1::certify::{Method, Provenance, drift_suprema};
+use cl1::numerics::Bounds;
+use cl1_systems::{DubinsCar, PlanarQuadrotor};
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+
+/// The dense sampled maxima of `‖f‖`, `‖f_I‖`, `‖∂f_I/∂x‖_F` over `set` (box corners included
+/// along the drift coordinates, where these maxima usually sit).
+fn sampled(
+    sys: &dyn ControlAffineSystem,
+    set: &Bounds,
+    inputs: &[usize],
+    count: usize,
+) -> [f64; 3] {
+    let n = sys.state_dim();
+    let mut rng = StdRng::seed_from_u64(4);
+    let (mut f, mut j) = (DVector::zeros(n), DMatrix::zeros(n, n));
+    let mut best = [0.0f64; 3];
+    let coords = sys.drift_bounds().unwrap().drift_coordinates().to_vec();
+    let mut visit = |x: &DVector<f64>| {
+        sys.f(x, &mut f);
+        sys.df_dx(x, &mut j);
+        best[0] = best[0].max(f.norm());
+        best[1] = best[1].max(inputs.iter().map(|&i| f[i] * f[i]).sum::<f64>().sqrt());
+        let fro = inputs
+            .iter()
+            .map(|&i| (0..n).map(|k| j[(i, k)].powi(2)).sum::<f64>())
+            .sum::<f64>()
+            .sqrt();
+        best[2] = best[2].max(fro);
+    };
+    let mut x = DVector::zeros(n);
+    for corner in 0..(1usize << coords.len()) {
+        for i in 0..n {
+            x[i] = 0.5 * (set.lower[i] + set.upper[i]);
+        }
+        for (k, &i) in coords.iter().enumerate() {
+            x[i] = if (corner >> k) & 1 == 1 {
+                set.upper[i]
+            } else {
+                set.lower[i]
+            };
+        }
+        visit(&x);
+    }
+    for _ in 0..count {
+        set.sample_into(&mut rng, &mut x);
+        visit(&x);
+    }
+    best
+}
+
+fn check(sys: &dyn ControlAffineSystem, set: &Bounds, inputs: &[usize], tol: f64) {
+    let r = drift_suprema(sys, set, inputs).unwrap().unwrap();
+    let dense = sampled(sys, set, inputs, 200_000);
+    eprintln!("{}: {r:?} dense {dense:?}", sys.name());
+    // A search out of cells is still an upper bound, only looser.
+    let tol = if r.converged { tol } else { 0.05 };
+    let coarse = sampled(sys, set, inputs, 20);
+    for (k, (rig, name)) in [
+        (r.drift_norm, "sup ‖f‖"),
+        (r.input_drift_norm, "sup ‖f_I‖"),
+        (r.input_drift_jacobian, "sup ‖∂f_I/∂x‖_F"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        assert!(
+            rig >= dense[k],
+            "{}: {name} {rig} < sampled {}",
+            sys.name(),
+            dense[k]
+        );
+        assert!(rig >= coarse[k]);
+        assert!(
+            rig <= (1.0 + tol) * dense[k] + 1e-12,
+            "{}: {name} {rig} vs {}",
+            sys.name(),
+            dense[k]
+        );
+    }
+}
+
+#[test]
+fn the_car_drift_suprema_are_rigorous_and_tight() {
+    let car = DubinsCar::new(Default::default()).unwrap();
+    let mut set = car.state_bounds();
+    for i in 0..2 {
+        set.lower[i] = -2.0;
+        set.upper[i] = 14.0;
+    }
+    // The drag's input: the speed (its drift row is zero, so ‖f_I‖ = 0 exactly).
+    check(&car, &set, &[3], 0.006);
+    check(&car, &set, &[0, 2], 0.006);
+}
+
+#[test]
+fn the_quadrotor_drift_suprema_are_rigorous_and_tight() {
+    let quad = PlanarQuadrotor::new(Default::default()).unwrap();
+    let mut set = quad.state_bounds();
+    for i in 0..2 {
+        set.lower[i] = -3.0;
+        set.upper[i] = 3.0;
+    }
+    check(&quad, &set, &[3, 4], 0.021);
+    // A narrower box, where the maximum is inside rather than at a corner of φ.
+    let mut small = set.clone();
+    small.lower[2] = -0.3;
+    small.upper[2] = 0.2;
+    check(&quad, &small, &[3, 4], 0.021);
+}
+
+#[test]
+fn provenance_is_rigorous_only_when_every_constant_is() {
+    let mut p = Provenance::default();
+    p.set("b_norm", Method::Analytic);
+    p.derive("drift_norm", &[Method::BranchAndBound, Method::Analytic]);
+    assert_eq!(p.get("drift_norm"), Method::Derived);
+    assert!(p.rigorous());
+    p.derive(
+        "input_drift_norm",
+        &[Method::BranchAndBound, Method::Sampled],
+    );
+    assert_eq!(p.get("input_drift_norm"), Method::Sampled);
+    assert!(!p.rigorous());
+    assert_eq!(
+        p.not_rigorous(),
+        vec![("input_drift_norm".to_string(), Method::Sampled)]
+    );
+    // What was never recorded is never claimed.
+    assert_eq!(p.get("unknown"), Method::Sampled);
+}
