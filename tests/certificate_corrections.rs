@@ -24,8 +24,11 @@ fn certify(world: &str) -> (Value, String) {
     (doc, String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// A number, or the `value` of a constant's `{value, method, rigorous}`.
 fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+    v.as_f64()
+        .or_else(|| v["value"].as_f64())
+        .unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
 /// Regression for the cap defect: `[learning.prior_bound]` bounds `‖h‖`, but a batch needs
@@ -129,7 +132,7 @@ fn the_forest_certificate_holds_as_stated() {
     assert!(f(&certs[0]["rho_position"]) < 0.9 * rho[0]);
     // ρ and ρ_position side by side in the output.
     assert!(stdout.contains("ρ_position"), "{stdout}");
-    assert!(stdout.contains("sampled, not proven"), "{stdout}");
+    assert!(stdout.contains("certificate: not rigorous"), "{stdout}");
 }
 
 #[test]
@@ -143,10 +146,11 @@ fn the_bug_trap_certificate_holds_as_stated() {
     let rho: Vec<f64> = certs.iter().map(|c| f(&c["rho"])).collect();
     assert_eq!(rho.len(), 3);
     // 100 points beat 25 and the prior. At N = 25 the Jacobian bound capped by
-    // B_∂ + sup‖∂ν‖ (> B_∂) keeps ρ within 5 % of the prior's — the honest cost of the
-    // correct cap (the old cap by B_∂ alone was not a bound on ∂(h − ν)).
+    // B_∂ + sup‖∂ν‖ (> B_∂) puts ρ a few per cent above the prior's (5.5 % with the rigorous
+    // suprema) — the honest cost of the correct cap (the old cap by B_∂ alone was not a
+    // bound on ∂(h − ν)).
     assert!(rho[2] < rho[1] && rho[2] < rho[0], "{rho:?}");
-    assert!(rho[1] <= 1.05 * rho[0], "{rho:?}");
+    assert!(rho[1] <= 1.1 * rho[0], "{rho:?}");
     let g25 = &certs[1]["gp_bound"];
     assert!(f(&g25["jacobian"]) > f(&g25["prior"][1]), "{g25}");
     assert!(stdout.contains("ρ_position"), "{stdout}");

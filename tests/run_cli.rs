@@ -73,6 +73,15 @@ fn the_forest_reproduces_fig4() {
         assert_eq!(s["saturated_steps"], 0, "{label}: {s}");
         assert_eq!(s["guarantee_void"], 0, "{label}: {s}");
         assert!(m["rho_position"].as_f64().unwrap() < m["rho"].as_f64().unwrap());
+        // The run says what of its certificate is sampled.
+        assert_eq!(m["certificate_rigorous"], false);
+        assert!(
+            m["sampled_constants"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|s| s.as_str().unwrap().starts_with("u_feedback"))
+        );
         for run in m["runs"].as_array().unwrap() {
             for key in [
                 "seed",
@@ -120,7 +129,7 @@ fn the_forest_reproduces_fig4() {
     );
     // The energy bounds the error, ‖x − x_d‖ ≤ √(E/α̲), on every recorded sample (α̲ of the
     // certificate's metric).
-    let alpha_lower = r["certificates"][0]["constants"]["alpha_lower"]
+    let alpha_lower = r["certificates"][0]["constants"]["alpha_lower"]["value"]
         .as_f64()
         .unwrap();
     for line in csv.lines().skip(1) {
@@ -142,6 +151,10 @@ fn the_forest_reproduces_fig4() {
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(
         table.contains("cl1_gp_n100") && table.contains("tracking"),
+        "{table}"
+    );
+    assert!(
+        table.contains("certificate: not rigorous; sampled: "),
         "{table}"
     );
 }

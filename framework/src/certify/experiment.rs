@@ -436,14 +436,19 @@ pub fn constants_fn<'a>(
     p.set("u_d", Method::Plan);
     p.set("rho", Method::Given);
     p.set("u_feedback", Method::Sampled);
-    // Δ_{ẋ_d} at the knots, widened to the whole plan by L_I·max_step/2 when rigorous.
-    let reference_rate = match (suprema, plan.input_rate, plan.max_step) {
-        (Suprema::Rigorous, Some(r), Some(step)) => {
+    // Δ_{ẋ_d} at the knots, widened to the whole plan interval by interval when rigorous:
+    // max_k (r_k + L_I·s_k/2) ([`PlanBounds::rate_bound`]).
+    let reference_rate = match (
+        suprema,
+        plan.input_rate,
+        plan.rate_bound(s.input_drift_lipschitz),
+    ) {
+        (Suprema::Rigorous, Some(_), Some(bound)) => {
             p.derive(
                 "reference_rate",
                 &[Method::Plan, p.get("input_drift_lipschitz")],
             );
-            Some(r + 0.5 * s.input_drift_lipschitz * step)
+            Some(bound)
         }
         (_, Some(r), _) => {
             p.set("reference_rate", Method::PlanKnots);

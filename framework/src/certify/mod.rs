@@ -29,5 +29,5 @@ pub use pipeline::{
     ExperimentCertificates, certify_experiment, constants_with_provenance, plan_input_bound,
     sampled_constants,
 };
-pub use plan_bounds::PlanBounds;
+pub use plan_bounds::{PlanBounds, RATE_GRID};
 pub use provenance::{Method, Provenance};

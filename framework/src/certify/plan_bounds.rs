@@ -25,7 +25,20 @@ pub struct PlanBounds {
     /// whole plan (the input is held between knots, and `∂f̄_I/∂x` vanishes elsewhere).
     #[serde(default)]
     pub max_step: Option<f64>,
+    /// `g(L) = max_k (r_k + L·s_k/2)` at `L` = [`RATE_GRID`], with `r_k` the largest rate at
+    /// the evaluated points of interval `k` (its ends and the ends of pieces no longer than
+    /// 0.02) and `s_k` its piece length: the rate bound on the whole plan for a Lipschitz
+    /// constant `L` of `f̄_I`, interval by interval (`None` with `input_rate`).
+    #[serde(default)]
+    pub rate_profile: Option<[f64; 7]>,
 }
+
+/// The longest piece of a plan interval between two evaluations of its rate (in the
+/// coordinates the drift depends on).
+const PIECE: f64 = 0.02;
+
+/// The Lipschitz constants at which [`PlanBounds::rate_profile`] is kept.
+pub const RATE_GRID: [f64; 7] = [0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0];
 
 impl PlanBounds {
     /// Only an input bound.
@@ -34,6 +47,7 @@ impl PlanBounds {
             input_norm,
             input_rate: None,
             max_step: None,
+            rate_profile: None,
         }
     }
 
@@ -44,7 +58,9 @@ impl PlanBounds {
         let (n, m) = (plan.state_dim(), plan.input_dim());
         let (mut b, mut nu, mut dx) = (DMatrix::zeros(n, m), DVector::zeros(m), DVector::zeros(n));
         let (mut x, mut u) = (DVector::zeros(n), DVector::zeros(m));
+        let mut delta = DVector::zeros(n);
         let (mut rate, mut step) = (0.0f64, 0.0f64);
+        let mut profile = [0.0f64; 7];
         let angles = model.system().angle_coordinates();
         let depends: Vec<usize> = match model.system().drift_bounds() {
             Some(d) => (0..n)
@@ -52,35 +68,71 @@ impl PlanBounds {
                 .collect(),
             None => (0..n).collect(),
         };
+        let mut rate_at = |x: &DVector<f64>, u: &DVector<f64>| {
+            model.dynamics(x, u, &mut b, &mut nu, &mut dx);
+            inputs.iter().map(|&i| dx[i] * dx[i]).sum::<f64>().sqrt()
+        };
         for k in 0..plan.len() {
             u.copy_from(&plan.inputs().column(k));
-            for j in [k, k + 1] {
-                if j >= plan.len() {
-                    continue;
+            x.copy_from(&plan.states().column(k));
+            if k + 1 == plan.len() {
+                let r = rate_at(&x, &u);
+                rate = rate.max(r);
+                for g in profile.iter_mut() {
+                    *g = g.max(r);
                 }
-                x.copy_from(&plan.states().column(j));
-                model.dynamics(&x, &u, &mut b, &mut nu, &mut dx);
-                rate = rate.max(inputs.iter().map(|&i| dx[i] * dx[i]).sum::<f64>().sqrt());
+                continue;
             }
-            if k + 1 < plan.len() {
-                let d2: f64 = depends
-                    .iter()
-                    .map(|&i| {
-                        let mut d = plan.states()[(i, k + 1)] - plan.states()[(i, k)];
-                        if angles.contains(&i) {
-                            d = crate::numerics::wrap_angle(d);
-                        }
-                        d * d
-                    })
-                    .sum();
-                step = step.max(d2.sqrt());
+            // The interval's straight segment (angles the short way round, as the plan is
+            // interpolated), evaluated at `pieces + 1` points so each piece is short.
+            for i in 0..n {
+                let mut d = plan.states()[(i, k + 1)] - plan.states()[(i, k)];
+                if angles.contains(&i) {
+                    d = crate::numerics::wrap_angle(d);
+                }
+                delta[i] = d;
+            }
+            let s = depends
+                .iter()
+                .map(|&i| delta[i] * delta[i])
+                .sum::<f64>()
+                .sqrt();
+            step = step.max(s);
+            let pieces = ((s / PIECE).ceil() as usize).clamp(1, 64);
+            let mut r_k = 0.0f64;
+            for j in 0..=pieces {
+                let t = j as f64 / pieces as f64;
+                let xs = &x + &delta * t;
+                r_k = r_k.max(rate_at(&xs, &u));
+            }
+            rate = rate.max(r_k);
+            let s_k = s / pieces as f64;
+            for (g, l) in profile.iter_mut().zip(RATE_GRID) {
+                *g = g.max(r_k + 0.5 * l * s_k);
             }
         }
         Self {
             input_norm: plan.max_input_norm(),
             input_rate: Some(rate),
             max_step: Some(step),
+            rate_profile: Some(profile),
         }
+    }
+
+    /// A bound of the plan's rate `‖(f̄(x_d(t)) + Bu_d(t))_I‖` at every `t`, for a Lipschitz
+    /// constant `lipschitz` of `f̄_I`: `g(L)` is convex and piecewise linear in `L` (a maximum
+    /// of affine functions), so linear interpolation between the kept values bounds it from
+    /// above, and beyond the grid its slope is at most `max_step/2`. `None` without a profile.
+    pub fn rate_bound(&self, lipschitz: f64) -> Option<f64> {
+        let g = self.rate_profile?;
+        let l = lipschitz.max(0.0);
+        let last = RATE_GRID.len() - 1;
+        if l >= RATE_GRID[last] {
+            return Some(g[last] + 0.5 * (l - RATE_GRID[last]) * self.max_step.unwrap_or(0.0));
+        }
+        let k = RATE_GRID.partition_point(|&v| v <= l).max(1);
+        let (l0, l1) = (RATE_GRID[k - 1], RATE_GRID[k]);
+        Some(g[k - 1] + (g[k] - g[k - 1]) * (l - l0) / (l1 - l0))
     }
 
     /// Both bounds scaled by `factor` (a margin).
@@ -89,6 +141,7 @@ impl PlanBounds {
             input_norm: factor * self.input_norm,
             input_rate: self.input_rate.map(|r| factor * r),
             max_step: self.max_step.map(|s| factor * s),
+            rate_profile: self.rate_profile.map(|g| g.map(|v| factor * v)),
         }
     }
 
@@ -99,9 +152,15 @@ impl PlanBounds {
             (Some(r), Some(a)) => r <= a,
             (None, Some(_)) => false,
         };
+        let profile_le = match (self.rate_profile, assumed.rate_profile) {
+            (_, None) => true,
+            (Some(a), Some(b)) => a.iter().zip(b).all(|(x, y)| *x <= y),
+            (None, Some(_)) => false,
+        };
         self.input_norm <= assumed.input_norm
             && le(self.input_rate, assumed.input_rate)
             && le(self.max_step, assumed.max_step)
+            && profile_le
     }
 
     /// The componentwise maximum.
@@ -114,6 +173,10 @@ impl PlanBounds {
             },
             max_step: match (self.max_step, other.max_step) {
                 (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            },
+            rate_profile: match (self.rate_profile, other.rate_profile) {
+                (Some(a), Some(b)) => Some(std::array::from_fn(|i| a[i].max(b[i]))),
                 (a, b) => a.or(b),
             },
         }

@@ -40,7 +40,7 @@ pub use results::{
 use crate::ccm::{Metric, metric_for_world};
 use crate::certify::{
     ExperimentCertificates, LawParameters, PlanBounds, TubeCertificate, certify_experiment,
-    plan_input_bound,
+    plan_input_bound, sampled_constants,
 };
 use crate::error::{Error, Result};
 use crate::gp::{FrozenHyperparameters, LearnedBatch};
@@ -597,6 +597,16 @@ fn assemble(
             input_margins: m.tracker.tube.input_margins.clone(),
             certified: m.certificate.is_some(),
             within_assumed_bounds: m.within_assumed_bounds,
+            certificate_rigorous: m
+                .certificate
+                .as_ref()
+                .map(|c| sampled_constants(c).is_empty()),
+            sampled_constants: m.certificate.as_ref().map_or_else(Vec::new, |c| {
+                sampled_constants(c)
+                    .iter()
+                    .map(|(n, k)| format!("{n} ({})", k.as_str()))
+                    .collect()
+            }),
             filter_bandwidth: m.certificate.as_ref().map(|c| c.solution.omega),
             runs,
             summary,

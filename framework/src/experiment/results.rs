@@ -175,6 +175,10 @@ pub struct ModeResult {
     pub certified: bool,
     /// Whether the plan respects the `Δ_{u_d}`, `Δ_{ẋ_d}` its certificate assumed.
     pub within_assumed_bounds: bool,
+    /// Whether every constant of the mode's certificate is a proven bound (`null` for `ccm`).
+    pub certificate_rigorous: Option<bool>,
+    /// The constants of its certificate that are not, with their methods.
+    pub sampled_constants: Vec<String>,
     /// The filter bandwidth `ω` (rad/s; `null` for `ccm`).
     pub filter_bandwidth: Option<f64>,
     /// The runs.
