@@ -224,8 +224,10 @@ pub struct ModelSuprema {
     pub input_drift_lipschitz: f64,
 }
 
-/// The metric- and model-derived suprema over `set` by `samples` seeded samples; `inputs`
-/// are the coordinates `I` the uncertainty depends on (the GP's inputs).
+/// The metric- and model-derived suprema over `set` by `samples` seeded samples, each then
+/// refined by a compass search (local ascent) from its best sample; `inputs` are the
+/// coordinates `I` the uncertainty depends on (the GP's inputs). Not rigorous: a maximum found
+/// is only a lower bound of the supremum.
 ///
 /// With uncertainty directions `E` (`h = Eη`, `u_a ∈ span E`) every input matrix is taken
 /// along them [DER]: `Δ_ΘB = sup‖M^{1/2}BE‖`, `Δ_B† = sup‖EᵀB†‖`, `‖BE‖`, `‖B_I E‖` — the
@@ -269,61 +271,112 @@ pub fn sampled_model_constants(
             got: e.nrows(),
         });
     }
-    let q = directions.map_or(m, |e| e.ncols());
+    let mut eval = ModelEval::new(metric, model, inputs, directions);
     let mut rng = StdRng::seed_from_u64(seed);
-    let (mut b_full, mut pinv_full, mut fbar, mut nu) = (
-        DMatrix::zeros(n, m),
-        DMatrix::zeros(m, n),
-        DVector::zeros(n),
-        DVector::zeros(m),
-    );
-    let (mut b, mut pinv) = (DMatrix::zeros(n, q), DMatrix::zeros(q, n));
-    let zero = DVector::zeros(m);
-    let mut s = ModelSuprema {
-        theta_b: 0.0,
-        b_pinv: 0.0,
-        b_norm: 0.0,
-        drift_norm: 0.0,
-        input_drift_norm: 0.0,
-        input_b_norm: 0.0,
-        input_b_dir_norm: 0.0,
-        input_drift_lipschitz: 0.0,
-    };
-    let (mut jac, mut bw, mut nuw): (DMatrix<f64>, DMatrix<f64>, DVector<f64>) = (
-        DMatrix::zeros(inputs.len(), n),
-        DMatrix::zeros(n, m),
-        DVector::zeros(m),
-    );
-    let mut full_rate: DVector<f64> = DVector::zeros(n);
+    let mut best = [0.0f64; QUANTITIES];
+    let mut argmax: Vec<DVector<f64>> = vec![DVector::zeros(n); QUANTITIES];
+    let mut x = DVector::zeros(n);
     for _ in 0..samples.max(1) {
-        let mut x = DVector::zeros(n);
         set.sample_into(&mut rng, &mut x);
-        let mm = metric.m(&x).ok_or_else(|| {
+        let v = eval.at(&x)?;
+        for k in 0..QUANTITIES {
+            if v[k] > best[k] {
+                best[k] = v[k];
+                argmax[k].copy_from(&x);
+            }
+        }
+    }
+    // Local ascent on the quantities that vary with the state.
+    for k in [THETA_B, DRIFT, INPUT_DRIFT, LIPSCHITZ] {
+        best[k] = best[k].max(compass_ascent(set, &argmax[k], |x| {
+            eval.at(x).map(|v| v[k]).unwrap_or(0.0)
+        }));
+    }
+    Ok(ModelSuprema {
+        theta_b: best[THETA_B],
+        b_pinv: best[B_PINV],
+        b_norm: best[B_NORM],
+        drift_norm: best[DRIFT],
+        input_drift_norm: best[INPUT_DRIFT],
+        input_b_norm: best[INPUT_B],
+        input_b_dir_norm: best[INPUT_B_DIR],
+        input_drift_lipschitz: best[LIPSCHITZ],
+    })
+}
+
+const QUANTITIES: usize = 8;
+const THETA_B: usize = 0;
+const B_PINV: usize = 1;
+const B_NORM: usize = 2;
+const DRIFT: usize = 3;
+const INPUT_DRIFT: usize = 4;
+const INPUT_B: usize = 5;
+const INPUT_B_DIR: usize = 6;
+const LIPSCHITZ: usize = 7;
+
+/// The eight quantities of [`ModelSuprema`] at one state, with their buffers.
+struct ModelEval<'a> {
+    metric: &'a Metric,
+    model: &'a LearnedModel,
+    inputs: &'a [usize],
+    directions: Option<&'a DMatrix<f64>>,
+    b_full: DMatrix<f64>,
+    pinv_full: DMatrix<f64>,
+    fbar: DVector<f64>,
+    nu: DVector<f64>,
+    zero: DVector<f64>,
+    jac: DMatrix<f64>,
+    bw: DMatrix<f64>,
+    nuw: DVector<f64>,
+    rate: DVector<f64>,
+}
+
+impl<'a> ModelEval<'a> {
+    fn new(
+        metric: &'a Metric,
+        model: &'a LearnedModel,
+        inputs: &'a [usize],
+        directions: Option<&'a DMatrix<f64>>,
+    ) -> Self {
+        let (n, m) = (model.system().state_dim(), model.system().input_dim());
+        Self {
+            metric,
+            model,
+            inputs,
+            directions,
+            b_full: DMatrix::zeros(n, m),
+            pinv_full: DMatrix::zeros(m, n),
+            fbar: DVector::zeros(n),
+            nu: DVector::zeros(m),
+            zero: DVector::zeros(m),
+            jac: DMatrix::zeros(inputs.len(), n),
+            bw: DMatrix::zeros(n, m),
+            nuw: DVector::zeros(m),
+            rate: DVector::zeros(n),
+        }
+    }
+
+    fn at(&mut self, x: &DVector<f64>) -> Result<[f64; QUANTITIES]> {
+        let mm = self.metric.m(x).ok_or_else(|| {
             Error::setting(
                 "metric",
                 "W(x) is not positive definite inside the tube set",
             )
         })?;
-        model.dynamics(&x, &zero, &mut b_full, &mut nu, &mut fbar);
-        system.b_pinv(&x, &mut pinv_full);
-        match directions {
-            Some(e) => {
-                b = &b_full * e;
-                pinv = e.transpose() * &pinv_full;
-            }
-            None => {
-                b.copy_from(&b_full);
-                pinv.copy_from(&pinv_full);
-            }
-        }
+        self.model.dynamics(
+            x,
+            &self.zero,
+            &mut self.b_full,
+            &mut self.nu,
+            &mut self.fbar,
+        );
+        self.model.system().b_pinv(x, &mut self.pinv_full);
+        let (b, pinv) = match self.directions {
+            Some(e) => (&self.b_full * e, e.transpose() * &self.pinv_full),
+            None => (self.b_full.clone(), self.pinv_full.clone()),
+        };
         let btmb = b.transpose() * &mm * &b;
-        s.theta_b = s
-            .theta_b
-            .max(btmb.symmetric_eigen().eigenvalues.max().max(0.0).sqrt());
-        s.b_pinv = s.b_pinv.max(pinv.singular_values().max());
-        s.b_norm = s.b_norm.max(b.singular_values().max());
-        s.drift_norm = s.drift_norm.max(fbar.norm());
-        let norm_of_rows = |m: &DMatrix<f64>| {
+        let rows_norm = |m: &DMatrix<f64>, inputs: &[usize]| {
             let rows = m.select_rows(inputs);
             if rows.nrows() == 0 {
                 0.0
@@ -331,25 +384,67 @@ pub fn sampled_model_constants(
                 rows.singular_values().max()
             }
         };
-        s.input_b_norm = s.input_b_norm.max(norm_of_rows(&b_full));
-        s.input_b_dir_norm = s.input_b_dir_norm.max(norm_of_rows(&b));
-        let fi = inputs
+        let mut v = [0.0; QUANTITIES];
+        v[THETA_B] = btmb.symmetric_eigen().eigenvalues.max().max(0.0).sqrt();
+        v[B_PINV] = pinv.singular_values().max();
+        v[B_NORM] = b.singular_values().max();
+        v[DRIFT] = self.fbar.norm();
+        v[INPUT_DRIFT] = self
+            .inputs
             .iter()
-            .map(|&i| fbar[i] * fbar[i])
+            .map(|&i| self.fbar[i] * self.fbar[i])
             .sum::<f64>()
             .sqrt();
-        s.input_drift_norm = s.input_drift_norm.max(fi);
-        if !inputs.is_empty() {
-            central_jacobian(inputs.len(), &x, &mut jac, |x, out| {
-                model.dynamics(x, &zero, &mut bw, &mut nuw, &mut full_rate);
+        v[INPUT_B] = rows_norm(&self.b_full, self.inputs);
+        v[INPUT_B_DIR] = rows_norm(&b, self.inputs);
+        if !self.inputs.is_empty() {
+            let (model, zero, inputs) = (self.model, &self.zero, self.inputs);
+            let (bw, nuw, rate) = (&mut self.bw, &mut self.nuw, &mut self.rate);
+            central_jacobian(inputs.len(), x, &mut self.jac, |x, out| {
+                model.dynamics(x, zero, bw, nuw, rate);
                 for (k, &i) in inputs.iter().enumerate() {
-                    out[k] = full_rate[i];
+                    out[k] = rate[i];
                 }
             });
-            s.input_drift_lipschitz = s.input_drift_lipschitz.max(jac.singular_values().max());
+            v[LIPSCHITZ] = self.jac.singular_values().max();
+        }
+        Ok(v)
+    }
+}
+
+/// A compass search for a local maximum of `f` in `set` from `x0`: steps of 5 % of each
+/// finite side, halved when no coordinate move improves, down to 10⁻⁴ of the side.
+fn compass_ascent(set: &Bounds, x0: &DVector<f64>, mut f: impl FnMut(&DVector<f64>) -> f64) -> f64 {
+    let n = x0.len();
+    let side: Vec<f64> = (0..n)
+        .map(|i| {
+            let w = set.upper[i] - set.lower[i];
+            if w.is_finite() { w } else { 0.0 }
+        })
+        .collect();
+    let mut x = x0.clone();
+    let mut best = f(&x);
+    let mut scale = 0.05;
+    while scale > 1e-4 {
+        let mut improved = false;
+        for i in (0..n).filter(|&i| side[i] > 0.0) {
+            for sign in [-1.0, 1.0] {
+                let old = x[i];
+                x[i] = (old + sign * scale * side[i]).clamp(set.lower[i], set.upper[i]);
+                let v = f(&x);
+                if v > best {
+                    best = v;
+                    improved = true;
+                } else {
+                    x[i] = old;
+                }
+            }
+        }
+        if !improved {
+            scale *= 0.5;
         }
     }
-    Ok(s)
+    best
 }
 
 /// Everything [`TubeConstants`] needs except `ρ`: a closure `ρ ↦ constants` for the design;
