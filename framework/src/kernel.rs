@@ -76,6 +76,14 @@ pub trait Kernel: Send + Sync + Debug {
     fn derivative_constants(&self, _domain: &Bounds) -> Option<DerivativeConstants> {
         None
     }
+    /// `sup_{x ∈ domain, ‖u‖ = 1} (∂^p_u ∂'^p_u k(x, x))^{1/2}` for `p = order ∈ {1, 2, 3}`:
+    /// the largest prior std of a `p`-th directional derivative `∂^p_u g(x)` of
+    /// `g ~ GP(0, k)`, for kernels `2p` times continuously differentiable; `None` when not
+    /// provided (the rigorous suprema then use the per-coordinate
+    /// [`Kernel::derivative_constants`] for `p ≤ 2`, and no third-order bound).
+    fn directional_derivative_std(&self, _order: usize, _domain: &Bounds) -> Option<f64> {
+        None
+    }
     /// `½ tr(W ∂K/∂θ_j)` for every log-hyperparameter `θ_j`, given the inputs (`d × N`), the
     /// noise-free Gram matrix `K` and a symmetric `W` (the marginal-likelihood gradient,
     /// math.md §2.5), when the kernel has a faster form than the pairwise loop; `None` uses
@@ -340,6 +348,18 @@ impl Kernel for SquaredExponential {
                 }
             }),
         })
+    }
+
+    /// Along a unit `u`, `k` is `σ_f² e^{−a s²/2}` in `s = uᵀ(x − x')`, `a = uᵀΛ⁻¹u ≤ ℓ_min⁻²`,
+    /// so `Var ∂^p_u g = σ_f² (2p − 1)!! a^p` (`1, 3, 15` for `p = 1, 2, 3`).
+    fn directional_derivative_std(&self, order: usize, _domain: &Bounds) -> Option<f64> {
+        let double_factorial = match order {
+            1 => 1.0,
+            2 => 3.0,
+            3 => 15.0f64,
+            _ => return None,
+        };
+        Some(self.signal_std * double_factorial.sqrt() / self.min_lengthscale().powi(order as i32))
     }
 
     /// With `M = W ∘ K`, `r = M 1`: `½ tr(W ∂K/∂log σ_f) = Σ_ab M_ab` and
@@ -656,6 +676,43 @@ mod tests {
                 c.derivative_lipschitz[j]
             );
         }
+    }
+
+    /// The directional derivative stds: attained along the shortest lengthscale, above every
+    /// per-coordinate one, and `Var g''' = 15σ_f²/ℓ⁶` in 1-D by a 6th-order difference of
+    /// `k(s, 0)` (`∂³_s∂'³_s k(s, s) = −∂⁶_s k(s, 0)` at `s = 0`).
+    #[test]
+    fn directional_derivative_stds_bound_the_coordinate_ones() {
+        let k = kernel();
+        let b = Bounds::unbounded(3);
+        let c = k.derivative_constants(&b).unwrap();
+        let d1 = k.directional_derivative_std(1, &b).unwrap();
+        let d2 = k.directional_derivative_std(2, &b).unwrap();
+        assert!(k.directional_derivative_std(4, &b).is_none());
+        let mut h = DMatrix::zeros(3, 3);
+        k.cross_hessian(&[0.1, 0.2, 0.3], &[0.1, 0.2, 0.3], &mut h);
+        assert_relative_eq!(
+            h.symmetric_eigen().eigenvalues.amax().sqrt(),
+            d1,
+            max_relative = 1e-12
+        );
+        for j in 0..3 {
+            assert!(c.derivative_std_max[j] <= d1 * (1.0 + 1e-12));
+            assert!(c.second_derivative_std_max[(j, j)] <= d2 * (1.0 + 1e-12));
+        }
+        let one = SquaredExponential::new(1.3, vec![0.7]).unwrap();
+        let step = 0.02;
+        let coeffs = [1.0, -6.0, 15.0, -20.0, 15.0, -6.0, 1.0];
+        let sixth: f64 = coeffs
+            .iter()
+            .enumerate()
+            .map(|(i, w)| w * one.value(&[(i as f64 - 3.0) * step], &[0.0]))
+            .sum::<f64>()
+            / step.powi(6);
+        let d3 = one
+            .directional_derivative_std(3, &Bounds::unbounded(1))
+            .unwrap();
+        assert_relative_eq!((-sixth).sqrt(), d3, max_relative = 1e-3);
     }
 
     #[test]

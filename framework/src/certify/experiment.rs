@@ -6,8 +6,9 @@
 //! coordinate by the tube's margins), so the suprema are taken over the system's state bounds
 //! `𝕏` (positions over the world's bounds): valid for every `ρ`, at some loss of tightness.
 //! The metric- and model-derived suprema (`Δ_ΘB`, `Δ_B†`, `‖B‖`, `‖f̄‖`, `L_I`, the feedback
-//! gain of `Δ_{u_fb}`), the GP bounds (the sampled supremum of §3.6) and the mean's suprema
-//! are **sampled**, not proven; the certificate lists them under `sampled_constants`.
+//! gain of `Δ_{u_fb}`) are **sampled**, not proven; the certificate lists them under
+//! `sampled_constants`. The GP bounds and the mean's suprema are proven by branch and bound
+//! for GPs of at most three inputs ([`gp_bounds`]; [`HBounds::rigorous`]), else sampled.
 
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -18,9 +19,13 @@ use super::constants::TubeConstants;
 use super::plan_bounds::PlanBounds;
 use crate::ccm::{Metric, sampled_feedback_bound};
 use crate::error::{Error, Result};
-use crate::gp::{BoundSettings, MultiOutputGp, SupremumMethod, UniformErrorBound};
+use crate::gp::{
+    BoundSettings, MeanSuprema, MeanSupremumSettings, MultiOutputGp, SupremumMethod,
+    UniformErrorBound, mean_suprema as rigorous_mean_suprema, sampled_mean_suprema,
+};
 use crate::learned::LearnedModel;
 use crate::numerics::Bounds;
+use crate::numerics::branch_and_bound::SearchSettings;
 use crate::numerics::central_jacobian;
 use crate::spec::Experiment;
 
@@ -50,15 +55,15 @@ pub fn tube_set(experiment: &Experiment) -> Result<Bounds> {
 /// take the smaller of the GP's bound and what the prior gives for `h − ν`:
 /// `‖h − ν‖ ≤ ‖h‖ + ‖ν‖ ≤ B_h + sup‖ν‖` and `‖∂(h − ν)‖ ≤ B_∂ + sup‖∂ν/∂x‖` (Frobenius, as
 /// the GP's Jacobian bound). For `N = 0`, `ν = 0` and the cap is the prior itself.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HBounds {
-    /// The GP's own value bound (Theorem 3, sampled supremum).
+    /// The GP's own value bound (Theorem 3, supremum by `gp_method`).
     pub gp_value: f64,
     /// The GP's own Jacobian bound.
     pub gp_jacobian: f64,
-    /// `sup ‖ν‖` over the GP's input box (sampled; 0 without data).
+    /// `sup ‖ν‖` over the GP's input box (by `mean_method`; 0 without data).
     pub mean_sup: f64,
-    /// `sup ‖∂ν/∂x‖_F` over the same box (sampled; 0 without data).
+    /// `sup ‖∂ν/∂x‖_F` over the same box (by `mean_method`; 0 without data).
     pub mean_jacobian_sup: f64,
     /// The prior bound `(B_h, B_∂)`, if the world gives one.
     pub prior: Option<(f64, f64)>,
@@ -70,6 +75,16 @@ pub struct HBounds {
     pub value_source: BoundSource,
     /// Which gave `jacobian`.
     pub jacobian_source: BoundSource,
+    /// The [`SupremumMethod`] of the GP's bound (`prior`, `branch_and_bound` or `sampled`).
+    #[serde(default)]
+    pub gp_method: String,
+    /// How the mean's suprema were taken: `branch_and_bound` (proven) or `sampled`.
+    #[serde(default)]
+    pub mean_method: String,
+    /// Whether both the GP's supremum and the mean's are proven upper bounds (for `N = 0`
+    /// the mean is 0 and the prior method is exact).
+    #[serde(default)]
+    pub rigorous: bool,
 }
 
 /// Which bound a capped `Δ` came from.
@@ -82,11 +97,36 @@ pub enum BoundSource {
     PriorPlusMean,
 }
 
-/// Samples of the GP mean's supremum (same count as the GP bound's sampled supremum).
+/// Samples of the GP mean's supremum when it cannot be proven (same count as the GP bound's
+/// sampled supremum).
 const MEAN_SAMPLES: usize = 2000;
 
-/// `Δ_h̃` and `Δ_∂h̃` of a GP on the tube set (its input coordinates), the GP's bound by the
-/// sampled supremum of math.md §3.6, capped by the prior bound as [`HBounds`] states.
+/// Input dimensions up to which the suprema are proven by branch and bound.
+const BRANCH_AND_BOUND_MAX_DIM: usize = 3;
+
+/// Tolerance and cell budget of every branch-and-bound search of [`gp_bounds`].
+const SEARCH: SearchSettings = SearchSettings {
+    rel_tol: 0.01,
+    abs_tol: 1e-12,
+    max_cells: 200_000,
+};
+
+/// The mean's searches: 0.1 % (a cell costs `O(Nd)`, against `O(N²d)` for the GP's std;
+/// with the squared exponential's second-order bounds a 2-D search takes a few thousand
+/// cells), at most 50 000 cells (a kernel without a third-order constant has only a
+/// first-order Jacobian bound; an unconverged search is still an upper bound).
+const MEAN_SEARCH: SearchSettings = SearchSettings {
+    rel_tol: 1e-3,
+    abs_tol: 1e-12,
+    max_cells: 50_000,
+};
+
+/// `Δ_h̃` and `Δ_∂h̃` of a GP on the tube set (its input coordinates), capped by the prior
+/// bound as [`HBounds`] states. The suprema over the box (math.md §3.6) are proven by branch
+/// and bound (1 % tolerance, 200 000 cells per search) for a GP with data and at most three
+/// inputs, the prior std for `N = 0`, and sampled (2000 samples) otherwise; the mean's
+/// suprema likewise, to 0.1 % (`MEAN_SEARCH`, [`crate::gp::mean_suprema`]; sampled when the
+/// dimension is larger or the kernel gives no finite constants).
 pub fn gp_bounds(
     gp: &MultiOutputGp,
     set: &Bounds,
@@ -99,8 +139,14 @@ pub fn gp_bounds(
     let hi: Vec<f64> = coords.iter().map(|&i| set.upper[i]).collect();
     let domain = Bounds::from_slices(&lo, &hi)?;
     let bound = UniformErrorBound::new(gp, domain.clone(), BoundSettings::with_delta(delta))?;
+    let provable = domain.dim() <= BRANCH_AND_BOUND_MAX_DIM;
     let method = if gp.is_empty() {
         SupremumMethod::Prior
+    } else if provable {
+        SupremumMethod::BranchAndBound {
+            rel_tol: SEARCH.rel_tol,
+            max_cells: SEARCH.max_cells,
+        }
     } else {
         SupremumMethod::Sampled {
             samples: 2000,
@@ -108,64 +154,50 @@ pub fn gp_bounds(
         }
     };
     let r = bound.supremum(&method)?;
-    let (mean_sup, mean_jacobian_sup) = if gp.is_empty() {
-        (0.0, 0.0)
-    } else {
-        mean_suprema(gp, &domain, seed)
-    };
+    let mean = mean_suprema(gp, &domain, provable, seed)?;
     let pick = |gp_b: f64, cap: Option<f64>| match cap {
         Some(c) if c < gp_b => (c, BoundSource::PriorPlusMean),
         _ => (gp_b, BoundSource::Gp),
     };
-    let (value, value_source) = pick(r.value, prior.map(|p| p.0 + mean_sup));
-    let (jacobian, jacobian_source) = pick(r.gradient, prior.map(|p| p.1 + mean_jacobian_sup));
+    let (value, value_source) = pick(r.value, prior.map(|p| p.0 + mean.value));
+    let (jacobian, jacobian_source) = pick(r.gradient, prior.map(|p| p.1 + mean.jacobian));
     Ok(HBounds {
         gp_value: r.value,
         gp_jacobian: r.gradient,
-        mean_sup,
-        mean_jacobian_sup,
+        mean_sup: mean.value,
+        mean_jacobian_sup: mean.jacobian,
         prior,
         value,
         jacobian,
         value_source,
         jacobian_source,
+        gp_method: r.method.clone(),
+        mean_method: mean.method.to_string(),
+        rigorous: r.rigorous && mean.rigorous,
     })
 }
 
-/// `sup ‖ν‖` and `sup ‖∂ν/∂x‖_F` over `domain` (the GP's input coordinates) by seeded
-/// uniform samples and the box's corners. With directions `ν = Eμ`, `E` orthonormal, so
-/// `‖ν‖ = ‖μ‖` and `‖∂ν‖_F = ‖∂μ‖_F`.
-fn mean_suprema(gp: &MultiOutputGp, domain: &Bounds, seed: u64) -> (f64, f64) {
-    let d = domain.dim();
-    let mut rng = StdRng::seed_from_u64(seed ^ 0x6D65_616E); // "mean"
-    let mut z = DVector::zeros(d);
-    let mut grad = vec![0.0; d];
-    let (mut value, mut jac) = (0.0f64, 0.0f64);
-    let mut visit = |z: &[f64]| {
-        let (mut v2, mut j2) = (0.0, 0.0);
-        for o in gp.outputs() {
-            let m = o.mean_and_gradient(z, &mut grad);
-            v2 += m * m;
-            j2 += grad.iter().map(|g| g * g).sum::<f64>();
-        }
-        value = value.max(v2.sqrt());
-        jac = jac.max(j2.sqrt());
-    };
-    for k in 0..(1usize << d.min(10)) {
-        for l in 0..d {
-            z[l] = if (k >> l) & 1 == 1 {
-                domain.upper[l]
-            } else {
-                domain.lower[l]
-            };
-        }
-        visit(z.as_slice());
+/// `sup ‖ν‖` and `sup ‖∂ν/∂x‖_F` over `domain` (the GP's input coordinates): by branch and
+/// bound when `provable` (proven, [`crate::gp::mean_suprema`]), else — or when the kernel
+/// gives no finite constants — by seeded uniform samples and the box's corners
+/// ([`sampled_mean_suprema`], `MEAN_SAMPLES` samples). Without data `ν = 0`, every constant
+/// is 0 and the search ends, exact, at its first cell (in any dimension).
+fn mean_suprema(
+    gp: &MultiOutputGp,
+    domain: &Bounds,
+    provable: bool,
+    seed: u64,
+) -> Result<MeanSuprema> {
+    if provable || gp.is_empty() {
+        let settings = MeanSupremumSettings {
+            search: MEAN_SEARCH,
+            fallback_samples: MEAN_SAMPLES,
+            seed,
+        };
+        rigorous_mean_suprema(gp, domain, &settings)
+    } else {
+        sampled_mean_suprema(gp, domain, MEAN_SAMPLES, seed)
     }
-    for _ in 0..MEAN_SAMPLES {
-        domain.sample_into(&mut rng, &mut z);
-        visit(z.as_slice());
-    }
-    (value, jac)
 }
 
 /// The metric- and model-derived suprema over a set (sampled).

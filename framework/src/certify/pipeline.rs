@@ -96,10 +96,21 @@ pub const SAMPLED_CONSTANTS: &[&str] = &[
     "input_b_dir_norm",
     "input_drift_lipschitz",
     "u_feedback (gain max |k|/sqrt(E))",
-    "h_tilde / h_tilde_jacobian for N > 0 (GP supremum, mean supremum; N = 0 uses the exact prior std)",
+    "h_tilde / h_tilde_jacobian for N > 0 when gp_bound.rigorous is false (GP supremum, mean supremum sampled: more than 3 GP inputs; N = 0 uses the exact prior std)",
     "directions (sup W_ii, sup lambda_max(P W P^T))",
     "alpha_lower / alpha_upper (metric bounds verified on samples)",
 ];
+
+/// [`SAMPLED_CONSTANTS`] of one certificate: without the `h_tilde` entry when its GP and
+/// mean suprema were proven (`gp_bound.rigorous`).
+fn sampled_constants(c: &TubeCertificate) -> Vec<&'static str> {
+    let proven = c.h_bounds.as_ref().is_some_and(|h| h.rigorous);
+    SAMPLED_CONSTANTS
+        .iter()
+        .copied()
+        .filter(|s| !(proven && s.starts_with("h_tilde")))
+        .collect()
+}
 
 fn entry(
     mode: &str,
@@ -134,7 +145,7 @@ fn entry(
         "gp_bound": c.h_bounds,
         "hyperparameters": hyperparameters,
         "minimal": true,
-        "sampled_constants": SAMPLED_CONSTANTS,
+        "sampled_constants": sampled_constants(c),
     });
     match s.law {
         LawParameters::Projection { rate, .. } => v["adaptation_rate"] = json!(rate),

@@ -7,6 +7,7 @@ mod data;
 mod experiment_data;
 mod fit;
 mod likelihood;
+mod mean_bound;
 mod multi;
 mod output;
 mod uniform_bound;
@@ -23,6 +24,7 @@ pub use experiment_data::{
 };
 pub use fit::{FitReport, FitSettings, fit_hyperparameters};
 pub use likelihood::log_marginal_likelihood_with_gradient;
+pub use mean_bound::{MeanSuprema, MeanSupremumSettings, mean_suprema, sampled_mean_suprema};
 pub use multi::MultiOutputGp;
 pub use output::{CholeskyStatus, GpOutput, Prediction};
 pub use uniform_bound::{

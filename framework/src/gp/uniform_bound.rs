@@ -10,7 +10,11 @@
 //!   `‖x − x'‖ ≤ τ_G` (the inequality behind §3.1's `ω_σ`; this is tighter than
 //!   `max_G σ_N + ω_σ(τ_G)` of §3.6 because `√(a² + b²) ≤ a + b`); likewise for `σ_{N,ij}`;
 //! * `sampled` (practical, not rigorous): the maximum over uniform samples refined by a
-//!   compass search, times a safety factor 1.02.
+//!   compass search, times a safety factor 1.02;
+//! * `branch_and_bound` (rigorous): [`crate::numerics::branch_and_bound::maximize`] on
+//!   `σ_N` (and on each `σ_{N,ij}`) with cell bounds proven below ([`CellConstants`]), to a
+//!   relative tolerance; an exhausted cell budget still gives an upper bound (reported as
+//!   not converged).
 //!
 //! Bounds are taken per output and per entry, then combined; this is an upper bound of the
 //! supremum of the combination.
@@ -25,6 +29,8 @@ use super::multi::MultiOutputGp;
 use super::output::GpOutput;
 use crate::error::{Error, Result};
 use crate::numerics::Bounds;
+use crate::numerics::branch_and_bound::{SearchSettings, cell_radius, maximize};
+use crate::numerics::lapack;
 
 /// How to take the supremum over the box.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,6 +50,13 @@ pub enum SupremumMethod {
         /// Seed of the samples.
         seed: u64,
     },
+    /// Branch and bound on `σ_N` and each `σ_{N,ij}` with proven cell bounds (rigorous).
+    BranchAndBound {
+        /// Relative tolerance of each std supremum (`U − σ* ≤ rel_tol·σ*`).
+        rel_tol: f64,
+        /// Cells evaluated at most per search (one search per output and per entry).
+        max_cells: usize,
+    },
 }
 
 impl SupremumMethod {
@@ -53,6 +66,7 @@ impl SupremumMethod {
             SupremumMethod::Prior => "prior",
             SupremumMethod::Grid { .. } => "grid",
             SupremumMethod::Sampled { .. } => "sampled",
+            SupremumMethod::BranchAndBound { .. } => "branch_and_bound",
         }
     }
 
@@ -93,7 +107,7 @@ pub struct OutputSupremum {
 /// Suprema of the bounds over the box: what the certificate consumes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BoundReport {
-    /// `prior`, `grid` or `sampled`.
+    /// `prior`, `grid`, `sampled` or `branch_and_bound`.
     pub method: String,
     /// Whether the suprema are proven.
     pub rigorous: bool,
@@ -107,6 +121,13 @@ pub struct BoundReport {
     pub box_upper: Vec<f64>,
     /// Grid covering radius `τ_G` (grid method).
     pub grid_covering_radius: Option<f64>,
+    /// Branch and bound: whether every search met its tolerance within the cell budget (a
+    /// search that did not still returns an upper bound, only a looser one).
+    #[serde(default)]
+    pub converged: Option<bool>,
+    /// Branch and bound: cells evaluated over every search.
+    #[serde(default)]
+    pub cells: Option<usize>,
     /// `Δ_{h−ν} ≥ sup Δh`.
     pub value: f64,
     /// `Δ_{∂(h−ν)} ≥ sup ∇Δh`.
@@ -150,6 +171,158 @@ fn variance_lipschitz(gp: &GpOutput, c: &OutputBoundConstants) -> (f64, Vec<f64>
         .map(|s| 2.0 * n.sqrt() * c.kernel_gradient_lipschitz * s * inv_sqrt)
         .collect();
     (value, entries)
+}
+
+/// The results of one output's branch-and-bound searches.
+struct SearchedStds {
+    std: f64,
+    entry_std: Vec<f64>,
+    cells: usize,
+    converged: bool,
+}
+
+/// `σ²_N(z)`, `∇σ²_N(z)` and the diagonal of `Σ_∇(z)`, with buffers reused across points.
+struct LocalPosterior<'a> {
+    gp: &'a GpOutput,
+    /// Columns `0..d`: `J`, then `L⁻¹J`; column `d`: `k_*`, then `L⁻¹k_*`.
+    rhs: DMatrix<f64>,
+    g: Vec<f64>,
+    g2: Vec<f64>,
+    prior: DMatrix<f64>,
+    var: f64,
+    grad_var: Vec<f64>,
+    entry_var: Vec<f64>,
+}
+
+impl<'a> LocalPosterior<'a> {
+    fn new(gp: &'a GpOutput) -> Self {
+        let (n, d) = (gp.len(), gp.input_dim());
+        Self {
+            gp,
+            rhs: DMatrix::zeros(n, d + 1),
+            g: vec![0.0; d],
+            g2: vec![0.0; d],
+            prior: DMatrix::zeros(d, d),
+            var: 0.0,
+            grad_var: vec![0.0; d],
+            entry_var: vec![0.0; d],
+        }
+    }
+
+    /// With `v = L⁻¹k_*`, `V = L⁻¹J`: `σ² = k(z, z) − vᵀv` (clamped at 0),
+    /// `∇σ² = ∇_z[k(z, z)] − 2Vᵀv`, `σ²_j = ∂_j∂'_j k(z, z) − ‖V_{:,j}‖²` (clamped at 0).
+    fn eval(&mut self, z: &[f64]) {
+        let (gp, d) = (self.gp, z.len());
+        let kernel = gp.kernel();
+        let inputs = gp.inputs();
+        for k in 0..gp.len() {
+            let v = kernel.value_and_gradient(z, inputs.column(k).as_slice(), &mut self.g);
+            self.rhs[(k, d)] = v;
+            for j in 0..d {
+                self.rhs[(k, j)] = self.g[j];
+            }
+        }
+        lapack::solve_lower_in_place(gp.cholesky(), &mut self.rhs);
+        let v = self.rhs.column(d);
+        self.var = (kernel.value(z, z) - v.dot(&v)).max(0.0);
+        kernel.gradient(z, z, &mut self.g);
+        kernel.gradient_second(z, z, &mut self.g2);
+        kernel.cross_hessian(z, z, &mut self.prior);
+        for j in 0..d {
+            let vj = self.rhs.column(j);
+            self.grad_var[j] = self.g[j] + self.g2[j] - 2.0 * vj.dot(&v);
+            self.entry_var[j] = (self.prior[(j, j)] - vj.dot(&vj)).max(0.0);
+        }
+    }
+}
+
+/// Constants of the branch-and-bound cell bounds of one output [DER]. Write `f = g − ν` for
+/// the posterior process (covariance `k_N`, `σ²_N(x) = E f(x)²`), `s_j ≥ std ∂_j g(x)` and
+/// `S_lj ≥ std ∂_l∂_j g(x)` the kernel's prior derivative stds
+/// ([`crate::kernel::DerivativeConstants`]). Conditioning never increases the variance of a
+/// linear functional of `g`, so every posterior std below is at most the prior one.
+///
+/// * `σ_N` is Lipschitz with `L_σ = sup_u std ∂_u g ≤ ‖s‖` (`std ∂_u g ≤ Σ_j |u_j| s_j`;
+///   or the kernel's [`crate::kernel::Kernel::directional_derivative_std`]): by the triangle
+///   inequality in `L²`, `|σ_N(x) − σ_N(y)| ≤ (Var_N[g(x) − g(y)])^{1/2}
+///   ≤ (Var[g(x) − g(y)])^{1/2} ≤ ‖x − y‖ L_σ`;
+/// * likewise `σ_{N,j}` is Lipschitz with `sup_u std ∂_u∂_j g ≤ min(‖S_{:,j}‖, λ₂)`, where
+///   `λ₂ = sup_u std ∂²_u g ≤ ‖S‖₂` (`std ∂²_u g ≤ |u|ᵀS|u|`) bounds every mixed
+///   `std ∂_a∂_b g` of unit `a, b` too (polarisation of the symmetric `(a, b) ↦ ∂_a∂_b g`);
+/// * `∂²_u σ²_N = 2E(∂_u f)² + 2E f ∂²_u f ≤ 2L_σ² + 2σ_N(x)λ₂` (Cauchy–Schwarz), so on a
+///   cell of centre `c` and half-widths `h` (radius `r`)
+///   `σ²_N ≤ σ²_N(c) + Σ_j |∂_jσ²_N(c)| h_j + (L_σ² + σ̄λ₂) r²` with `σ̄` any bound of `σ_N`
+///   on the cell;
+/// * the grid method's moduli: `σ²_N(x) ≤ σ²_N(c) + min(ω_σ(τ)² r/τ, L_{σ²} r)` (and per
+///   entry with `ω_j`, `L_{σ²_j}`).
+///
+/// A cell's bound is the smallest of these.
+struct CellConstants {
+    prior_std: f64,
+    std_lipschitz: f64,
+    second: f64,
+    value_modulus: f64,
+    entry_lipschitz: Vec<f64>,
+    entry_modulus: Vec<f64>,
+}
+
+impl CellConstants {
+    fn new(gp: &GpOutput, c: &OutputBoundConstants, domain: &Bounds) -> Result<Self> {
+        let kernel = gp.kernel();
+        let deriv = kernel.derivative_constants(domain).ok_or_else(|| {
+            Error::setting(
+                "kernel",
+                format!(
+                    "the `{}` kernel provides no derivative constants; branch and bound needs them",
+                    kernel.name()
+                ),
+            )
+        })?;
+        let s = &deriv.derivative_std_max;
+        let s_mat = &deriv.second_derivative_std_max;
+        let directional = |p: usize| {
+            kernel
+                .directional_derivative_std(p, domain)
+                .unwrap_or(f64::INFINITY)
+        };
+        let second = s_mat.clone().singular_values().max().min(directional(2));
+        let (lv, le) = variance_lipschitz(gp, c);
+        Ok(Self {
+            prior_std: c.prior_std,
+            std_lipschitz: s
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                .sqrt()
+                .min(directional(1)),
+            second,
+            value_modulus: (c.omega_sigma.powi(2) / c.tau).min(lv),
+            entry_lipschitz: (0..s_mat.ncols())
+                .map(|j| s_mat.column(j).norm().min(second))
+                .collect(),
+            entry_modulus: c
+                .omega_entry
+                .iter()
+                .zip(&le)
+                .map(|(w, l)| (w * w / c.tau).min(*l))
+                .collect(),
+        })
+    }
+
+    /// `sup σ_N` on a cell of radius `r` from `σ²_N(c)` and `Σ_j |∂_jσ²_N(c)| h_j`.
+    fn std_bound(&self, var: f64, slope: f64, r: f64) -> f64 {
+        let lipschitz = var.sqrt() + self.std_lipschitz * r;
+        let modulus = (var + self.value_modulus * r).sqrt();
+        let cap = lipschitz.min(self.prior_std);
+        let taylor =
+            (var + slope + (self.std_lipschitz.powi(2) + cap * self.second) * r * r).sqrt();
+        lipschitz.min(modulus).min(taylor)
+    }
+
+    /// `sup σ_{N,j}` on a cell of radius `r` from `σ²_{N,j}(c)`.
+    fn entry_std_bound(&self, j: usize, var: f64, r: f64) -> f64 {
+        (var.sqrt() + self.entry_lipschitz[j] * r).min((var + self.entry_modulus[j] * r).sqrt())
+    }
 }
 
 impl<'a> UniformErrorBound<'a> {
@@ -199,9 +372,23 @@ impl<'a> UniformErrorBound<'a> {
     pub fn supremum(&self, method: &SupremumMethod) -> Result<BoundReport> {
         let d = self.domain.dim();
         let mut covering = None;
+        let mut search: Option<(bool, usize)> = None;
         let mut outputs = Vec::new();
         for (o, c) in self.gp.outputs().iter().zip(&self.constants) {
             let (std, entry_std) = match method {
+                SupremumMethod::BranchAndBound { rel_tol, max_cells } => {
+                    let s = self.branch_and_bound_maxima(o, c, *rel_tol, *max_cells)?;
+                    let (conv, cells) = search.unwrap_or((true, 0));
+                    search = Some((conv && s.converged, cells + s.cells));
+                    (
+                        s.std.min(c.prior_std),
+                        s.entry_std
+                            .iter()
+                            .zip(&c.entry_prior_std)
+                            .map(|(a, b)| a.min(*b))
+                            .collect(),
+                    )
+                }
                 SupremumMethod::Prior => (c.prior_std, c.entry_prior_std.clone()),
                 SupremumMethod::Grid { points_per_axis } => {
                     let (max_var, max_evar, radius) = self.grid_maxima(o, *points_per_axis)?;
@@ -253,6 +440,8 @@ impl<'a> UniformErrorBound<'a> {
             box_lower: self.domain.lower.iter().copied().collect(),
             box_upper: self.domain.upper.iter().copied().collect(),
             grid_covering_radius: covering,
+            converged: search.map(|s| s.0),
+            cells: search.map(|s| s.1),
             value: outputs
                 .iter()
                 .map(|o| o.value * o.value)
@@ -264,6 +453,67 @@ impl<'a> UniformErrorBound<'a> {
                 .sum::<f64>()
                 .sqrt(),
             outputs,
+        })
+    }
+
+    /// Rigorous upper bounds of `sup σ_N` and each `sup σ_{N,j}` for one output by branch and
+    /// bound with the cell bounds of [`CellConstants`].
+    fn branch_and_bound_maxima(
+        &self,
+        gp: &GpOutput,
+        c: &OutputBoundConstants,
+        rel_tol: f64,
+        max_cells: usize,
+    ) -> Result<SearchedStds> {
+        if !(rel_tol.is_finite() && rel_tol >= 0.0) {
+            return Err(Error::setting(
+                "rel_tol",
+                format!("expected a non-negative relative tolerance, got {rel_tol}"),
+            ));
+        }
+        if max_cells == 0 {
+            return Err(Error::setting("max_cells", "expected at least one cell"));
+        }
+        let d = self.domain.dim();
+        let k = CellConstants::new(gp, c, &self.domain)?;
+        let mut post = LocalPosterior::new(gp);
+        let settings = |scale: f64| SearchSettings {
+            rel_tol,
+            abs_tol: 1e-9 * scale,
+            max_cells,
+        };
+        let value = maximize(&self.domain, &settings(c.prior_std), |centre, half| {
+            post.eval(centre);
+            let r = cell_radius(half);
+            let slope: f64 = post
+                .grad_var
+                .iter()
+                .zip(half)
+                .map(|(g, h)| g.abs() * h)
+                .sum();
+            (post.var.sqrt(), k.std_bound(post.var, slope, r))
+        })?;
+        let (mut converged, mut cells) = (value.converged, value.cells);
+        let mut entry_std = Vec::with_capacity(d);
+        for j in 0..d {
+            let e = maximize(
+                &self.domain,
+                &settings(c.entry_prior_std[j]),
+                |centre, half| {
+                    post.eval(centre);
+                    let v = post.entry_var[j];
+                    (v.sqrt(), k.entry_std_bound(j, v, cell_radius(half)))
+                },
+            )?;
+            converged &= e.converged;
+            cells += e.cells;
+            entry_std.push(e.upper);
+        }
+        Ok(SearchedStds {
+            std: value.upper,
+            entry_std,
+            cells,
+            converged,
         })
     }
 
