@@ -81,7 +81,7 @@ fn the_prior_bound_caps_h_minus_nu_at_the_prior_plus_the_mean() {
 fn per_direction_factors_bound_the_error_along_geodesics() {
     let metric = car_metric();
     let dirs = TubeDirections::of(&metric, [0, 1]);
-    assert_eq!(dirs.method, DirectionMethod::SampledGrid);
+    assert_eq!(dirs.method, DirectionMethod::BranchAndBound);
     assert!(dirs.position_factor > 0.0 && dirs.position_factor <= 1.0);
     assert!(dirs.coordinate_factors.iter().all(|&k| k > 0.0 && k <= 1.0));
     // On this metric the position tube is strictly smaller than the Euclidean one.

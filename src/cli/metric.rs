@@ -140,16 +140,61 @@ fn parse_box(text: &str, n: usize) -> Result<Bounds> {
 }
 
 fn print_verification(report: &cl1::ccm::Verification) {
+    use cl1::ccm::BoundStatus;
     println!("verification on {} states:", report.states);
     println!(
         "  worst C1 margin λ_max(B⊥ᵀFB⊥) = {:.6e} at {:?}",
         report.worst_c1, report.worst_c1_state
     );
-    println!(
-        "  eigenvalues of W in [{:.6e}, {:.6e}] (stored bounds [{:.6e}, {:.6e}])",
-        report.w_min, report.w_max, report.stored_bounds.0, report.stored_bounds.1
-    );
     println!("  Killing residual {:.3e}", report.killing_residual);
+    println!(
+        "  CCM conditions {} at {} samples (sampled, not proven)",
+        if report.conditions_passed {
+            "verified"
+        } else {
+            "FAIL"
+        },
+        report.states
+    );
+    let (lo, hi) = report.stored_bounds;
+    println!(
+        "  sampled eigenvalues of W in [{:.6e}, {:.6e}] (stored bounds [{lo:.6e}, {hi:.6e}])",
+        report.w_min, report.w_max
+    );
+    if let Some(r) = &report.rigorous {
+        println!(
+            "  rigorous bounds of W (branch and bound): [{:.6e}, {:.6e}] (stored bounds \
+             [{lo:.6e}, {hi:.6e}]; rel_tol {}, {}{})",
+            r.w_lower,
+            r.w_upper,
+            r.rel_tol.0,
+            r.rel_tol.1,
+            if r.converged { "" } else { ", budget spent" }
+        );
+        if r.verified() {
+            println!("  bounds verified (rigorous)");
+        }
+        for (name, status, stored, rigorous, found) in [
+            ("w_lower", r.lower_status, lo, r.w_lower, r.found_min),
+            ("w_upper", r.upper_status, hi, r.w_upper, r.found_max),
+        ] {
+            match status {
+                BoundStatus::Proven => {}
+                BoundStatus::NotProven => println!(
+                    "  stored {name} = {stored:.6e} is not rigorous (rigorous bound \
+                     {rigorous:.6e}; no violation found, extreme found {found:.6e})"
+                ),
+                BoundStatus::Violated => println!(
+                    "  stored {name} = {stored:.6e} is violated (eigenvalue {found:.6e} found)"
+                ),
+            }
+        }
+    }
+    for n in &report.notes {
+        if report.rigorous.is_none() {
+            println!("  note: {n}");
+        }
+    }
     for f in &report.failures {
         println!("  FAIL: {f}");
     }

@@ -5,6 +5,8 @@
 //! | file | math.md | what |
 //! |---|---|---|
 //! | `basis.rs` | §4.3–4.5 | `φ_k` and `∂φ_k/∂x` (constant, polynomial, car trig) |
+//! | `basis_bounds.rs` | — | rigorous `sup_cell |φ_k − φ_k(c)|` (closed-form gradient bounds) |
+//! | `metric_bounds.rs` | §4.2 | rigorous `w̲`, `w̄`, `sup W_ii`, `sup λ_max(PWPᵀ)`, `sup λ_max(bᵀMb)` (branch and bound) |
 //! | `metric.rs`, `metric_file.rs` | §4.2 | `W`, `∂W/∂x`, `M = W⁻¹`, bounds, JSON |
 //! | `analytic.rs` | §4.4 | the car's closed-form CCM (test oracle) |
 //! | `synthesis.rs`, `sampling.rs`, `search.rs` | §4.3 | sampled-state SDP, grids, outer search on `λ` |
@@ -19,6 +21,7 @@
 
 mod analytic;
 mod basis;
+mod basis_bounds;
 mod chebyshev;
 mod controller;
 mod dense;
@@ -27,6 +30,7 @@ mod geodesic;
 mod geodesic_energy;
 mod law;
 mod metric;
+mod metric_bounds;
 mod metric_file;
 mod preset;
 mod sampling;
@@ -36,15 +40,22 @@ mod verify;
 
 pub use analytic::analytic_car_metric;
 pub use basis::Basis;
+pub use basis_bounds::DEVIATION_MARGIN;
 pub use chebyshev::{chebyshev_values, clenshaw_curtis};
 pub use controller::CcmController;
 pub use feedback_bound::{feedback_gain_bound, learned_jacobian, sampled_feedback_bound};
 pub use geodesic::{GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus};
 pub use law::{CcmLaw, QpStatus};
 pub use metric::{Metric, MetricWorkspace};
+pub use metric_bounds::{
+    ROUNDING_MARGIN, RigorousBound, SEARCH, rigorous_alpha, sup_block_lambda_max, sup_diagonal,
+    sup_m_quadratic, w_lower_bound, w_lower_bound_with, w_upper_bound, w_upper_bound_with,
+};
 pub use metric_file::{BoxJson, METRIC_FORMAT, MetricFile};
 pub use preset::{SynthesisPreset, metric_for_world};
 pub use sampling::Grid;
 pub use search::{LambdaTrial, eigen_extremes, search_lambda};
 pub use synthesis::{Synthesis, SynthesisSettings, SynthesisStatus, synthesize};
-pub use verify::{Verification, VerifySettings, verify};
+pub use verify::{
+    BoundStatus, RigorousWCheck, Verification, VerifySettings, rigorous_w_check, verify,
+};

@@ -8,7 +8,15 @@
 //! * the Killing residual `max_j ‖B⊥ᵀ(∂_{b_j}W − (∂b_j/∂x)W − W(∂b_j/∂x)ᵀ)B⊥‖` (C2, must
 //!   vanish), with `∂_{b_j}W = Σ_i B_ij ∂W/∂x_i` and `(∂b_j/∂x)_{:,i} = ∂b_j/∂x_i`;
 //!
-//! and reports the worst value of each with the state where it occurred, and pass/fail.
+//! and reports the worst value of each with the state where it occurred, and pass/fail. These
+//! CCM conditions are checked at the samples only.
+//!
+//! The stored bounds `[w̲, w̄]` are also checked rigorously ([`RigorousWCheck`]): branch and
+//! bound (`metric_bounds.rs`) bounds `inf λ_min(W)` and `sup λ_max(W)` over the box, at 0.5 %,
+//! then 0.1 %, then 0.02 % until each stored bound is either proven (the rigorous bound is on
+//! the right side of it) or violated (a value found beyond it). A violation found is a failure
+//! like a sampled one; a bound neither proven nor violated is reported as not rigorous, not as
+//! a failure.
 
 use nalgebra::{DMatrix, DVector};
 use rand::rngs::StdRng;
@@ -17,8 +25,10 @@ use serde::{Deserialize, Serialize};
 
 use super::dense::add_scaled;
 use super::metric::Metric;
+use super::metric_bounds::{RigorousBound, w_lower_bound_with, w_upper_bound_with};
 use super::sampling::Grid;
 use crate::error::{Error, Result};
+use crate::numerics::branch_and_bound::SearchSettings;
 use crate::system::ControlAffineSystem;
 
 /// What to check.
@@ -87,10 +97,114 @@ pub struct Verification {
     pub killing_state: Vec<f64>,
     /// The stored bounds `(w̲, w̄)`.
     pub stored_bounds: (f64, f64),
+    /// Whether the CCM conditions (C1 margin negative, Killing residual negligible) hold at
+    /// every sample (sampled, not proven).
+    pub conditions_passed: bool,
+    /// The rigorous check of the stored bounds (`None` if the search could not run, e.g. a
+    /// coordinate of `W` without a finite box; the reason is in `notes`).
+    pub rigorous: Option<RigorousWCheck>,
+    /// Remarks that are not failures (a stored bound not proven rigorous, ...).
+    pub notes: Vec<String>,
     /// Whether every check passed.
     pub passed: bool,
     /// One line per failed check.
     pub failures: Vec<String>,
+}
+
+/// Status of one stored bound against the rigorous search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundStatus {
+    /// The rigorous bound is on the safe side of the stored one.
+    Proven,
+    /// A value beyond the stored bound was found: the stored bound is wrong.
+    Violated,
+    /// Neither, at the finest tolerance tried.
+    NotProven,
+}
+
+/// The rigorous bounds of `W` by branch and bound, against the stored ones.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigorousWCheck {
+    /// Rigorous lower bound of `inf λ_min(W)` over the box.
+    pub w_lower: f64,
+    /// Rigorous upper bound of `sup λ_max(W)`.
+    pub w_upper: f64,
+    /// Smallest `λ_min(W)` found by the search (`≥ inf`).
+    pub found_min: f64,
+    /// Largest `λ_max(W)` found by the search (`≤ sup`).
+    pub found_max: f64,
+    /// The relative tolerance each search ended at.
+    pub rel_tol: (f64, f64),
+    /// Whether both searches converged.
+    pub converged: bool,
+    /// The stored `w̲`.
+    pub lower_status: BoundStatus,
+    /// The stored `w̄`.
+    pub upper_status: BoundStatus,
+}
+
+impl RigorousWCheck {
+    /// Whether both stored bounds are proven.
+    pub fn verified(&self) -> bool {
+        self.lower_status == BoundStatus::Proven && self.upper_status == BoundStatus::Proven
+    }
+}
+
+/// Tolerances tried in turn until a stored bound is decided.
+const RIGOROUS_TOLERANCES: [f64; 3] = [0.005, 0.001, 0.0002];
+
+/// The rigorous check of `metric`'s stored `(w̲, w̄)`.
+pub fn rigorous_w_check(metric: &Metric) -> Result<RigorousWCheck> {
+    let (lo, hi) = metric.w_bounds();
+    let decide = |search: &dyn Fn(&SearchSettings) -> Result<RigorousBound>,
+                  proven: &dyn Fn(&RigorousBound) -> bool,
+                  violated: &dyn Fn(&RigorousBound) -> bool|
+     -> Result<(RigorousBound, f64, BoundStatus)> {
+        let mut last = None;
+        for tol in RIGOROUS_TOLERANCES {
+            let settings = SearchSettings {
+                rel_tol: tol,
+                abs_tol: 1e-12,
+                max_cells: 1_000_000,
+            };
+            let r = search(&settings)?;
+            let status = if proven(&r) {
+                BoundStatus::Proven
+            } else if violated(&r) {
+                BoundStatus::Violated
+            } else {
+                BoundStatus::NotProven
+            };
+            let done = status != BoundStatus::NotProven || !r.converged;
+            last = Some((r, tol, status));
+            if done {
+                break;
+            }
+        }
+        Ok(last.expect("at least one tolerance"))
+    };
+    // The sampled check's tolerance: a violation must exceed rounding.
+    let (lower, lower_tol, lower_status) = decide(
+        &|s| w_lower_bound_with(metric, s),
+        &|r| r.value >= lo,
+        &|r| r.attained < lo * (1.0 - 1e-9),
+    )?;
+    let (upper, upper_tol, upper_status) = decide(
+        &|s| w_upper_bound_with(metric, s),
+        &|r| r.value <= hi,
+        &|r| r.attained > hi * (1.0 + 1e-9),
+    )?;
+    Ok(RigorousWCheck {
+        w_lower: lower.value,
+        w_upper: upper.value,
+        found_min: lower.attained,
+        found_max: upper.attained,
+        rel_tol: (lower_tol, upper_tol),
+        converged: lower.converged && upper.converged,
+        lower_status,
+        upper_status,
+    })
 }
 
 /// Checks `metric` for `system` on the grid and random states of `settings`.
@@ -147,6 +261,9 @@ pub fn verify(
         killing_residual: 0.0,
         killing_state: vec![],
         stored_bounds: metric.w_bounds(),
+        conditions_passed: false,
+        rigorous: None,
+        notes: vec![],
         passed: false,
         failures: vec![],
     };
@@ -209,6 +326,8 @@ pub fn verify(
             out.worst_c1, out.worst_c1_state
         ));
     }
+    let killing_ok = out.killing_residual <= 1e-9 * (1.0 + hi);
+    out.conditions_passed = out.worst_c1 < 0.0 && killing_ok;
     if !(out.w_min >= lo * (1.0 - 1e-9)) {
         out.failures.push(format!(
             "λ_min(W) = {:.6e} < w_lower = {lo:.6e} at {:?}",
@@ -221,11 +340,43 @@ pub fn verify(
             out.w_max, out.w_max_state
         ));
     }
-    if !(out.killing_residual <= 1e-9 * (1.0 + hi)) {
+    if !killing_ok {
         out.failures.push(format!(
             "Killing residual {:.3e} at {:?}",
             out.killing_residual, out.killing_state
         ));
+    }
+    match rigorous_w_check(metric) {
+        Ok(check) => {
+            if check.lower_status == BoundStatus::Violated {
+                out.failures.push(format!(
+                    "rigorous search: λ_min(W) = {:.6e} < w_lower = {lo:.6e}",
+                    check.found_min
+                ));
+            }
+            if check.upper_status == BoundStatus::Violated {
+                out.failures.push(format!(
+                    "rigorous search: λ_max(W) = {:.6e} > w_upper = {hi:.6e}",
+                    check.found_max
+                ));
+            }
+            if check.lower_status == BoundStatus::NotProven {
+                out.notes.push(format!(
+                    "stored w_lower = {lo:.6e} is not rigorous: the rigorous lower bound is \
+                     {:.6e} (λ_min found down to {:.6e})",
+                    check.w_lower, check.found_min
+                ));
+            }
+            if check.upper_status == BoundStatus::NotProven {
+                out.notes.push(format!(
+                    "stored w_upper = {hi:.6e} is not rigorous: the rigorous upper bound is \
+                     {:.6e} (λ_max found up to {:.6e})",
+                    check.w_upper, check.found_max
+                ));
+            }
+            out.rigorous = Some(check);
+        }
+        Err(e) => out.notes.push(format!("no rigorous bounds of W: {e}")),
     }
     out.passed = out.failures.is_empty();
     Ok(out)

@@ -18,8 +18,13 @@
 //! the box — a full period for a periodic coordinate — is the maximum everywhere, and no
 //! assumption on where the geodesic runs is needed beyond the one `α̲`, `ᾱ` already make.
 //!
-//! The maximum is taken on a grid of the coordinates `W` depends on (exact for a constant
-//! `W`), with a 2 % margin; it is **sampled**, not proven, and the certificate says so.
+//! The suprema are rigorous upper bounds by branch and bound over the coordinates `W` depends
+//! on ([`crate::ccm::sup_diagonal`], [`crate::ccm::sup_block_lambda_max`]: closed-form bounds of
+//! the basis functions' change over each cell, refined to 0.5 %), exact with one evaluation for
+//! a constant `W`. Only if the search cannot run (a coordinate of `W` without a finite range)
+//! does [`TubeDirections::of`] fall back to [`TubeDirections::sampled`], the maximum on a grid
+//! with a 2 % margin, which is **sampled**, not proven, and says so in its method. The factors
+//! use the metric's stored `α̲`, the one the certificate's `ρ = D̄/√α̲` uses.
 
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -34,6 +39,8 @@ pub enum DirectionMethod {
     Analytic,
     /// The maximum over a grid of the metric's coordinates, times 1.02 (not rigorous).
     SampledGrid,
+    /// Rigorous upper bounds by branch and bound over the metric's box.
+    BranchAndBound,
 }
 
 /// The factors `κ ≤ 1` that turn the Euclidean `ρ` into per-direction radii.
@@ -55,8 +62,37 @@ const GRID: usize = 41;
 const MARGIN: f64 = 1.02;
 
 impl TubeDirections {
-    /// The factors of `metric` for the position coordinates `position`.
+    /// The factors of `metric` for the position coordinates `position`, from rigorous suprema
+    /// (exact for a constant `W`; see the module documentation for the fallback).
     pub fn of(metric: &Metric, position: [usize; 2]) -> Self {
+        if metric.is_constant() || metric.coordinates().is_empty() {
+            return Self::sampled(metric, position);
+        }
+        let suprema = || -> crate::error::Result<(f64, Vec<f64>)> {
+            let pos = crate::ccm::sup_block_lambda_max(metric, position)?.value;
+            let diag = (0..metric.state_dim())
+                .map(|i| crate::ccm::sup_diagonal(metric, i).map(|r| r.value))
+                .collect::<crate::error::Result<Vec<f64>>>()?;
+            Ok((pos, diag))
+        };
+        match suprema() {
+            Ok((pos, diag)) => {
+                let scale = metric.alpha_lower().sqrt();
+                let factor = |sup_w: f64| (scale * sup_w.max(0.0).sqrt()).min(1.0);
+                Self {
+                    position_coordinates: position,
+                    position_factor: factor(pos),
+                    coordinate_factors: diag.iter().map(|&d| factor(d)).collect(),
+                    method: DirectionMethod::BranchAndBound,
+                }
+            }
+            Err(_) => Self::sampled(metric, position),
+        }
+    }
+
+    /// The factors from the maximum on a grid of the metric's coordinates × 1.02 (sampled, not
+    /// rigorous), or exact for a constant `W` (method [`DirectionMethod::Analytic`]).
+    pub fn sampled(metric: &Metric, position: [usize; 2]) -> Self {
         let n = metric.state_dim();
         let coords = metric.coordinates();
         let domain = metric.domain();

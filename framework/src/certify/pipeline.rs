@@ -97,7 +97,7 @@ pub const SAMPLED_CONSTANTS: &[&str] = &[
     "input_drift_lipschitz",
     "u_feedback (gain max |k|/sqrt(E))",
     "h_tilde / h_tilde_jacobian for N > 0 (GP supremum, mean supremum; N = 0 uses the exact prior std)",
-    "directions (sup W_ii, sup lambda_max(P W P^T))",
+    "directions only if their method is sampled_grid (branch_and_bound and analytic are rigorous)",
     "alpha_lower / alpha_upper (metric bounds verified on samples)",
 ];
 

@@ -101,7 +101,7 @@ pub fn maximize(
         .collect();
     let mut heap = BinaryHeap::new();
     let (value, upper) = cell(&centre, &half);
-    let mut checked = |v: f64, u: f64| -> Result<(f64, f64)> {
+    let checked = |v: f64, u: f64| -> Result<(f64, f64)> {
         if v.is_nan() || u.is_nan() {
             return Err(Error::setting(
                 "branch_and_bound",

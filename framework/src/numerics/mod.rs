@@ -2,8 +2,8 @@
 //! the RK4 step.
 
 mod angles;
-pub mod branch_and_bound;
 mod bounds;
+pub mod branch_and_bound;
 mod finite_diff;
 pub mod lapack;
 mod rk4;
