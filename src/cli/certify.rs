@@ -112,7 +112,7 @@ pub fn print(label: &str, c: &TubeCertificate) {
             "κ_P (position factor)",
             d.position_factor,
             format!("{:?}", d.method).to_lowercase(),
-            if d.method == DirectionMethod::Analytic {
+            if d.method != DirectionMethod::SampledGrid {
                 ""
             } else {
                 "sampled"

@@ -4,7 +4,7 @@
 //! `|x_i − x_d,i| ≤ ρ_i` per coordinate, and `‖x − x_d‖ ≤ δ̂(ω, t)` (decaying, capped at `ρ`) —
 //! provided the input never saturates (the planner keeps `input_margins` free), the plan
 //! respects the assumed `Δ_{u_d}`, `Δ_{ẋ_d}`, the state is measured without noise, and the
-//! sampled constants (`certify::SAMPLED_CONSTANTS`) are the suprema they stand for
+//! sampled constants (`certify::sampled_constants`) are the suprema they stand for
 //! (docs/theory.md, "What the guarantee assumes").
 
 use serde::{Deserialize, Serialize};

@@ -1,7 +1,7 @@
 //! The constants of the tube conditions (math.md §6.2): suprema over a set containing every
 //! state of the tube — the system's state bounds `𝕏`, since the planner keeps `x_d` inside `𝕏`
 //! tightened by the tube's coordinate margins. Most are sampled maxima (see
-//! `certify::SAMPLED_CONSTANTS`), not proven suprema.
+//! `certify::sampled_constants`), not proven suprema.
 
 use serde::{Deserialize, Serialize};
 

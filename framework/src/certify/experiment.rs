@@ -473,6 +473,52 @@ fn compass_ascent(set: &Bounds, x0: &DVector<f64>, mut f: impl FnMut(&DVector<f6
     best
 }
 
+/// The metric's proven quantities for a certificate (rigorous suprema only).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MetricSuprema {
+    /// Whether the metric's stored `α̲`, `ᾱ` are proven by branch and bound.
+    pub alpha_proven: bool,
+    /// A proven `Δ_ΘB = sup ‖M^{1/2}BE‖` (constant `B`), if computed.
+    pub theta_b: Option<f64>,
+}
+
+impl MetricSuprema {
+    /// Proves what it can of `metric` for a constant `B` of `model` along `directions`;
+    /// nothing (all `None`/false) with `suprema = Sampled`.
+    pub fn of(
+        metric: &Metric,
+        model: &LearnedModel,
+        directions: Option<&DMatrix<f64>>,
+        suprema: Suprema,
+    ) -> Result<Self> {
+        if suprema == Suprema::Sampled {
+            return Ok(Self::default());
+        }
+        let system = model.system();
+        let alpha_proven = crate::ccm::rigorous_w_check(metric)
+            .map(|c| c.verified())
+            .unwrap_or(false);
+        let constant_b = system
+            .analytic_jacobians()
+            .is_some_and(|j| j.input_matrix_is_constant());
+        let theta_b = if constant_b {
+            let n = system.state_dim();
+            let mut b = DMatrix::zeros(n, system.input_dim());
+            system.b(&DVector::zeros(n), &mut b);
+            let be = directions.map_or_else(|| b.clone(), |e| &b * e);
+            crate::ccm::sup_m_quadratic(metric, &be)
+                .ok()
+                .map(|r| r.value.max(0.0).sqrt())
+        } else {
+            None
+        };
+        Ok(Self {
+            alpha_proven,
+            theta_b,
+        })
+    }
+}
+
 /// Everything [`TubeConstants`] needs except `ρ`: a closure `ρ ↦ constants` for the design;
 /// `inputs` are the coordinates the uncertainty depends on, `directions` its input
 /// directions `E` (see [`sampled_model_constants`]), `h` the GP bounds of the model's mean.
@@ -495,6 +541,7 @@ pub fn constants_fn<'a>(
     h: &HBounds,
     plan: PlanBounds,
     suprema: Suprema,
+    proven: MetricSuprema,
     seed: u64,
 ) -> Result<impl FnMut(f64) -> Result<TubeConstants> + 'a> {
     let mut s = sampled_model_constants(metric, model, set, inputs, directions, 2000, seed)?;
@@ -549,8 +596,17 @@ pub fn constants_fn<'a>(
             p.derive(name, &[bound, mean_method]);
         }
     }
-    p.set("alpha_lower", Method::Sampled);
-    p.set("alpha_upper", Method::Sampled);
+    let alpha = if proven.alpha_proven {
+        Method::BranchAndBound
+    } else {
+        Method::Sampled
+    };
+    p.set("alpha_lower", alpha);
+    p.set("alpha_upper", alpha);
+    if let Some(theta_b) = proven.theta_b {
+        s.theta_b = theta_b;
+        p.set("theta_b", Method::BranchAndBound);
+    }
     p.set("lambda", Method::SampledVerification);
     p.set("h_tilde", h.method(h.value_source));
     p.set("h_tilde_jacobian", h.method(h.jacobian_source));

@@ -22,7 +22,8 @@ pub use constants::TubeConstants;
 pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
 pub use directions::{DirectionMethod, TubeDirections};
 pub use experiment::{
-    BoundSource, HBounds, ModelSuprema, constants_fn, gp_bounds, sampled_model_constants, tube_set,
+    BoundSource, HBounds, MetricSuprema, ModelSuprema, constants_fn, gp_bounds,
+    sampled_model_constants, tube_set,
 };
 pub use model_bounds::{DriftSuprema, drift_suprema};
 pub use pipeline::{

@@ -17,7 +17,7 @@ use super::conditions::LawParameters;
 use super::constants::TubeConstants;
 use super::design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
 use super::directions::TubeDirections;
-use super::experiment::{HBounds, constants_fn, gp_bounds, tube_set};
+use super::experiment::{HBounds, MetricSuprema, constants_fn, gp_bounds, tube_set};
 use super::plan_bounds::PlanBounds;
 use super::provenance::Method;
 use crate::ccm::Metric;
@@ -111,7 +111,7 @@ pub fn constants_with_provenance(c: &TubeConstants) -> Value {
 pub fn sampled_constants(c: &TubeCertificate) -> Vec<(String, Method)> {
     let mut out = c.solution.constants.provenance.not_rigorous();
     if let Some(d) = &c.directions
-        && d.method != super::DirectionMethod::Analytic
+        && d.method == super::DirectionMethod::SampledGrid
     {
         out.push(("directions".into(), Method::Sampled));
     }
@@ -266,6 +266,8 @@ pub fn certify_experiment(
         )
     };
 
+    // What the metric proves (once: it is the same for every mode).
+    let proven = MetricSuprema::of(metric, &nominal, directions, experiment.certificate.suprema)?;
     // The prior-only GP (no data, the frozen hyperparameters): its bound capped by the prior.
     let prior_gp = hyperparameters.condition(
         experiment,
@@ -290,6 +292,7 @@ pub fn certify_experiment(
         &prior_h,
         plan,
         experiment.certificate.suprema,
+        proven,
         experiment.seed,
     )?;
     let request = TubeRequest {
@@ -326,6 +329,7 @@ pub fn certify_experiment(
             &h,
             plan,
             experiment.certificate.suprema,
+            proven,
             experiment.seed,
         )?;
         let sol = recertify(omega, &fixed_law, r0, cap, &mut constants)?;
