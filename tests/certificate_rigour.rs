@@ -78,7 +78,7 @@ fn sampled_suprema_are_labelled_and_never_above_the_rigorous_ones() {
     {
         for name in ["drift_norm", "input_drift_norm", "input_drift_lipschitz"] {
             let (a, b) = (&r["constants"][name], &s["constants"][name]);
-            assert_eq!(b["method"], "sampled");
+            assert_eq!(b["method"], "sampled_local_ascent");
             assert!(
                 a["value"].as_f64().unwrap() >= b["value"].as_f64().unwrap(),
                 "{name}: rigorous {a} below sampled {b}"

@@ -37,10 +37,7 @@ pub fn print(label: &str, c: &TubeCertificate) {
     let k = &s.constants;
     let p = |name: &str| Some(k.provenance.get(name));
     println!("{label}");
-    println!(
-        "  {:<34} {:>14}  {:<22} {}",
-        "", "value", "method", "sampled?"
-    );
+    println!("  {:<34} {:>14}  {:<22} sampled?", "", "value", "method");
     for (n, v, m) in [
         ("ρ", c.rho, None),
         ("ρ_position (obstacle tube)", c.rho_position, None),

@@ -564,13 +564,14 @@ pub fn constants_fn<'a>(
     ] {
         p.set(name, b_method);
     }
+    // Sampled, then refined by local ascent (see `sampled_model_constants`).
     for name in [
         "theta_b",
         "drift_norm",
         "input_drift_norm",
         "input_drift_lipschitz",
     ] {
-        p.set(name, Method::Sampled);
+        p.set(name, Method::SampledLocalAscent);
     }
     // The mean's suprema: exact zeros for the nominal model.
     let mean_method = if model.mean().is_none() {
