@@ -124,6 +124,62 @@ fn learns_predicts_and_bounds_the_car_drag() {
 }
 
 #[test]
+fn branch_and_bound_is_rigorous_and_never_below_the_sampled_supremum() {
+    let dir = tempfile::tempdir().unwrap();
+    drag_data(dir.path());
+    let bound = |method: &str, name: &str| -> serde_json::Value {
+        let out = run_in(
+            dir.path(),
+            &[
+                "learn",
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--signal-std",
+                "0.5",
+                "--lengthscales",
+                "1.0",
+                "--noise-std",
+                "0.01",
+                "--bound",
+                "--box",
+                "1:2",
+                "--delta",
+                "0.01",
+                "--method",
+                method,
+                "--bound-out",
+                name,
+            ],
+        );
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap()
+    };
+    let (bb, sampled) = (
+        bound("branch_and_bound", "BB.json"),
+        bound("sampled", "S.json"),
+    );
+    assert_eq!(bb["method"], "branch_and_bound");
+    assert_eq!(bb["rigorous"], true);
+    for o in 0..2 {
+        for key in ["value", "gradient"] {
+            let (r, s) = (
+                bb["outputs"][o][key].as_f64().unwrap(),
+                sampled["outputs"][o][key].as_f64().unwrap(),
+            );
+            // The sampled maximum carries a 1.02 margin; the proven one is within 1 %.
+            assert!(r >= s / 1.02 && r <= 1.05 * s, "{key} {o}: {r} vs {s}");
+        }
+    }
+}
+
+#[test]
 fn fitting_beats_the_starting_hyperparameters() {
     let dir = tempfile::tempdir().unwrap();
     drag_data(dir.path());

@@ -78,7 +78,8 @@ pub struct LearnArgs {
     /// A known Lipschitz constant of h (otherwise Thm 3.2's probabilistic one).
     #[arg(long)]
     lipschitz: Option<f64>,
-    /// Supremum method: grid (rigorous), sampled (practical) or prior (rigorous, data-free).
+    /// Supremum method: branch_and_bound (rigorous, within 1 %), grid (rigorous), sampled
+    /// (practical, not rigorous) or prior (rigorous, data-free).
     #[arg(long, default_value = "grid")]
     method: String,
     /// Grid nodes per axis (default: about 20 000 nodes in all) or samples (default 10 000).
@@ -291,10 +292,14 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
                 seed: args.seed,
             },
             "prior" => SupremumMethod::Prior,
+            "branch_and_bound" => SupremumMethod::BranchAndBound {
+                rel_tol: 0.01,
+                max_cells: args.points.unwrap_or(200_000),
+            },
             other => {
                 return Err(Error::setting(
                     "--method",
-                    format!("expected grid, sampled or prior, got `{other}`"),
+                    format!("expected branch_and_bound, grid, sampled or prior, got `{other}`"),
                 ));
             }
         };
