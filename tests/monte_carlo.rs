@@ -108,6 +108,12 @@ fn assert_all_in_tube(r: &Value, min_runs: usize) {
         );
         assert_eq!(s["saturated_steps"], 0, "{}: {s}", m["label"]);
         assert_eq!(s["runs_with_uub_violations"], 0, "{}: {s}", m["label"]);
+        // No run left a tube: the 95 % upper bound on the violation probability is
+        // 1 − 0.05^{1/n} (about 3/n).
+        assert_eq!(s["runs_outside_a_tube"], 0, "{}: {s}", m["label"]);
+        let n = s["runs"].as_f64().unwrap();
+        let u = s["violation_rate_upper_95"].as_f64().unwrap();
+        assert!((u - (1.0 - 0.05f64.powf(1.0 / n))).abs() < 1e-12, "{s}");
         assert_eq!(s["collisions"], 0, "{}: {s}", m["label"]);
         assert!(s["max_error_over_rho"].as_f64().unwrap() < 1.0);
         assert!(s["max_position_error_over_rho_position"].as_f64().unwrap() < 1.0);

@@ -147,6 +147,17 @@ fn table(outcome: &ExperimentOutcome) {
                 .map_or_else(|| p.status.clone(), |c| format!("{c:.3}")),
         );
     }
+    // The empirical violation rate of the certified modes, against the certificate's δ.
+    let delta = outcome.certificates.prior.delta;
+    for m in outcome.results.modes.iter().filter(|m| m.certified) {
+        let s = &m.summary;
+        if let Some(u) = s.violation_rate_upper_95 {
+            println!(
+                "{:<14} {}/{} runs left a tube; violation probability ≤ {:.4} (95 % Clopper–Pearson) vs δ = {delta}",
+                m.label, s.runs_outside_a_tube, s.runs, u
+            );
+        }
+    }
 }
 
 /// Runs `cl1 run`.

@@ -22,6 +22,7 @@ mod mode_tube;
 mod monte_carlo;
 mod outputs;
 mod results;
+mod violation_rate;
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -36,6 +37,7 @@ pub use outputs::{CSV_RATE_HZ, results_json, write_outputs};
 pub use results::{
     ExperimentResults, GpBoundSummary, ModeResult, ModeSummary, PlanSummary, RunResult, WorldInfo,
 };
+pub use violation_rate::clopper_pearson_upper;
 
 use crate::ccm::{Metric, metric_for_world};
 use crate::certify::{

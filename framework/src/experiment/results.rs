@@ -86,11 +86,22 @@ pub struct ModeSummary {
     pub saturated_steps: usize,
     /// Certified runs whose guarantee is void (their input saturated).
     pub guarantee_void: usize,
+    /// Runs that left `ρ`, `ρ_position` or a coordinate margin.
+    pub runs_outside_a_tube: usize,
+    /// One-sided 95 % Clopper–Pearson upper bound on the probability that a run leaves a
+    /// tube, from these runs (to set against the certificate's `δ`).
+    pub violation_rate_upper_95: Option<f64>,
 }
 
 impl ModeSummary {
     /// The summary of `runs`.
     pub fn of(runs: &[RunResult]) -> Self {
+        let outside = runs
+            .iter()
+            .filter(|r| {
+                r.tube_violations > 0 || r.position_violations > 0 || r.coordinate_violations > 0
+            })
+            .count();
         Self {
             runs: runs.len(),
             reached_goal: runs.iter().filter(|r| r.reached_goal).count(),
@@ -119,6 +130,8 @@ impl ModeSummary {
             saturated_runs: runs.iter().filter(|r| r.saturated_steps > 0).count(),
             saturated_steps: runs.iter().map(|r| r.saturated_steps).sum(),
             guarantee_void: runs.iter().filter(|r| r.guarantee_void).count(),
+            runs_outside_a_tube: outside,
+            violation_rate_upper_95: super::clopper_pearson_upper(outside, runs.len(), 0.95),
         }
     }
 }
