@@ -54,10 +54,13 @@ fn every_constant_carries_its_method_and_the_flag_follows_them() {
         let listed = c["sampled_constants"].as_array().unwrap();
         assert_eq!(c["rigorous"], listed.is_empty(), "{c}");
         assert!(!all_rigorous, "the feedback gain is sampled");
-        // The feedback gain and the contraction conditions are still sampled, and say so.
+        // The car's contraction condition is proven (C1 by branch and bound, Killing exact in
+        // the coefficients); the feedback gain is still sampled, and says so.
+        assert_eq!(constants["lambda"]["method"], "branch_and_bound");
         assert_eq!(constants["u_feedback"]["rigorous"], false);
-        assert_eq!(constants["lambda"]["method"], "sampled_verification");
         assert_eq!(c["rigorous"], false);
+        assert_eq!(listed.len(), 1, "{listed:?}");
+        assert!(listed[0].as_str().unwrap().starts_with("u_feedback"));
     }
     let prior = &doc["certificates"][0]["constants"];
     assert_eq!(prior["drift_norm"]["method"], "derived", "{prior}");
@@ -85,6 +88,8 @@ fn sampled_suprema_are_labelled_and_never_above_the_rigorous_ones() {
             );
         }
         assert_eq!(s["rigorous"], false);
+        // The quadrotor's drift moves its metric's coordinates: C1 stays verified on samples.
+        assert_eq!(r["constants"]["lambda"]["method"], "sampled_verification");
     }
     let bad = cl1(&[
         "certify",

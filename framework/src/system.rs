@@ -40,6 +40,17 @@ pub trait DriftBounds: Send + Sync {
     fn drift_range(&self, cell: &Bounds, range: &mut [Interval]);
     /// For every `x` in `cell`: `|∂f_i/∂x_j (x)| ≤ out[(i, j)]` (`n × n`).
     fn drift_jacobian_abs(&self, cell: &Bounds, out: &mut DMatrix<f64>);
+    /// For every `x` in `cell`: `lo[(i, j)] ≤ ∂f_i/∂x_j (x) ≤ hi[(i, j)]`, if the model
+    /// encloses its Jacobian with signs (returns false otherwise, the default). Used to prove
+    /// the CCM condition over boxes.
+    fn drift_jacobian_range(
+        &self,
+        _cell: &Bounds,
+        _lo: &mut DMatrix<f64>,
+        _hi: &mut DMatrix<f64>,
+    ) -> bool {
+        false
+    }
 }
 
 /// A control-affine model `ẋ = f(x) + B(x) u` (math.md §1.1).

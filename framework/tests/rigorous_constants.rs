@@ -138,3 +138,61 @@ fn provenance_is_rigorous_only_when_every_constant_is() {
     // What was never recorded is never claimed.
     assert_eq!(p.get("unknown"), Method::Sampled);
 }
+
+/// C1 of the shipped car metric is proven over the car's state box, never below a dense
+/// sampled maximum, and a metric claiming three times its rate is not proven.
+#[test]
+fn the_car_metric_contracts_provably_and_a_too_fast_claim_is_not_proven() {
+    use cl1::ccm::{Metric, MetricFile, rigorous_c1};
+    let car = DubinsCar::new(Default::default()).unwrap();
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/metrics/dubins_car.json"),
+    )
+    .unwrap();
+    let metric = Metric::from_file(&serde_json::from_str::<MetricFile>(&text).unwrap()).unwrap();
+    let mut set = car.state_bounds();
+    for i in 0..2 {
+        set.lower[i] = -1.0;
+        set.upper[i] = 1.0;
+    }
+    let r = rigorous_c1(&metric, &car, &set)
+        .unwrap()
+        .expect("the car is in the class");
+    assert!(r.proven(), "{r:?}");
+    // Dense sampling of λ_max(B⊥ᵀ(AW + WAᵀ + 2λW)B⊥) never exceeds the proven bound.
+    let n = 4;
+    let mut b_perp = DMatrix::zeros(n, 2);
+    car.b_perp(&DVector::zeros(n), &mut b_perp);
+    let mut rng = StdRng::seed_from_u64(2);
+    let (mut a, mut dense) = (DMatrix::zeros(n, n), f64::NEG_INFINITY);
+    let mut x = DVector::zeros(n);
+    for _ in 0..100_000 {
+        set.sample_into(&mut rng, &mut x);
+        let w = metric.w(&x);
+        car.df_dx(&x, &mut a);
+        let f = &a * &w + &w * a.transpose() + &w * (2.0 * metric.lambda());
+        let c1 = (b_perp.transpose() * f * &b_perp)
+            .symmetric_eigen()
+            .eigenvalues
+            .max();
+        dense = dense.max(c1);
+    }
+    // The search stops once negativity is proven with at least a tenth of the margin left.
+    assert!(
+        dense <= r.upper && r.upper <= 0.1 * r.found,
+        "{dense} vs {r:?}"
+    );
+    // The same coefficients claiming λ = 3 do not contract at that rate.
+    let fast = Metric::new(
+        "dubins_car",
+        metric.basis().clone(),
+        metric.coefficients().to_vec(),
+        3.0 * metric.lambda(),
+        metric.w_bounds(),
+        metric.domain().clone(),
+    )
+    .unwrap();
+    let r = rigorous_c1(&fast, &car, &set).unwrap().unwrap();
+    assert!(!r.proven(), "{r:?}");
+    assert!(r.found > 0.0);
+}

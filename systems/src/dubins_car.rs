@@ -234,6 +234,29 @@ impl DriftBounds for DubinsCar {
         out[(1, 2)] = (v * c).abs_max();
         out[(1, 3)] = s.abs_max();
     }
+
+    fn drift_jacobian_range(
+        &self,
+        cell: &Bounds,
+        lo: &mut DMatrix<f64>,
+        hi: &mut DMatrix<f64>,
+    ) -> bool {
+        let theta = Interval::new(cell.lower[2], cell.upper[2]);
+        let v = Interval::new(cell.lower[3], cell.upper[3]);
+        let (s, c) = (theta.sin(), theta.cos());
+        zeroed_matrix(lo, Self::STATE_DIM, Self::STATE_DIM);
+        zeroed_matrix(hi, Self::STATE_DIM, Self::STATE_DIM);
+        for ((i, j), r) in [
+            ((0, 2), -(v * s)),
+            ((0, 3), c),
+            ((1, 2), v * c),
+            ((1, 3), s),
+        ] {
+            lo[(i, j)] = r.lo;
+            hi[(i, j)] = r.hi;
+        }
+        true
+    }
 }
 
 impl AnalyticJacobians for DubinsCar {

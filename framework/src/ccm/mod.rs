@@ -33,6 +33,7 @@ mod metric;
 mod metric_bounds;
 mod metric_file;
 mod preset;
+mod rigorous_c1;
 mod sampling;
 mod search;
 mod synthesis;
@@ -53,6 +54,7 @@ pub use metric_bounds::{
 };
 pub use metric_file::{BoxJson, METRIC_FORMAT, MetricFile};
 pub use preset::{SynthesisPreset, metric_for_world};
+pub use rigorous_c1::{RigorousC1, rigorous_c1};
 pub use sampling::Grid;
 pub use search::{LambdaTrial, eigen_extremes, search_lambda};
 pub use synthesis::{Synthesis, SynthesisSettings, SynthesisStatus, synthesize};

@@ -480,6 +480,9 @@ pub struct MetricSuprema {
     pub alpha_proven: bool,
     /// A proven `Δ_ΘB = sup ‖M^{1/2}BE‖` (constant `B`), if computed.
     pub theta_b: Option<f64>,
+    /// Whether the contraction condition C1 at the metric's `λ` is proven on the tube set
+    /// (Killing condition exact in the coefficients; see [`crate::ccm::rigorous_c1`]).
+    pub lambda_proven: bool,
 }
 
 impl MetricSuprema {
@@ -488,6 +491,7 @@ impl MetricSuprema {
     pub fn of(
         metric: &Metric,
         model: &LearnedModel,
+        set: &Bounds,
         directions: Option<&DMatrix<f64>>,
         suprema: Suprema,
     ) -> Result<Self> {
@@ -512,11 +516,44 @@ impl MetricSuprema {
         } else {
             None
         };
+        let lambda_proven = constant_b
+            && killing_exact(metric, system.as_ref())
+            && crate::ccm::rigorous_c1(metric, system.as_ref(), set)?.is_some_and(|r| r.proven());
         Ok(Self {
             alpha_proven,
             theta_b,
+            lambda_proven,
         })
     }
+}
+
+/// The Killing condition for a constant `B`, `B⊥ᵀ (∂_{b_j}W) B⊥ = 0`: with
+/// `W = Σ_k φ_k W_k` it holds exactly when `B⊥ᵀ W_k B⊥ = 0` for every basis function that
+/// varies along an input column `b_j` (checked on the coefficients, to 10⁻¹² of their size).
+fn killing_exact(metric: &Metric, system: &dyn crate::system::ControlAffineSystem) -> bool {
+    let (n, m) = (system.state_dim(), system.input_dim());
+    let zero = DVector::zeros(n);
+    let mut b = DMatrix::zeros(n, m);
+    system.b(&zero, &mut b);
+    let mut b_perp = DMatrix::zeros(n, n - m);
+    system.b_perp(&zero, &mut b_perp);
+    // The coordinates an input moves: rows of B with a non-zero entry.
+    let moved: Vec<usize> = (0..n).filter(|&i| b.row(i).amax() > 0.0).collect();
+    let coords = metric.coordinates();
+    let basis = metric.basis();
+    let scale = metric
+        .coefficients()
+        .iter()
+        .map(|w| w.amax())
+        .fold(0.0, f64::max);
+    // Every function that varies along a moved coordinate must leave B⊥ᵀWB⊥ untouched.
+    metric.coefficients().iter().enumerate().all(|(k, w)| {
+        let varies = coords
+            .iter()
+            .enumerate()
+            .any(|(j, i)| moved.contains(i) && basis.depends_on(k, j));
+        !varies || (b_perp.transpose() * w * &b_perp).amax() <= 1e-12 * scale
+    })
 }
 
 /// Everything [`TubeConstants`] needs except `ρ`: a closure `ρ ↦ constants` for the design;
@@ -608,7 +645,14 @@ pub fn constants_fn<'a>(
         s.theta_b = theta_b;
         p.set("theta_b", Method::BranchAndBound);
     }
-    p.set("lambda", Method::SampledVerification);
+    p.set(
+        "lambda",
+        if proven.lambda_proven {
+            Method::BranchAndBound
+        } else {
+            Method::SampledVerification
+        },
+    );
     p.set("h_tilde", h.method(h.value_source));
     p.set("h_tilde_jacobian", h.method(h.jacobian_source));
     p.set("u_d", Method::Plan);

@@ -267,7 +267,13 @@ pub fn certify_experiment(
     };
 
     // What the metric proves (once: it is the same for every mode).
-    let proven = MetricSuprema::of(metric, &nominal, directions, experiment.certificate.suprema)?;
+    let proven = MetricSuprema::of(
+        metric,
+        &nominal,
+        &set,
+        directions,
+        experiment.certificate.suprema,
+    )?;
     // The prior-only GP (no data, the frozen hyperparameters): its bound capped by the prior.
     let prior_gp = hyperparameters.condition(
         experiment,
