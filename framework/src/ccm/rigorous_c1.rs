@@ -71,9 +71,8 @@ pub fn rigorous_c1(
     // the metric's box on the set.
     let domain_w = metric.domain();
     for (j, &i) in metric_coords.iter().enumerate() {
-        if !metric.basis().is_periodic(j)
-            && !(set.lower[i] >= domain_w.lower[i] && set.upper[i] <= domain_w.upper[i])
-        {
+        let inside = set.lower[i] >= domain_w.lower[i] && set.upper[i] <= domain_w.upper[i];
+        if !(inside || metric.basis().is_periodic(j)) {
             return Ok(None);
         }
     }
