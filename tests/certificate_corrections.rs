@@ -5,24 +5,8 @@
 
 mod common;
 
-use common::cl1;
+use common::certify;
 use serde_json::Value;
-
-fn certify(world: &str) -> (Value, String) {
-    let dir = tempfile::tempdir().unwrap();
-    let out = cl1(&["certify", world, "--out", dir.path().to_str().unwrap()]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let doc = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("certificate.json")).unwrap(),
-    )
-    .unwrap();
-    (doc, String::from_utf8_lossy(&out.stdout).into_owned())
-}
 
 /// A number, or the `value` of a constant's `{value, method, rigorous}`.
 fn f(v: &Value) -> f64 {
@@ -118,7 +102,7 @@ fn assert_directions(doc: &Value, n: usize) {
 
 #[test]
 fn the_forest_certificate_holds_as_stated() {
-    let (doc, stdout) = certify("worlds/dubins_forest.toml");
+    let (doc, stdout) = certify(&["worlds/dubins_forest.toml"]);
     assert_caps_bound_h_minus_nu(&doc);
     assert_frozen_hyperparameters(&doc, 7);
     assert_one_procedure(&doc);
@@ -137,7 +121,7 @@ fn the_forest_certificate_holds_as_stated() {
 
 #[test]
 fn the_bug_trap_certificate_holds_as_stated() {
-    let (doc, stdout) = certify("worlds/quadrotor_bugtrap.toml");
+    let (doc, stdout) = certify(&["worlds/quadrotor_bugtrap.toml"]);
     assert_caps_bound_h_minus_nu(&doc);
     assert_frozen_hyperparameters(&doc, 11);
     assert_one_procedure(&doc);

@@ -4,27 +4,7 @@
 
 mod common;
 
-use common::cl1;
-use serde_json::Value;
-
-fn certify(args: &[&str]) -> (Value, String) {
-    let dir = tempfile::tempdir().unwrap();
-    let mut all = vec!["certify"];
-    all.extend_from_slice(args);
-    all.extend_from_slice(&["--out", dir.path().to_str().unwrap()]);
-    let out = cl1(&all);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let doc = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("certificate.json")).unwrap(),
-    )
-    .unwrap();
-    (doc, String::from_utf8_lossy(&out.stdout).into_owned())
-}
+use common::{certify, cl1};
 
 #[test]
 fn every_constant_carries_its_method_and_the_flag_follows_them() {

@@ -36,6 +36,21 @@ fn run_in(dir: &Path, args: &[&str]) -> std::process::Output {
     cl1(&refs)
 }
 
+/// `cl1 learn` on the drag data with the car's given hyperparameters.
+const DRAG_GP: &[&str] = &[
+    "learn",
+    "--inputs",
+    "X.csv",
+    "--targets",
+    "Y.csv",
+    "--signal-std",
+    "0.5",
+    "--lengthscales",
+    "1.0",
+    "--noise-std",
+    "0.01",
+];
+
 #[test]
 fn learns_predicts_and_bounds_the_car_drag() {
     let dir = tempfile::tempdir().unwrap();
@@ -43,33 +58,26 @@ fn learns_predicts_and_bounds_the_car_drag() {
     let out = run_in(
         dir.path(),
         &[
-            "learn",
-            "--inputs",
-            "X.csv",
-            "--targets",
-            "Y.csv",
-            "--signal-std",
-            "0.5",
-            "--lengthscales",
-            "1.0",
-            "--noise-std",
-            "0.01",
-            "--predict",
-            "XS.csv",
-            "--out",
-            "P.csv",
-            "--hyper-out",
-            "H.json",
-            "--bound",
-            "--box",
-            "1:2",
-            "--delta",
-            "0.01",
-            "--method",
-            "sampled",
-            "--bound-out",
-            "B.json",
-        ],
+            DRAG_GP,
+            &[
+                "--predict",
+                "XS.csv",
+                "--out",
+                "P.csv",
+                "--hyper-out",
+                "H.json",
+                "--bound",
+                "--box",
+                "1:2",
+                "--delta",
+                "0.01",
+                "--method",
+                "sampled",
+                "--bound-out",
+                "B.json",
+            ],
+        ]
+        .concat(),
     );
     assert_eq!(
         out.status.code(),
@@ -128,31 +136,19 @@ fn branch_and_bound_is_rigorous_and_never_below_the_sampled_supremum() {
     let dir = tempfile::tempdir().unwrap();
     drag_data(dir.path());
     let bound = |method: &str, name: &str| -> serde_json::Value {
-        let out = run_in(
-            dir.path(),
-            &[
-                "learn",
-                "--inputs",
-                "X.csv",
-                "--targets",
-                "Y.csv",
-                "--signal-std",
-                "0.5",
-                "--lengthscales",
-                "1.0",
-                "--noise-std",
-                "0.01",
-                "--bound",
-                "--box",
-                "1:2",
-                "--delta",
-                "0.01",
-                "--method",
-                method,
-                "--bound-out",
-                name,
-            ],
-        );
+        let mut args = DRAG_GP.to_vec();
+        args.extend_from_slice(&[
+            "--bound",
+            "--box",
+            "1:2",
+            "--delta",
+            "0.01",
+            "--method",
+            method,
+            "--bound-out",
+            name,
+        ]);
+        let out = run_in(dir.path(), &args);
         assert_eq!(
             out.status.code(),
             Some(0),

@@ -196,3 +196,103 @@ fn the_car_metric_contracts_provably_and_a_too_fast_claim_is_not_proven() {
     assert!(!r.proven(), "{r:?}");
     assert!(r.found > 0.0);
 }
+
+/// The plan rate bound covers the rate at every time of the interpolated plan, between knots
+/// too: `|v cos θ|` peaks where θ crosses 0 between two knots at θ = ±0.4.
+#[test]
+fn the_plan_rate_bound_covers_the_whole_plan() {
+    use cl1::LearnedModel;
+    use cl1::certify::PlanBounds;
+    use cl1::trajectory::Trajectory;
+    use std::sync::Arc;
+    let car: Arc<dyn ControlAffineSystem> = Arc::new(DubinsCar::new(Default::default()).unwrap());
+    let model = LearnedModel::nominal(Arc::clone(&car));
+    let k = 11;
+    let states = DMatrix::from_fn(4, k, |i, j| match i {
+        0 => j as f64,
+        2 => {
+            if j % 2 == 0 {
+                -0.4
+            } else {
+                0.4
+            }
+        }
+        3 => 1.0 + 0.1 * j as f64,
+        _ => 0.0,
+    });
+    let inputs = DMatrix::from_fn(2, k, |i, j| if i == 1 { 0.1 * (j % 3) as f64 } else { 0.8 });
+    let plan =
+        Trajectory::new((0..k).map(|j| j as f64).collect(), states, inputs, vec![2]).unwrap();
+    let inputs_i = [0usize];
+    let bounds = PlanBounds::of(&plan, &model, &inputs_i);
+    let mut set = car.state_bounds();
+    for i in 0..2 {
+        set.lower[i] = -1.0;
+        set.upper[i] = 12.0;
+    }
+    let l = drift_suprema(car.as_ref(), &set, &inputs_i)
+        .unwrap()
+        .unwrap()
+        .input_drift_jacobian;
+    let bound = bounds.rate_bound(l).unwrap();
+    let (mut x, mut u, mut f) = (DVector::zeros(4), DVector::zeros(2), DVector::zeros(4));
+    let mut b = DMatrix::zeros(4, 2);
+    let (mut dense, mut at_knots) = (0.0f64, 0.0f64);
+    for s in 0..=10_000 {
+        let t = 10.0 * s as f64 / 10_000.0;
+        plan.state_at(t, &mut x);
+        plan.input_at(t, &mut u);
+        car.f(&x, &mut f);
+        car.b(&x, &mut b);
+        let rate = (f[0] + (&b * &u)[0]).abs();
+        dense = dense.max(rate);
+        if s % 1000 == 0 {
+            at_knots = at_knots.max(rate);
+        }
+    }
+    assert!(dense <= bound, "{dense} > {bound}");
+    assert!(bound <= 1.02 * dense, "loose: {bound} vs {dense}");
+    // Knots alone would miss the peak between them.
+    assert!(at_knots < 0.95 * dense);
+}
+
+/// The Killing condition is checked on the coefficients: a metric whose position block varies
+/// with the heading loses its proof of λ; the shipped car metric keeps it.
+#[test]
+fn a_metric_breaking_the_killing_condition_is_not_proven() {
+    use cl1::LearnedModel;
+    use cl1::ccm::{Metric, MetricFile};
+    use cl1::certify::MetricSuprema;
+    use cl1::spec::Suprema;
+    use std::sync::Arc;
+    let car: Arc<dyn ControlAffineSystem> = Arc::new(DubinsCar::new(Default::default()).unwrap());
+    let model = LearnedModel::nominal(Arc::clone(&car));
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/metrics/dubins_car.json"),
+    )
+    .unwrap();
+    let metric = Metric::from_file(&serde_json::from_str::<MetricFile>(&text).unwrap()).unwrap();
+    let mut set = car.state_bounds();
+    for i in 0..2 {
+        set.lower[i] = -1.0;
+        set.upper[i] = 1.0;
+    }
+    let ok = MetricSuprema::of(&metric, &model, &set, None, Suprema::Rigorous).unwrap();
+    assert!(ok.lambda_proven && ok.alpha_proven && ok.theta_b.is_some());
+    let mut coefficients = metric.coefficients().to_vec();
+    coefficients[1][(0, 0)] += 1e-3; // sin θ now moves W's position block
+    let broken = Metric::new(
+        "dubins_car",
+        metric.basis().clone(),
+        coefficients,
+        metric.lambda(),
+        metric.w_bounds(),
+        metric.domain().clone(),
+    )
+    .unwrap();
+    let r = MetricSuprema::of(&broken, &model, &set, None, Suprema::Rigorous).unwrap();
+    assert!(!r.lambda_proven);
+    // Sampled suprema never claim a proof.
+    let s = MetricSuprema::of(&metric, &model, &set, None, Suprema::Sampled).unwrap();
+    assert!(!s.lambda_proven && !s.alpha_proven && s.theta_b.is_none());
+}

@@ -10,8 +10,7 @@ use std::sync::Arc;
 
 use cl1::ccm::metric_for_world;
 use cl1::certify::{
-    DirectionMethod, Method, TubeCertificate, certify_experiment, plan_input_bound,
-    sampled_constants,
+    DirectionMethod, Method, TubeCertificate, certify_experiment, plan_input_bound, rigour_line,
 };
 use cl1::gp::{FrozenHyperparameters, LearnedBatch};
 use cl1::report::write_file_atomically;
@@ -116,35 +115,16 @@ pub fn print(label: &str, c: &TubeCertificate) {
             }
         );
     }
-    if !c.rho_coordinates.is_empty() {
-        let margins: Vec<String> = c
-            .rho_coordinates
-            .iter()
-            .map(|r| format!("{r:.4}"))
-            .collect();
-        println!("  {:<34} [{}]", "ρ_i per coordinate", margins.join(", "));
+    for (name, values) in [
+        ("ρ_i per coordinate", &c.rho_coordinates),
+        ("input margins Δ_u_fb + θ_max‖e_j‖", &c.input_margins),
+    ] {
+        if !values.is_empty() {
+            let list: Vec<String> = values.iter().map(|r| format!("{r:.4}")).collect();
+            println!("  {name:<34} [{}]", list.join(", "));
+        }
     }
-    if !c.input_margins.is_empty() {
-        let margins: Vec<String> = c.input_margins.iter().map(|r| format!("{r:.4}")).collect();
-        println!(
-            "  {:<34} [{}]",
-            "input margins Δ_u_fb + θ_max‖e_j‖",
-            margins.join(", ")
-        );
-    }
-    let sampled = sampled_constants(c);
-    if sampled.is_empty() {
-        println!("  certificate: rigorous");
-    } else {
-        let names: Vec<String> = sampled
-            .iter()
-            .map(|(n, m)| format!("{n} ({})", m.as_str()))
-            .collect();
-        println!(
-            "  certificate: not rigorous — sampled: {}",
-            names.join(", ")
-        );
-    }
+    println!("  {}", rigour_line([c]));
 }
 
 /// Runs `cl1 certify`.
@@ -251,21 +231,7 @@ pub fn run(
             c.rho_position
         );
     }
-    let all = std::iter::once(&certs.prior).chain(certs.batches.iter().map(|(_, c)| c));
-    let mut sampled: Vec<String> = all
-        .flat_map(|c| {
-            sampled_constants(c)
-                .into_iter()
-                .map(|(n, m)| format!("{n} ({})", m.as_str()))
-        })
-        .collect();
-    sampled.sort();
-    sampled.dedup();
-    if sampled.is_empty() {
-        println!("certificate: rigorous");
-    } else {
-        println!("certificate: not rigorous; sampled: {}", sampled.join(", "));
-    }
+    println!("{}", rigour_line(certs.all()));
     let doc = json!({
         "world": { "name": experiment.name, "file_hash": experiment.file_hash },
         "version": env!("CARGO_PKG_VERSION"),

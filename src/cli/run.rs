@@ -196,20 +196,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             .map(|s| format!("{} {:.2} s", s.name, s.seconds))
             .chain(std::iter::once(format!("outputs {write_time:.2} s")))
             .collect();
-        let mut sampled: Vec<&String> = outcome
-            .results
-            .modes
-            .iter()
-            .flat_map(|m| m.sampled_constants.iter())
-            .collect();
-        sampled.sort();
-        sampled.dedup();
-        if sampled.is_empty() {
-            println!("\ncertificate: rigorous");
-        } else {
-            let names: Vec<&str> = sampled.iter().map(|s| s.as_str()).collect();
-            println!("\ncertificate: not rigorous; sampled: {}", names.join(", "));
-        }
+        println!(
+            "\n{}",
+            cl1::certify::rigour_line(outcome.certificates.all())
+        );
         println!(
             "\n{}: {} in {:.2} s ({}); wrote {}",
             experiment.name,

@@ -24,6 +24,27 @@ pub fn results(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
 }
 
+/// Runs `cl1 certify ARGS --out TMP`, asserts exit 0, and returns `certificate.json` and the
+/// terminal output.
+pub fn certify(args: &[&str]) -> (serde_json::Value, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut all = vec!["certify"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", dir.path().to_str().unwrap()]);
+    let out = cl1(&all);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("certificate.json")).unwrap(),
+    )
+    .unwrap();
+    (doc, String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
 /// Writes `text` to `dir/name` and returns the path.
 pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let path = dir.join(name);

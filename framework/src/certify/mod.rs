@@ -28,7 +28,7 @@ pub use experiment::{
 pub use model_bounds::{DriftSuprema, drift_suprema};
 pub use pipeline::{
     ExperimentCertificates, certify_experiment, constants_with_provenance, plan_input_bound,
-    sampled_constants,
+    rigour_line, sampled_constants, sampled_labels,
 };
 pub use plan_bounds::{PlanBounds, RATE_GRID};
 pub use provenance::{Method, Provenance};

@@ -116,6 +116,37 @@ fn search_domain(set: &Bounds, coords: &[usize]) -> Result<Bounds> {
     Bounds::from_slices(&lo, &hi)
 }
 
+/// Branch and bound over `coords` of `set`, `cell(full_cell, centre_state, half)` giving the
+/// value at the centre and an upper bound on the cell: the supremum's upper bound and whether
+/// the search converged.
+fn search(
+    set: &Bounds,
+    coords: &[usize],
+    mut cell: impl FnMut(&Bounds, &DVector<f64>, &[f64]) -> (f64, f64),
+) -> Result<(f64, bool)> {
+    let r = maximize(
+        &search_domain(set, coords)?,
+        &settings(coords.len()),
+        |c, h| {
+            let (full, mid) = full_cell(set, coords, c, h);
+            cell(&full, &mid, h)
+        },
+    )?;
+    Ok((r.upper, r.converged))
+}
+
+/// `(Σ_{i ∈ rows, j ∈ cols} m_ij²)^{1/2}`.
+fn rows_frobenius(
+    m: &DMatrix<f64>,
+    rows: &[usize],
+    cols: impl Iterator<Item = usize> + Clone,
+) -> f64 {
+    rows.iter()
+        .map(|&i| cols.clone().map(|j| m[(i, j)] * m[(i, j)]).sum::<f64>())
+        .sum::<f64>()
+        .sqrt()
+}
+
 fn sup_norm(
     system: &dyn ControlAffineSystem,
     bounds: &dyn DriftBounds,
@@ -127,31 +158,21 @@ fn sup_norm(
     let mut range = vec![Interval::point(0.0); n];
     let mut abs = DMatrix::zeros(n, n);
     let mut f = DVector::zeros(n);
-    let r = maximize(
-        &search_domain(set, coords)?,
-        &settings(coords.len()),
-        |c, h| {
-            let (cell, mid) = full_cell(set, coords, c, h);
-            bounds.drift_range(&cell, &mut range);
-            bounds.drift_jacobian_abs(&cell, &mut abs);
-            system.f(&mid, &mut f);
-            let value = rows.iter().map(|&i| f[i] * f[i]).sum::<f64>().sqrt();
-            // Two enclosures, the smaller wins: the interval range of each row, and the mean
-            // value form ‖f_S(x)‖ ≤ ‖f_S(c)‖ + sup_cell ‖∂f_S/∂x‖_F · ‖x − c‖.
-            let by_range = rows
-                .iter()
-                .map(|&i| range[i].abs_max().powi(2))
-                .sum::<f64>()
-                .sqrt();
-            let jac = rows
-                .iter()
-                .map(|&i| coords.iter().map(|&j| abs[(i, j)].powi(2)).sum::<f64>())
-                .sum::<f64>()
-                .sqrt();
-            (value, by_range.min(value + jac * cell_radius(h)))
-        },
-    )?;
-    Ok((r.upper, r.converged))
+    search(set, coords, |cell, mid, h| {
+        bounds.drift_range(cell, &mut range);
+        bounds.drift_jacobian_abs(cell, &mut abs);
+        system.f(mid, &mut f);
+        let value = rows.iter().map(|&i| f[i] * f[i]).sum::<f64>().sqrt();
+        // Two enclosures, the smaller wins: the interval range of each row, and the mean value
+        // form ‖f_S(x)‖ ≤ ‖f_S(c)‖ + sup_cell ‖∂f_S/∂x‖_F · ‖x − c‖.
+        let by_range = rows
+            .iter()
+            .map(|&i| range[i].abs_max().powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let jac = rows_frobenius(&abs, rows, coords.iter().copied());
+        (value, by_range.min(value + jac * cell_radius(h)))
+    })
 }
 
 fn sup_jacobian(
@@ -164,21 +185,12 @@ fn sup_jacobian(
     let n = system.state_dim();
     let mut abs = DMatrix::zeros(n, n);
     let mut jac = DMatrix::zeros(n, n);
-    let r = maximize(
-        &search_domain(set, coords)?,
-        &settings(coords.len()),
-        |c, h| {
-            let (cell, mid) = full_cell(set, coords, c, h);
-            bounds.drift_jacobian_abs(&cell, &mut abs);
-            system.df_dx(&mid, &mut jac);
-            let frob = |m: &DMatrix<f64>| {
-                rows.iter()
-                    .map(|&i| (0..n).map(|j| m[(i, j)] * m[(i, j)]).sum::<f64>())
-                    .sum::<f64>()
-                    .sqrt()
-            };
-            (frob(&jac), frob(&abs))
-        },
-    )?;
-    Ok((r.upper, r.converged))
+    search(set, coords, |cell, mid, _| {
+        bounds.drift_jacobian_abs(cell, &mut abs);
+        system.df_dx(mid, &mut jac);
+        (
+            rows_frobenius(&jac, rows, 0..n),
+            rows_frobenius(&abs, rows, 0..n),
+        )
+    })
 }

@@ -62,6 +62,11 @@ impl ExperimentCertificates {
         self.batches.iter().find(|(k, _)| *k == n).map(|(_, c)| c)
     }
 
+    /// Every certificate: the prior's, then each batch's.
+    pub fn all(&self) -> impl Iterator<Item = &TubeCertificate> {
+        std::iter::once(&self.prior).chain(self.batches.iter().map(|(_, c)| c))
+    }
+
     /// The `certificate.json` entries: `cl1` (prior), then `cl1_gp` per batch.
     pub fn entries(&self) -> Vec<Value> {
         let mut out = vec![entry("cl1", 0, &self.prior, &self.hyperparameters)];
@@ -105,6 +110,27 @@ pub fn constants_with_provenance(c: &TubeConstants) -> Value {
         );
     }
     Value::Object(out)
+}
+
+/// [`sampled_constants`] as `"name (method)"` labels, as files and terminals show them.
+pub fn sampled_labels(c: &TubeCertificate) -> Vec<String> {
+    sampled_constants(c)
+        .iter()
+        .map(|(n, m)| format!("{n} ({})", m.as_str()))
+        .collect()
+}
+
+/// One line on the rigour of certificates: "certificate: rigorous", or what is sampled
+/// (each label once, sorted).
+pub fn rigour_line<'a>(certificates: impl IntoIterator<Item = &'a TubeCertificate>) -> String {
+    let mut sampled: Vec<String> = certificates.into_iter().flat_map(sampled_labels).collect();
+    sampled.sort();
+    sampled.dedup();
+    if sampled.is_empty() {
+        "certificate: rigorous".into()
+    } else {
+        format!("certificate: not rigorous; sampled: {}", sampled.join(", "))
+    }
 }
 
 /// The constants of a certificate that are not proven bounds, with their methods.
@@ -152,10 +178,7 @@ fn entry(
         "gp_bound": c.h_bounds,
         "hyperparameters": hyperparameters,
         "minimal": true,
-        "sampled_constants": sampled_constants(c)
-            .iter()
-            .map(|(n, m)| format!("{n} ({})", m.as_str()))
-            .collect::<Vec<_>>(),
+        "sampled_constants": sampled_labels(c),
     });
     match s.law {
         LawParameters::Projection { rate, .. } => v["adaptation_rate"] = json!(rate),

@@ -42,7 +42,7 @@ pub use violation_rate::clopper_pearson_upper;
 use crate::ccm::{Metric, metric_for_world};
 use crate::certify::{
     ExperimentCertificates, LawParameters, PlanBounds, TubeCertificate, certify_experiment,
-    plan_input_bound, sampled_constants,
+    plan_input_bound, sampled_constants, sampled_labels,
 };
 use crate::error::{Error, Result};
 use crate::gp::{FrozenHyperparameters, LearnedBatch};
@@ -603,12 +603,7 @@ fn assemble(
                 .certificate
                 .as_ref()
                 .map(|c| sampled_constants(c).is_empty()),
-            sampled_constants: m.certificate.as_ref().map_or_else(Vec::new, |c| {
-                sampled_constants(c)
-                    .iter()
-                    .map(|(n, k)| format!("{n} ({})", k.as_str()))
-                    .collect()
-            }),
+            sampled_constants: m.certificate.as_ref().map_or_else(Vec::new, sampled_labels),
             filter_bandwidth: m.certificate.as_ref().map(|c| c.solution.omega),
             runs,
             summary,

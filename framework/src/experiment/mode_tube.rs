@@ -55,11 +55,7 @@ impl ModeTube {
     pub fn margins(&self) -> TubeMargins {
         TubeMargins {
             state: self.rho_coordinates.clone(),
-            input: if self.input_margins.is_empty() {
-                vec![0.0; 0]
-            } else {
-                self.input_margins.clone()
-            },
+            input: self.input_margins.clone(),
         }
     }
 }
