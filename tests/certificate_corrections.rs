@@ -116,7 +116,7 @@ fn the_forest_certificate_holds_as_stated() {
     assert!(f(&certs[0]["rho_position"]) < 0.9 * rho[0]);
     // ρ and ρ_position side by side in the output.
     assert!(stdout.contains("ρ_position"), "{stdout}");
-    assert!(stdout.contains("certificate: not rigorous"), "{stdout}");
+    assert!(stdout.contains("certificate: rigorous"), "{stdout}");
 }
 
 #[test]

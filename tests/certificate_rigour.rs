@@ -33,20 +33,20 @@ fn every_constant_carries_its_method_and_the_flag_follows_them() {
         assert_eq!(constants["u_d"]["method"], "plan");
         let listed = c["sampled_constants"].as_array().unwrap();
         assert_eq!(c["rigorous"], listed.is_empty(), "{c}");
-        assert!(!all_rigorous, "the feedback gain is sampled");
         // The car's contraction condition is proven (C1 by branch and bound, Killing exact in
-        // the coefficients); the feedback gain is still sampled, and says so.
+        // the coefficients), and with it the strong condition behind the feedback bound: every
+        // constant of the forest is proven.
         assert_eq!(constants["lambda"]["method"], "branch_and_bound");
-        assert_eq!(constants["u_feedback"]["rigorous"], false);
-        assert_eq!(c["rigorous"], false);
-        assert_eq!(listed.len(), 1, "{listed:?}");
-        assert!(listed[0].as_str().unwrap().starts_with("u_feedback"));
+        assert_eq!(constants["u_feedback"]["method"], "derived", "{c}");
+        assert!(all_rigorous, "{c}");
+        assert_eq!(c["rigorous"], true);
+        assert!(listed.is_empty(), "{listed:?}");
     }
     let prior = &doc["certificates"][0]["constants"];
     assert_eq!(prior["drift_norm"]["method"], "derived", "{prior}");
     assert_eq!(prior["drift_norm"]["rigorous"], true);
     assert!(stdout.contains("sampled?"), "{stdout}");
-    assert!(stdout.contains("certificate: not rigorous"), "{stdout}");
+    assert!(stdout.contains("certificate: rigorous"), "{stdout}");
 }
 
 #[test]

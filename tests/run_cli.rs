@@ -73,15 +73,9 @@ fn the_forest_reproduces_fig4() {
         assert_eq!(s["saturated_steps"], 0, "{label}: {s}");
         assert_eq!(s["guarantee_void"], 0, "{label}: {s}");
         assert!(m["rho_position"].as_f64().unwrap() < m["rho"].as_f64().unwrap());
-        // The run says what of its certificate is sampled.
-        assert_eq!(m["certificate_rigorous"], false);
-        assert!(
-            m["sampled_constants"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .any(|s| s.as_str().unwrap().starts_with("u_feedback"))
-        );
+        // The run says its certificate is proven throughout.
+        assert_eq!(m["certificate_rigorous"], true, "{label}");
+        assert!(m["sampled_constants"].as_array().unwrap().is_empty());
         for run in m["runs"].as_array().unwrap() {
             for key in [
                 "seed",
@@ -153,10 +147,7 @@ fn the_forest_reproduces_fig4() {
         table.contains("cl1_gp_n100") && table.contains("tracking"),
         "{table}"
     );
-    assert!(
-        table.contains("certificate: not rigorous; sampled: "),
-        "{table}"
-    );
+    assert!(table.contains("certificate: rigorous"), "{table}");
 }
 
 #[test]
@@ -239,11 +230,13 @@ fn an_interrupted_run_leaves_no_partial_output() {
 #[test]
 fn a_certified_run_that_leaves_its_tube_exits_1_with_its_results() {
     // A truth 5× beyond the prior bound the certificate assumed (3 v² ≫ 0.625): the input
-    // saturates and the cl1 runs leave the tube. The results are still written.
+    // saturates and the cl1 runs leave the tube. The results are still written. (Prior only:
+    // with data from this truth the GP's batches are not certifiable at all.)
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(repo_root().join("worlds/dubins_forest.toml"))
         .unwrap()
-        .replace("coefficient = 0.1", "coefficient = 3.0");
+        .replace("coefficient = 0.1", "coefficient = 3.0")
+        .replace("batches = [0, 25, 100]", "batches = [0]");
     let world = write(dir.path(), "strong_drag.toml", &text);
     let out = dir.path().join("o");
     let o = cl1(&[

@@ -296,3 +296,80 @@ fn a_metric_breaking_the_killing_condition_is_not_proven() {
     let s = MetricSuprema::of(&metric, &model, &set, None, Suprema::Sampled).unwrap();
     assert!(!s.lambda_proven && !s.alpha_proven && s.theta_b.is_none());
 }
+
+/// The signed Jacobian enclosures of the car and the quadrotor hold at every sampled state of
+/// random cells, from the whole box down to 10⁻³ of it, and are not vacuous: on small cells
+/// they are within twice the cell's sampled spread (interval sums add widths; 500 samples
+/// miss the corners)
+/// plus 10⁻⁹.
+#[test]
+fn the_signed_jacobian_enclosures_hold_on_random_cells() {
+    use rand::RngExt;
+    let car = DubinsCar::new(Default::default()).unwrap();
+    let quad = PlanarQuadrotor::new(Default::default()).unwrap();
+    let systems: [&dyn ControlAffineSystem; 2] = [&car, &quad];
+    let mut rng = StdRng::seed_from_u64(21);
+    for sys in systems {
+        let n = sys.state_dim();
+        let drift = sys.drift_bounds().unwrap();
+        let mut full = sys.state_bounds();
+        for i in 0..n {
+            if !full.lower[i].is_finite() {
+                full.lower[i] = -3.0;
+                full.upper[i] = 3.0;
+            }
+        }
+        let (mut lo, mut hi, mut a) = (
+            DMatrix::zeros(n, n),
+            DMatrix::zeros(n, n),
+            DMatrix::zeros(n, n),
+        );
+        for cell_index in 0..200 {
+            let size = 10f64.powf(-3.0 * cell_index as f64 / 200.0);
+            let mut cell = full.clone();
+            for i in 0..n {
+                let half = 0.5 * (full.upper[i] - full.lower[i]) * size;
+                let c = rng.random_range(full.lower[i] + half..=full.upper[i] - half);
+                cell.lower[i] = c - half;
+                cell.upper[i] = c + half;
+            }
+            assert!(drift.drift_jacobian_range(&cell, &mut lo, &mut hi));
+            let (mut seen_lo, mut seen_hi) = (
+                DMatrix::from_element(n, n, f64::INFINITY),
+                DMatrix::from_element(n, n, f64::NEG_INFINITY),
+            );
+            let mut x = DVector::zeros(n);
+            for _ in 0..500 {
+                cell.sample_into(&mut rng, &mut x);
+                sys.df_dx(&x, &mut a);
+                for i in 0..n {
+                    for j in 0..n {
+                        assert!(
+                            lo[(i, j)] <= a[(i, j)] && a[(i, j)] <= hi[(i, j)],
+                            "{} ∂f_{i}/∂x_{j} = {} outside [{}, {}]",
+                            sys.name(),
+                            a[(i, j)],
+                            lo[(i, j)],
+                            hi[(i, j)]
+                        );
+                        seen_lo[(i, j)] = seen_lo[(i, j)].min(a[(i, j)]);
+                        seen_hi[(i, j)] = seen_hi[(i, j)].max(a[(i, j)]);
+                    }
+                }
+            }
+            if size < 1e-2 {
+                for i in 0..n {
+                    for j in 0..n {
+                        let (width, seen) =
+                            (hi[(i, j)] - lo[(i, j)], seen_hi[(i, j)] - seen_lo[(i, j)]);
+                        assert!(
+                            width <= 2.0 * seen + 1e-9 + 1e-6 * seen_hi[(i, j)].abs(),
+                            "{} ({i}, {j}): enclosure {width} vs sampled {seen}",
+                            sys.name()
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

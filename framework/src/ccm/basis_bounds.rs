@@ -47,8 +47,107 @@ impl Basis {
         self.is_periodic(j).then_some(2.0 * PI)
     }
 
+    /// Calls `visit(k, j, G_kj)` with a rigorous bound `G_kj ≥ sup_cell |∂φ_k/∂z_j|` (before
+    /// the rounding margin) for every pair whose derivative is not identically zero, over the
+    /// cell of centre `centre` and half-widths `half`; returns `false` (visiting nothing) for
+    /// a car cell that reaches `v ≤ 0`, where the functions of `v` are unbounded.
+    fn visit_gradient_bounds(
+        &self,
+        centre: &[f64],
+        half: &[f64],
+        exponents: &[u32],
+        mut visit: impl FnMut(usize, usize, f64),
+    ) -> bool {
+        match self {
+            Basis::Constant => true,
+            Basis::Polynomial { .. } => {
+                let p = centre.len();
+                if p == 0 {
+                    return true;
+                }
+                for (k, e) in exponents.chunks(p).enumerate() {
+                    for j in 0..p {
+                        if e[j] == 0 {
+                            continue;
+                        }
+                        let mut g = e[j] as f64;
+                        for l in 0..p {
+                            let power = if l == j { e[l] - 1 } else { e[l] };
+                            if power > 0 {
+                                g *= (centre[l].abs() + half[l]).powi(power as i32);
+                            }
+                        }
+                        visit(k, j, g);
+                    }
+                }
+                true
+            }
+            Basis::CarTrig { .. } => {
+                let (a, b) = (centre[0] - half[0], centre[0] + half[0]);
+                let s = sup_abs_sin(a, b);
+                let c = sup_abs_cos(a, b);
+                let v_min = centre[1] - half[1];
+                if !(v_min > 0.0) {
+                    return false;
+                }
+                let r = 1.0 / v_min;
+                let r2 = r * r;
+                // (1, sin θ, cos θ, 1/v, sin θ/v, cos θ/v, 1/v², v) in (θ, v).
+                for (k, j, g) in [
+                    (1, 0, c),
+                    (2, 0, s),
+                    (3, 1, r2),
+                    (4, 0, c * r),
+                    (4, 1, s * r2),
+                    (5, 0, s * r),
+                    (5, 1, c * r2),
+                    (6, 1, 2.0 * r2 * r),
+                    (7, 1, 1.0),
+                ] {
+                    visit(k, j, g);
+                }
+                true
+            }
+        }
+    }
+
+    /// Writes into `grad[k·p + j]` (`p` = the number of basis coordinates) a rigorous bound of
+    /// `sup_cell |∂φ_k/∂z_j|` over the cell of centre `centre` and half-widths `half` (see
+    /// [`Basis::deviation_bounds`] for the arguments); `+∞` for every function of `v` on a car
+    /// cell that reaches `v ≤ 0`.
+    pub fn gradient_bounds(
+        &self,
+        centre: &[f64],
+        half: &[f64],
+        exponents: &[u32],
+        grad: &mut [f64],
+    ) {
+        let p = centre.len().max(1);
+        grad.fill(0.0);
+        let scale = 1.0 + DEVIATION_MARGIN;
+        if !self.visit_gradient_bounds(centre, half, exponents, |k, j, g| {
+            grad[k * p + j] = g * scale
+        }) {
+            // The car's functions 3..=6 depend on v; sin θ, cos θ and v stay bounded.
+            grad.fill(f64::INFINITY);
+            for (k, j, g) in [
+                (0, 0, 0.0),
+                (0, 1, 0.0),
+                (1, 1, 0.0),
+                (2, 1, 0.0),
+                (1, 0, 1.0),
+                (2, 0, 1.0),
+                (7, 0, 0.0),
+                (7, 1, 1.0),
+            ] {
+                grad[k * p + j] = g * scale;
+            }
+        }
+    }
+
     /// Writes into `dev[k]` a rigorous bound of `sup_cell |φ_k(z) − φ_k(c)|` over the cell of
-    /// centre `centre` and half-widths `half` (both over [`Basis::coordinates`]; `half ≥ 0`).
+    /// centre `centre` and half-widths `half` (both over [`Basis::coordinates`]; `half ≥ 0`):
+    /// `Σ_j G_kj h_j` with the gradient bounds `G` of [`Basis::gradient_bounds`].
     /// `exponents` is [`Basis::exponents`]. A car cell reaching `v ≤ 0` gets `+∞` for every
     /// function that depends on `v`.
     pub fn deviation_bounds(
@@ -59,78 +158,130 @@ impl Basis {
         dev: &mut [f64],
     ) {
         let scale = 1.0 + DEVIATION_MARGIN;
-        match self {
-            Basis::Constant => dev[0] = 0.0,
-            Basis::Polynomial { .. } => {
-                let p = centre.len();
-                if p == 0 {
-                    dev[0] = 0.0;
-                    return;
-                }
-                for (k, e) in exponents.chunks(p).enumerate() {
-                    let mut total = 0.0;
-                    for j in 0..p {
-                        if e[j] == 0 || half[j] == 0.0 {
-                            continue;
-                        }
-                        let mut g = e[j] as f64;
-                        for l in 0..p {
-                            let power = if l == j { e[l] - 1 } else { e[l] };
-                            if power > 0 {
-                                g *= (centre[l].abs() + half[l]).powi(power as i32);
-                            }
-                        }
-                        total += g * half[j];
-                    }
-                    dev[k] = total * scale;
-                }
+        dev.fill(0.0);
+        let bounded = self.visit_gradient_bounds(centre, half, exponents, |k, j, g| {
+            if half[j] != 0.0 {
+                dev[k] += g * half[j];
             }
-            Basis::CarTrig { .. } => {
-                let (a, b) = (centre[0] - half[0], centre[0] + half[0]);
-                let (ht, hv) = (half[0], half[1]);
-                let s = sup_abs_sin(a, b);
-                let c = sup_abs_cos(a, b);
-                let v_min = centre[1] - half[1];
-                if !(v_min > 0.0) {
-                    dev[..8].copy_from_slice(&[
-                        0.0,
-                        c * ht,
-                        s * ht,
-                        f64::INFINITY,
-                        f64::INFINITY,
-                        f64::INFINITY,
-                        f64::INFINITY,
-                        hv,
-                    ]);
-                    for d in dev[..8].iter_mut() {
-                        *d *= scale;
-                    }
-                    return;
-                }
-                let r = 1.0 / v_min;
-                let r2 = r * r;
-                let values = [
-                    0.0,
-                    c * ht,
-                    s * ht,
-                    r2 * hv,
-                    c * r * ht + s * r2 * hv,
-                    s * r * ht + c * r2 * hv,
-                    2.0 * r2 * r * hv,
-                    hv,
-                ];
-                for k in 0..8 {
-                    dev[k] = values[k] * scale;
-                }
-            }
+        });
+        if !bounded {
+            let (ht, hv) = (half[0], half[1]);
+            let s = sup_abs_sin(centre[0] - ht, centre[0] + ht);
+            let c = sup_abs_cos(centre[0] - ht, centre[0] + ht);
+            dev[..8].copy_from_slice(&[
+                0.0,
+                c * ht,
+                s * ht,
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                hv,
+            ]);
+        }
+        for d in dev.iter_mut() {
+            *d *= scale;
         }
     }
 }
 
 impl Basis {
+    /// Calls `visit(k, j, l, H_kjl)` with a rigorous bound
+    /// `H_kjl ≥ sup_cell |∂²φ_k/∂z_j∂z_l|` (before the rounding margin) for every ordered pair
+    /// `(j, l)` whose second derivative is not identically zero; returns `false` (visiting
+    /// nothing) for a car cell that reaches `v ≤ 0`.
+    fn visit_hessian_bounds(
+        &self,
+        centre: &[f64],
+        half: &[f64],
+        exponents: &[u32],
+        mut visit: impl FnMut(usize, usize, usize, f64),
+    ) -> bool {
+        match self {
+            Basis::Constant => true,
+            Basis::Polynomial { .. } => {
+                let p = centre.len();
+                if p == 0 {
+                    return true;
+                }
+                for (k, e) in exponents.chunks(p).enumerate() {
+                    for j in 0..p {
+                        for l in 0..p {
+                            // ∂_j∂_l z^e = e_j (e_l − [j = l]) z^{e − 1_j − 1_l}.
+                            let after = e[l] as i64 - i64::from(j == l);
+                            if e[j] == 0 || after <= 0 {
+                                continue;
+                            }
+                            let mut g = e[j] as f64 * after as f64;
+                            for q in 0..p {
+                                let power = e[q] as i64 - i64::from(q == j) - i64::from(q == l);
+                                if power > 0 {
+                                    g *= (centre[q].abs() + half[q]).powi(power as i32);
+                                }
+                            }
+                            visit(k, j, l, g);
+                        }
+                    }
+                }
+                true
+            }
+            Basis::CarTrig { .. } => {
+                let (a, b) = (centre[0] - half[0], centre[0] + half[0]);
+                let s = sup_abs_sin(a, b);
+                let c = sup_abs_cos(a, b);
+                let v_min = centre[1] - half[1];
+                if !(v_min > 0.0) {
+                    return false;
+                }
+                let r = 1.0 / v_min;
+                let (r2, r3) = (r * r, r * r * r);
+                // (θθ, θv, vv) of (1, sin θ, cos θ, 1/v, sin θ/v, cos θ/v, 1/v², v).
+                let rows: [(f64, f64, f64); 8] = [
+                    (0.0, 0.0, 0.0),
+                    (s, 0.0, 0.0),
+                    (c, 0.0, 0.0),
+                    (0.0, 0.0, 2.0 * r3),
+                    (s * r, c * r2, 2.0 * s * r3),
+                    (c * r, s * r2, 2.0 * c * r3),
+                    (0.0, 0.0, 6.0 * r2 * r2),
+                    (0.0, 0.0, 0.0),
+                ];
+                for (k, (tt, tv, vv)) in rows.into_iter().enumerate() {
+                    for (j, l, g) in [(0, 0, tt), (0, 1, tv), (1, 0, tv), (1, 1, vv)] {
+                        if g != 0.0 {
+                            visit(k, j, l, g);
+                        }
+                    }
+                }
+                true
+            }
+        }
+    }
+
+    /// Writes into `hess[(k·p + j)·p + l]` (`p` = the number of basis coordinates) a rigorous
+    /// bound of `sup_cell |∂²φ_k/∂z_j∂z_l|` (see [`Basis::deviation_bounds`] for the
+    /// arguments); `+∞` everywhere for a car cell that reaches `v ≤ 0`.
+    pub fn hessian_bounds(
+        &self,
+        centre: &[f64],
+        half: &[f64],
+        exponents: &[u32],
+        hess: &mut [f64],
+    ) {
+        let p = centre.len().max(1);
+        hess.fill(0.0);
+        let scale = 1.0 + DEVIATION_MARGIN;
+        if !self.visit_hessian_bounds(centre, half, exponents, |k, j, l, g| {
+            hess[(k * p + j) * p + l] = g * scale
+        }) {
+            hess.fill(f64::INFINITY);
+        }
+    }
+
     /// Writes into `rem[k]` a rigorous bound of
     /// `sup_cell |φ_k(z) − φ_k(c) − ∇φ_k(c)·(z − c)|` over the cell of centre `centre` and
-    /// half-widths `half` (see [`Basis::deviation_bounds`] for the arguments).
+    /// half-widths `half` (see [`Basis::deviation_bounds`] for the arguments):
+    /// `½ Σ_{j,l} H_kjl h_j h_l` with the bounds of [`Basis::hessian_bounds`].
     pub fn remainder_bounds(
         &self,
         centre: &[f64],
@@ -139,82 +290,27 @@ impl Basis {
         rem: &mut [f64],
     ) {
         let scale = 0.5 * (1.0 + DEVIATION_MARGIN);
-        match self {
-            Basis::Constant => rem[0] = 0.0,
-            Basis::Polynomial { .. } => {
-                let p = centre.len();
-                if p == 0 {
-                    rem[0] = 0.0;
-                    return;
-                }
-                let mut power = vec![0u32; p];
-                for (k, e) in exponents.chunks(p).enumerate() {
-                    let mut total = 0.0;
-                    for j in 0..p {
-                        for l in 0..p {
-                            power.copy_from_slice(e);
-                            if power[j] == 0 {
-                                continue;
-                            }
-                            let mut g = power[j] as f64;
-                            power[j] -= 1;
-                            if power[l] == 0 {
-                                continue;
-                            }
-                            g *= power[l] as f64;
-                            power[l] -= 1;
-                            for q in 0..p {
-                                if power[q] > 0 {
-                                    g *= (centre[q].abs() + half[q]).powi(power[q] as i32);
-                                }
-                            }
-                            total += g * half[j] * half[l];
-                        }
-                    }
-                    rem[k] = total * scale;
-                }
-            }
-            Basis::CarTrig { .. } => {
-                let (a, b) = (centre[0] - half[0], centre[0] + half[0]);
-                let (ht, hv) = (half[0], half[1]);
-                let s = sup_abs_sin(a, b);
-                let c = sup_abs_cos(a, b);
-                let v_min = centre[1] - half[1];
-                if !(v_min > 0.0) {
-                    rem[..8].copy_from_slice(&[
-                        0.0,
-                        s * ht * ht,
-                        c * ht * ht,
-                        f64::INFINITY,
-                        f64::INFINITY,
-                        f64::INFINITY,
-                        f64::INFINITY,
-                        0.0,
-                    ]);
-                    for d in rem[..8].iter_mut() {
-                        *d *= scale;
-                    }
-                    return;
-                }
-                let r = 1.0 / v_min;
-                let (r2, r3) = (r * r, r * r * r);
-                // Σ_{j,l} H_jl h_j h_l = H_θθ h_θ² + 2 H_θv h_θ h_v + H_vv h_v².
-                let quad =
-                    |tt: f64, tv: f64, vv: f64| tt * ht * ht + 2.0 * tv * ht * hv + vv * hv * hv;
-                let values = [
-                    0.0,
-                    quad(s, 0.0, 0.0),
-                    quad(c, 0.0, 0.0),
-                    quad(0.0, 0.0, 2.0 * r3),
-                    quad(s * r, c * r2, 2.0 * s * r3),
-                    quad(c * r, s * r2, 2.0 * c * r3),
-                    quad(0.0, 0.0, 6.0 * r2 * r2),
-                    0.0,
-                ];
-                for k in 0..8 {
-                    rem[k] = values[k] * scale;
-                }
-            }
+        rem.fill(0.0);
+        let bounded = self.visit_hessian_bounds(centre, half, exponents, |k, j, l, g| {
+            rem[k] += g * half[j] * half[l];
+        });
+        if !bounded {
+            let ht = half[0];
+            let s = sup_abs_sin(centre[0] - ht, centre[0] + ht);
+            let c = sup_abs_cos(centre[0] - ht, centre[0] + ht);
+            rem[..8].copy_from_slice(&[
+                0.0,
+                s * ht * ht,
+                c * ht * ht,
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                0.0,
+            ]);
+        }
+        for d in rem.iter_mut() {
+            *d *= scale;
         }
     }
 }
@@ -294,6 +390,10 @@ mod tests {
             let grad_c = gradient(basis, &centre, &exps);
             basis.deviation_bounds(&centre, &half, &exps, &mut dev);
             basis.remainder_bounds(&centre, &half, &exps, &mut rem);
+            let mut grad = vec![0.0; k * p.max(1)];
+            basis.gradient_bounds(&centre, &half, &exps, &mut grad);
+            let mut hess = vec![0.0; k * p * p];
+            basis.hessian_bounds(&centre, &half, &exps, &mut hess);
             let mut seen = vec![0.0f64; k];
             let mut seen_rem = vec![0.0f64; k];
             let mut z = vec![0.0; p];
@@ -307,6 +407,33 @@ mod tests {
                     };
                 }
                 values(basis, &z, &exps, &mut phi);
+                if s < 100 {
+                    // Central differences of the gradient against the Hessian bounds.
+                    for l in 0..p {
+                        let step = 1e-6 * (1.0 + z[l].abs());
+                        let (mut up, mut down) = (z.clone(), z.clone());
+                        up[l] += step;
+                        down[l] -= step;
+                        let (gu, gd) = (gradient(basis, &up, &exps), gradient(basis, &down, &exps));
+                        for q in 0..k {
+                            for j in 0..p {
+                                let fd = (gu[q * p + j] - gd[q * p + j]) / (2.0 * step);
+                                let bound = hess[(q * p + j) * p + l];
+                                assert!(
+                                    fd.abs() <= bound * (1.0 + 1e-4) + 1e-6,
+                                    "{basis:?} ∂²φ_{q}/∂z_{j}∂z_{l} ≈ {fd} above {bound} at {z:?}"
+                                );
+                            }
+                        }
+                    }
+                }
+                for (q, g) in gradient(basis, &z, &exps).iter().enumerate() {
+                    assert!(
+                        g.abs() <= grad[q],
+                        "{basis:?} ∂φ entry {q}: {g} above its bound {} on {centre:?} ± {half:?}",
+                        grad[q]
+                    );
+                }
                 for q in 0..k {
                     seen[q] = seen[q].max((phi[q] - phi_c[q]).abs());
                     let linear: f64 = (0..p).map(|j| grad_c[q * p + j] * (z[j] - centre[j])).sum();

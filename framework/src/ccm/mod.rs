@@ -26,6 +26,7 @@ mod chebyshev;
 mod controller;
 mod dense;
 mod feedback_bound;
+mod feedback_gain;
 mod geodesic;
 mod geodesic_energy;
 mod law;
@@ -45,6 +46,9 @@ pub use basis_bounds::DEVIATION_MARGIN;
 pub use chebyshev::{chebyshev_values, clenshaw_curtis};
 pub use controller::CcmController;
 pub use feedback_bound::{feedback_gain_bound, learned_jacobian, sampled_feedback_bound};
+pub use feedback_gain::{
+    DifferentialGain, FeedbackGain, differential_gain, killing_gain, rigorous_feedback_gain,
+};
 pub use geodesic::{GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus};
 pub use law::{CcmLaw, QpStatus};
 pub use metric::{Metric, MetricWorkspace};

@@ -59,6 +59,29 @@ pub fn rigorous_c1(
     system: &dyn ControlAffineSystem,
     set: &Bounds,
 ) -> Result<Option<RigorousC1>> {
+    sup_contraction(metric, system, set, Target::Kernel, &SETTINGS)
+}
+
+/// Which symmetric matrix built from `F(x)` a search bounds the largest eigenvalue of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Target {
+    /// `B⊥ᵀ F B⊥`: the condition C1.
+    Kernel,
+    /// `F − ρ B Bᵀ` with the multiplier `ρ`: the strong form of Manchester & Slotine's
+    /// condition, whose negativity gives the differential feedback `δu = −½ρBᵀMδx`
+    /// (see `feedback_gain.rs`).
+    Multiplier(f64),
+}
+
+/// `sup_x λ_max(target(F(x)))` over `set` by branch and bound (see the module docs); `None`
+/// outside the class of systems this module handles.
+pub(super) fn sup_contraction(
+    metric: &Metric,
+    system: &dyn ControlAffineSystem,
+    set: &Bounds,
+    target: Target,
+    settings: &SearchSettings,
+) -> Result<Option<RigorousC1>> {
     let n = system.state_dim();
     let (Some(drift), Some(jac)) = (system.drift_bounds(), system.analytic_jacobians()) else {
         return Ok(None);
@@ -106,6 +129,9 @@ pub fn rigorous_c1(
     let m = system.input_dim();
     let mut b_perp = DMatrix::zeros(n, n - m);
     system.b_perp(&DVector::zeros(n), &mut b_perp);
+    let mut b = DMatrix::zeros(n, m);
+    system.b(&DVector::zeros(n), &mut b);
+    let bbt = &b * b.transpose();
     let lambda = metric.lambda();
     let (mut w, mut a) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
     let mut ws = metric.workspace();
@@ -119,7 +145,7 @@ pub fn rigorous_c1(
         &coords.iter().map(|&i| set.lower[i]).collect::<Vec<_>>(),
         &coords.iter().map(|&i| set.upper[i]).collect::<Vec<_>>(),
     )?;
-    let r = maximize(&domain, &SETTINGS, |centre, half| {
+    let r = maximize(&domain, settings, |centre, half| {
         let mut cell = set.clone();
         for (j, &i) in coords.iter().enumerate() {
             x[i] = centre[j];
@@ -137,12 +163,22 @@ pub fn rigorous_c1(
         metric.eval(x.as_slice(), &mut ws, &mut w, None);
         system.df_dx(&x, &mut a);
         let f = &a * &w + &w * a.transpose() + &w * (2.0 * lambda);
-        let value = (b_perp.transpose() * &f * &b_perp)
-            .symmetric_eigen()
-            .eigenvalues
-            .max();
+        // Weyl: both targets move by at most ‖F(x) − F(c)‖ (B⊥ orthonormal, BBᵀ constant).
+        let (value, size) = match target {
+            Target::Kernel => (
+                (b_perp.transpose() * &f * &b_perp)
+                    .symmetric_eigen()
+                    .eigenvalues
+                    .max(),
+                f.norm(),
+            ),
+            Target::Multiplier(rho) => (
+                (&f - &bbt * rho).symmetric_eigen().eigenvalues.max(),
+                f.norm() + rho * bbt.norm(),
+            ),
+        };
         basis.deviation_bounds(&zc, &zh, &exponents, &mut dev);
-        let dw: f64 = dev.iter().zip(&norms).map(|(d, w)| d * w).sum();
+        let dw_dev: f64 = dev.iter().zip(&norms).map(|(d, w)| d * w).sum();
         drift.drift_jacobian_range(&cell, &mut lo, &mut hi);
         let da = (0..n)
             .flat_map(|i| (0..n).map(move |j| (i, j)))
@@ -153,8 +189,8 @@ pub fn rigorous_c1(
             .sum::<f64>()
             .sqrt();
         let (w_norm, a_norm) = (w.norm(), a.norm());
-        let spread = 2.0 * (da * (w_norm + dw) + a_norm * dw) + 2.0 * lambda * dw;
-        let margin = super::ROUNDING_MARGIN * (f.norm() + spread);
+        let spread = 2.0 * (da * (w_norm + dw_dev) + a_norm * dw_dev) + 2.0 * lambda * dw_dev;
+        let margin = super::ROUNDING_MARGIN * (size + spread);
         (value, value + spread + margin)
     })?;
     Ok(Some(RigorousC1 {

@@ -483,6 +483,9 @@ pub struct MetricSuprema {
     /// Whether the contraction condition C1 at the metric's `λ` is proven on the tube set
     /// (Killing condition exact in the coefficients; see [`crate::ccm::rigorous_c1`]).
     pub lambda_proven: bool,
+    /// The constants of the proven feedback bound, when the contraction is proven and the
+    /// strong condition too ([`crate::ccm::rigorous_feedback_gain`]).
+    pub feedback: Option<crate::ccm::FeedbackGain>,
 }
 
 impl MetricSuprema {
@@ -519,10 +522,16 @@ impl MetricSuprema {
         let lambda_proven = constant_b
             && killing_exact(metric, system.as_ref())
             && crate::ccm::rigorous_c1(metric, system.as_ref(), set)?.is_some_and(|r| r.proven());
+        let feedback = if lambda_proven {
+            crate::ccm::rigorous_feedback_gain(metric, system.as_ref(), set)?
+        } else {
+            None
+        };
         Ok(Self {
             alpha_proven,
             theta_b,
             lambda_proven,
+            feedback,
         })
     }
 }
@@ -567,6 +576,8 @@ fn killing_exact(metric: &Metric, system: &dyn crate::system::ControlAffineSyste
 ///   bound plus the mean's suprema ([`super::model_bounds`]);
 /// * the plan rate `Δ_{ẋ_d}` covers the whole plan, not only its knots:
 ///   `+ L_I·max_step/2`;
+/// * a metric whose contraction is proven gets the feedback bound of
+///   [`crate::ccm::FeedbackGain`] (`Δ_{u_fb}` from a proven strong condition);
 /// * the rest keeps its sampled value and says so.
 #[allow(clippy::too_many_arguments)]
 pub fn constants_fn<'a>(
@@ -683,11 +694,29 @@ pub fn constants_fn<'a>(
     // once at unit radius (pairs within ±1 per coordinate) with a 10 % margin, so
     // Δ_{u_fb}(ρ) = gain·√α̲·ρ is monotone in ρ and the fixed point of `recertify` is well
     // defined.
-    let gain = 1.1 * sampled_feedback_bound(metric, model, set, 1.0, 300, seed);
+    //
+    // With rigorous suprema and a metric whose contraction is proven (constant `B`, Killing
+    // condition exact), the bound of [`crate::ccm::FeedbackGain`] replaces the sample: the
+    // differential feedback it integrates meets the contraction condition pointwise, so
+    // the law's minimum-norm `k` is no larger (theory.md, "The feedback bound").
+    let rigorous_gain = proven.feedback;
+    let gain = if rigorous_gain.is_some() {
+        p.derive(
+            "u_feedback",
+            &[Method::BranchAndBound, mean_method, Method::Plan],
+        );
+        0.0
+    } else {
+        1.1 * sampled_feedback_bound(metric, model, set, 1.0, 300, seed)
+    };
     let distance_per_rho = metric.alpha_lower().sqrt();
     let (h_value, h_jacobian) = (h.value, h.jacobian);
+    let input_norm = plan.input_norm;
     Ok(move |rho: f64| {
-        let u_feedback = gain * distance_per_rho * rho;
+        let distance = distance_per_rho * rho;
+        let u_feedback = rigorous_gain.map_or(gain * distance, |g| {
+            g.bound(distance, input_norm, mean_sup, mean_jac_sup)
+        });
         Ok(TubeConstants {
             alpha_lower: metric.alpha_lower(),
             alpha_upper: metric.alpha_upper(),
