@@ -13,7 +13,8 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use cl1::experiment::{
-    ExperimentOutcome, Progress, RunOptions, Silent, results_json, run_experiment, write_outputs,
+    ExperimentOutcome, Progress, RunOptions, Silent, TraceSelection, results_json, run_experiment,
+    write_outputs,
 };
 use cl1::report::write_dir_atomically;
 use cl1::spec::{Experiment, Mode};
@@ -40,9 +41,14 @@ pub struct RunArgs {
     /// Worker threads for the runs (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
-    /// Comma-separated modes: ccm,cl1,cl1_gp (default: the world file's).
+    /// Comma-separated modes: ccm,ccm_own_plan,cl1,cl1_gp (default: the world file's).
     #[arg(long, value_delimiter = ',')]
     pub modes: Option<Vec<String>>,
+    /// Which runs keep their full trace (runs/<label>_<k>.csv, the figures): none, failed,
+    /// sample (default: the first 10 runs of every mode and every failed run) or all. Every
+    /// run's summary is in results.json and runs.csv whatever this says.
+    #[arg(long, value_parser = parse_traces)]
+    pub traces: Option<TraceSelection>,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
@@ -80,17 +86,25 @@ impl Progress for Bars {
     }
 }
 
+fn parse_traces(name: &str) -> std::result::Result<TraceSelection, String> {
+    TraceSelection::from_name(name)
+        .ok_or_else(|| format!("expected none, failed, sample or all, got `{name}`"))
+}
+
 fn parse_modes(names: &[String]) -> Result<Vec<Mode>> {
     names
         .iter()
-        .map(|n| match n.trim() {
-            "ccm" => Ok(Mode::Ccm),
-            "cl1" => Ok(Mode::Cl1),
-            "cl1_gp" => Ok(Mode::Cl1Gp),
-            other => Err(Error::setting(
-                "--modes",
-                format!("unknown mode `{other}`; expected ccm, cl1 or cl1_gp"),
-            )),
+        .map(|n| {
+            Mode::from_name(n.trim()).ok_or_else(|| {
+                Error::setting(
+                    "--modes",
+                    format!(
+                        "unknown mode `{}`; expected one of {}",
+                        n.trim(),
+                        Mode::ALL.map(|m| m.as_str()).join(", ")
+                    ),
+                )
+            })
         })
         .collect()
 }
@@ -147,6 +161,17 @@ fn table(outcome: &ExperimentOutcome) {
                 .map_or_else(|| p.status.clone(), |c| format!("{c:.3}")),
         );
     }
+    for m in outcome
+        .results
+        .modes
+        .iter()
+        .filter(|m| m.plan_of != m.label)
+    {
+        println!(
+            "{} tracks the plan of {} (the same path; ρ above is the tube it is monitored against)",
+            m.label, m.plan_of
+        );
+    }
     // The empirical violation rate of the certified modes, against the certificate's δ.
     let delta = outcome.certificates.prior.delta;
     for m in outcome.results.modes.iter().filter(|m| m.certified) {
@@ -158,6 +183,41 @@ fn table(outcome: &ExperimentOutcome) {
             );
         }
     }
+}
+
+/// The last line's verdict: a certified mode that could not be planned is said so, apart
+/// from certified runs that broke their guarantee.
+fn verdict(r: &cl1::experiment::ExperimentResults) -> String {
+    if r.certified_runs_safe {
+        return "every certified mode planned, and every certified run stayed in its tubes without saturating".to_string();
+    }
+    let unplanned: Vec<&str> = r
+        .certified_failures
+        .iter()
+        .filter(|f| {
+            r.unplanned_modes
+                .iter()
+                .any(|m| f.starts_with(&format!("{m}: ")))
+        })
+        .map(String::as_str)
+        .collect();
+    let broken: Vec<&str> = r
+        .certified_failures
+        .iter()
+        .map(String::as_str)
+        .filter(|f| !unplanned.contains(f))
+        .collect();
+    let mut parts = Vec::new();
+    if !unplanned.is_empty() {
+        parts.push(format!("NOT PLANNED, so not run: {}", unplanned.join("; ")));
+    }
+    if !broken.is_empty() {
+        parts.push(format!(
+            "CERTIFIED GUARANTEE NOT MET: {}",
+            broken.join("; ")
+        ));
+    }
+    parts.join(". ")
 }
 
 /// Runs `cl1 run`.
@@ -172,6 +232,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         seed: args.seed,
         jobs: args.jobs,
         modes: args.modes.as_deref().map(parse_modes).transpose()?,
+        traces: args.traces.unwrap_or_default(),
     };
     let out = args
         .out
@@ -203,14 +264,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         println!(
             "\n{}: {} in {:.2} s ({}); wrote {}",
             experiment.name,
-            if outcome.results.certified_runs_safe {
-                "every certified mode planned, and every certified run stayed in its tubes without saturating".to_string()
-            } else {
-                format!(
-                    "CERTIFIED GUARANTEE NOT MET: {}",
-                    outcome.results.certified_failures.join("; ")
-                )
-            },
+            verdict(&outcome.results),
             start.elapsed().as_secs_f64(),
             stages.join(", "),
             out.display()

@@ -37,7 +37,7 @@ pub fn write_figures(
         let radii = vec![m.tracker.tube.rho_position; centres.len()];
         let runs: Vec<Vec<Point2<f64>>> = traces
             .iter()
-            .map(|t| {
+            .map(|(_, t)| {
                 (0..t.states.ncols())
                     .map(|j| Point2::new(t.states[(px, j)], t.states[(py, j)]))
                     .collect()
@@ -51,9 +51,8 @@ pub fn write_figures(
             .map_or(&[][..], |x| &x.runs[..]);
         let collisions: Vec<Point2<f64>> = traces
             .iter()
-            .zip(results)
-            .filter(|(_, r)| r.collided)
-            .filter_map(|(t, _)| runs_last(t, px, py))
+            .filter(|(k, _)| results.get(*k).is_some_and(|r| r.collided))
+            .filter_map(|(_, t)| runs_last(t, px, py))
             .collect();
         let title = match m.data_size {
             0 => format!(
@@ -100,6 +99,7 @@ pub fn write_figures(
         .map(|(m, traces)| {
             let mut series: Vec<Series> = traces
                 .iter()
+                .map(|(_, t)| t)
                 .enumerate()
                 .map(|(k, t)| Series {
                     points: t
@@ -120,7 +120,7 @@ pub fn write_figures(
                 .collect();
             let end = traces
                 .iter()
-                .filter_map(|t| t.times.last().copied())
+                .filter_map(|(_, t)| t.times.last().copied())
                 .fold(m.tracker.reference.duration(), f64::max);
             series.push(Series {
                 points: vec![(0.0, m.tracker.tube.rho), (end, m.tracker.tube.rho)],

@@ -8,8 +8,11 @@
 //! results.
 //!
 //! The modes (seed Fig. 4):
-//! * `ccm` — the CCM law on the nominal model, planned with the nominal CCM tube
-//!   `√(ᾱ/α̲) r₀`, as if there were no uncertainty;
+//! * `ccm` — the CCM law on the nominal model, tracking the plan of `cl1` (only the
+//!   controller differs, as in the paper's Figs. 4a and 4b), monitored against the nominal
+//!   CCM tube `√(ᾱ/α̲) r₀`;
+//! * `ccm_own_plan` — the CCM law on the nominal model, planned with that nominal tube, as if
+//!   there were no uncertainty;
 //! * `cl1` — CCM + L1 on the nominal model, planned with the prior-bound `ρ`;
 //! * `cl1_gp` — the learned mean `f + Bν` in the planner and the controller, L1 with the
 //!   GP bounds, planned with that batch's `ρ` (one mode entry per batch `N > 0`).
@@ -22,6 +25,7 @@ mod mode_tube;
 mod monte_carlo;
 mod outputs;
 mod results;
+mod traces;
 mod violation_rate;
 
 use std::sync::Arc;
@@ -37,6 +41,7 @@ pub use outputs::{CSV_RATE_HZ, results_json, write_outputs};
 pub use results::{
     ExperimentResults, GpBoundSummary, ModeResult, ModeSummary, PlanSummary, RunResult, WorldInfo,
 };
+pub use traces::{TRACE_SAMPLE, TraceSelection};
 pub use violation_rate::clopper_pearson_upper;
 
 use crate::ccm::{Metric, metric_for_world};
@@ -62,6 +67,8 @@ pub struct RunOptions {
     pub jobs: Option<usize>,
     /// Modes to run.
     pub modes: Option<Vec<Mode>>,
+    /// Which runs keep their full trace (default: a sample and every failure).
+    pub traces: TraceSelection,
 }
 
 /// Progress reporting of the long stages (the command line draws bars).
@@ -103,7 +110,10 @@ pub struct ModeRun {
     pub tracker: Tracker,
     /// The plan.
     pub plan: Plan,
-    /// The certificate (`None` for `ccm`).
+    /// The tube the plan was made with: the mode's own, except for `ccm`, which tracks the
+    /// plan of `cl1` and is monitored against the nominal CCM tube.
+    pub plan_tube: ModeTube,
+    /// The certificate (`None` for the baselines `ccm` and `ccm_own_plan`).
     pub certificate: Option<TubeCertificate>,
     /// Whether the plan respects the bounds `Δ_{u_d}`, `Δ_{ẋ_d}` the certificate assumed
     /// (true for an unsolved plan, which is not tracked).
@@ -131,8 +141,8 @@ pub struct ExperimentOutcome {
     pub results: ExperimentResults,
     /// The modes with their plans.
     pub modes: Vec<ModeRun>,
-    /// The traces, per mode, per run.
-    pub traces: Vec<Vec<RunTrace>>,
+    /// The kept traces ([`RunOptions::traces`]), per mode, with their run index.
+    pub traces: Vec<Vec<(usize, RunTrace)>>,
     /// The certificates.
     pub certificates: ExperimentCertificates,
     /// The metric used.
@@ -156,7 +166,10 @@ struct Planned {
     mode: Mode,
     data_size: usize,
     model: LearnedModel,
+    /// The tube the mode is monitored against.
     tube: ModeTube,
+    /// The tube the plan was made with (mode `ccm` tracks the plan of `cl1`).
+    plan_tube: ModeTube,
     plan: Plan,
 }
 
@@ -337,14 +350,37 @@ pub fn run_experiment(
         certify_time += t.elapsed().as_secs_f64();
         progress.advance();
         planned = Vec::with_capacity(entries.len());
+        // The plan of `cl1` (nominal model, prior certificate's tube), made once for both
+        // `cl1` and `ccm`.
+        let mut cl1_plan: Option<Plan> = None;
         for &(mode, n) in &entries {
             let (n_x, m_u) = (experiment.system.state_dim(), experiment.system.input_dim());
+            if matches!(mode, Mode::Ccm | Mode::Cl1) {
+                let plan_tube = ModeTube::certified(&certificates.prior, n_x);
+                let plan = match &cl1_plan {
+                    Some(p) => p.clone(),
+                    None => plan_mode(experiment, &nominal, &plan_tube)?,
+                };
+                cl1_plan = Some(plan.clone());
+                let tube = if mode == Mode::Ccm {
+                    ModeTube::nominal(&certificates, m_u)
+                } else {
+                    plan_tube.clone()
+                };
+                progress.advance();
+                planned.push(Planned {
+                    mode,
+                    data_size: n,
+                    model: nominal.clone(),
+                    tube,
+                    plan_tube,
+                    plan,
+                });
+                continue;
+            }
             let (model, tube) = match mode {
-                Mode::Ccm => (nominal.clone(), ModeTube::nominal(&certificates, m_u)),
-                Mode::Cl1 => (
-                    nominal.clone(),
-                    ModeTube::certified(&certificates.prior, n_x),
-                ),
+                Mode::Ccm | Mode::Cl1 => unreachable!("planned above"),
+                Mode::CcmOwnPlan => (nominal.clone(), ModeTube::nominal(&certificates, m_u)),
                 Mode::Cl1Gp => {
                     let b = batches
                         .iter()
@@ -365,6 +401,7 @@ pub fn run_experiment(
                 mode,
                 data_size: n,
                 model,
+                plan_tube: tube.clone(),
                 tube,
                 plan,
             });
@@ -372,7 +409,7 @@ pub fn run_experiment(
         // The certificate assumed bounds on every certified plan's ‖u_d‖ and ‖ẋ_d,I‖.
         let needed = planned
             .iter()
-            .filter(|p| p.mode != Mode::Ccm && p.plan.status.is_solved())
+            .filter(|p| !p.mode.is_baseline() && p.plan.status.is_solved())
             .map(|p| PlanBounds::of(&p.plan.trajectory, &p.model, &inputs))
             .reduce(PlanBounds::max);
         rounds += 1;
@@ -400,6 +437,7 @@ pub fn run_experiment(
         data_size: n,
         model,
         tube,
+        plan_tube,
         plan,
     } in planned
     {
@@ -408,7 +446,7 @@ pub fn run_experiment(
         let within_assumed_bounds = !plan.status.is_solved()
             || PlanBounds::of(&plan.trajectory, &model, &inputs).within(&assumed);
         let (certificate, bound, l1) = match mode {
-            Mode::Ccm => (
+            Mode::Ccm | Mode::CcmOwnPlan => (
                 None,
                 DecayingBound::Exponential {
                     initial: certificates.nominal_rho,
@@ -437,6 +475,7 @@ pub fn run_experiment(
                 l1,
             },
             plan,
+            plan_tube,
             certificate,
             within_assumed_bounds,
         });
@@ -459,7 +498,13 @@ pub fn run_experiment(
         pool.install(|| {
             jobs.par_iter()
                 .map(|&(i, k)| {
-                    let r = simulate_run(experiment, &metric, &mode_runs[i].tracker, k);
+                    // A trace not kept is dropped here, so memory stays per worker.
+                    let r = simulate_run(experiment, &metric, &mode_runs[i].tracker, k).map(
+                        |(result, trace)| {
+                            let keep = options.traces.keeps(k, &result);
+                            (result, keep.then_some(trace))
+                        },
+                    );
                     progress.advance();
                     r
                 })
@@ -468,16 +513,16 @@ pub fn run_experiment(
     });
     progress.end();
 
-    let mut per_mode: Vec<Vec<(RunResult, RunTrace)>> =
-        mode_runs.iter().map(|_| Vec::new()).collect();
-    for (&(i, _), out) in jobs.iter().zip(outputs) {
-        per_mode[i].push(out?);
+    let mut per_mode: Vec<Vec<RunResult>> = mode_runs.iter().map(|_| Vec::new()).collect();
+    let mut traces: Vec<Vec<(usize, RunTrace)>> = mode_runs.iter().map(|_| Vec::new()).collect();
+    for (&(i, k), out) in jobs.iter().zip(outputs) {
+        let (result, trace) = out?;
+        per_mode[i].push(result);
+        if let Some(t) = trace {
+            traces[i].push((k, t));
+        }
     }
     let results = assemble(experiment, &certificates, &mode_runs, &per_mode);
-    let traces = per_mode
-        .into_iter()
-        .map(|v| v.into_iter().map(|(_, t)| t).collect())
-        .collect();
     Ok(ExperimentOutcome {
         results,
         modes: mode_runs,
@@ -572,14 +617,14 @@ fn assemble(
     experiment: &Experiment,
     certificates: &ExperimentCertificates,
     modes: &[ModeRun],
-    per_mode: &[Vec<(RunResult, RunTrace)>],
+    per_mode: &[Vec<RunResult>],
 ) -> ExperimentResults {
     let planner = experiment.planner.as_ref().map_or("", |p| p.name());
     let position = experiment.system.position_coordinates();
     let mut failures = Vec::new();
     let mut mode_results = Vec::with_capacity(modes.len());
     for (m, runs) in modes.iter().zip(per_mode) {
-        let runs: Vec<RunResult> = runs.iter().map(|(r, _)| r.clone()).collect();
+        let runs = runs.clone();
         let summary = ModeSummary::of(&runs);
         if m.certificate.is_some() {
             failures.extend(certified_failures(
@@ -593,6 +638,11 @@ fn assemble(
             name: m.mode.as_str().to_string(),
             label: m.label(),
             data_size: m.data_size,
+            plan_of: if m.mode == Mode::Ccm {
+                label(Mode::Cl1, 0)
+            } else {
+                m.label()
+            },
             rho: m.tracker.tube.rho,
             rho_position: m.tracker.tube.rho_position,
             rho_coordinates: m.tracker.tube.rho_coordinates.clone(),
@@ -635,11 +685,16 @@ fn assemble(
         gp_bounds,
         plans: modes
             .iter()
-            .map(|m| plan_summary(m.label(), planner, &m.tracker.tube, &m.plan, position))
+            .map(|m| plan_summary(m.label(), planner, &m.plan_tube, &m.plan, position))
             .collect(),
         modes: mode_results,
         certified_runs_safe: failures.is_empty(),
         certified_failures: failures,
+        unplanned_modes: modes
+            .iter()
+            .filter(|m| m.certificate.is_some() && !m.plan.status.is_solved())
+            .map(ModeRun::label)
+            .collect(),
         design: certificates.design_entry(),
         hyperparameters: serde_json::to_value(&certificates.hyperparameters)
             .unwrap_or(serde_json::Value::Null),

@@ -1,6 +1,9 @@
-//! Writing a run's outputs into a directory (design.md §7): `results.json`, one CSV per run
-//! (`runs/<label>_<k>.csv`: `t, x, x_d, u, ‖x − x_d‖, ρ, UUB, E`), and the figures. The caller
-//! hands a temporary directory that is renamed into place when everything is written.
+//! Writing a run's outputs into a directory (design.md §7): `results.json`; `runs.csv`, one
+//! row per run of every mode (the columnar summary a notebook loads with one
+//! `pandas.read_csv`); one CSV per kept trace (`runs/<label>_<k>.csv`:
+//! `t, x, x_d, u, ‖x − x_d‖, ρ, UUB, E`; which runs keep theirs is
+//! [`super::TraceSelection`]); and the figures. The caller hands a temporary directory that is
+//! renamed into place when everything is written.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -28,16 +31,111 @@ pub fn write_outputs(
 ) -> Result<()> {
     std::fs::write(dir.join("results.json"), results_json(outcome))
         .map_err(|e| Error::io(dir, e))?;
+    write_run_table(&dir.join("runs.csv"), experiment, outcome)?;
     let runs = dir.join("runs");
     std::fs::create_dir(&runs).map_err(|e| Error::io(&runs, e))?;
     for (m, traces) in outcome.modes.iter().zip(&outcome.traces) {
-        for (k, trace) in traces.iter().enumerate() {
+        for (k, trace) in traces {
             let path = runs.join(format!("{}_{k}.csv", m.label()));
             let text = run_csv(experiment, &m.tracker.reference, m.tracker.tube.rho, trace);
             std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
         }
     }
     figures::write_figures(dir, experiment, outcome)
+}
+
+/// `runs.csv`: one row per run, every mode, the columns of [`super::RunResult`] (the initial
+/// state one column per state, the per-coordinate margins by their maximum) plus whether its
+/// trace was kept.
+fn write_run_table(
+    path: &Path,
+    experiment: &Experiment,
+    outcome: &ExperimentOutcome,
+) -> Result<()> {
+    let io = |e: csv::Error| Error::io(path, std::io::Error::other(e));
+    let mut w = csv::Writer::from_path(path).map_err(io)?;
+    let mut header: Vec<String> = ["label", "mode", "data_size", "run", "seed"]
+        .map(String::from)
+        .to_vec();
+    header.extend(
+        experiment
+            .system
+            .state_names()
+            .iter()
+            .map(|v| format!("x0_{v}")),
+    );
+    header.extend(
+        [
+            "reached_goal",
+            "collided",
+            "collision_time",
+            "max_error",
+            "max_error_over_rho",
+            "max_position_error_over_rho_position",
+            "max_coordinate_error_over_margin",
+            "tube_violations",
+            "position_violations",
+            "coordinate_violations",
+            "uub_violations",
+            "saturated_steps",
+            "guarantee_void",
+            "failed",
+            "final_error",
+            "max_energy",
+            "min_clearance",
+            "steps",
+            "traced",
+        ]
+        .map(String::from),
+    );
+    w.write_record(&header).map_err(io)?;
+    for ((m, r), traces) in outcome
+        .modes
+        .iter()
+        .zip(&outcome.results.modes)
+        .zip(&outcome.traces)
+    {
+        let traced: std::collections::HashSet<usize> = traces.iter().map(|(k, _)| *k).collect();
+        for run in &r.runs {
+            let mut row = vec![
+                r.label.clone(),
+                r.name.clone(),
+                m.data_size.to_string(),
+                run.index.to_string(),
+                run.seed.to_string(),
+            ];
+            row.extend(run.x0.iter().map(f64::to_string));
+            let worst_coordinate = run
+                .max_coordinate_error_over_margin
+                .iter()
+                .copied()
+                .fold(0.0, f64::max);
+            row.extend([
+                run.reached_goal.to_string(),
+                run.collided.to_string(),
+                run.collision_time
+                    .map_or_else(String::new, |t| t.to_string()),
+                run.max_error.to_string(),
+                run.max_error_over_rho.to_string(),
+                run.max_position_error_over_rho_position.to_string(),
+                worst_coordinate.to_string(),
+                run.tube_violations.to_string(),
+                run.position_violations.to_string(),
+                run.coordinate_violations.to_string(),
+                run.uub_violations.to_string(),
+                run.saturated_steps.to_string(),
+                run.guarantee_void.to_string(),
+                run.failed().to_string(),
+                run.final_error.to_string(),
+                run.max_energy.to_string(),
+                run.min_clearance.to_string(),
+                run.steps.to_string(),
+                traced.contains(&run.index).to_string(),
+            ]);
+            w.write_record(&row).map_err(io)?;
+        }
+    }
+    w.flush().map_err(|e| Error::io(path, e))
 }
 
 fn run_csv(

@@ -153,7 +153,7 @@ pub struct PlanSummary {
     pub duration: f64,
     /// Planar path length (m).
     pub path_length: f64,
-    /// The tube radius `ρ` of the mode (m).
+    /// The tube radius `ρ` the plan was made with (m): the mode's own, `cl1`'s for `ccm`.
     pub rho: f64,
     /// The position tube the obstacles were cleared by (m).
     pub rho_position: f64,
@@ -176,6 +176,8 @@ pub struct ModeResult {
     pub label: String,
     /// GP data points of the model (0: none).
     pub data_size: usize,
+    /// The label of the mode whose plan it tracks (`cl1` for `ccm`; its own otherwise).
+    pub plan_of: String,
     /// The tube radius the mode planned with and is monitored against (m).
     pub rho: f64,
     /// Its position part `ρ_position ≤ ρ` (the obstacle tube, m).
@@ -224,6 +226,8 @@ pub struct ExperimentResults {
     pub certified_runs_safe: bool,
     /// Why not, one phrase per problem of a certified mode (empty when safe).
     pub certified_failures: Vec<String>,
+    /// The certified modes that could not be planned (so were not run), by label.
+    pub unplanned_modes: Vec<String>,
     /// The prior design (targets, the `ω` and law they fixed).
     pub design: serde_json::Value,
     /// The GP hyperparameters every batch used and where they came from.

@@ -192,11 +192,13 @@ impl<'a> PlanningProblem<'a> {
             .state_bounds()
             .tightened(&DVector::from_column_slice(&margins.state))
             .map_err(|_| {
+                let b = system.state_bounds();
                 Error::setting(
                     "rho_coordinates",
                     format!(
-                        "the tube's coordinate margins {:?} leave no admissible state inside the model's bounds",
-                        margins.state
+                        "the tube's coordinate margins {} leave no admissible state inside the model's bounds {}",
+                        list(&margins.state),
+                        ranges(b.lower.as_slice(), b.upper.as_slice())
                     ),
                 )
             })?;
@@ -204,17 +206,34 @@ impl<'a> PlanningProblem<'a> {
             .input_bounds()
             .tightened(&DVector::from_column_slice(&margins.input))
             .map_err(|_| {
+                let b = system.input_bounds();
                 Error::setting(
                     "input_margins",
                     format!(
-                        "the feedback and adaptive shares {:?} leave no admissible input inside the actuator limits {:?}",
-                        margins.input,
-                        system.input_bounds()
+                        "the feedback and adaptive shares {} leave no admissible input inside the actuator limits {}",
+                        list(&margins.input),
+                        ranges(b.lower.as_slice(), b.upper.as_slice())
                     ),
                 )
             })?;
         Ok(self)
     }
+}
+
+/// `[0.236, 0.714]`: margins to three significant digits.
+fn list(values: &[f64]) -> String {
+    let items: Vec<String> = values.iter().map(|v| format!("{v:.3}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// `[−15, 15] × [−3, 3]`: a box, one interval per coordinate.
+fn ranges(lower: &[f64], upper: &[f64]) -> String {
+    lower
+        .iter()
+        .zip(upper)
+        .map(|(l, u)| format!("[{l}, {u}]"))
+        .collect::<Vec<_>>()
+        .join(" × ")
 }
 
 /// How a planner finished.

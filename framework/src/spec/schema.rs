@@ -354,8 +354,12 @@ impl Default for SimulationSection {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
-    /// CCM law on the nominal model, no adaptation.
+    /// CCM law on the nominal model, no adaptation, tracking the plan of mode `cl1` (the
+    /// paper's Figs. 4a and 4b differ only in the controller).
     Ccm,
+    /// CCM law on the nominal model, no adaptation, tracking its own plan, made with the
+    /// nominal CCM tube `√(ᾱ/α̲) r₀` (it assumes no uncertainty).
+    CcmOwnPlan,
     /// CCM + L1 with prior-only bounds.
     Cl1,
     /// Learned mean in planner and controller, L1 with the GP bounds.
@@ -367,9 +371,23 @@ impl Mode {
     pub fn as_str(&self) -> &'static str {
         match self {
             Mode::Ccm => "ccm",
+            Mode::CcmOwnPlan => "ccm_own_plan",
             Mode::Cl1 => "cl1",
             Mode::Cl1Gp => "cl1_gp",
         }
+    }
+
+    /// Every mode, in the order the experiments report them.
+    pub const ALL: [Mode; 4] = [Mode::Ccm, Mode::CcmOwnPlan, Mode::Cl1, Mode::Cl1Gp];
+
+    /// The mode named `name` (as written in files), if any.
+    pub fn from_name(name: &str) -> Option<Mode> {
+        Self::ALL.into_iter().find(|m| m.as_str() == name)
+    }
+
+    /// Whether the mode runs the CCM law alone (no certificate).
+    pub fn is_baseline(&self) -> bool {
+        matches!(self, Mode::Ccm | Mode::CcmOwnPlan)
     }
 }
 
@@ -377,7 +395,7 @@ impl Mode {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentSection {
-    /// Modes to run (default all three).
+    /// Modes to run (default all four).
     #[serde(default = "all_modes")]
     pub modes: Vec<Mode>,
     /// Monte Carlo runs per mode (default 10, as the paper).
@@ -408,7 +426,7 @@ pub enum InitialErrorDraw {
 }
 
 fn all_modes() -> Vec<Mode> {
-    vec![Mode::Ccm, Mode::Cl1, Mode::Cl1Gp]
+    Mode::ALL.to_vec()
 }
 fn ten() -> usize {
     10
