@@ -142,19 +142,36 @@ impl Clone for Box<dyn Kernel> {
     }
 }
 
-/// Checks the hyperparameters of a stationary ARD kernel: `σ_f` and every `ℓ_i` positive and
-/// finite, at least one lengthscale.
+/// The range every hyperparameter of a stationary ARD kernel (and the GP's noise `σ`) must
+/// lie in. Outside it the kernel degenerates in floating point: a signal std of `10¹⁵⁵`
+/// overflows `σ_f²`, a lengthscale of `10⁻¹⁶⁰` underflows `ℓ²` (so `1/ℓ²` is infinite), and the
+/// derivative constants of Theorem 3 (up to `σ_f²/ℓ⁵`) stay finite only well inside:
+/// within `[10⁻³⁰, 10³⁰]` they are at most `10²¹⁰`.
+pub const HYPERPARAMETER_RANGE: [f64; 2] = [1e-30, 1e30];
+
+/// Whether `v` is a usable hyperparameter: finite and inside [`HYPERPARAMETER_RANGE`].
+pub fn in_hyperparameter_range(v: f64) -> bool {
+    v.is_finite() && (HYPERPARAMETER_RANGE[0]..=HYPERPARAMETER_RANGE[1]).contains(&v)
+}
+
+/// Checks the hyperparameters of a stationary ARD kernel: `σ_f` and every `ℓ_i` positive,
+/// finite and inside [`HYPERPARAMETER_RANGE`], at least one lengthscale.
 pub fn check_hyperparameters(signal_std: f64, lengthscales: &[f64]) -> Result<()> {
-    if !(signal_std.is_finite() && signal_std > 0.0) {
+    let [lo, hi] = HYPERPARAMETER_RANGE;
+    if !in_hyperparameter_range(signal_std) {
         return Err(Error::setting(
             "signal_std",
-            format!("expected a positive number, got {signal_std}"),
+            format!(
+                "expected a positive number in [{lo:e}, {hi:e}] (outside it the kernel degenerates), got {signal_std}"
+            ),
         ));
     }
-    if lengthscales.is_empty() || lengthscales.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
+    if lengthscales.is_empty() || !lengthscales.iter().all(|l| in_hyperparameter_range(*l)) {
         return Err(Error::setting(
             "lengthscales",
-            format!("expected one positive lengthscale per input, got {lengthscales:?}"),
+            format!(
+                "expected one positive lengthscale in [{lo:e}, {hi:e}] per input (outside it the kernel degenerates), got {lengthscales:?}"
+            ),
         ));
     }
     Ok(())

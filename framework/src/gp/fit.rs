@@ -1,39 +1,41 @@
 //! Hyperparameter fitting: maximise the log marginal likelihood (math.md §2.5) over
-//! `θ = (log σ_f, log ℓ₁..log ℓ_d, log σ)` inside a box, with argmin's L-BFGS (More–Thuente
-//! line search) and seeded restarts.
+//! `θ = (log σ_f, log ℓ₁..log ℓ_d, log σ)` (the kernel's log-hyperparameters, then `log σ`
+//! when the noise is fitted) inside a box, by a projected L-BFGS from several starts.
 //!
-//! The box is enforced by a smooth change of variables `θ = lo + (hi − lo)·s(z)`, `s` the
-//! logistic function, so L-BFGS runs unconstrained in `z` (chain rule:
-//! `∂/∂z = (hi − lo) s(1 − s) ∂/∂θ`). Default box (math.md §2.5): `σ_f ∈ [10⁻³, 10²]·std(y)`,
-//! `ℓ_i ∈ [10⁻², 10²]·range_i`, `σ ∈ [10⁻⁴, 1]·std(y)` (floors keep it non-degenerate).
-//! The first start is the kernel's current hyperparameters; the others are uniform in the
-//! log-box from a seeded generator. The guarantee of §3 assumes hyperparameters that do not
-//! depend on the data the bound is computed from: an experiment fits them once, on a data set
-//! of its own (`[learning.fit]`, see `gp::FrozenHyperparameters`), and conditions every batch
-//! with them unchanged.
+//! `max_θ log p(y | X, θ)` s.t. `θ ∈ [θ_lo, θ_hi]` is solved as `min −log p` with
+//! [`minimize_in_box`](crate::numerics::minimize_in_box): the box is enforced by projection,
+//! so the gradient `∂ log p/∂θ` (Rasmussen & Williams eq. 5.9) is used as it is, also on the
+//! faces (issue 15: the logistic change of variables used before flattened it there by
+//! `s(1 − s) → 0`, and L-BFGS stopped on the faces as "converged"). The step test is on the
+//! relative change of the original parameters `σ_f, ℓ_i, σ`; the gradient test is on
+//! `∂ log p/∂ log p_i = p_i ∂ log p/∂p_i`, the change per relative change of each parameter.
+//! The box and the starts are in [`super::fit_box`]. A point where the Gram matrix cannot be
+//! factorised even with jitter, or the likelihood is not finite, counts as `−∞`.
+//!
+//! The guarantee of §3 assumes hyperparameters that do not depend on the data the bound is
+//! computed from: an experiment fits them once, on a data set of its own (`[learning.fit]`,
+//! see `gp::FrozenHyperparameters`), and conditions every batch with them unchanged.
 
-use argmin::core::{CostFunction, Executor, Gradient, State};
-use argmin::solver::linesearch::MoreThuenteLineSearch;
-use argmin::solver::quasinewton::LBFGS;
 use nalgebra::{DMatrix, DVector};
-use rand::rngs::StdRng;
-use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use super::fit_box::{FitBox, StartOrigin, data_start};
 use super::likelihood::log_marginal_likelihood_with_gradient;
 use super::output::GpOutput;
 use crate::error::{Error, Result};
 use crate::kernel::Kernel;
+use crate::numerics::{ProjectedLbfgsSettings, Termination, minimize_in_box};
 
 /// Settings of a hyperparameter fit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FitSettings {
-    /// Starts of L-BFGS (the first from the current hyperparameters).
+    /// Starts of the optimiser: the data-driven one, then the given hyperparameters, then
+    /// Latin hypercube samples of the box.
     pub restarts: usize,
     /// Seed of the random starts.
     pub seed: u64,
-    /// L-BFGS iterations per start.
+    /// Iterations per start.
     pub max_iterations: u64,
     /// Fit the noise `σ` too (otherwise it stays at the given value).
     pub fit_noise: bool,
@@ -44,10 +46,29 @@ impl Default for FitSettings {
         Self {
             restarts: 5,
             seed: 0,
-            max_iterations: 100,
+            max_iterations: 200,
             fit_noise: true,
         }
     }
+}
+
+/// One start of a fit and where it ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitStart {
+    /// Where the start came from.
+    pub origin: StartOrigin,
+    /// The start, projected into the box (log space).
+    pub initial_log_hyperparameters: Vec<f64>,
+    /// The end point (log space); the start when it could not be evaluated.
+    pub log_hyperparameters: Vec<f64>,
+    /// `log p(y | X, θ)` at the end point; `None` when the start could not be evaluated.
+    pub log_marginal_likelihood: Option<f64>,
+    /// Accepted steps.
+    pub iterations: usize,
+    /// Likelihood evaluations.
+    pub evaluations: usize,
+    /// Why it stopped; `None` when the start could not be evaluated.
+    pub termination: Option<Termination>,
 }
 
 /// What a fit found.
@@ -55,140 +76,37 @@ impl Default for FitSettings {
 pub struct FitReport {
     /// The best log marginal likelihood.
     pub log_marginal_likelihood: f64,
-    /// The best log-hyperparameters (kernel's, then `log σ`).
+    /// The best log-hyperparameters (kernel's, then `log σ` when fitted).
     pub log_hyperparameters: Vec<f64>,
-    /// Starts that ran to completion.
+    /// Starts that could be evaluated.
     pub successful_starts: usize,
     /// Objective evaluations over all starts.
     pub evaluations: usize,
+    /// The box searched (log space).
+    pub bounds: FitBox,
+    /// Every start, in order.
+    pub starts: Vec<FitStart>,
 }
 
-/// Last evaluation `(z, −log p, ∂/∂z)`: argmin asks for the cost and the gradient
-/// separately at the same point, and both come from one factorisation.
-type Cache = std::sync::Mutex<Option<(Vec<f64>, f64, Vec<f64>)>>;
-
-struct NegativeLml<'a> {
-    kernel: &'a dyn Kernel,
-    inputs: &'a DMatrix<f64>,
-    targets: &'a DVector<f64>,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
-    /// The fixed σ, when the noise is not fitted (then θ has no `log σ` entry).
-    fixed_noise: Option<f64>,
-    cache: Cache,
-    /// Objective evaluations (shared by the clones of one start).
-    evaluations: std::sync::Arc<std::sync::atomic::AtomicUsize>,
-}
-
-impl Clone for NegativeLml<'_> {
-    fn clone(&self) -> Self {
-        Self {
-            kernel: self.kernel,
-            inputs: self.inputs,
-            targets: self.targets,
-            lo: self.lo.clone(),
-            hi: self.hi.clone(),
-            fixed_noise: self.fixed_noise,
-            cache: Cache::new(None),
-            evaluations: self.evaluations.clone(),
-        }
-    }
-}
-
-fn logistic(z: f64) -> f64 {
-    1.0 / (1.0 + (-z).exp())
-}
-
-impl NegativeLml<'_> {
-    fn theta(&self, z: &[f64]) -> Vec<f64> {
-        z.iter()
-            .enumerate()
-            .map(|(i, zi)| self.lo[i] + (self.hi[i] - self.lo[i]) * logistic(*zi))
-            .collect()
-    }
-
-    fn z_of(&self, theta: &[f64]) -> Vec<f64> {
-        theta
-            .iter()
-            .enumerate()
-            .map(|(i, t)| {
-                let s = ((t - self.lo[i]) / (self.hi[i] - self.lo[i])).clamp(1e-6, 1.0 - 1e-6);
-                (s / (1.0 - s)).ln()
-            })
-            .collect()
-    }
-
-    fn evaluate(&self, z: &[f64]) -> Result<(f64, Vec<f64>)> {
-        if let Ok(guard) = self.cache.lock()
-            && let Some((cz, c, g)) = guard.as_ref()
-            && cz.as_slice() == z
-        {
-            return Ok((*c, g.clone()));
-        }
-        let result = self.evaluate_uncached(z)?;
-        if let Ok(mut guard) = self.cache.lock() {
-            *guard = Some((z.to_vec(), result.0, result.1.clone()));
-        }
-        Ok(result)
-    }
-
-    fn evaluate_uncached(&self, z: &[f64]) -> Result<(f64, Vec<f64>)> {
-        self.evaluations
-            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let theta = self.theta(z);
-        let p = self.kernel.log_hyperparameters().len();
-        let mut k = self.kernel.box_clone();
-        k.set_log_hyperparameters(&DVector::from_column_slice(&theta[..p]))?;
-        let noise = self.fixed_noise.unwrap_or_else(|| theta[p].exp());
-        let (lml, grad) =
-            log_marginal_likelihood_with_gradient(k.as_ref(), noise, self.inputs, self.targets)?;
-        let dz = (0..z.len())
-            .map(|i| {
-                let s = logistic(z[i]);
-                -grad[i] * (self.hi[i] - self.lo[i]) * s * (1.0 - s)
-            })
-            .collect();
-        Ok((-lml, dz))
-    }
-}
-
-impl CostFunction for NegativeLml<'_> {
-    type Param = Vec<f64>;
-    type Output = f64;
-    fn cost(&self, z: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
-        self.evaluate(z)
-            .map(|r| r.0)
-            .map_err(|e| argmin::core::Error::msg(e.to_string()))
-    }
-}
-
-impl Gradient for NegativeLml<'_> {
-    type Param = Vec<f64>;
-    type Gradient = Vec<f64>;
-    fn gradient(&self, z: &Vec<f64>) -> std::result::Result<Vec<f64>, argmin::core::Error> {
-        self.evaluate(z)
-            .map(|r| r.1)
-            .map_err(|e| argmin::core::Error::msg(e.to_string()))
-    }
-}
-
-fn std_dev(y: &DVector<f64>) -> f64 {
-    let n = y.len().max(1) as f64;
-    let mean = y.sum() / n;
-    (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n)
-        .sqrt()
-        .max(1e-6)
-}
-
-/// Fits the hyperparameters of `kernel` (and of `σ` when `settings.fit_noise`) to the data by
-/// maximising the log marginal likelihood, and returns the conditioned GP.
-pub fn fit_hyperparameters(
+/// `−log p` and its gradient at `θ`, or `None` where it cannot be evaluated.
+fn negative_lml(
     kernel: &dyn Kernel,
-    noise_std: f64,
+    fixed_noise: Option<f64>,
     inputs: &DMatrix<f64>,
     targets: &DVector<f64>,
-    settings: &FitSettings,
-) -> Result<(GpOutput, FitReport)> {
+    theta: &[f64],
+) -> Option<(f64, Vec<f64>)> {
+    let p = kernel.log_hyperparameters().len();
+    let mut k = kernel.box_clone();
+    k.set_log_hyperparameters(&DVector::from_column_slice(&theta[..p]))
+        .ok()?;
+    let noise = fixed_noise.unwrap_or_else(|| theta[p].exp());
+    let (lml, grad) = log_marginal_likelihood_with_gradient(k.as_ref(), noise, inputs, targets).ok()?;
+    let entries = if fixed_noise.is_some() { p } else { p + 1 };
+    Some((-lml, grad.iter().take(entries).map(|g| -g).collect()))
+}
+
+fn check_fit_data(inputs: &DMatrix<f64>, targets: &DVector<f64>, settings: &FitSettings) -> Result<()> {
     if targets.len() < 2 {
         return Err(Error::setting(
             "fit",
@@ -201,86 +119,104 @@ pub fn fit_hyperparameters(
     if settings.restarts == 0 {
         return Err(Error::setting("restarts", "expected at least one start"));
     }
-    let sy = std_dev(targets);
-    let d = inputs.nrows();
-    let mut lo = vec![(1e-3 * sy).ln()];
-    let mut hi = vec![(1e2 * sy).ln()];
-    for i in 0..d {
-        let row = inputs.row(i);
-        let range = (row.max() - row.min()).max(1e-3);
-        lo.push((1e-2 * range).ln());
-        hi.push((1e2 * range).ln());
+    if inputs.ncols() != targets.len() {
+        return Err(Error::Dimension {
+            what: "GP targets (one per input point)".into(),
+            expected: inputs.ncols(),
+            got: targets.len(),
+        });
     }
+    if inputs.iter().chain(targets.iter()).any(|v| !v.is_finite()) {
+        return Err(Error::setting("data", "GP inputs and targets must be finite"));
+    }
+    Ok(())
+}
+
+/// Fits the hyperparameters of `kernel` (and of `σ` when `settings.fit_noise`) to the data by
+/// maximising the log marginal likelihood, and returns the conditioned GP with the report of
+/// every start.
+pub fn fit_hyperparameters(
+    kernel: &dyn Kernel,
+    noise_std: f64,
+    inputs: &DMatrix<f64>,
+    targets: &DVector<f64>,
+    settings: &FitSettings,
+) -> Result<(GpOutput, FitReport)> {
+    check_fit_data(inputs, targets, settings)?;
+    let bounds = FitBox::for_data(inputs, targets, settings.fit_noise)?;
     let fixed_noise = (!settings.fit_noise).then_some(noise_std);
+    let mut given: Vec<f64> = kernel.log_hyperparameters().iter().copied().collect();
     if settings.fit_noise {
-        lo.push((1e-4 * sy).ln());
-        hi.push(sy.ln());
+        given.push(noise_std.ln());
     }
-    let problem = NegativeLml {
-        kernel,
-        inputs,
-        targets,
-        lo,
-        hi,
-        fixed_noise,
-        cache: Cache::new(None),
-        evaluations: Default::default(),
+    if given.len() != bounds.lower.len() {
+        return Err(Error::Dimension {
+            what: format!("log-hyperparameters of the `{}` kernel", kernel.name()),
+            expected: bounds.lower.len() - usize::from(settings.fit_noise),
+            got: given.len() - usize::from(settings.fit_noise),
+        });
+    }
+    let mut starts = vec![(
+        StartOrigin::Data,
+        data_start(inputs, targets, settings.fit_noise),
+    )];
+    if settings.restarts >= 2 {
+        starts.push((StartOrigin::Given, given));
+    }
+    let random = settings.restarts.saturating_sub(2);
+    starts.extend(
+        bounds
+            .latin_hypercube(random, settings.seed)
+            .into_iter()
+            .map(|t| (StartOrigin::Random, t)),
+    );
+    let optimiser = ProjectedLbfgsSettings {
+        max_iterations: settings.max_iterations as usize,
+        log_variables: true,
+        ..ProjectedLbfgsSettings::default()
     };
-    let mut start = kernel
-        .log_hyperparameters()
-        .iter()
-        .copied()
-        .collect::<Vec<_>>();
-    if settings.fit_noise {
-        start.push(noise_std.ln());
-    }
-    let mut rng = StdRng::seed_from_u64(settings.seed);
-    let starts: Vec<Vec<f64>> = (0..settings.restarts)
-        .map(|r| {
-            if r == 0 {
-                start.clone()
-            } else {
-                (0..problem.lo.len())
-                    .map(|i| rng.random_range(problem.lo[i]..problem.hi[i]))
-                    .collect()
+    // Starts run one after the other: each factorisation already uses every core through
+    // OpenBLAS, and running starts in parallel oversubscribes them (measured 1.7× slower).
+    let runs: Vec<FitStart> = starts
+        .into_iter()
+        .map(|(origin, theta)| {
+            let theta0 = bounds.project(&theta);
+            let f = |t: &[f64]| negative_lml(kernel, fixed_noise, inputs, targets, t);
+            match minimize_in_box(f, &theta0, &bounds.lower, &bounds.upper, &optimiser) {
+                Some(m) => FitStart {
+                    origin,
+                    initial_log_hyperparameters: theta0,
+                    log_hyperparameters: m.x,
+                    log_marginal_likelihood: Some(-m.cost),
+                    iterations: m.iterations,
+                    evaluations: m.evaluations,
+                    termination: Some(m.termination),
+                },
+                None => FitStart {
+                    origin,
+                    log_hyperparameters: theta0.clone(),
+                    initial_log_hyperparameters: theta0,
+                    log_marginal_likelihood: None,
+                    iterations: 0,
+                    evaluations: 1,
+                    termination: None,
+                },
             }
         })
         .collect();
-    // Starts run one after the other: each factorisation already uses every core through
-    // OpenBLAS, and running starts in parallel oversubscribes them (measured 1.7× slower).
-    let runs: Vec<Option<(f64, Vec<f64>, usize)>> = starts
+    let best = runs
         .iter()
-        .map(|theta0| {
-            let z0 = problem.z_of(theta0);
-            let solver = LBFGS::new(MoreThuenteLineSearch::new(), 7)
-                .with_tolerance_grad(1e-3)
-                .ok()?
-                .with_tolerance_cost(1e-5)
-                .ok()?;
-            let result = Executor::new(problem.clone(), solver)
-                .configure(|s| s.param(z0).max_iters(settings.max_iterations))
-                .run()
-                .ok()?;
-            let state = result.state();
-            let z = state.get_best_param()?;
-            let cost = state.get_best_cost();
-            cost.is_finite().then(|| (cost, problem.theta(z), 0))
-        })
-        .collect();
-    let successes = runs.iter().filter(|r| r.is_some()).count();
-    let evaluations = problem
-        .evaluations
-        .load(std::sync::atomic::Ordering::Relaxed);
-    let mut best: Option<(f64, Vec<f64>)> = None;
-    for (cost, theta, _) in runs.into_iter().flatten() {
-        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
-            best = Some((cost, theta));
-        }
-    }
-    let Some((_, theta)) = best else {
+        .filter_map(|r| r.log_marginal_likelihood.map(|l| (l, r)))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, r)| r.log_hyperparameters.clone());
+    let Some(theta) = best else {
         return Err(Error::setting(
             "fit",
-            "every L-BFGS start failed (the Gram matrix was never positive definite)",
+            format!(
+                "no start could be evaluated: the {n}×{n} Gram matrix was never positive definite at any of the {} starts",
+                runs.len(),
+                n = targets.len()
+            ),
         ));
     };
     let p = kernel.log_hyperparameters().len();
@@ -291,8 +227,48 @@ pub fn fit_hyperparameters(
     let report = FitReport {
         log_marginal_likelihood: gp.log_marginal_likelihood(),
         log_hyperparameters: theta,
-        successful_starts: successes,
-        evaluations,
+        successful_starts: runs.iter().filter(|r| r.termination.is_some()).count(),
+        evaluations: runs.iter().map(|r| r.evaluations).sum(),
+        bounds,
+        starts: runs,
     };
     Ok((gp, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::SquaredExponential;
+
+    /// Issue 15: a start on a face of the box used to stay there (the logistic map's gradient
+    /// vanishes on the faces). From the upper corner of `σ_f` and `σ`, the fit now reaches the
+    /// optimum that the data-driven start finds.
+    #[test]
+    fn issue_15_a_start_on_a_face_leaves_it() {
+        let x = DMatrix::from_fn(1, 40, |_, k| k as f64 / 4.0);
+        let y = DVector::from_fn(40, |k, _| {
+            (k as f64 / 4.0).sin() + 0.05 * ((k * 37 % 11) as f64 / 11.0 - 0.5)
+        });
+        let bounds = FitBox::for_data(&x, &y, true).unwrap();
+        let kernel = SquaredExponential::new(bounds.upper[0].exp(), vec![1.0]).unwrap();
+        let noise = bounds.upper[2].exp();
+        let settings = FitSettings {
+            restarts: 2,
+            ..FitSettings::default()
+        };
+        let (_, report) = fit_hyperparameters(&kernel, noise, &x, &y, &settings).unwrap();
+        let [data, face] = [&report.starts[0], &report.starts[1]];
+        assert_eq!(face.origin, StartOrigin::Given);
+        assert_eq!(face.initial_log_hyperparameters[0], bounds.upper[0]);
+        assert_eq!(face.initial_log_hyperparameters[2], bounds.upper[2]);
+        let (a, b) = (
+            data.log_marginal_likelihood.unwrap(),
+            face.log_marginal_likelihood.unwrap(),
+        );
+        assert!((a - b).abs() < 1e-4 * a.abs(), "data start {a}, face start {b}");
+        // Far inside the box: σ_f ≈ 1 (the sine's amplitude), σ well below it.
+        assert!(face.log_hyperparameters[0].abs() < 0.7, "{face:?}");
+        assert!(face.log_hyperparameters[2] < -2.0, "{face:?}");
+        assert_eq!(report.starts.len(), 2);
+    }
 }

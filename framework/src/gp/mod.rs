@@ -6,6 +6,7 @@ mod bound_constants;
 mod data;
 mod experiment_data;
 mod fit;
+mod fit_box;
 mod likelihood;
 mod mean_bound;
 mod multi;
@@ -22,7 +23,8 @@ pub use experiment_data::{
     FrozenHyperparameters, HyperparameterRecord, LearnedBatch, OutputHyperparameters,
     default_fit_seed, experiment_dataset, learn_for_experiment,
 };
-pub use fit::{FitReport, FitSettings, fit_hyperparameters};
+pub use fit::{FitReport, FitSettings, FitStart, fit_hyperparameters};
+pub use fit_box::{FitBox, StartOrigin};
 pub use likelihood::log_marginal_likelihood_with_gradient;
 pub use mean_bound::{MeanSuprema, MeanSupremumSettings, mean_suprema, sampled_mean_suprema};
 pub use multi::MultiOutputGp;

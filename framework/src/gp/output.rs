@@ -132,10 +132,13 @@ fn check_data(
     inputs: &DMatrix<f64>,
     targets: &DVector<f64>,
 ) -> Result<()> {
-    if !(noise_std.is_finite() && noise_std > 0.0) {
+    if !crate::kernel::in_hyperparameter_range(noise_std) {
+        let [lo, hi] = crate::kernel::HYPERPARAMETER_RANGE;
         return Err(Error::setting(
             "noise_std",
-            format!("expected a positive noise standard deviation, got {noise_std}"),
+            format!(
+                "expected a positive noise standard deviation in [{lo:e}, {hi:e}], got {noise_std}"
+            ),
         ));
     }
     if inputs.nrows() != kernel.input_dim() {
