@@ -2,6 +2,7 @@
 //! and bad CSV / bad arguments exiting 2 with the file, row and column.
 
 mod common;
+mod plugin_support;
 
 use std::path::Path;
 
@@ -204,6 +205,28 @@ fn fitting_beats_the_starting_hyperparameters() {
     let fixed = lml(&[], "fixed.json");
     let fitted = lml(&["--fit", "--restarts", "3", "--seed", "4"], "fit.json");
     assert!(fitted > fixed, "fit {fitted} vs start {fixed}");
+    // Every start's end point and likelihood are in H.json; the best is the one reported.
+    let h: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("fit.json")).unwrap())
+            .unwrap();
+    let starts = h["outputs"][1]["starts"].as_array().unwrap();
+    let origins: Vec<&str> = starts
+        .iter()
+        .map(|s| s["origin"].as_str().unwrap())
+        .collect();
+    assert_eq!(origins, ["data", "given", "random"]);
+    let best = starts
+        .iter()
+        .map(|s| s["log_marginal_likelihood"].as_f64().unwrap())
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        (best - fitted).abs() <= 1e-9 * fitted.abs(),
+        "{best} vs {fitted}"
+    );
+    for s in starts {
+        assert!(s["end"]["noise_std"].as_f64().unwrap() > 0.0);
+        assert!(s["termination"].is_string());
+    }
 }
 
 #[test]
@@ -340,6 +363,72 @@ fn bad_input_exits_2_with_file_row_and_column() {
             vec!["--noise-std", "positive"],
         ),
         (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--lengthscales",
+                "1e-200",
+            ],
+            vec!["--lengthscales", "positive", "degenerates"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--signal-std",
+                "1e200",
+            ],
+            vec!["--signal-std", "degenerates"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--noise-std",
+                "1e-200",
+            ],
+            vec!["--noise-std", "1e-30"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--kernel",
+                "nope",
+            ],
+            vec!["--kernel", "nope", "--plugin PATH"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--max-memory",
+                "lots",
+            ],
+            vec!["--max-memory", "`lots`"],
+        ),
+        (
+            vec![
+                "--inputs",
+                "X.csv",
+                "--targets",
+                "Y.csv",
+                "--max-memory",
+                "10k",
+            ],
+            vec!["X.csv", "60 rows need", "limit of 10240 bytes"],
+        ),
+        (
             vec!["--system", "dubins_car", "--log", "badlog.csv"],
             vec!["badlog.csv:1", "x_2"],
         ),
@@ -376,4 +465,157 @@ fn bad_input_exits_2_with_file_row_and_column() {
         before,
         "nothing written"
     );
+}
+
+/// Issue 15: a registered plugin kernel (Matérn 5/2 from libcl1_matern) works in `cl1 learn`
+/// for the fit, the predictions, their gradients and the bounds.
+#[test]
+fn a_plugin_kernel_fits_predicts_and_bounds() {
+    let dir = tempfile::tempdir().unwrap();
+    drag_data(dir.path());
+    let matern = plugin_support::matern();
+    let out = run_in(
+        dir.path(),
+        &[
+            "--plugin",
+            matern.to_str().unwrap(),
+            "learn",
+            "--inputs",
+            "X.csv",
+            "--targets",
+            "Y.csv",
+            "--kernel",
+            "matern52",
+            "--fit",
+            "--restarts",
+            "2",
+            "--predict",
+            "XS.csv",
+            "--out",
+            "P.csv",
+            "--hyper-out",
+            "H.json",
+            "--bound",
+            "--box",
+            "1:2",
+            "--delta",
+            "0.01",
+            "--method",
+            "grid",
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("matern52 kernel"), "{stdout}");
+    let h: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("H.json")).unwrap()).unwrap();
+    assert_eq!(h["outputs"][1]["kernel"], "matern52");
+    assert_eq!(h["outputs"][1]["starts"].as_array().unwrap().len(), 2);
+    let pred = std::fs::read_to_string(dir.path().join("P.csv")).unwrap();
+    for (line, v) in pred.lines().skip(1).zip([1.25f64, 1.5, 1.75]) {
+        let f: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
+        assert!((f[4] + 0.1 * v * v).abs() < 0.01, "mean at {v}: {}", f[4]);
+        assert!((f[6] + 0.2 * v).abs() < 0.05, "gradient at {v}: {}", f[6]);
+        assert!(
+            (f[4] + 0.1 * v * v).abs() <= f[7],
+            "the bound covers the truth"
+        );
+    }
+}
+
+/// Issue 15: a prediction that is not finite (the gradient at x = 10³⁰⁸ overflows to
+/// ∞·0) fails with exit 1, naming the column and the input, and writes nothing.
+#[test]
+fn issue_15_a_non_finite_prediction_fails_and_names_where() {
+    let dir = tempfile::tempdir().unwrap();
+    drag_data(dir.path());
+    write(dir.path(), "far.csv", "v\n1.5\n1e308\n");
+    let out = run_in(
+        dir.path(),
+        &[
+            "learn",
+            "--inputs",
+            "X.csv",
+            "--targets",
+            "Y.csv",
+            "--lengthscales",
+            "0.1",
+            "--predict",
+            "far.csv",
+            "--out",
+            "P.csv",
+            "--hyper-out",
+            "H.json",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    for needle in ["`grad_0_0` = NaN", "far.csv:3", "1e308"] {
+        assert!(stderr.contains(needle), "expected `{needle}` in {stderr}");
+    }
+    assert!(!dir.path().join("P.csv").exists() && !dir.path().join("H.json").exists());
+}
+
+/// Issue 15: targets so large that the fit's box would overflow (they panicked the fit at
+/// ~10¹⁵⁵) and targets whose squares overflow are bad input, exit 2.
+#[test]
+fn issue_15_huge_targets_are_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    drag_data(dir.path());
+    let mut y = String::from("h\n");
+    for k in 0..60 {
+        y.push_str(&format!("{:e}\n", 1e155 * (1.0 + (k as f64).sin())));
+    }
+    write(dir.path(), "huge.csv", &y);
+    for extra in [&["--fit"][..], &[][..]] {
+        let mut args = vec!["learn", "--inputs", "X.csv", "--targets", "huge.csv"];
+        args.extend_from_slice(extra);
+        let out = run_in(dir.path(), &args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
+        assert!(
+            stderr.contains("targets") && stderr.contains("rescale"),
+            "{stderr}"
+        );
+    }
+}
+
+/// Issue 15: 10⁵ rows would need 80 GB per Gram matrix: refused up front with the number.
+#[test]
+fn issue_15_too_many_rows_are_refused_with_the_memory_needed() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut x = String::from("v\n");
+    let mut y = String::from("h\n");
+    for k in 0..100_000 {
+        x.push_str(&format!("{}\n", k as f64 * 1e-5));
+        y.push_str("0\n");
+    }
+    write(dir.path(), "bigx.csv", &x);
+    write(dir.path(), "bigy.csv", &y);
+    let out = run_in(
+        dir.path(),
+        &[
+            "learn",
+            "--inputs",
+            "bigx.csv",
+            "--targets",
+            "bigy.csv",
+            "--fit",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    for needle in [
+        "bigx.csv",
+        "100000 rows need 400.0 GB",
+        "80.0 GB each",
+        "MemTotal",
+    ] {
+        assert!(stderr.contains(needle), "expected `{needle}` in {stderr}");
+    }
 }

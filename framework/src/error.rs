@@ -68,6 +68,15 @@ pub enum Error {
         /// The numbers.
         details: String,
     },
+    /// A computation produced a NaN or an infinity where a number was to be reported
+    /// (a prediction, a gradient, a bound, a likelihood): never written out as a result.
+    #[error("{what} is not finite {at}")]
+    NonFinite {
+        /// What became non-finite, with its value where known (`prediction `mean_0` = NaN`).
+        what: String,
+        /// Where: the input point, row or output.
+        at: String,
+    },
     /// A data file (CSV) is malformed.
     #[error("{}", csv_message(path, *row, column.as_deref(), message))]
     Data {

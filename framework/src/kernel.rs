@@ -162,7 +162,7 @@ pub fn check_hyperparameters(signal_std: f64, lengthscales: &[f64]) -> Result<()
         return Err(Error::setting(
             "signal_std",
             format!(
-                "expected a positive number in [{lo:e}, {hi:e}] (outside it the kernel degenerates), got {signal_std}"
+                "expected a positive number in [{lo:e}, {hi:e}] (outside it the kernel degenerates), got {signal_std:?}"
             ),
         ));
     }

@@ -10,16 +10,20 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use cl1::gp::{
-    BoundReport, BoundSettings, Dataset, FitSettings, GpOutput, MultiOutputGp, SupremumMethod,
-    UniformErrorBound, fit_hyperparameters,
+    BoundSettings, Dataset, FitReport, FitSettings, GpOutput, MultiOutputGp, SupremumMethod,
+    UniformErrorBound, default_memory_limit, fit_hyperparameters, format_bytes, gram_bytes,
+    parse_memory_size, required_bytes,
 };
 use cl1::io::{Table, read_table, write_table};
+use cl1::kernel::lengthscales_for;
 use cl1::report::write_file_atomically;
-use cl1::spec::system_by_name;
-use cl1::{Bounds, Error, Kernel, Result, SquaredExponential};
-use clap::Args;
+use cl1::spec::{kernel_by_name, system_by_name};
+use cl1::{Bounds, Error, Kernel, Result};
+use clap::{Args, ValueEnum};
 use nalgebra::DMatrix;
 use serde_json::json;
+
+use super::learn_report::{bound_json, check_bound, check_outputs, finite, hyper_json, print_fit};
 
 /// Arguments of `cl1 learn`.
 #[derive(Debug, Args)]
@@ -39,10 +43,14 @@ pub struct LearnArgs {
     /// With `--log`: the state coordinates the GP sees (default: all).
     #[arg(long, value_delimiter = ',')]
     gp_inputs: Option<Vec<usize>>,
-    /// Signal standard deviation σ_f (fixed, or the fit's start; default 1).
+    /// The kernel: a built-in (`squared_exponential`) or a kernel of a `--plugin` library
+    /// (e.g. `matern52` from libcl1_matern).
+    #[arg(long, default_value = "squared_exponential")]
+    kernel: String,
+    /// Signal standard deviation σ_f (fixed, or the fit's start; default: the kernel's, 1).
     #[arg(long)]
     signal_std: Option<f64>,
-    /// Lengthscales ℓ_1,..,ℓ_d (one, or one per input; default 1).
+    /// Lengthscales ℓ_1,..,ℓ_d (one, or one per input; default: the kernel's, 1).
     #[arg(long, value_delimiter = ',')]
     lengthscales: Option<Vec<f64>>,
     /// Noise standard deviation σ (default 0.01).
@@ -78,16 +86,33 @@ pub struct LearnArgs {
     /// A known Lipschitz constant of h (otherwise Thm 3.2's probabilistic one).
     #[arg(long)]
     lipschitz: Option<f64>,
-    /// Supremum method: branch_and_bound (rigorous, within 1 %), grid (rigorous), sampled
-    /// (practical, not rigorous) or prior (rigorous, data-free).
-    #[arg(long, default_value = "grid")]
-    method: String,
+    /// Supremum method of the bound.
+    #[arg(long, value_enum, default_value_t = MethodArg::Grid)]
+    method: MethodArg,
     /// Grid nodes per axis (default: about 20 000 nodes in all) or samples (default 10 000).
     #[arg(long)]
     points: Option<usize>,
     /// Where the bound's suprema and constants go (JSON).
     #[arg(long)]
     bound_out: Option<PathBuf>,
+    /// Memory the exact GP may use (e.g. 8G, 512M; default: half the physical memory). The
+    /// Gram matrix is N² doubles; inputs needing more are refused before any allocation.
+    #[arg(long, value_name = "SIZE")]
+    max_memory: Option<String>,
+}
+
+/// `--method`: how the suprema of the bound are taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// Rigorous, within 1 % (branch and bound on the box).
+    #[value(name = "branch_and_bound")]
+    BranchAndBound,
+    /// Rigorous: a grid with a Lipschitz margin.
+    Grid,
+    /// Practical, not rigorous: random samples.
+    Sampled,
+    /// Rigorous and data-free: the prior's constants.
+    Prior,
 }
 
 fn positive(name: &str, v: f64) -> Result<f64> {
@@ -210,66 +235,77 @@ fn load_data(args: &LearnArgs) -> Result<(DMatrix<f64>, DMatrix<f64>, Vec<String
     }
 }
 
-fn initial_kernel(args: &LearnArgs, d: usize) -> Result<Box<dyn Kernel>> {
-    let sf = positive("--signal-std", args.signal_std.unwrap_or(1.0))?;
-    let ls = match &args.lengthscales {
-        None => vec![1.0; d],
-        Some(l) if l.len() == 1 => vec![l[0]; d],
-        Some(l) if l.len() == d => l.clone(),
-        Some(l) => {
-            return Err(Error::setting(
-                "--lengthscales",
-                format!("expected 1 or {d} values, got {}", l.len()),
-            ));
-        }
-    };
-    for l in &ls {
-        positive("--lengthscales", *l)?;
+/// The CLI's name of a kernel setting.
+fn flag_name(name: &str) -> String {
+    match name {
+        "signal_std" => "--signal-std".into(),
+        "lengthscales" => "--lengthscales".into(),
+        "noise_std" => "--noise-std".into(),
+        other => other.into(),
     }
-    Ok(Box::new(SquaredExponential::new(sf, ls)?))
 }
 
-fn hyper_json(outputs: &[GpOutput]) -> serde_json::Value {
-    let list: Vec<_> = outputs
-        .iter()
-        .map(|o| {
-            let theta = o.kernel().log_hyperparameters();
-            json!({
-                "signal_std": theta[0].exp(),
-                "lengthscales": theta.iter().skip(1).map(|t| t.exp()).collect::<Vec<_>>(),
-                "noise_std": o.noise_std(),
-                "log_marginal_likelihood": o.log_marginal_likelihood(),
-                "data_points": o.len(),
-                "jitter": o.status().jitter,
-            })
-        })
-        .collect();
-    json!({ "outputs": list })
+fn with_flag_names(e: Error) -> Error {
+    match e {
+        Error::InvalidSetting { name, reason } => Error::setting(flag_name(&name), reason),
+        other => other,
+    }
 }
 
-fn bound_json(r: &BoundReport) -> serde_json::Value {
-    json!({
-        "method": r.method,
-        "rigorous": r.rigorous,
-        "delta": r.delta,
-        "tau": r.tau,
-        "box": { "lower": r.box_lower, "upper": r.box_upper },
-        "value": r.value,
-        "gradient": r.gradient,
-        "outputs": r.outputs.iter().map(|o| json!({
-            "value": o.value,
-            "gradient": o.gradient,
-            "sup_std": o.std,
-            "sup_gradient_std": o.entry_std,
-            "constants": o.constants,
-        })).collect::<Vec<_>>(),
-    })
+/// The `--kernel` on `d` inputs, with the given hyperparameters (the kernel's defaults for
+/// those not given).
+fn initial_kernel(args: &LearnArgs, d: usize) -> Result<Box<dyn Kernel>> {
+    let mut params = serde_json::Map::new();
+    if let Some(sf) = args.signal_std {
+        params.insert("signal_std".into(), json!(positive("--signal-std", sf)?));
+    }
+    if let Some(l) = &args.lengthscales {
+        for v in l {
+            positive("--lengthscales", *v)?;
+        }
+        let ls = lengthscales_for(Some(l), d).map_err(with_flag_names)?;
+        params.insert("lengthscales".into(), json!(ls));
+    }
+    kernel_by_name(&args.kernel, &serde_json::Value::Object(params), d).map_err(with_flag_names)
+}
+
+/// Refuses data whose exact GP would need more memory than the limit (bad input, before any
+/// allocation); `source` names the data file.
+fn check_memory(args: &LearnArgs, points: usize, outputs: usize, source: &Path) -> Result<()> {
+    let (limit, origin) = match &args.max_memory {
+        Some(text) => (parse_memory_size(text)?, "--max-memory"),
+        None => default_memory_limit(),
+    };
+    let need = required_bytes(points, outputs, args.fit);
+    if need > limit {
+        return Err(Error::Data {
+            path: source.to_path_buf(),
+            row: None,
+            column: None,
+            message: format!(
+                "{points} rows need {} for the exact GP ({points}×{points} Gram matrices of {} each, {} at once for {outputs} output(s){}), more than the limit of {} ({origin}); use fewer rows or raise --max-memory",
+                format_bytes(need),
+                format_bytes(gram_bytes(points)),
+                need / gram_bytes(points).max(1),
+                if args.fit { " while fitting" } else { "" },
+                format_bytes(limit)
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Runs `cl1 learn`.
 pub fn run(args: &LearnArgs) -> Result<ExitCode> {
     let (x, y, input_names) = load_data(args)?;
     let (d, m) = (x.nrows(), y.ncols());
+    let source = args
+        .inputs
+        .as_ref()
+        .or(args.log.as_ref())
+        .cloned()
+        .unwrap_or_default();
+    check_memory(args, x.ncols(), m, &source)?;
     let noise = positive("--noise-std", args.noise_std.unwrap_or(0.01))?;
     let kernel = initial_kernel(args, d)?;
     // Validate every bound argument before any work.
@@ -281,27 +317,21 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
             Error::InvalidSetting { name, reason } => Error::setting(format!("--{name}"), reason),
             other => other,
         })?;
-        let method = match args.method.as_str() {
-            "grid" => SupremumMethod::Grid {
+        let method = match args.method {
+            MethodArg::Grid => SupremumMethod::Grid {
                 points_per_axis: args
                     .points
                     .unwrap_or_else(|| (20_000f64.powf(1.0 / d as f64).floor() as usize).max(2)),
             },
-            "sampled" => SupremumMethod::Sampled {
+            MethodArg::Sampled => SupremumMethod::Sampled {
                 samples: args.points.unwrap_or(10_000),
                 seed: args.seed,
             },
-            "prior" => SupremumMethod::Prior,
-            "branch_and_bound" => SupremumMethod::BranchAndBound {
+            MethodArg::Prior => SupremumMethod::Prior,
+            MethodArg::BranchAndBound => SupremumMethod::BranchAndBound {
                 rel_tol: 0.01,
                 max_cells: args.points.unwrap_or(200_000),
             },
-            other => {
-                return Err(Error::setting(
-                    "--method",
-                    format!("expected branch_and_bound, grid, sampled or prior, got `{other}`"),
-                ));
-            }
         };
         Some((domain, settings, method))
     } else {
@@ -326,7 +356,7 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
         None => None,
     };
 
-    let outputs = (0..m)
+    let fitted = (0..m)
         .map(|i| {
             let yi = y.column(i).into_owned();
             if args.fit {
@@ -335,17 +365,22 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
                     seed: args.seed.wrapping_add(i as u64),
                     ..FitSettings::default()
                 };
-                fit_hyperparameters(kernel.as_ref(), noise, &x, &yi, &settings).map(|(gp, _)| gp)
+                fit_hyperparameters(kernel.as_ref(), noise, &x, &yi, &settings)
+                    .map(|(gp, report)| (gp, Some(report)))
             } else {
-                GpOutput::fit(kernel.box_clone(), noise, x.clone(), yi)
+                GpOutput::fit(kernel.box_clone(), noise, x.clone(), yi).map(|gp| (gp, None))
             }
+            .map_err(with_flag_names)
         })
         .collect::<Result<Vec<_>>>()?;
+    let (outputs, reports): (Vec<GpOutput>, Vec<Option<FitReport>>) = fitted.into_iter().unzip();
     let gp = MultiOutputGp::from_outputs(outputs, (0..d).collect(), d)?;
+    check_outputs(gp.outputs(), &reports)?;
     for (i, o) in gp.outputs().iter().enumerate() {
         let th = o.kernel().log_hyperparameters();
         println!(
-            "output {i}: N = {}, σ_f = {:.6}, ℓ = [{}], σ = {:.6}, log p(y) = {:.4}, jitter {:e}",
+            "output {i}: {} kernel, N = {}, σ_f = {:.6}, ℓ = [{}], σ = {:.6}, log p(y) = {:.4}, jitter {:e}",
+            o.kernel().name(),
             o.len(),
             th[0].exp(),
             th.iter()
@@ -357,11 +392,15 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
             o.log_marginal_likelihood(),
             o.status().jitter
         );
+        if let Some(report) = &reports[i] {
+            print_fit(report);
+        }
     }
     let bound = match &bound_setup {
         Some((domain, settings, method)) => {
             let b = UniformErrorBound::new(&gp, domain.clone(), settings.clone())?;
             let report = b.supremum(method)?;
+            check_bound(&report)?;
             println!(
                 "bound ({}, {}): Δ_(h−ν) = {:.6}, Δ_∂(h−ν) = {:.6}, δ = {}, τ = {:e}",
                 report.method,
@@ -380,41 +419,19 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
         None => None,
     };
 
-    // Everything computed; now write.
-    if let (Some(t), Some(out)) = (&predict_at, &args.out) {
-        let mut header = Vec::new();
-        for i in 0..m {
-            header.push(format!("mean_{i}"));
-            header.push(format!("std_{i}"));
-            header.extend((0..d).map(|j| format!("grad_{i}_{j}")));
-            if bound.is_some() {
-                header.push(format!("bound_{i}"));
-            }
+    // Everything computed and checked finite; now write.
+    let predictions = match &predict_at {
+        Some(t) => {
+            let path = args.predict.as_deref().unwrap_or(Path::new(""));
+            Some(predict(&gp, bound.as_ref().map(|(b, _)| b), t, path)?)
         }
-        let mut values = DMatrix::zeros(t.rows(), header.len());
-        for r in 0..t.rows() {
-            let z: Vec<f64> = t.values.row(r).iter().copied().collect();
-            let point = bound.as_ref().map(|(b, _)| b.at(&z));
-            let mut c = 0;
-            for (i, o) in gp.outputs().iter().enumerate() {
-                let p = o.predict(&z);
-                values[(r, c)] = p.mean;
-                values[(r, c + 1)] = p.variance.sqrt();
-                c += 2;
-                for j in 0..d {
-                    values[(r, c)] = p.gradient[j];
-                    c += 1;
-                }
-                if let Some(pb) = &point {
-                    values[(r, c)] = pb.outputs[i];
-                    c += 1;
-                }
-            }
-        }
-        write_table(out, &header, &values)?;
+        None => None,
+    };
+    if let (Some((header, values)), Some(out)) = (&predictions, &args.out) {
+        write_table(out, header, values)?;
     }
     if let Some(path) = &args.hyper_out {
-        let mut h = hyper_json(gp.outputs());
+        let mut h = hyper_json(gp.outputs(), &reports);
         h["inputs"] = json!(input_names);
         write_json(path, &h)?;
     }
@@ -422,6 +439,46 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
         write_json(path, &bound_json(report))?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The prediction table at the rows of `t` (read from `path`): per output the mean, the
+/// std, the gradient and (with a bound) the bound; every entry checked finite.
+fn predict(
+    gp: &MultiOutputGp,
+    bound: Option<&UniformErrorBound>,
+    t: &Table,
+    path: &Path,
+) -> Result<(Vec<String>, DMatrix<f64>)> {
+    let (m, d) = (gp.outputs().len(), t.values.ncols());
+    let mut header = Vec::new();
+    for i in 0..m {
+        header.push(format!("mean_{i}"));
+        header.push(format!("std_{i}"));
+        header.extend((0..d).map(|j| format!("grad_{i}_{j}")));
+        if bound.is_some() {
+            header.push(format!("bound_{i}"));
+        }
+    }
+    let mut values = DMatrix::zeros(t.rows(), header.len());
+    for r in 0..t.rows() {
+        let z: Vec<f64> = t.values.row(r).iter().copied().collect();
+        let point = bound.map(|b| b.at(&z));
+        let mut row = Vec::with_capacity(header.len());
+        for (i, o) in gp.outputs().iter().enumerate() {
+            let p = o.predict(&z);
+            row.push(p.mean);
+            row.push(p.variance.sqrt());
+            row.extend(p.gradient.iter().copied());
+            if let Some(pb) = &point {
+                row.push(pb.outputs[i]);
+            }
+        }
+        for (c, v) in row.into_iter().enumerate() {
+            let at = || format!("at {}:{} (x = {z:?})", path.display(), r + 2);
+            values[(r, c)] = finite(v, || format!("prediction `{}`", header[c]), at)?;
+        }
+    }
+    Ok((header, values))
 }
 
 fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {

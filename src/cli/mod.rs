@@ -4,6 +4,7 @@ mod bench;
 mod certify;
 mod check;
 mod learn;
+mod learn_report;
 mod metric;
 mod plan;
 mod plugins;

@@ -101,12 +101,17 @@ fn negative_lml(
     k.set_log_hyperparameters(&DVector::from_column_slice(&theta[..p]))
         .ok()?;
     let noise = fixed_noise.unwrap_or_else(|| theta[p].exp());
-    let (lml, grad) = log_marginal_likelihood_with_gradient(k.as_ref(), noise, inputs, targets).ok()?;
+    let (lml, grad) =
+        log_marginal_likelihood_with_gradient(k.as_ref(), noise, inputs, targets).ok()?;
     let entries = if fixed_noise.is_some() { p } else { p + 1 };
     Some((-lml, grad.iter().take(entries).map(|g| -g).collect()))
 }
 
-fn check_fit_data(inputs: &DMatrix<f64>, targets: &DVector<f64>, settings: &FitSettings) -> Result<()> {
+fn check_fit_data(
+    inputs: &DMatrix<f64>,
+    targets: &DVector<f64>,
+    settings: &FitSettings,
+) -> Result<()> {
     if targets.len() < 2 {
         return Err(Error::setting(
             "fit",
@@ -127,7 +132,10 @@ fn check_fit_data(inputs: &DMatrix<f64>, targets: &DVector<f64>, settings: &FitS
         });
     }
     if inputs.iter().chain(targets.iter()).any(|v| !v.is_finite()) {
-        return Err(Error::setting("data", "GP inputs and targets must be finite"));
+        return Err(Error::setting(
+            "data",
+            "GP inputs and targets must be finite",
+        ));
     }
     Ok(())
 }
@@ -265,7 +273,10 @@ mod tests {
             data.log_marginal_likelihood.unwrap(),
             face.log_marginal_likelihood.unwrap(),
         );
-        assert!((a - b).abs() < 1e-4 * a.abs(), "data start {a}, face start {b}");
+        assert!(
+            (a - b).abs() < 1e-4 * a.abs(),
+            "data start {a}, face start {b}"
+        );
         // Far inside the box: σ_f ≈ 1 (the sine's amplitude), σ well below it.
         assert!(face.log_hyperparameters[0].abs() < 0.7, "{face:?}");
         assert!(face.log_hyperparameters[2] < -2.0, "{face:?}");

@@ -78,7 +78,11 @@ fn hull(absolute: (f64, f64), scaled: Option<(f64, f64)>) -> (f64, f64) {
 
 impl FitBox {
     /// The box for `inputs` (`d × N`) and `targets`; `fit_noise` adds the `log σ` entry.
-    pub fn for_data(inputs: &DMatrix<f64>, targets: &DVector<f64>, fit_noise: bool) -> Result<Self> {
+    pub fn for_data(
+        inputs: &DMatrix<f64>,
+        targets: &DVector<f64>,
+        fit_noise: bool,
+    ) -> Result<Self> {
         let (s, r) = spread(targets.iter().copied());
         let limit = HYPERPARAMETER_RANGE[1] * 1e-3;
         if !(r <= limit) {
@@ -154,7 +158,11 @@ pub fn data_start(inputs: &DMatrix<f64>, targets: &DVector<f64>, fit_noise: bool
     let mut theta = vec![sf.ln()];
     for row in inputs.row_iter() {
         let (sd, _) = spread(row.iter().copied());
-        theta.push(if sd > 0.0 && sd.is_finite() { sd.ln() } else { 0.0 });
+        theta.push(if sd > 0.0 && sd.is_finite() {
+            sd.ln()
+        } else {
+            0.0
+        });
     }
     if fit_noise {
         theta.push((0.1 * sf).ln());

@@ -9,6 +9,7 @@ mod fit;
 mod fit_box;
 mod likelihood;
 mod mean_bound;
+mod memory;
 mod multi;
 mod output;
 mod uniform_bound;
@@ -27,6 +28,10 @@ pub use fit::{FitReport, FitSettings, FitStart, fit_hyperparameters};
 pub use fit_box::{FitBox, StartOrigin};
 pub use likelihood::log_marginal_likelihood_with_gradient;
 pub use mean_bound::{MeanSuprema, MeanSupremumSettings, mean_suprema, sampled_mean_suprema};
+pub use memory::{
+    default_memory_limit, format_bytes, gram_bytes, parse_memory_size, physical_memory,
+    required_bytes,
+};
 pub use multi::MultiOutputGp;
 pub use output::{CholeskyStatus, GpOutput, Prediction};
 pub use uniform_bound::{

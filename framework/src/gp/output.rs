@@ -161,6 +161,15 @@ fn check_data(
             "GP inputs and targets must be finite",
         ));
     }
+    if !(targets.norm_squared().is_finite()) {
+        let largest = targets.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        return Err(Error::setting(
+            "targets",
+            format!(
+                "their sum of squares overflows (largest |y| = {largest:e}): the GP's likelihood cannot be computed; rescale the targets"
+            ),
+        ));
+    }
     Ok(())
 }
 

@@ -285,7 +285,12 @@ where
     for _ in 0..40 {
         let mut xt: Vec<f64> = x.iter().zip(d).map(|(a, b)| a + t * b).collect();
         project(&mut xt, lower, upper);
-        let moved: f64 = xt.iter().zip(g).zip(x).map(|((a, gi), b)| gi * (a - b)).sum();
+        let moved: f64 = xt
+            .iter()
+            .zip(g)
+            .zip(x)
+            .map(|((a, gi), b)| gi * (a - b))
+            .sum();
         if xt.iter().zip(x).all(|(a, b)| a == b) {
             return None;
         }
@@ -325,8 +330,8 @@ mod tests {
             Some((c, g))
         };
         let settings = ProjectedLbfgsSettings::default();
-        let m = minimize_in_box(rosen, &[-1.5, 1.5], &[-2.0, -1.0], &[0.5, 2.0], &settings)
-            .unwrap();
+        let m =
+            minimize_in_box(rosen, &[-1.5, 1.5], &[-2.0, -1.0], &[0.5, 2.0], &settings).unwrap();
         assert_eq!(m.termination, Termination::ProjectedGradient, "{m:?}");
         assert!((m.x[0] - 0.5).abs() < 1e-12, "{m:?}");
         assert!((m.x[1] - 0.25).abs() < 1e-5, "{m:?}");
@@ -338,7 +343,10 @@ mod tests {
     fn leaves_a_face_when_the_gradient_points_inwards() {
         let q = |x: &[f64]| {
             let c = (x[0] - 1.0).powi(2) + 10.0 * (x[1] + 2.0).powi(2) + x[0] * x[1];
-            Some((c, vec![2.0 * (x[0] - 1.0) + x[1], 20.0 * (x[1] + 2.0) + x[0]]))
+            Some((
+                c,
+                vec![2.0 * (x[0] - 1.0) + x[1], 20.0 * (x[1] + 2.0) + x[0]],
+            ))
         };
         let m = minimize_in_box(
             q,
@@ -351,7 +359,10 @@ mod tests {
         // Stationary point of the quadratic: [2 1; 1 20] x = [2, −40].
         let det = 39.0;
         let (a, b) = ((2.0 * 20.0 + 40.0) / det, (-80.0 - 2.0) / det);
-        assert!((m.x[0] - a).abs() < 1e-5 && (m.x[1] - b).abs() < 1e-5, "{m:?}");
+        assert!(
+            (m.x[0] - a).abs() < 1e-5 && (m.x[1] - b).abs() < 1e-5,
+            "{m:?}"
+        );
     }
 
     /// Points where `f` cannot be evaluated are stepped back from; an unevaluable start is `None`.

@@ -130,6 +130,33 @@ pub fn system_factory(name: &str) -> Option<Result<Arc<dyn ControlAffineSystem>>
     }
 }
 
+/// The kernel `name` on `input_dim` inputs from `params` (JSON text) from the loaded
+/// libraries, if one provides it; two libraries providing it is an error naming both.
+pub fn kernel_factory(
+    name: &str,
+    params: &str,
+    input_dim: usize,
+) -> Option<Result<Box<dyn crate::kernel::Kernel>>> {
+    let providers: Vec<_> = loaded_plugins()
+        .into_iter()
+        .filter(|p| p.registrar.has(ComponentKind::Kernel, name))
+        .collect();
+    match providers.as_slice() {
+        [] => None,
+        [p] => Some(p.registrar.build_kernel(name, params, input_dim)),
+        many => Some(Err(Error::setting(
+            "--kernel",
+            format!(
+                "`{name}` is provided by several plugins: {}",
+                many.iter()
+                    .map(|p| p.info.path.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ))),
+    }
+}
+
 /// The plugins one world file names: its `[[plugins]]` names, bound to loaded libraries.
 #[derive(Debug, Clone, Default)]
 pub struct PluginSet {

@@ -144,3 +144,37 @@ pub fn system_by_name(name: &str) -> Result<Arc<dyn ControlAffineSystem>> {
         }),
     }
 }
+
+/// The registered kernel `name` on `input_dim` inputs with `params` (a JSON object, e.g.
+/// `{"signal_std": 0.5, "lengthscales": [1.0]}`): a built-in (`type = name`) or, when no
+/// built-in has the name, a kernel of a plugin library loaded from the command line
+/// (`--plugin`). An unknown name is an error listing the built-in ones.
+pub fn kernel_by_name(
+    name: &str,
+    params: &serde_json::Value,
+    input_dim: usize,
+) -> Result<Box<dyn Kernel>> {
+    let mut value = params.clone();
+    if let Some(map) = value.as_object_mut() {
+        map.insert("type".into(), serde_json::Value::String(name.into()));
+    }
+    let spec = serde_json::from_value::<Box<dyn KernelSpec>>(value);
+    if let Ok(spec) = &spec
+        && spec.plugin_component().is_none()
+    {
+        return spec.build(input_dim);
+    }
+    if let Some(kernel) = crate::plugin::kernel_factory(name, &params.to_string(), input_dim) {
+        return kernel;
+    }
+    Err(Error::setting(
+        "--kernel",
+        match spec {
+            Ok(_) => {
+                "`plugin` is the world file's dispatch, not a kernel: give the plugin kernel's name"
+                    .to_string()
+            }
+            Err(e) => format!("{e} (a plugin library's kernel needs `--plugin PATH`)"),
+        },
+    ))
+}

@@ -15,7 +15,7 @@ mod validate;
 
 pub use components::{
     FilterSpec, FirstOrderSpec, KernelSpec, PlannerSpec, SquaredExponentialSpec, SystemSpec,
-    UncertaintySpec, system_by_name,
+    UncertaintySpec, kernel_by_name, system_by_name,
 };
 pub use error::SpecError;
 pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
