@@ -85,7 +85,7 @@ impl FitBox {
     ) -> Result<Self> {
         let (s, r) = spread(targets.iter().copied());
         let limit = HYPERPARAMETER_RANGE[1] * 1e-3;
-        if !(r <= limit) {
+        if r.is_nan() || r > limit {
             return Err(Error::setting(
                 "targets",
                 format!(

@@ -161,7 +161,7 @@ fn check_data(
             "GP inputs and targets must be finite",
         ));
     }
-    if !(targets.norm_squared().is_finite()) {
+    if !targets.norm_squared().is_finite() {
         let largest = targets.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         return Err(Error::setting(
             "targets",

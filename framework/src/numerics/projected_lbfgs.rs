@@ -204,7 +204,8 @@ where
         let slope = dot_masked(&g, &d, &free);
         let gn = dot_masked(&g, &g, &free).sqrt();
         let dn = dot_masked(&d, &d, &free).sqrt();
-        if !(slope < -1e-12 * gn * dn) {
+        let descent = slope < -1e-12 * gn * dn;
+        if !descent {
             pairs.clear();
             d = g
                 .iter()
