@@ -132,10 +132,13 @@ fn check_data(
     inputs: &DMatrix<f64>,
     targets: &DVector<f64>,
 ) -> Result<()> {
-    if !(noise_std.is_finite() && noise_std > 0.0) {
+    if !crate::kernel::in_hyperparameter_range(noise_std) {
+        let [lo, hi] = crate::kernel::HYPERPARAMETER_RANGE;
         return Err(Error::setting(
             "noise_std",
-            format!("expected a positive noise standard deviation, got {noise_std}"),
+            format!(
+                "expected a positive noise standard deviation in [{lo:e}, {hi:e}], got {noise_std}"
+            ),
         ));
     }
     if inputs.nrows() != kernel.input_dim() {
@@ -156,6 +159,15 @@ fn check_data(
         return Err(Error::setting(
             "data",
             "GP inputs and targets must be finite",
+        ));
+    }
+    if !targets.norm_squared().is_finite() {
+        let largest = targets.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        return Err(Error::setting(
+            "targets",
+            format!(
+                "their sum of squares overflows (largest |y| = {largest:e}): the GP's likelihood cannot be computed; rescale the targets"
+            ),
         ));
     }
     Ok(())
