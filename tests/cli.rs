@@ -9,7 +9,11 @@ fn shipped_worlds_check() {
     for (world, needles) in [
         (
             "worlds/dubins_forest.toml",
-            ["dubins_car: n = 4", "10 obstacles", "ccm, cl1, cl1_gp"],
+            [
+                "dubins_car: n = 4",
+                "10 obstacles",
+                "ccm, ccm_own_plan, cl1, cl1_gp",
+            ],
         ),
         (
             "worlds/quadrotor_bugtrap.toml",

@@ -211,3 +211,42 @@ fn a_hundred_quadrotor_runs_under_drag_and_thrust_offset_stay_in_their_tubes() {
     assert_eq!(r["modes"].as_array().unwrap().len(), 3);
     assert_all_in_tube(&r, 100);
 }
+
+/// The shipped forest, 1000 runs per certified mode (cl1 and both GP batches, 3000 runs) at
+/// its ±10 cm spread: none leaves a tube, rises above its decaying bound or saturates, so the
+/// one-sided 95 % Clopper–Pearson bound on the violation probability is 1 − 0.05^{1/1000} ≈
+/// 0.003, below δ = 0.01. Only failed runs keep a trace; runs.csv has every run.
+#[test]
+fn a_thousand_forest_runs_per_certified_mode_stay_in_their_tubes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("forest");
+    let o = cl1(&[
+        "run",
+        "worlds/dubins_forest.toml",
+        "--modes",
+        "cl1,cl1_gp",
+        "--runs",
+        "1000",
+        "--traces",
+        "failed",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = results(&out);
+    assert_eq!(r["modes"].as_array().unwrap().len(), 3);
+    assert_all_in_tube(&r, 1000);
+    for m in r["modes"].as_array().unwrap() {
+        let u = m["summary"]["violation_rate_upper_95"].as_f64().unwrap();
+        assert!(u < 0.01, "{}: {u}", m["label"]);
+    }
+    let table = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(table.lines().count(), 1 + 3000);
+    assert_eq!(std::fs::read_dir(out.join("runs")).unwrap().count(), 0);
+}

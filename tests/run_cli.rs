@@ -49,14 +49,41 @@ fn the_forest_reproduces_fig4() {
     assert_eq!(r["world"]["name"], "dubins_forest");
     assert_eq!(r["runs_per_mode"], 10);
     assert_eq!(r["certified_runs_safe"], true);
-    // ccm plans as if there were no drag with the nominal tube: most of its runs collide.
+    // The baselines are not certified. `ccm` tracks the plan of `cl1` (the same path); under
+    // the paper's drag neither baseline collides with this metric (the README shows at which
+    // drag they start to), but the drag breaks the CCM's own promise: every ccm run rises
+    // above its nominal decaying bound √(ᾱ/α̲) r₀ e^{−λt}, which holds only without
+    // uncertainty.
     let ccm = mode(&r, "ccm");
     assert_eq!(ccm["certified"], false);
-    assert!(
-        ccm["summary"]["collisions"].as_u64().unwrap() >= 6,
-        "{}",
-        ccm["summary"]
-    );
+    assert_eq!(ccm["plan_of"], "cl1");
+    assert_eq!(plan(&r, "ccm")["cost"], plan(&r, "cl1")["cost"]);
+    for label in ["ccm", "ccm_own_plan"] {
+        let s = &mode(&r, label)["summary"];
+        assert_eq!(s["collisions"], 0, "{label}: {s}");
+        assert_eq!(s["runs_with_uub_violations"], 10, "{label}: {s}");
+    }
+    assert_eq!(mode(&r, "ccm_own_plan")["plan_of"], "ccm_own_plan");
+    // The runs differ: the initial positions spread over the ±10 cm box, and so do the max
+    // errors (by millimetres: the drag's drift, ~0.15 m, dominates them).
+    let starts: Vec<f64> = ccm["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["x0"][1].as_f64().unwrap())
+        .collect();
+    let spread = |v: &[f64]| {
+        v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - v.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    assert!(spread(&starts) > 0.08, "{starts:?}");
+    let errors: Vec<f64> = ccm["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["max_error"].as_f64().unwrap())
+        .collect();
+    assert!(spread(&errors) > 0.005, "{errors:?}");
     // cl1 and cl1_gp: none collides, none leaves its tube, all reach the goal.
     for label in ["cl1", "cl1_gp_n25", "cl1_gp_n100"] {
         let m = mode(&r, label);
@@ -109,7 +136,8 @@ fn the_forest_reproduces_fig4() {
         costs.iter().copied().fold(0.0, f64::max),
     );
     assert!(hi <= 1.05 * lo, "{costs:?}");
-    // The same initial states in every mode (runs with the same index share x₀).
+    // The same initial errors in every mode (runs with the same index share x₀ − x_d(0); ccm
+    // and cl1 share the plan, so x₀ too).
     assert_eq!(
         mode(&r, "ccm")["runs"][3]["x0"],
         mode(&r, "cl1")["runs"][3]["x0"]
@@ -135,7 +163,17 @@ fn the_forest_reproduces_fig4() {
         );
     }
     assert!(csv.lines().count() > 100);
-    assert_eq!(std::fs::read_dir(out.join("runs")).unwrap().count(), 4 * 10);
+    // The default trace selection keeps the first 10 runs of every mode: all of them here.
+    assert_eq!(std::fs::read_dir(out.join("runs")).unwrap().count(), 5 * 10);
+    let table = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(table.lines().count(), 1 + 5 * 10);
+    assert!(
+        table
+            .lines()
+            .next()
+            .unwrap()
+            .starts_with("label,mode,data_size,run,seed,x0_p_x")
+    );
     for f in ["tracks", "tracking_error", "gp_bound"] {
         for ext in ["png", "svg"] {
             let meta = std::fs::metadata(out.join(format!("{f}.{ext}"))).unwrap();
@@ -326,6 +364,23 @@ fn a_certified_run_whose_input_saturates_is_reported_guarantee_void() {
     assert!(table.contains("CERTIFIED GUARANTEE NOT MET"), "{table}");
 }
 
+/// Where the CCM-only tracker fails: at five times the paper's drag (0.5 v²) both baselines,
+/// on the cl1 plan and on their own, collide in every run (README, "at which drag").
+#[test]
+fn the_ccm_baselines_collide_under_five_times_the_drag() {
+    let (_, r, _) = forest_variant(
+        |l| {
+            l.starts_with("coefficient = ")
+                .then(|| "coefficient = 0.5".to_string())
+        },
+        &["--runs", "4", "--modes", "ccm,ccm_own_plan", "--quiet"],
+    );
+    for label in ["ccm", "ccm_own_plan"] {
+        let s = &mode(&r, label)["summary"];
+        assert_eq!(s["collisions"], 4, "{label}: {s}");
+    }
+}
+
 #[test]
 fn tight_actuator_limits_are_reported_not_hidden() {
     // |a| ≤ 1.2 m/s² instead of 3: ccm (no margins, not certified) saturates and says so; the
@@ -338,7 +393,7 @@ fn tight_actuator_limits_are_reported_not_hidden() {
         },
         &["--runs", "3", "--quiet"],
     );
-    let ccm = &mode(&r, "ccm")["summary"];
+    let ccm = &mode(&r, "ccm_own_plan")["summary"];
     assert!(ccm["saturated_steps"].as_u64().unwrap() > 0, "{ccm}");
     assert_eq!(ccm["guarantee_void"], 0, "ccm is not certified: {ccm}");
     let mut failed = 0;
@@ -362,6 +417,17 @@ fn tight_actuator_limits_are_reported_not_hidden() {
                     .starts_with(&format!("{label}: no certified plan"))),
                 "{why:?}"
             );
+            // Said plainly: not run for want of a plan, not "left its tube".
+            assert!(
+                r["unplanned_modes"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|m| m == label),
+                "{}",
+                r["unplanned_modes"]
+            );
+            assert!(table.contains("NOT PLANNED, so not run"), "{table}");
         }
     }
     assert_eq!(code, if failed > 0 { 1 } else { 0 }, "{table}");
@@ -428,7 +494,7 @@ fn without_arguments_cl1_runs_the_embedded_forest() {
     );
     let r = results(&dir.path().join("out/dubins_forest"));
     assert_eq!(r["world"]["name"], "dubins_forest");
-    assert_eq!(r["modes"].as_array().unwrap().len(), 4);
+    assert_eq!(r["modes"].as_array().unwrap().len(), 5);
 }
 
 #[test]
