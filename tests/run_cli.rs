@@ -532,8 +532,19 @@ fn the_bug_trap_reproduces_fig5() {
         assert_eq!(s["collisions"], 0, "{label}: {s}");
         assert_eq!(s["reached_goal"], 4, "{label}: {s}");
     }
-    let rho = |l: &str| mode(&r, l)["rho"].as_f64().unwrap();
-    assert!(rho("cl1_gp_n100") < rho("cl1_gp_n25") && rho("cl1_gp_n100") < rho("cl1"));
+    for key in ["rho", "rho_position"] {
+        let rho = |l: &str| mode(&r, l)[key].as_f64().unwrap();
+        assert!(rho("cl1_gp_n100") < rho("cl1_gp_n25") && rho("cl1_gp_n100") < rho("cl1"));
+    }
+    // The CCM law alone, on the same plan as cl1, hits the trap's walls under the drag and
+    // the thrust offset (the paper's Fig. 5 baseline).
+    let ccm = mode(&r, "ccm");
+    assert_eq!(ccm["plan_of"], "cl1");
+    assert!(
+        ccm["summary"]["collisions"].as_u64().unwrap() > 0,
+        "{}",
+        ccm["summary"]
+    );
     // The GP bound shrinks from the prior to N = 25 to N = 100.
     let b: Vec<f64> = r["gp_bounds"]
         .as_array()
