@@ -432,6 +432,8 @@ pub fn synthesize(
         .max_iter(settings.max_iterations)
         .build()
         .map_err(|e| Error::setting("max_iterations", format!("{e:?}")))?;
+    // Clarabel's PSD cones call OpenBLAS: one thread unless the user asks for more.
+    crate::numerics::lapack::single_threaded_unless_asked();
     let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &bvec, &cones, solver_settings)
         .map_err(|e| Error::setting("synthesis", format!("the SDP could not be set up: {e:?}")))?;
     solver.solve();

@@ -6,15 +6,48 @@
 //! (apt: `libopenblas-dev`).
 
 #[link(name = "openblas")]
-unsafe extern "C" {}
+unsafe extern "C" {
+    fn openblas_set_num_threads(threads: i32);
+    fn openblas_get_num_threads() -> i32;
+}
+
+use std::sync::Once;
 
 use nalgebra::DMatrix;
+
+static THREADS: Once = Once::new();
+
+/// OpenBLAS runs single-threaded in cl1 unless the user asks otherwise with
+/// `OPENBLAS_NUM_THREADS` (or `OMP_NUM_THREADS`): parallelism comes from the callers (rayon
+/// over restarts, batches and Monte Carlo runs), and OpenBLAS's own threads, spinning while
+/// they wait for each other, slow a fit down many times on a busy machine. Called (once per
+/// process; an atomic load afterwards) by every routine here and before Clarabel's SDP solves.
+pub fn single_threaded_unless_asked() {
+    THREADS.call_once(|| {
+        let asked = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"]
+            .iter()
+            .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()));
+        if !asked {
+            // SAFETY: a plain setter of OpenBLAS's thread count, called before any BLAS work of
+            // this process that goes through cl1 (Once).
+            unsafe { openblas_set_num_threads(1) };
+        }
+    });
+}
+
+/// OpenBLAS's current thread count.
+pub fn blas_threads() -> usize {
+    // SAFETY: a plain getter.
+    let n = unsafe { openblas_get_num_threads() };
+    n.max(1) as usize
+}
 
 /// In-place lower Cholesky factorisation `A = LLᵀ` of a symmetric matrix (LAPACK `dpotrf`,
 /// blocked). Only the lower triangle is read; on success it holds `L` and the strict upper
 /// triangle is zeroed. Returns `Err(k)` when the leading minor of order `k` is not positive
 /// definite.
 pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
+    single_threaded_unless_asked();
     let n = a.nrows();
     assert_eq!(n, a.ncols(), "cholesky_in_place needs a square matrix");
     if n == 0 {
@@ -52,6 +85,7 @@ pub fn solve_lower_transpose_in_place(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
 }
 
 fn triangular_solve(l: &DMatrix<f64>, b: &mut DMatrix<f64>, trans: u8) {
+    single_threaded_unless_asked();
     let n = l.nrows();
     assert!(
         l.ncols() == n && b.nrows() == n,
@@ -95,6 +129,7 @@ pub fn solve_lower_transpose_vector_in_place(l: &DMatrix<f64>, x: &mut [f64]) {
 }
 
 fn triangular_vector_solve(l: &DMatrix<f64>, x: &mut [f64], trans: u8) {
+    single_threaded_unless_asked();
     let n = l.nrows();
     assert!(
         l.ncols() == n && x.len() == n,
@@ -113,6 +148,7 @@ fn triangular_vector_solve(l: &DMatrix<f64>, x: &mut [f64], trans: u8) {
 
 /// `(LLᵀ)⁻¹` from the Cholesky factor `L` (LAPACK `dpotri`), symmetric.
 pub fn cholesky_inverse(l: &DMatrix<f64>) -> DMatrix<f64> {
+    single_threaded_unless_asked();
     let n = l.nrows();
     let mut inv = l.clone();
     if n == 0 {
@@ -135,6 +171,21 @@ pub fn cholesky_inverse(l: &DMatrix<f64>) -> DMatrix<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn openblas_is_single_threaded_unless_the_environment_asks() {
+        let mut a = DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 3.0]);
+        cholesky_in_place(&mut a).unwrap();
+        let asked = std::env::var("OPENBLAS_NUM_THREADS")
+            .ok()
+            .or_else(|| std::env::var("OMP_NUM_THREADS").ok())
+            .and_then(|v| v.parse::<usize>().ok());
+        match asked {
+            None => assert_eq!(blas_threads(), 1),
+            // OpenBLAS caps a request at the cores it was built for.
+            Some(n) => assert!(blas_threads() <= n.max(1)),
+        }
+    }
 
     #[test]
     fn cholesky_matches_nalgebra_and_reports_indefinite_minors() {
