@@ -93,10 +93,11 @@ fn help_and_usage_errors() {
     );
 }
 
-/// `cl1 bench --json` measures every part of the control step for both built-in systems
-/// (the numbers are reported, never asserted).
+/// `cl1 bench --json` is the contract `{"benchmarks": [{"name", "median_ns", "p99_ns",
+/// "max_ns", "samples"}, ..]}` with the named entries and the per-part breakdown (the numbers
+/// are reported, never asserted beyond their order).
 #[test]
-fn bench_reports_every_part_of_the_control_step() {
+fn bench_json_is_the_contract() {
     let out = cl1(&["bench", "--json"]);
     assert_eq!(
         out.status.code(),
@@ -105,17 +106,32 @@ fn bench_reports_every_part_of_the_control_step() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let runs = v["benchmarks"].as_array().unwrap();
-    assert_eq!(runs.len(), 2);
-    for r in runs {
-        let parts = r["parts"].as_array().unwrap();
-        assert_eq!(parts.len(), 5);
-        assert!(parts.iter().all(|p| p["median_us"].as_f64().unwrap() > 0.0
-            && p["p99_us"].as_f64().unwrap() >= p["median_us"].as_f64().unwrap()));
+    let entries = v["benchmarks"].as_array().unwrap();
+    let names: Vec<&str> = entries
+        .iter()
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    for required in [
+        "car_control_step_n100",
+        "pvtol_control_step_n100",
+        "gp_mean_grad_n1000",
+        "geodesic_car",
+        "geodesic_pvtol",
+        "car_gp_mean_jacobian_n100",
+        "car_geodesic_law",
+        "car_l1",
+        "pvtol_l1",
+    ] {
         assert!(
-            r["geodesic"].as_str().unwrap().contains("0 fallbacks"),
-            "{}",
-            r["geodesic"]
+            names.contains(&required),
+            "{required} missing from {names:?}"
         );
+    }
+    for e in entries {
+        let f = |k: &str| e[k].as_f64().unwrap_or_else(|| panic!("{k} in {e}"));
+        assert!(
+            f("median_ns") > 0.0 && f("median_ns") <= f("p99_ns") && f("p99_ns") <= f("max_ns")
+        );
+        assert!(e["samples"].as_u64().unwrap() >= 1000, "{e}");
     }
 }

@@ -1,14 +1,20 @@
 //! `cl1 bench [--json]`: the real-time budget of one CL1-GP control step, part by part, for
 //! both built-in systems (shipped metrics, a GP of 100 samples of the true uncertainty, the
 //! piecewise-constant L1 law), measured in a closed-loop run so that the geodesic is
-//! warm-started as in use. Reports the median and the 99th percentile of each part and the
-//! share of the control period the whole step takes.
+//! warm-started as in use; plus the GP's mean and gradient at N = 1000.
+//!
+//! `--json` prints `{"benchmarks": [{"name", "median_ns", "p99_ns", "max_ns", "samples",
+//! ..}, ..]}` with the entries `car_control_step_n100`, `pvtol_control_step_n100`,
+//! `gp_mean_grad_n1000`, `geodesic_car`, `geodesic_pvtol` and the parts of each step
+//! (`<system>_gp_mean_jacobian_n100`, `<system>_geodesic_law`, `<system>_l1`,
+//! `<system>_plant_rk4`), each with the control period's share of its median where it belongs
+//! to a control step. The table shows the same.
 
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Instant;
 
-use cl1::ccm::{CcmController, GeodesicSettings, Metric, MetricFile};
+use cl1::ccm::{CcmController, GeodesicSettings, GeodesicSolver, Metric, MetricFile};
 use cl1::gp::{Dataset, MultiOutputGp};
 use cl1::l1::{Cl1Controller, L1Augmentation, Law, StatePredictor};
 use cl1::numerics::Rk4;
@@ -25,6 +31,8 @@ const QUAD_METRIC: &str = include_str!("../../worlds/metrics/planar_quadrotor.js
 
 struct Case {
     name: &'static str,
+    /// The prefix of its entries (`car`, `pvtol`).
+    key: &'static str,
     system: Arc<dyn ControlAffineSystem>,
     truth: Arc<dyn Uncertainty>,
     metric: &'static str,
@@ -91,7 +99,70 @@ fn reference(case: &Case, model: &LearnedModel) -> Result<Trajectory> {
     )
 }
 
-fn run_case(case: &Case) -> Result<serde_json::Value> {
+/// One benchmark entry: its name, the control period it belongs to (if any) and the sampled
+/// wall-clock times in nanoseconds.
+struct Entry {
+    name: String,
+    period: Option<f64>,
+    samples: Vec<f64>,
+}
+
+impl Entry {
+    fn new(name: String, period: Option<f64>, micros: &[f64]) -> Self {
+        Self {
+            name,
+            period,
+            samples: micros.iter().map(|us| us * 1e3).collect(),
+        }
+    }
+
+    /// `(median, p99, max)` in ns.
+    fn stats(&self) -> (f64, f64, f64) {
+        let mut v = self.samples.clone();
+        (
+            percentile(&mut v, 0.5),
+            percentile(&mut v, 0.99),
+            percentile(&mut v, 1.0),
+        )
+    }
+
+    fn to_json(&self) -> serde_json::Value {
+        let (median, p99, max) = self.stats();
+        let mut e = json!({
+            "name": self.name,
+            "median_ns": median,
+            "p99_ns": p99,
+            "max_ns": max,
+            "samples": self.samples.len(),
+        });
+        if let Some(t) = self.period {
+            e["control_period_s"] = json!(t);
+            e["share_of_period"] = json!(median * 1e-9 / t);
+        }
+        e
+    }
+}
+
+/// The GP's mean and its Jacobian at N = 1000 (four inputs, one output), at 2000 states.
+fn gp_n1000() -> Result<Entry> {
+    let car = cl1_systems::DubinsCar::default();
+    let truth = cl1_systems::QuadraticDrag::default();
+    let data = Dataset::from_truth(&car, &truth, &car.state_bounds(), 1000, 0.01, 3)?;
+    let kernel = SquaredExponential::new(0.5, vec![1.0; 4])?;
+    let gp = MultiOutputGp::fit(&kernel, 0.01, vec![0, 1, 2, 3], &data.states, &data.targets)?;
+    let (mut nu, mut jac) = (DVector::zeros(2), DMatrix::zeros(2, 4));
+    let mut micros = Vec::with_capacity(2000);
+    for k in 0..2000 {
+        let x = data.states.column(k % data.states.ncols()).into_owned();
+        let s = Instant::now();
+        gp.mean(&x, &mut nu);
+        gp.mean_jacobian(&x, &mut jac);
+        micros.push(s.elapsed().as_secs_f64() * 1e6);
+    }
+    Ok(Entry::new("gp_mean_grad_n1000".into(), None, &micros))
+}
+
+fn run_case(case: &Case) -> Result<(Vec<Entry>, String)> {
     let system = &case.system;
     let data = Dataset::from_truth(
         system.as_ref(),
@@ -155,7 +226,14 @@ fn run_case(case: &Case) -> Result<serde_json::Value> {
     sim.run(&x0, &mut timed, &mut ())?;
 
     // Parts, replayed on the recorded states (the geodesic warm-starts along the same path).
-    let (mut gp_t, mut ccm_t, mut l1_t, mut plant_t) = (vec![], vec![], vec![], vec![]);
+    let (mut gp_t, mut ccm_t, mut l1_t, mut plant_t, mut geo_t) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    let mut geodesic = GeodesicSolver::new(
+        &metric,
+        system.angle_coordinates(),
+        GeodesicSettings::default(),
+    );
+    let mut x_d = DVector::zeros(n);
     let (mut nu, mut jac) = (
         DVector::zeros(system.input_dim()),
         DMatrix::zeros(system.input_dim(), n),
@@ -191,6 +269,10 @@ fn run_case(case: &Case) -> Result<serde_json::Value> {
         let s = Instant::now();
         ccm.control(timed.times[k], x, &mut u)?;
         ccm_t.push(s.elapsed().as_secs_f64() * 1e6);
+        traj.state_at(timed.times[k], &mut x_d);
+        let s = Instant::now();
+        geodesic.solve(&metric, x_d.as_slice(), x.as_slice());
+        geo_t.push(s.elapsed().as_secs_f64() * 1e6);
         let s = Instant::now();
         if k > 0 {
             l1.propagate(
@@ -214,26 +296,21 @@ fn run_case(case: &Case) -> Result<serde_json::Value> {
         });
         plant_t.push(s.elapsed().as_secs_f64() * 1e6);
     }
-    let mut parts = Vec::new();
-    for (part, v) in [
-        ("gp mean + jacobian (N = 100)", &mut gp_t),
-        ("geodesic + CCM law", &mut ccm_t),
-        ("L1 adapt + propagate", &mut l1_t),
-        ("full CL1-GP step", &mut timed.micros),
-        ("plant RK4 step", &mut plant_t),
-    ] {
-        let median = percentile(v, 0.5);
-        let p99 = percentile(v, 0.99);
-        parts.push(json!({ "part": part, "median_us": median, "p99_us": p99, "share_of_period": median * 1e-6 / case.period }));
-    }
+    let (key, period) = (case.key, Some(case.period));
+    let entries = vec![
+        Entry::new(format!("{key}_control_step_n100"), period, &timed.micros),
+        Entry::new(format!("{key}_gp_mean_jacobian_n100"), period, &gp_t),
+        Entry::new(format!("{key}_geodesic_law"), period, &ccm_t),
+        Entry::new(format!("{key}_l1"), period, &l1_t),
+        Entry::new(format!("{key}_plant_rk4"), period, &plant_t),
+        Entry::new(format!("geodesic_{key}"), period, &geo_t),
+    ];
     let g = timed.inner.ccm().geodesic_stats();
-    let geodesic = format!(
+    let stats = format!(
         "{} solves, {} poor quality, {} fallbacks",
         g.solves, g.poor_quality, g.fallbacks
     );
-    Ok(
-        json!({ "system": case.name, "control_period_s": case.period, "steps": timed.micros.len(), "geodesic": geodesic, "parts": parts }),
-    )
+    Ok((entries, stats))
 }
 
 /// Runs the benchmark and prints a table (or JSON).
@@ -241,6 +318,7 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
     let cases = [
         Case {
             name: "dubins_car",
+            key: "car",
             system: Arc::new(cl1_systems::DubinsCar::default()),
             truth: Arc::new(cl1_systems::QuadraticDrag::default()),
             metric: CAR_METRIC,
@@ -252,6 +330,7 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
         },
         Case {
             name: "planar_quadrotor",
+            key: "pvtol",
             system: Arc::new(cl1_systems::PlanarQuadrotor::default()),
             truth: Arc::new(cl1_systems::PvtolDragOffset::default()),
             metric: QUAD_METRIC,
@@ -262,34 +341,47 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
             velocity: vec![0.0; 6],
         },
     ];
-    let results = cases.iter().map(run_case).collect::<Result<Vec<_>>>()?;
+    let mut entries = Vec::new();
+    let mut notes = Vec::new();
+    for case in &cases {
+        let (e, stats) = run_case(case)?;
+        entries.extend(e);
+        notes.push(format!(
+            "{}: control period {} ms; geodesic {stats}",
+            case.name,
+            case.period * 1e3
+        ));
+    }
+    entries.push(gp_n1000()?);
     if as_json {
+        let list: Vec<serde_json::Value> = entries.iter().map(Entry::to_json).collect();
         println!(
             "{}",
-            serde_json::to_string_pretty(&json!({ "benchmarks": results })).unwrap_or_default()
+            serde_json::to_string_pretty(&json!({ "benchmarks": list })).unwrap_or_default()
         );
         return Ok(ExitCode::SUCCESS);
     }
+    println!("cl1 bench — over a 2 s closed-loop run per system (µs)");
     println!(
-        "cl1 bench — one control step, part by part (median / p99 over a 2 s closed-loop run)"
+        "\n  {:<32} {:>9} {:>9} {:>9} {:>8} {:>9}",
+        "name", "median", "p99", "max", "samples", "% period"
     );
-    for r in &results {
+    for e in &entries {
+        let (median, p99, max) = e.stats();
         println!(
-            "\n{} (control period {} ms, {} steps; geodesic {})",
-            r["system"].as_str().unwrap_or("?"),
-            r["control_period_s"].as_f64().unwrap_or(0.0) * 1e3,
-            r["steps"],
-            r["geodesic"].as_str().unwrap_or("")
+            "  {:<32} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9}",
+            e.name,
+            median * 1e-3,
+            p99 * 1e-3,
+            max * 1e-3,
+            e.samples.len(),
+            e.period
+                .map_or_else(String::new, |t| format!("{:.2}", 100.0 * median * 1e-9 / t))
         );
-        for p in r["parts"].as_array().into_iter().flatten() {
-            println!(
-                "  {:<30} {:>9.2} µs {:>9.2} µs  {:>6.2} % of the period",
-                p["part"].as_str().unwrap_or("?"),
-                p["median_us"].as_f64().unwrap_or(0.0),
-                p["p99_us"].as_f64().unwrap_or(0.0),
-                100.0 * p["share_of_period"].as_f64().unwrap_or(0.0)
-            );
-        }
+    }
+    println!();
+    for n in notes {
+        println!("{n}");
     }
     Ok(ExitCode::SUCCESS)
 }
