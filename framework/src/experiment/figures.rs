@@ -1,17 +1,20 @@
 //! The figures of a run, each in PNG and SVG:
-//! * `tracks` — the paper's Fig. 4: one panel per mode (obstacles gray, the planned
-//!   trajectory dashed black, the tube shaded orange, the runs blue, collisions as red
-//!   diamonds); with a search graph (BIT*, Fig. 5) the tree's edges are drawn too;
+//! * `tracks` — every mode entry in a panel of its own, with its legend, in the colours of
+//!   the paper's Fig. 4 (obstacles gray, the planned trajectory dashed black, the position
+//!   tube shaded orange, the runs blue, collisions as red diamonds); with a search graph
+//!   (BIT*, Fig. 5) the tree's edges are drawn under them;
 //! * `tracking_error` — `‖x − x_d‖` against time for every run with `ρ` and the decaying
 //!   bound, one panel per mode;
 //! * `gp_bound` — `Δ_h̃`, `Δ_∂h̃` and `ρ` against the data size (labelled without combining
-//!   accents, which the bitmap font renderer cannot place).
+//!   accents, which the bitmap font renderer cannot place);
+//! * `comparison` — the paper's three panels side by side with one legend (see
+//!   [`super::comparison_figure`]).
 
 use std::path::Path;
 
 use nalgebra::Point2;
 
-use super::ExperimentOutcome;
+use super::{ExperimentOutcome, comparison_figure};
 use crate::error::Result;
 use crate::report::{Panel, Series, WorldFigure, save_series_panels};
 use crate::spec::Experiment;
@@ -26,34 +29,8 @@ pub fn write_figures(
     experiment: &Experiment,
     outcome: &ExperimentOutcome,
 ) -> Result<()> {
-    let system = &experiment.system;
-    let [px, py] = system.position_coordinates();
     let mut panels = Vec::new();
-    for (m, traces) in outcome.modes.iter().zip(&outcome.traces) {
-        let r = &m.tracker.reference;
-        let centres: Vec<Point2<f64>> = (0..r.len())
-            .map(|k| Point2::new(r.states()[(px, k)], r.states()[(py, k)]))
-            .collect();
-        let radii = vec![m.tracker.tube.rho_position; centres.len()];
-        let runs: Vec<Vec<Point2<f64>>> = traces
-            .iter()
-            .map(|(_, t)| {
-                (0..t.states.ncols())
-                    .map(|j| Point2::new(t.states[(px, j)], t.states[(py, j)]))
-                    .collect()
-            })
-            .collect();
-        let results = outcome
-            .results
-            .modes
-            .iter()
-            .find(|x| x.label == m.label())
-            .map_or(&[][..], |x| &x.runs[..]);
-        let collisions: Vec<Point2<f64>> = traces
-            .iter()
-            .filter(|(k, _)| results.get(*k).is_some_and(|r| r.collided))
-            .filter_map(|(_, t)| runs_last(t, px, py))
-            .collect();
+    for (i, m) in outcome.modes.iter().enumerate() {
         let title = match m.data_size {
             0 => format!(
                 "{}: ρ = {:.3} m, position tube {:.3} m",
@@ -68,21 +45,7 @@ pub fn write_figures(
                 m.tracker.tube.rho_position
             ),
         };
-        let mut fig = WorldFigure::new(
-            &experiment.world,
-            experiment.start_position(),
-            experiment.goal,
-            title,
-        )
-        .tube(&centres, &radii, "tube")
-        .runs(runs)
-        .collisions(&collisions)
-        .black_paths()
-        .planned_path(&centres, "plan");
-        if let Some(g) = &m.plan.graph {
-            fig = fig.search_graph(g);
-        }
-        panels.push(fig);
+        panels.push(mode_figure(experiment, outcome, i, title));
     }
     let vertical = {
         let [dx, dy] = experiment.world.bounds().size();
@@ -199,7 +162,59 @@ pub fn write_figures(
             std::slice::from_ref(&bound_panel),
         )?;
     }
-    Ok(())
+    comparison_figure::write_comparison(dir, experiment, outcome)
+}
+
+/// The world figure of mode entry `i` of `outcome`: obstacles, its plan (dashed black), its
+/// position tube `rho_position` around the plan (orange), its kept runs (blue) with their
+/// collisions (red diamonds), and the planner's search graph if there is one.
+pub(super) fn mode_figure<'a>(
+    experiment: &'a Experiment,
+    outcome: &ExperimentOutcome,
+    i: usize,
+    title: String,
+) -> WorldFigure<'a> {
+    let [px, py] = experiment.system.position_coordinates();
+    let (m, traces) = (&outcome.modes[i], &outcome.traces[i]);
+    let r = &m.tracker.reference;
+    let centres: Vec<Point2<f64>> = (0..r.len())
+        .map(|k| Point2::new(r.states()[(px, k)], r.states()[(py, k)]))
+        .collect();
+    let radii = vec![m.tracker.tube.rho_position; centres.len()];
+    let runs: Vec<Vec<Point2<f64>>> = traces
+        .iter()
+        .map(|(_, t)| {
+            (0..t.states.ncols())
+                .map(|j| Point2::new(t.states[(px, j)], t.states[(py, j)]))
+                .collect()
+        })
+        .collect();
+    let results = outcome
+        .results
+        .modes
+        .iter()
+        .find(|x| x.label == m.label())
+        .map_or(&[][..], |x| &x.runs[..]);
+    let collisions: Vec<Point2<f64>> = traces
+        .iter()
+        .filter(|(k, _)| results.get(*k).is_some_and(|r| r.collided))
+        .filter_map(|(_, t)| runs_last(t, px, py))
+        .collect();
+    let mut fig = WorldFigure::new(
+        &experiment.world,
+        experiment.start_position(),
+        experiment.goal,
+        title,
+    )
+    .tube(&centres, &radii, "tube")
+    .runs(runs)
+    .collisions(&collisions)
+    .black_paths()
+    .planned_path(&centres, "plan");
+    if let Some(g) = &m.plan.graph {
+        fig = fig.search_graph(g);
+    }
+    fig
 }
 
 fn runs_last(t: &super::RunTrace, px: usize, py: usize) -> Option<Point2<f64>> {

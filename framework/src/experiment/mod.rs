@@ -20,6 +20,7 @@
 //! Runs are simulated in parallel (rayon) but each is a pure function of its seed and the
 //! results are collected in order, so the outcome does not depend on the number of threads.
 
+mod comparison_figure;
 mod figures;
 mod mode_tube;
 mod monte_carlo;

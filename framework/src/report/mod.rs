@@ -3,6 +3,7 @@
 mod atomic;
 mod figure;
 mod font;
+mod legend;
 mod series_figure;
 mod world_figure;
 

@@ -1,6 +1,8 @@
 //! The world figure: bounds, obstacles (gray), start and goal, drawn to PNG or SVG with the
 //! same data aspect ratio on both axes. Overlays: obstacles inflated by the tube and the
-//! vehicle (dashed outlines), planned paths (dashed), and a planner's search graph.
+//! vehicle (dashed outlines), planned paths (dashed), a planner's search graph, a tube, runs
+//! and collisions. Several figures make one picture as panels, each with its own legend, or
+//! side by side with one legend row beneath them all ([`WorldFigure::save_row`]).
 
 use std::path::Path;
 
@@ -10,19 +12,16 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use super::figure::{Drawing, panel_areas, save_drawing};
+use super::legend::{
+    COLLISION, GOAL, GRAPH, INFLATED, Key, LEGEND_TEXT, LegendRow, OBSTACLE, RUN, START, TUBE,
+    scaled,
+};
 use crate::error::{Error, Result};
 use crate::plan::{GoalRegion, SearchGraph};
 use crate::world::{Shape, World};
 
-const OBSTACLE: RGBColor = RGBColor(150, 150, 150);
-const GOAL: RGBColor = RGBColor(30, 150, 60);
-const START: RGBColor = RGBColor(30, 80, 200);
-const INFLATED: RGBColor = RGBColor(200, 90, 60);
-const GRAPH: RGBColor = RGBColor(120, 160, 220);
 const PATH: RGBColor = RGBColor(200, 30, 30);
-const TUBE: RGBColor = RGBColor(253, 205, 150);
-const RUN: RGBColor = RGBColor(40, 90, 220);
-const COLLISION: RGBColor = RGBColor(220, 20, 20);
+const SUBTITLE: RGBColor = RGBColor(60, 60, 60);
 
 /// A polyline drawn over the world.
 #[derive(Debug, Clone)]
@@ -39,10 +38,12 @@ struct Tube {
     label: String,
 }
 
-/// World figures drawn as panels of one picture.
+/// World figures drawn as panels of one picture, stacked (`vertical`) or side by side, each
+/// with its own legend, or with one shared legend row beneath them.
 struct Panels<'a, 'w> {
     panels: &'a [WorldFigure<'w>],
     vertical: bool,
+    legend: Option<LegendRow>,
 }
 
 impl Drawing for Panels<'_, '_> {
@@ -50,9 +51,21 @@ impl Drawing for Panels<'_, '_> {
         &self,
         root: &DrawingArea<DB, Shift>,
     ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-        let areas = panel_areas(root, self.panels.len(), self.vertical);
+        root.fill(&WHITE)?;
+        let (panels, legend) = match &self.legend {
+            Some(row) => {
+                let (_, h) = root.dim_in_pixel();
+                let (top, bottom) = root.split_vertically(h - row.height());
+                (top, Some((row, bottom)))
+            }
+            None => (root.clone(), None),
+        };
+        let areas = panel_areas(&panels, self.panels.len(), self.vertical);
         for (p, a) in self.panels.iter().zip(areas.iter()) {
-            p.draw(a)?;
+            p.draw(a, legend.is_none())?;
+        }
+        if let Some((row, area)) = legend {
+            row.draw(&area)?;
         }
         root.present()
     }
@@ -74,6 +87,8 @@ pub struct WorldFigure<'a> {
     runs: Vec<Vec<(f64, f64)>>,
     collisions: Vec<(f64, f64)>,
     path_color: RGBColor,
+    subtitle: Option<String>,
+    text_scale: f64,
 }
 
 /// An arc of radius `r` around `c` from angle `a0` to `a1` (counter-clockwise).
@@ -181,11 +196,13 @@ impl<'a> WorldFigure<'a> {
             runs: Vec::new(),
             collisions: Vec::new(),
             path_color: PATH,
+            subtitle: None,
+            text_scale: 1.0,
         }
     }
 
     /// Shades the tube: a disc of radius `radii[k]` around every `centres[k]` (the union is
-    /// the tube's planar shadow), light orange, under everything else but the obstacles.
+    /// the tube's planar shadow), light orange, over the search graph and under everything else.
     pub fn tube(
         mut self,
         centres: &[Point2<f64>],
@@ -200,11 +217,25 @@ impl<'a> WorldFigure<'a> {
         self
     }
 
-    /// Draws tracked runs (thin blue lines).
+    /// Draws tracked runs (thin blue lines). A run sampled at the control rate has far more
+    /// points than pixels: points closer than 1/4000 of the world's width to the last kept
+    /// one are dropped (the first and the last are kept), which keeps the SVG small.
     pub fn runs(mut self, runs: Vec<Vec<Point2<f64>>>) -> Self {
+        let spacing = self.world.bounds().size()[0] / 4000.0;
         self.runs = runs
             .into_iter()
-            .map(|r| r.iter().map(|p| (p.x, p.y)).collect())
+            .map(|r| {
+                let mut kept: Vec<(f64, f64)> = Vec::new();
+                for (k, p) in r.iter().enumerate() {
+                    let far = kept
+                        .last()
+                        .is_none_or(|&(x, y)| (p.x - x).hypot(p.y - y) >= spacing);
+                    if far || k + 1 == r.len() {
+                        kept.push((p.x, p.y));
+                    }
+                }
+                kept
+            })
             .collect();
         self
     }
@@ -221,18 +252,72 @@ impl<'a> WorldFigure<'a> {
         self
     }
 
-    /// Writes several figures side by side (or stacked, `vertical`) into one file.
+    /// A second, smaller line under the title.
+    pub fn subtitle(mut self, text: impl Into<String>) -> Self {
+        self.subtitle = Some(text.into());
+        self
+    }
+
+    /// The figure's width in pixels (default 1000; the height follows from the world's
+    /// aspect ratio).
+    pub fn width(mut self, pixels: u32) -> Self {
+        self.width = pixels;
+        self
+    }
+
+    /// Scales the texts, label areas, markers, run and plan line widths and legend glyphs by
+    /// `scale` (default 1), for pictures that are viewed reduced, such as several panels side
+    /// by side.
+    pub fn text_scale(mut self, scale: f64) -> Self {
+        self.text_scale = scale;
+        self
+    }
+
+    /// Writes several figures side by side (or stacked, `vertical`) into one file, each with
+    /// its own legend.
     pub fn save_panels(panels: &[WorldFigure<'_>], vertical: bool, path: &Path) -> Result<()> {
-        let Some(first) = panels.first() else {
-            return Err(Error::Figure {
-                path: path.to_path_buf(),
-                message: "no panels to draw".into(),
-            });
-        };
-        let (w, h) = first.size();
+        let (w, h) = Self::panel_size(panels, path)?;
         let k = panels.len() as u32;
         let size = if vertical { (w, h * k) } else { (w * k, h) };
-        save_drawing(path, size, &Panels { panels, vertical })
+        let drawing = Panels {
+            panels,
+            vertical,
+            legend: None,
+        };
+        save_drawing(path, size, &drawing)
+    }
+
+    /// Writes several figures side by side into one file with one legend row beneath them:
+    /// every entry that any panel draws, once (laid out at the first panel's text scale).
+    pub fn save_row(panels: &[WorldFigure<'_>], path: &Path) -> Result<()> {
+        let (w, h) = Self::panel_size(panels, path)?;
+        let width = w * panels.len() as u32;
+        let mut keys: Vec<Key> = Vec::new();
+        for key in panels.iter().flat_map(WorldFigure::legend_keys) {
+            if !keys.contains(&key) {
+                keys.push(key);
+            }
+        }
+        let row = LegendRow::new(keys, panels[0].text_scale, width, path)?;
+        let size = (width, h + row.height());
+        let drawing = Panels {
+            panels,
+            vertical: false,
+            legend: Some(row),
+        };
+        save_drawing(path, size, &drawing)
+    }
+
+    /// The size of every panel of `panels` (the largest), or an error if there is none.
+    fn panel_size(panels: &[WorldFigure<'_>], path: &Path) -> Result<(u32, u32)> {
+        panels
+            .iter()
+            .map(WorldFigure::size)
+            .reduce(|a, b| (a.0.max(b.0), a.1.max(b.1)))
+            .ok_or_else(|| Error::Figure {
+                path: path.to_path_buf(),
+                message: "no panels to draw".into(),
+            })
     }
 
     /// Also outlines every obstacle grown by `margin` (`ρ + r_vehicle`), dashed.
@@ -262,11 +347,32 @@ impl<'a> WorldFigure<'a> {
         self
     }
 
+    /// Pixels of `v` at this figure's text scale.
+    fn px(&self, v: f64) -> i32 {
+        scaled(v, self.text_scale)
+    }
+
+    /// Height of the title and subtitle lines above the chart.
+    fn header_height(&self) -> i32 {
+        let title = self.px(22.0) + 10;
+        let subtitle = self.subtitle.as_ref().map_or(0, |_| self.px(15.0) + 10);
+        10 + title + subtitle
+    }
+
+    /// The chart's margin on its left, bottom and top (the right one leaves room for the
+    /// last tick label).
+    const MARGIN: i32 = 15;
+
+    fn right_margin(&self) -> i32 {
+        self.px(25.0)
+    }
+
     /// Pixel size with equal scales on both axes (plus room for labels).
     fn size(&self) -> (u32, u32) {
         let [dx, dy] = self.world.bounds().size();
-        let plot_w = self.width as f64 - 90.0;
-        let h = (plot_w * dy / dx + 110.0).clamp(300.0, 1400.0);
+        let plot_w = self.width as i32 - Self::MARGIN - self.right_margin() - self.px(50.0);
+        let chrome = self.header_height() + 2 * Self::MARGIN + self.px(40.0);
+        let h = (f64::from(plot_w) * dy / dx + f64::from(chrome)).clamp(300.0, 1400.0);
         (self.width, h as u32)
     }
 
@@ -275,40 +381,115 @@ impl<'a> WorldFigure<'a> {
         Self::save_panels(std::slice::from_ref(self), false, path)
     }
 
+    /// The legend entries of what this figure draws, in drawing order.
+    fn legend_keys(&self) -> Vec<Key> {
+        let mut keys = Vec::new();
+        if self.graph.is_some() {
+            keys.push(Key::Graph);
+        }
+        if let Some(t) = &self.tube {
+            keys.push(Key::Tube(t.label.clone()));
+        }
+        keys.push(Key::Obstacles);
+        if let Some(m) = self.inflation {
+            keys.push(Key::Inflated(m));
+        }
+        if !self.runs.is_empty() {
+            keys.push(Key::Runs(self.run_width()));
+        }
+        if !self.collisions.is_empty() {
+            keys.push(Key::Collision);
+        }
+        for path in &self.paths {
+            keys.push(Key::Path(path.label.clone(), self.path_color));
+        }
+        keys.push(Key::Goal);
+        keys.push(Key::Start);
+        keys
+    }
+
+    /// Runs are drawn this many pixels wide (2 at text scale 1).
+    fn run_width(&self) -> u32 {
+        self.px(1.5) as u32
+    }
+
+    /// Draws the figure on `root`, with its legend box in the upper right if `legend`. The
+    /// search graph is drawn first so that the tube, the runs and the plan stay visible on it.
+    /// The caller presents the picture once all panels are drawn (the SVG backend writes its
+    /// file at the first `present` and drops whatever is drawn after it).
     fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
+        legend: bool,
     ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         root.fill(&WHITE)?;
+        let s = self.text_scale;
+        let font = |v: f64| ("sans-serif", self.px(v));
+        let mut body = root.margin(10, 0, 0, 0).titled(&self.title, font(22.0))?;
+        if let Some(sub) = &self.subtitle {
+            body = body.titled(sub, font(15.0).into_font().color(&SUBTITLE))?;
+        }
         let b = self.world.bounds();
-        let mut chart = ChartBuilder::on(root)
-            .caption(&self.title, ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
+        let mut chart = ChartBuilder::on(&body)
+            .margin(Self::MARGIN)
+            .margin_right(self.right_margin())
+            .x_label_area_size(self.px(40.0))
+            .y_label_area_size(self.px(50.0))
             .build_cartesian_2d(b.min[0]..b.max[0], b.min[1]..b.max[1])?;
         chart
             .configure_mesh()
             .x_desc(self.axis_labels[0].as_str())
             .y_desc(self.axis_labels[1].as_str())
+            .label_style(font(12.0))
+            .axis_desc_style(font(12.0))
             .light_line_style(WHITE.mix(0.0))
             .draw()?;
         chart.draw_series(std::iter::once(Rectangle::new(
             [(b.min[0], b.min[1]), (b.max[0], b.max[1])],
             BLACK.stroke_width(2),
         )))?;
+        macro_rules! labelled {
+            ($series:expr, $key:expr) => {{
+                let series = $series;
+                if legend {
+                    let k: Key = $key;
+                    series.label(k.label()).legend(move |c| k.glyph(c, s));
+                }
+            }};
+        }
+        if let Some(g) = &self.graph {
+            labelled!(
+                chart.draw_series(g.edges.iter().map(|e| {
+                    PathElement::new(
+                        e.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+                        GRAPH.stroke_width(1),
+                    )
+                }))?,
+                Key::Graph
+            );
+            chart.draw_series(
+                g.vertices
+                    .iter()
+                    .map(|p| Circle::new((p[0], p[1]), self.px(2.0), GRAPH.filled())),
+            )?;
+            chart.draw_series(
+                g.samples
+                    .iter()
+                    .map(|p| Circle::new((p[0], p[1]), self.px(1.0), BLACK.mix(0.4).filled())),
+            )?;
+        }
         if let Some(Tube {
             centres,
             radii,
             label,
         }) = &self.tube
         {
-            chart
-                .draw_series(centres.iter().zip(radii).map(|(c, &r)| {
+            labelled!(
+                chart.draw_series(centres.iter().zip(radii).map(|(c, &r)| {
                     Polygon::new(circle_points(Point2::new(c.0, c.1), r), TUBE.filled())
-                }))?
-                .label(label.as_str())
-                .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], TUBE.filled()));
+                }))?,
+                Key::Tube(label.clone())
+            );
         }
         let polys: Vec<Vec<(f64, f64)>> = self
             .world
@@ -316,14 +497,14 @@ impl<'a> WorldFigure<'a> {
             .iter()
             .flat_map(obstacle_polygons)
             .collect();
-        chart
-            .draw_series(
+        labelled!(
+            chart.draw_series(
                 polys
                     .into_iter()
                     .map(|p| Polygon::new(p, OBSTACLE.filled())),
-            )?
-            .label("obstacles")
-            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], OBSTACLE.filled()));
+            )?,
+            Key::Obstacles
+        );
         if let Some(m) = self.inflation {
             let outlines: Vec<_> = self
                 .world
@@ -331,99 +512,74 @@ impl<'a> WorldFigure<'a> {
                 .iter()
                 .flat_map(|s| inflated_outlines(s, m))
                 .collect();
-            chart
-                .draw_series(
-                    outlines
-                        .into_iter()
-                        .map(|p| DashedPathElement::new(p, 4, 3, INFLATED.stroke_width(1))),
-                )?
-                .label(format!("inflated by ρ + r_vehicle = {m:.3} m"))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], INFLATED));
+            labelled!(
+                chart.draw_series(outlines.into_iter().map(|p| DashedPathElement::new(
+                    p,
+                    4,
+                    3,
+                    INFLATED.stroke_width(1)
+                )),)?,
+                Key::Inflated(m)
+            );
         }
-        if let Some(g) = &self.graph {
-            chart
-                .draw_series(g.edges.iter().map(|e| {
-                    PathElement::new(
-                        e.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
-                        GRAPH.stroke_width(1),
-                    )
-                }))?
-                .label("search tree")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], GRAPH));
-            chart.draw_series(
-                g.vertices
-                    .iter()
-                    .map(|p| Circle::new((p[0], p[1]), 2, GRAPH.filled())),
-            )?;
-            chart.draw_series(
-                g.samples
-                    .iter()
-                    .map(|p| Circle::new((p[0], p[1]), 1, BLACK.mix(0.4).filled())),
-            )?;
-        }
-        for (i, run) in self.runs.iter().enumerate().rev() {
-            let series = chart.draw_series(std::iter::once(PathElement::new(
-                run.clone(),
-                RUN.stroke_width(1),
-            )))?;
-            if i == 0 {
-                series
-                    .label("runs")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], RUN));
-            }
+        let run_style = RUN.stroke_width(self.run_width());
+        if !self.runs.is_empty() {
+            labelled!(
+                chart.draw_series(
+                    self.runs
+                        .iter()
+                        .map(|run| PathElement::new(run.clone(), run_style)),
+                )?,
+                Key::Runs(self.run_width())
+            );
         }
         if !self.collisions.is_empty() {
-            chart
-                .draw_series(self.collisions.iter().map(|&(x, y)| {
-                    Polygon::new(
-                        vec![(x - 0.12, y), (x, y + 0.12), (x + 0.12, y), (x, y - 0.12)],
-                        COLLISION.filled(),
-                    )
-                }))?
-                .label("collision")
-                .legend(|(x, y)| {
-                    Polygon::new(
-                        vec![(x, y), (x + 6, y - 6), (x + 12, y), (x + 6, y + 6)],
-                        COLLISION.filled(),
-                    )
-                });
+            let d = self.px(7.0);
+            labelled!(
+                chart.draw_series(self.collisions.iter().map(|&c| {
+                    EmptyElement::at(c)
+                        + Polygon::new(vec![(-d, 0), (0, -d), (d, 0), (0, d)], COLLISION.filled())
+                }))?,
+                Key::Collision
+            );
         }
-        let path_color = self.path_color;
+        let path_style = self.path_color.stroke_width(self.px(2.0) as u32);
         for path in &self.paths {
-            chart
-                .draw_series(std::iter::once(DashedPathElement::new(
+            labelled!(
+                chart.draw_series(std::iter::once(DashedPathElement::new(
                     path.points.clone(),
-                    8,
-                    4,
-                    path_color.stroke_width(2),
-                )))?
-                .label(path.label.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 15, y)], path_color.stroke_width(2))
-                });
+                    self.px(8.0),
+                    self.px(4.0),
+                    path_style,
+                )))?,
+                Key::Path(path.label.clone(), self.path_color)
+            );
         }
-        chart
-            .draw_series(std::iter::once(PathElement::new(
+        labelled!(
+            chart.draw_series(std::iter::once(PathElement::new(
                 circle_points(self.goal.position, self.goal.radius),
                 GOAL.stroke_width(2),
-            )))?
-            .label("goal region")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], GOAL.stroke_width(2)));
-        chart
-            .draw_series(std::iter::once(TriangleMarker::new(
+            )))?,
+            Key::Goal
+        );
+        labelled!(
+            chart.draw_series(std::iter::once(TriangleMarker::new(
                 (self.start.x, self.start.y),
-                9,
+                self.px(9.0),
                 START.filled(),
-            )))?
-            .label("start")
-            .legend(|(x, y)| TriangleMarker::new((x + 7, y), 6, START.filled()));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()?;
-        root.present()
+            )))?,
+            Key::Start
+        );
+        if legend {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .legend_area_size(self.px(30.0))
+                .label_font(font(LEGEND_TEXT))
+                .draw()?;
+        }
+        Ok(())
     }
 }
