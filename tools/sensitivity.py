@@ -47,9 +47,15 @@ def run(text: str, runs: int) -> dict:
         return json.loads(out.stdout)
 
 
+def short(text: str, width: int = 90) -> str:
+    """One line of at most `width` characters."""
+    text = text.replace("|", "/").splitlines()[0]
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
 def row(label: str, r: dict) -> str:
     if "error" in r:
-        return f"| {label} | — | — | — | — | {r['error']} |"
+        return f"| {label} | — | — | — | {short(r['error'])} |"
     modes = {m["label"]: m for m in r["modes"]}
 
     def collided(name: str) -> str:
@@ -60,7 +66,12 @@ def row(label: str, r: dict) -> str:
         return f"{s['collisions']}/{s['runs']}"
 
     cl1 = modes.get("cl1")
-    held = "yes" if r["certified_runs_safe"] else "no: " + "; ".join(r["certified_failures"])
+    if r["certified_runs_safe"]:
+        held = "yes"
+    elif r.get("unplanned_modes"):
+        held = "no certified plan for " + ", ".join(r["unplanned_modes"])
+    else:
+        held = "no: " + short("; ".join(r["certified_failures"]))
     tube = f"{cl1['rho']:.3f} / {cl1['rho_position']:.3f}" if cl1 else "—"
     return f"| {label} | {collided('ccm')} | {collided('ccm_own_plan')} | {tube} | {held} |"
 
