@@ -1,8 +1,35 @@
-//! Captures the compiler version for the plugin ABI guard (`cl1::plugin::RUSTC_VERSION`): a
-//! plugin library must be built by the same `rustc` as the host, because Rust types cross the
-//! library boundary with the Rust layout (there is no stable Rust ABI).
+//! Captures what the plugin ABI guard compares (`cl1::plugin`): the compiler version
+//! (`RUSTC_VERSION`: a plugin library must be built by the same `rustc` as the host, because
+//! Rust types cross the library boundary with the Rust layout — there is no stable Rust ABI)
+//! and a fingerprint of this crate's sources (`FRAMEWORK_VERSION` = version + fingerprint:
+//! a plugin built against other sources of the same version — a stale build, a modified
+//! checkout — may disagree on any layout and is refused rather than loaded).
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// 64-bit FNV-1a, enough to tell source trees apart (not a security measure: a plugin is
+/// trusted code by the time it is opened).
+fn fnv1a(hash: &mut u64, bytes: &[u8]) {
+    for &b in bytes {
+        *hash ^= u64::from(b);
+        *hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+}
+
+fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            sources(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
 
 fn main() {
     let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".to_string());
@@ -14,6 +41,27 @@ fn main() {
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|| format!("unknown ({rustc} --version failed)"));
     println!("cargo:rustc-env=CL1_RUSTC_VERSION={version}");
+    // The fingerprint: every source file (path relative to the crate, then contents, in path
+    // order) and the manifest.
+    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("set by cargo"));
+    let mut files = Vec::new();
+    sources(&root.join("src"), &mut files);
+    files.sort();
+    files.push(root.join("Cargo.toml"));
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    for f in &files {
+        fnv1a(
+            &mut hash,
+            f.strip_prefix(&root)
+                .unwrap_or(f)
+                .to_string_lossy()
+                .as_bytes(),
+        );
+        fnv1a(&mut hash, &std::fs::read(f).unwrap_or_default());
+    }
+    println!("cargo:rustc-env=CL1_SOURCE_FINGERPRINT={hash:016x}");
+    println!("cargo:rerun-if-changed=src");
+    println!("cargo:rerun-if-changed=Cargo.toml");
     println!("cargo:rerun-if-env-changed=RUSTC");
     println!("cargo:rerun-if-changed=build.rs");
 }

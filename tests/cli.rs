@@ -20,7 +20,7 @@ fn shipped_worlds_check() {
             [
                 "planar_quadrotor: n = 6",
                 "1 obstacles (1 wall)",
-                "ccm, cl1, cl1_gp",
+                "ccm, ccm_own_plan, cl1, cl1_gp",
             ],
         ),
     ] {

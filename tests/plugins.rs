@@ -176,7 +176,17 @@ fn a_real_cdylib_is_loaded_checked_and_builds_working_components() {
     let info = lib.info();
     assert_eq!(info.name, "cl1_pendulum");
     assert_eq!(info.abi_version, ABI_VERSION);
-    assert_eq!(info.framework_version, env!("CARGO_PKG_VERSION"));
+    // The version and the fingerprint of the sources it was built from.
+    assert!(
+        info.framework_version
+            .starts_with(concat!(env!("CARGO_PKG_VERSION"), "+src.")),
+        "{}",
+        info.framework_version
+    );
+    assert_eq!(
+        info.framework_version.len(),
+        env!("CARGO_PKG_VERSION").len() + "+src.".len() + 16
+    );
     assert!(
         info.rustc_version.starts_with("rustc "),
         "{}",

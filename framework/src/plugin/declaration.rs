@@ -17,8 +17,15 @@ use super::registrar::Registrar;
 /// The plugin ABI version of this framework (bumped on any change of a boundary type).
 pub const ABI_VERSION: u32 = 1;
 
-/// The framework's version (`CARGO_PKG_VERSION` of `cl1`), NUL-terminated.
-pub const FRAMEWORK_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
+/// The framework's version (`CARGO_PKG_VERSION` of `cl1`) and the fingerprint of the sources
+/// it was built from (`build.rs`), `0.1.0+src.<16 hex digits>`, NUL-terminated: a plugin
+/// built against other sources of the same version is refused.
+pub const FRAMEWORK_VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    "+src.",
+    env!("CL1_SOURCE_FINGERPRINT"),
+    "\0"
+);
 
 /// `rustc --version` of the compiler that built the framework (captured by `build.rs`),
 /// NUL-terminated.

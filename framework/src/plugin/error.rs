@@ -47,7 +47,9 @@ pub enum PluginFailure {
         host: u32,
     },
     /// The library was built against another version of the `cl1` crate.
-    #[error("plugin built against cl1 {plugin}, host is cl1 {host}; not registered")]
+    #[error(
+        "plugin built against cl1 {plugin}, host is cl1 {host} (other sources); rebuild the plugin against this cl1; not registered"
+    )]
     FrameworkMismatch {
         /// The library's framework version.
         plugin: String,
