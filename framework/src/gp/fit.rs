@@ -124,20 +124,7 @@ fn check_fit_data(
     if settings.restarts == 0 {
         return Err(Error::setting("restarts", "expected at least one start"));
     }
-    if inputs.ncols() != targets.len() {
-        return Err(Error::Dimension {
-            what: "GP targets (one per input point)".into(),
-            expected: inputs.ncols(),
-            got: targets.len(),
-        });
-    }
-    if inputs.iter().chain(targets.iter()).any(|v| !v.is_finite()) {
-        return Err(Error::setting(
-            "data",
-            "GP inputs and targets must be finite",
-        ));
-    }
-    Ok(())
+    super::output::check_shapes_and_finite(inputs, targets)
 }
 
 /// Fits the hyperparameters of `kernel` (and of `σ` when `settings.fit_noise`) to the data by

@@ -126,6 +126,24 @@ pub(crate) fn solve_alpha(chol: &DMatrix<f64>, y: &DVector<f64>) -> DVector<f64>
     a
 }
 
+/// One target per input point, and every number finite.
+pub(crate) fn check_shapes_and_finite(inputs: &DMatrix<f64>, targets: &DVector<f64>) -> Result<()> {
+    if inputs.ncols() != targets.len() {
+        return Err(Error::Dimension {
+            what: "GP targets (one per input point)".into(),
+            expected: inputs.ncols(),
+            got: targets.len(),
+        });
+    }
+    if inputs.iter().chain(targets.iter()).any(|v| !v.is_finite()) {
+        return Err(Error::setting(
+            "data",
+            "GP inputs and targets must be finite",
+        ));
+    }
+    Ok(())
+}
+
 fn check_data(
     kernel: &dyn Kernel,
     noise_std: f64,
@@ -148,19 +166,7 @@ fn check_data(
             got: inputs.nrows(),
         });
     }
-    if inputs.ncols() != targets.len() {
-        return Err(Error::Dimension {
-            what: "GP targets (one per input point)".into(),
-            expected: inputs.ncols(),
-            got: targets.len(),
-        });
-    }
-    if inputs.iter().chain(targets.iter()).any(|v| !v.is_finite()) {
-        return Err(Error::setting(
-            "data",
-            "GP inputs and targets must be finite",
-        ));
-    }
+    check_shapes_and_finite(inputs, targets)?;
     if !targets.norm_squared().is_finite() {
         let largest = targets.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         return Err(Error::setting(

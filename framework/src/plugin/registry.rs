@@ -107,6 +107,20 @@ pub fn loaded_plugins() -> Vec<Arc<LoadedPlugin>> {
     LOADED.lock().unwrap_or_else(|e| e.into_inner()).clone()
 }
 
+/// `name` is registered by more than one loaded library: an error naming them all.
+fn several_providers(flag: &str, name: &str, many: &[Arc<LoadedPlugin>]) -> Error {
+    Error::setting(
+        flag,
+        format!(
+            "`{name}` is provided by several plugins: {}",
+            many.iter()
+                .map(|p| p.info.path.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    )
+}
+
 /// The system `name` with default parameters (`{}`) from the loaded libraries, if one
 /// provides it; two libraries providing it is an error naming both.
 pub fn system_factory(name: &str) -> Option<Result<Arc<dyn ControlAffineSystem>>> {
@@ -117,16 +131,7 @@ pub fn system_factory(name: &str) -> Option<Result<Arc<dyn ControlAffineSystem>>
     match providers.as_slice() {
         [] => None,
         [p] => Some(p.registrar.build_system(name, "{}")),
-        many => Some(Err(Error::setting(
-            "--system",
-            format!(
-                "`{name}` is provided by several plugins: {}",
-                many.iter()
-                    .map(|p| p.info.path.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        ))),
+        many => Some(Err(several_providers("--system", name, many))),
     }
 }
 
@@ -144,16 +149,7 @@ pub fn kernel_factory(
     match providers.as_slice() {
         [] => None,
         [p] => Some(p.registrar.build_kernel(name, params, input_dim)),
-        many => Some(Err(Error::setting(
-            "--kernel",
-            format!(
-                "`{name}` is provided by several plugins: {}",
-                many.iter()
-                    .map(|p| p.info.path.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        ))),
+        many => Some(Err(several_providers("--kernel", name, many))),
     }
 }
 
