@@ -23,6 +23,7 @@ pub mod io;
 pub mod kernel;
 pub mod l1;
 pub mod learned;
+pub mod limits;
 pub mod numerics;
 pub mod plan;
 pub mod plugin;

@@ -3,38 +3,52 @@
 
 use cl1::{Error, Result};
 
-/// `value` must be a finite number.
+use cl1::limits::{MAX_MAGNITUDE, num};
+
+/// `value` must be a finite number of magnitude at most [`MAX_MAGNITUDE`].
 pub(crate) fn finite(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() {
+    if value.is_finite() && value.abs() <= MAX_MAGNITUDE {
         Ok(())
     } else {
         Err(Error::setting(
             name,
-            format!("expected a finite number, got {value}"),
+            format!(
+                "expected a finite number of magnitude ≤ {}, got {}",
+                num(MAX_MAGNITUDE),
+                num(value)
+            ),
         ))
     }
 }
 
-/// `value` must be finite and strictly positive.
+/// `value` must be strictly positive and at most [`MAX_MAGNITUDE`].
 pub(crate) fn positive(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
+    if value.is_finite() && value > 0.0 && value <= MAX_MAGNITUDE {
         Ok(())
     } else {
         Err(Error::setting(
             name,
-            format!("expected a positive finite number, got {value}"),
+            format!(
+                "expected a positive number ≤ {}, got {}",
+                num(MAX_MAGNITUDE),
+                num(value)
+            ),
         ))
     }
 }
 
-/// `value` must be finite and non-negative.
+/// `value` must be non-negative and at most [`MAX_MAGNITUDE`].
 pub(crate) fn non_negative(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value >= 0.0 {
+    if value.is_finite() && value >= 0.0 && value <= MAX_MAGNITUDE {
         Ok(())
     } else {
         Err(Error::setting(
             name,
-            format!("expected a non-negative finite number, got {value}"),
+            format!(
+                "expected a non-negative number ≤ {}, got {}",
+                num(MAX_MAGNITUDE),
+                num(value)
+            ),
         ))
     }
 }
@@ -53,7 +67,9 @@ mod tests {
             (finite("a", f64::INFINITY), "inf"),
             (positive("a", 0.0), "0"),
             (positive("a", f64::NAN), "NaN"),
-            (non_negative("a", -1e-12), "-0.000000000001"),
+            (non_negative("a", -1e-12), "-1e-12"),
+            (finite("a", 1e308), "1e308"),
+            (positive("a", 1e13), "1e13"),
             (non_negative("a", f64::INFINITY), "inf"),
         ] {
             match result {

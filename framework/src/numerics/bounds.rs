@@ -95,7 +95,9 @@ impl Bounds {
         for i in 0..self.dim() {
             let (lo, hi) = (self.lower[i], self.upper[i]);
             out[i] = if lo.is_finite() && hi.is_finite() && hi > lo {
-                rng.random_range(lo..=hi)
+                // `lo + u (hi − lo)` would overflow for a range wider than f64::MAX.
+                let u: f64 = rng.random_range(0.0..=1.0);
+                (lo * (1.0 - u) + hi * u).clamp(lo, hi)
             } else {
                 0.0f64.clamp(lo, hi)
             };

@@ -15,6 +15,7 @@ use super::graph::SearchGraph;
 use super::verify::Verification;
 use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
+use crate::limits;
 use crate::numerics::Bounds;
 use crate::spec::Experiment;
 use crate::trajectory::Trajectory;
@@ -157,7 +158,15 @@ impl<'a> PlanningProblem<'a> {
             input_bounds: system.input_bounds(),
             horizon: settings.horizon,
             time_step: settings.time_step,
-            time_budget: Duration::from_secs_f64(settings.time_budget),
+            time_budget: Duration::try_from_secs_f64(settings.time_budget).map_err(|_| {
+                Error::setting(
+                    "time_budget",
+                    format!(
+                        "expected a finite number of seconds > 0, got {}",
+                        limits::num(settings.time_budget)
+                    ),
+                )
+            })?,
             seed: experiment.seed,
         })
     }
@@ -353,7 +362,13 @@ impl Default for ProblemSettings {
 }
 
 impl ProblemSettings {
-    /// Checks the values, naming the first bad field.
+    /// The knot count `horizon / time_step` (rounded as the solver rounds it).
+    pub fn knots(&self) -> f64 {
+        (self.horizon / self.time_step).round().max(1.0) + 1.0
+    }
+
+    /// Checks the values, naming the first bad field: finite and positive, a budget of at
+    /// most [`limits::MAX_TIME_BUDGET`] and at most [`limits::MAX_KNOTS`] knots.
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [
             ("horizon", self.horizon),
@@ -363,23 +378,54 @@ impl ProblemSettings {
             if !(v.is_finite() && v > 0.0) {
                 return Err(Error::setting(
                     name,
-                    format!("expected a finite number > 0 (s), got {v}"),
+                    format!("expected a finite number > 0 (s), got {}", limits::num(v)),
                 ));
             }
+        }
+        if self.time_budget > limits::MAX_TIME_BUDGET {
+            return Err(Error::setting(
+                "time_budget",
+                format!(
+                    "expected at most {} s of wall clock, got {}",
+                    limits::num(limits::MAX_TIME_BUDGET),
+                    limits::num(self.time_budget)
+                ),
+            ));
         }
         if self.time_step > self.horizon {
             return Err(Error::setting(
                 "time_step",
                 format!(
                     "expected a step ≤ the horizon {} s, got {}",
-                    self.horizon, self.time_step
+                    limits::num(self.horizon),
+                    limits::num(self.time_step)
                 ),
             ));
         }
-        if !(self.tube_radius.is_finite() && self.tube_radius >= 0.0) {
+        let knots = self.knots();
+        if !(knots <= limits::MAX_KNOTS) {
+            return Err(Error::setting(
+                "time_step",
+                format!(
+                    "horizon / time_step = {} / {} gives {} knots; the limit is {}",
+                    limits::num(self.horizon),
+                    limits::num(self.time_step),
+                    limits::num(knots),
+                    limits::num(limits::MAX_KNOTS)
+                ),
+            ));
+        }
+        if !(self.tube_radius.is_finite()
+            && self.tube_radius >= 0.0
+            && self.tube_radius <= limits::MAX_MAGNITUDE)
+        {
             return Err(Error::setting(
                 "tube_radius",
-                format!("expected a radius ≥ 0 (m), got {}", self.tube_radius),
+                format!(
+                    "expected a radius in [0, {}] (m), got {}",
+                    limits::num(limits::MAX_MAGNITUDE),
+                    limits::num(self.tube_radius)
+                ),
             ));
         }
         Ok(())

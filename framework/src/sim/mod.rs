@@ -71,6 +71,19 @@ impl SimSettings {
                 ),
             ));
         }
+        let run_steps = self.duration / self.plant_step;
+        if !(run_steps <= crate::limits::MAX_STEPS_PER_RUN) {
+            return Err(Error::setting(
+                "plant_step",
+                format!(
+                    "a run of {} s at plant_step = {} s takes {} steps; the limit is {}",
+                    crate::limits::num(self.duration),
+                    crate::limits::num(self.plant_step),
+                    crate::limits::num(run_steps),
+                    crate::limits::num(crate::limits::MAX_STEPS_PER_RUN)
+                ),
+            ));
+        }
         let ratio = self.control_period / self.plant_step;
         let steps = ratio.round();
         if steps < 1.0 || (ratio - steps).abs() > 1e-6 * ratio {

@@ -12,6 +12,7 @@ mod locate;
 mod schema;
 mod summary;
 mod validate;
+mod work;
 
 pub use components::{
     FilterSpec, FirstOrderSpec, KernelSpec, PlannerSpec, SquaredExponentialSpec, SystemSpec,
@@ -20,6 +21,7 @@ pub use components::{
 pub use error::SpecError;
 pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
 pub use locate::line_column;
+pub use work::WorkEstimate;
 pub use schema::{
     AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection, FitSection,
     GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,

@@ -165,6 +165,25 @@ impl Experiment {
                 list(self.monte_carlo.initial_error.as_slice())
             ),
         );
+        let w = self.work_estimate();
+        let knots = if w.knots > 0.0 {
+            format!("{} knots", crate::limits::num(w.knots))
+        } else {
+            "knots per edge as steered".to_string()
+        };
+        row(
+            &mut s,
+            "work",
+            format!(
+                "{knots}, {} plant steps per run{} ({} in all), largest Gram matrix {} MB ({} points), {} obstacles",
+                crate::limits::num(w.steps_per_run.ceil()),
+                if w.plan_duration > 0.0 { "" } else { " + the plan's" },
+                crate::limits::num(w.total_steps.ceil()),
+                crate::limits::num(w.gram_megabytes()),
+                w.gram_points,
+                w.obstacles
+            ),
+        );
         s
     }
 }

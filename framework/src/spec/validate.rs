@@ -14,6 +14,7 @@ use super::experiment::{
 use super::locate::Locator;
 use super::schema::{AdaptationLaw, Mode, PluginEntry, WorldFile};
 use crate::error::{Error, Result};
+use crate::limits::{self, num};
 use crate::plan::GoalRegion;
 use crate::plugin::{self, PluginFailure, PluginSet, component};
 use crate::sim::SimSettings;
@@ -91,18 +92,35 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     };
 
     let w = &file.world;
+    if w.obstacles.len() > limits::MAX_OBSTACLES {
+        return Err(ctx.err(
+            "world.obstacles",
+            format!(
+                "expected at most {} obstacles, got {}",
+                limits::MAX_OBSTACLES,
+                w.obstacles.len()
+            ),
+        ));
+    }
     let world = World::new(w.bounds, w.obstacles.clone()).map_err(|e| ctx.within("world", e))?;
     let start = check_start(ctx, system.as_ref(), &world, &w.start)?;
     let goal = check_goal(ctx, &world, &w.goal.position, w.goal.radius)?;
+
+    let (lo, hi) = (world.bounds().min, world.bounds().max);
+    let diagonal = (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
 
     let metric = match &file.metric {
         None => None,
         Some(ms) => Some(match (&ms.synthesize, &ms.file) {
             (Some(s), None) => {
-                if !(s.lambda.is_finite() && s.lambda > 0.0) {
+                if !(s.lambda.is_finite() && s.lambda > 0.0 && s.lambda <= limits::MAX_MAGNITUDE) {
                     return Err(ctx.err(
                         "metric.synthesize.lambda",
-                        format!("expected a positive contraction rate, got {}", s.lambda),
+                        format!(
+                            "expected a positive contraction rate ≤ {}, got {}",
+                            num(limits::MAX_MAGNITUDE),
+                            num(s.lambda)
+                        ),
                     ));
                 }
                 if let Some(c) = s.condition_cap
@@ -110,7 +128,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 {
                     return Err(ctx.err(
                         "metric.synthesize.condition_cap",
-                        format!("expected a condition number ≥ 1, got {c}"),
+                        format!("expected a finite condition number ≥ 1, got {}", num(c)),
                     ));
                 }
                 MetricSource::Synthesize(s.clone())
@@ -143,19 +161,33 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                     ),
                 ));
             }
-            if !(l.noise_std.is_finite() && l.noise_std > 0.0) {
+            if !(l.noise_std.is_finite() && l.noise_std > 0.0 && l.noise_std <= limits::MAX_MAGNITUDE)
+            {
                 return Err(ctx.err(
                     "learning.noise_std",
                     format!(
-                        "expected a positive standard deviation, got {}",
-                        l.noise_std
+                        "expected a positive standard deviation ≤ {}, got {}",
+                        num(limits::MAX_MAGNITUDE),
+                        num(l.noise_std)
+                    ),
+                ));
+            }
+            if let Some(&big) = l.batches.iter().max()
+                && big > limits::MAX_GRAM_POINTS
+            {
+                return Err(ctx.err(
+                    "learning.batches",
+                    format!(
+                        "a batch of {big} points needs a {} MB Gram matrix; the limit is {} points",
+                        num(limits::gram_megabytes(big)),
+                        limits::MAX_GRAM_POINTS
                     ),
                 ));
             }
             if !(l.delta > 0.0 && l.delta < 1.0) {
                 return Err(ctx.err(
                     "learning.delta",
-                    format!("expected a probability in (0, 1), got {}", l.delta),
+                    format!("expected a probability in (0, 1), got {}", num(l.delta)),
                 ));
             }
             let kernel = component::build_kernel(l.kernel.as_ref(), &plugins, inputs.len())
@@ -169,20 +201,25 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
             };
             if let Some(pb) = &l.prior_bound {
                 for (field, v) in [("value", pb.value), ("jacobian", pb.jacobian)] {
-                    if !(v.is_finite() && v >= 0.0) {
+                    if !(v.is_finite() && v >= 0.0 && v <= limits::MAX_MAGNITUDE) {
                         return Err(ctx.err(
                             &format!("learning.prior_bound.{field}"),
-                            format!("expected a finite bound ≥ 0, got {v}"),
+                            format!(
+                                "expected a bound in [0, {}], got {}",
+                                num(limits::MAX_MAGNITUDE),
+                                num(v)
+                            ),
                         ));
                     }
                 }
             }
             if let Some(fit) = &l.fit {
-                if !(10..=100_000).contains(&fit.size) {
+                if !(10..=limits::MAX_GRAM_POINTS).contains(&fit.size) {
                     return Err(ctx.err(
                         "learning.fit.size",
                         format!(
-                            "expected between 10 and 100000 fitting points, got {}",
+                            "expected between 10 and {} fitting points, got {}",
+                            limits::MAX_GRAM_POINTS,
                             fit.size
                         ),
                     ));
@@ -220,7 +257,26 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     if !(sim.extra_time.is_finite() && sim.extra_time >= 0.0) {
         return Err(ctx.err(
             "simulation.extra_time",
-            format!("expected a non-negative time, got {}", sim.extra_time),
+            format!("expected a non-negative time, got {}", num(sim.extra_time)),
+        ));
+    }
+    if !(sim.plant_step.is_finite() && sim.plant_step > 0.0) {
+        return Err(ctx.err(
+            "simulation.plant_step",
+            format!("expected a positive duration in seconds, got {}", num(sim.plant_step)),
+        ));
+    }
+    if !(sim.measurement_noise_std.is_finite()
+        && sim.measurement_noise_std >= 0.0
+        && sim.measurement_noise_std <= limits::MAX_MAGNITUDE)
+    {
+        return Err(ctx.err(
+            "simulation.measurement_noise_std",
+            format!(
+                "expected a standard deviation in [0, {}], got {}",
+                num(limits::MAX_MAGNITUDE),
+                num(sim.measurement_noise_std)
+            ),
         ));
     }
     let controller = match &file.controller {
@@ -229,7 +285,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
             if !(c.rate_hz.is_finite() && c.rate_hz > 0.0) {
                 return Err(ctx.err(
                     "controller.rate_hz",
-                    format!("expected a positive rate in Hz, got {}", c.rate_hz),
+                    format!("expected a positive rate in Hz, got {}", num(c.rate_hz)),
                 ));
             }
             let settings = SimSettings {
@@ -249,10 +305,16 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 }
                 other => other,
             })?;
-            if !(c.l1.a_s.is_finite() && c.l1.a_s > 0.0) {
+            // A pole below 1e-6 (or above the ceiling) makes the predictor's e^{−a_s T_s}
+            // indistinguishable from 1 (or 0) and its gain non-finite.
+            if !(c.l1.a_s.is_finite() && (1e-6..=limits::MAX_MAGNITUDE).contains(&c.l1.a_s)) {
                 return Err(ctx.err(
                     "controller.l1.a_s",
-                    format!("expected a positive predictor pole, got {}", c.l1.a_s),
+                    format!(
+                        "expected a predictor pole in [1e-6, {}], got {}",
+                        num(limits::MAX_MAGNITUDE),
+                        num(c.l1.a_s)
+                    ),
                 ));
             }
             match (c.l1.law, c.l1.adaptation_rate) {
@@ -262,10 +324,14 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                         "law = \"projection\" needs an adaptation rate Γ > 0",
                     ));
                 }
-                (_, Some(g)) if !(g.is_finite() && g > 0.0) => {
+                (_, Some(g)) if !(g.is_finite() && g > 0.0 && g <= limits::MAX_MAGNITUDE) => {
                     return Err(ctx.err(
                         "controller.l1.adaptation_rate",
-                        format!("expected a positive rate, got {g}"),
+                        format!(
+                            "expected a positive rate ≤ {}, got {}",
+                            num(limits::MAX_MAGNITUDE),
+                            num(g)
+                        ),
                     ));
                 }
                 _ => {}
@@ -288,8 +354,15 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         ("certificate.epsilon", certificate.epsilon),
         ("certificate.rho_a", certificate.rho_a),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(ctx.err(field, format!("expected a positive radius (m), got {v}")));
+        if !(v.is_finite() && v > 0.0 && v <= diagonal) {
+            return Err(ctx.err(
+                field,
+                format!(
+                    "expected a positive radius (m) no larger than the world's diagonal {}, got {}",
+                    num(diagonal),
+                    num(v)
+                ),
+            ));
         }
     }
 
@@ -300,7 +373,20 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         ),
     };
 
-    let monte_carlo = check_experiment(ctx, &file, system.as_ref())?;
+    if let Some(ps) = planner.as_ref().and_then(|p| p.problem_settings())
+        && ps.tube_radius > diagonal
+    {
+        return Err(ctx.err(
+            "planner.tube_radius",
+            format!(
+                "expected a radius (m) no larger than the world's diagonal {}, got {}",
+                num(diagonal),
+                num(ps.tube_radius)
+            ),
+        ));
+    }
+
+    let monte_carlo = check_experiment(ctx, &file, system.as_ref(), diagonal)?;
     for mode in &monte_carlo.modes {
         if *mode == Mode::Cl1Gp && learning.is_none() {
             return Err(ctx.err(
@@ -319,7 +405,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         }
     }
 
-    Ok(Experiment {
+    let experiment = Experiment {
         name: file.name.clone(),
         description: file.description.clone(),
         file: ctx.path.to_path_buf(),
@@ -337,7 +423,11 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         planner,
         simulation: file.simulation.clone(),
         monte_carlo,
-    })
+    };
+    if let Some((field, reason)) = experiment.work_estimate().first_excess() {
+        return Err(ctx.err(field, reason));
+    }
+    Ok(experiment)
 }
 
 /// Loads the `[[plugins]]` libraries (paths relative to the world file) and binds their names.
@@ -495,6 +585,7 @@ fn check_experiment(
     ctx: &Context<'_>,
     file: &WorldFile,
     system: &dyn ControlAffineSystem,
+    diagonal: f64,
 ) -> Result<MonteCarlo> {
     let e = &file.experiment;
     if e.runs == 0 {
@@ -514,10 +605,14 @@ fn check_experiment(
     let mut spread = DVector::zeros(system.state_dim());
     for (key, &value) in &e.initial_error {
         let field = format!("experiment.initial_error.{key}");
-        if !(value.is_finite() && value >= 0.0) {
+        if !(value.is_finite() && value >= 0.0 && value <= diagonal) {
             return Err(ctx.err(
                 &field,
-                format!("expected a non-negative half-width, got {value}"),
+                format!(
+                    "expected a non-negative half-width no larger than the world's diagonal {}, got {}",
+                    num(diagonal),
+                    num(value)
+                ),
             ));
         }
         if key == "position" {

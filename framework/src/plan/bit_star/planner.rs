@@ -10,6 +10,7 @@ use super::search::{SearchParams, search};
 use super::steer::Steering;
 use super::tree::Tree;
 use crate::error::{Error, Result};
+use crate::limits;
 use crate::plan::altro::{AltroPlanner, AltroSettings};
 use crate::plan::graph::SearchGraph;
 use crate::plan::observer::PlanObserver;
@@ -73,23 +74,54 @@ impl BitStarSettings {
         if self.max_batches == 0 {
             return Err(Error::setting("max_batches", "expected at least 1 batch"));
         }
+        if self.batch_size > limits::MAX_BIT_BATCH_SIZE {
+            return Err(Error::setting(
+                "batch_size",
+                format!(
+                    "expected at most {} samples per batch, got {}",
+                    limits::MAX_BIT_BATCH_SIZE,
+                    self.batch_size
+                ),
+            ));
+        }
+        if self.max_batches > limits::MAX_BIT_BATCHES {
+            return Err(Error::setting(
+                "max_batches",
+                format!(
+                    "expected at most {} batches, got {}",
+                    limits::MAX_BIT_BATCHES,
+                    self.max_batches
+                ),
+            ));
+        }
         for (name, v) in [
             ("rewire_factor", self.rewire_factor),
             ("max_edge_length", self.max_edge_length),
             ("nominal_speed", self.nominal_speed),
             ("min_edge_duration", self.min_edge_duration),
         ] {
-            if !(v.is_finite() && v > 0.0) {
+            if !(v.is_finite() && v > 0.0 && v <= limits::MAX_MAGNITUDE) {
                 return Err(Error::setting(
                     name,
-                    format!("expected a finite number > 0, got {v}"),
+                    format!(
+                        "expected a number in (0, {}], got {}",
+                        limits::num(limits::MAX_MAGNITUDE),
+                        limits::num(v)
+                    ),
                 ));
             }
         }
-        if !(self.effort_weight.is_finite() && self.effort_weight >= 0.0) {
+        if !(self.effort_weight.is_finite()
+            && self.effort_weight >= 0.0
+            && self.effort_weight <= limits::MAX_MAGNITUDE)
+        {
             return Err(Error::setting(
                 "effort_weight",
-                format!("expected a finite number ≥ 0, got {}", self.effort_weight),
+                format!(
+                    "expected a number in [0, {}], got {}",
+                    limits::num(limits::MAX_MAGNITUDE),
+                    limits::num(self.effort_weight)
+                ),
             ));
         }
         self.steering
@@ -318,6 +350,22 @@ impl PlannerSpec for BitStarSpec {
                 time_budget: self.time_budget,
                 tube_radius: self.tube_radius,
             })?;
+        // The longest edge the steering solves: its knot count must stay within the limit.
+        let s = &self.search;
+        let longest = (s.max_edge_length / s.nominal_speed).max(s.min_edge_duration);
+        let knots = (longest / self.time_step).ceil() + 1.0;
+        if !(knots <= limits::MAX_KNOTS) {
+            return Err(crate::Error::setting(
+                "time_step",
+                format!(
+                    "the longest edge ({} s) at time_step = {} s has {} knots; the limit is {}",
+                    limits::num(longest),
+                    limits::num(self.time_step),
+                    limits::num(knots),
+                    limits::num(limits::MAX_KNOTS)
+                ),
+            ));
+        }
         Ok(Box::new(planner))
     }
 }
