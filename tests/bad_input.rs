@@ -274,3 +274,206 @@ fn render_refuses_an_unknown_figure_format() {
     assert!(String::from_utf8_lossy(&out.stderr).contains(".png or .svg"));
     assert!(!out_path.exists());
 }
+
+/// `rejects`, and `cl1 run` must exit 2 with the same one-line message and write nothing.
+fn rejects_check_and_run(text: &str, needles: &[&str]) {
+    let msg = rejects(text, needles);
+    let dir = tempfile::tempdir().unwrap();
+    let world = write(dir.path(), "bad.toml", text);
+    let out_dir = dir.path().join("out");
+    let run = cl1(&[
+        "run",
+        world.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr).to_string();
+    assert_eq!(run.status.code(), Some(2), "run: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "one message: {stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "run: expected `{n}` in: {stderr}");
+    }
+    assert_eq!(
+        msg.trim().rsplit_once(": field").map(|p| p.1),
+        stderr.trim().rsplit_once(": field").map(|p| p.1),
+        "check and run agree"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "nothing written besides the world"
+    );
+}
+
+/// The fixture with an ALTRO `[planner]` section.
+fn with_altro(horizon: &str, time_step: &str, time_budget: &str) -> String {
+    replaced(
+        "[experiment]",
+        &format!(
+            "[planner]\ntype = \"altro\"\nhorizon = {horizon}\ntime_step = {time_step}\ntime_budget = {time_budget}\n\n[experiment]"
+        ),
+    )
+}
+
+/// The fixture with a BIT* `[planner]` section.
+fn with_bit_star(time_step: &str, search: &str) -> String {
+    replaced(
+        "[experiment]",
+        &format!(
+            "[planner]\ntype = \"bit_star\"\ntime_step = {time_step}\nsearch = {{ {search} }}\n\n[experiment]"
+        ),
+    )
+}
+
+#[test]
+fn a_time_step_giving_too_many_or_no_knots_is_refused() {
+    for step in ["1e-12", "1e-320"] {
+        rejects_check_and_run(
+            &with_altro("8.0", step, "5.0"),
+            &["bad.toml:25:13", "planner.time_step", "knots", "100000"],
+        );
+    }
+    rejects_check_and_run(
+        &with_altro("1e9", "0.08", "5.0"),
+        &["planner.time_step", "1.25e10 knots"],
+    );
+    rejects_check_and_run(
+        &with_bit_star("1e-9", "batch_size = 10"),
+        &["planner.time_step", "longest edge", "knots"],
+    );
+}
+
+#[test]
+fn a_huge_time_budget_is_refused() {
+    rejects_check_and_run(
+        &with_altro("8.0", "0.08", "1e308"),
+        &["bad.toml:26:15", "planner.time_budget", "1e308", "86400"],
+    );
+}
+
+#[test]
+fn a_huge_state_bound_is_refused() {
+    rejects_check_and_run(
+        &replaced(
+            "type = \"dubins_car\"",
+            "type = \"dubins_car\"\nv_max = 1e308",
+        ),
+        &["bad.toml:6:", "system.v_max", "1e308"],
+    );
+}
+
+#[test]
+fn simulations_beyond_the_step_limit_are_refused() {
+    let sim = |body: &str| replaced("[experiment]", &format!("[simulation]\n{body}\n\n[experiment]"));
+    for extra in ["1e9", "1e308"] {
+        rejects_check_and_run(
+            &sim(&format!("extra_time = {extra}")),
+            &["simulation.extra_time", "plant steps per run", "1e8"],
+        );
+    }
+    rejects_check_and_run(
+        &sim("plant_step = 1e-12"),
+        &["simulation.plant_step", "plant steps per run", "1e8"],
+    );
+    rejects_check_and_run(
+        &replaced("runs = 2", "runs = 100000000"),
+        &["experiment.runs", "plant steps in all", "1e11"],
+    );
+}
+
+#[test]
+fn gram_matrices_obstacles_and_batches_beyond_the_limits_are_refused() {
+    let learning = |extra: &str| {
+        replaced(
+            "[experiment]",
+            &format!(
+                "[learning]\nkernel = {{ type = \"squared_exponential\" }}\n{extra}\n\n[experiment]"
+            ),
+        )
+    };
+    rejects_check_and_run(
+        &learning("batches = [0, 100000000000]"),
+        &["learning.batches", "100000000000 points", "8e16 MB", "20000"],
+    );
+    rejects_check_and_run(
+        &learning("fit = { size = 50000 }"),
+        &["learning.fit.size", "20000"],
+    );
+    let many: String = (0..10_001)
+        .map(|i| {
+            format!(
+                "  {{ shape = \"circle\", center = [{}, 2.8], radius = 0.0001 }},\n",
+                -1.9 + 9.8 * i as f64 / 10_001.0
+            )
+        })
+        .collect();
+    rejects_check_and_run(
+        &replaced("obstacles = [\n", &format!("obstacles = [\n{many}")),
+        &["world.obstacles", "at most 10000 obstacles", "10005"],
+    );
+    rejects_check_and_run(
+        &with_bit_star("0.1", "max_batches = 100000000000"),
+        &["planner.search.max_batches", "10000", "100000000000"],
+    );
+    rejects_check_and_run(
+        &with_bit_star("0.1", "batch_size = 100000000000"),
+        &["planner.search.batch_size", "100000"],
+    );
+}
+
+#[test]
+fn values_run_would_reject_are_refused_by_check_readably() {
+    let learning = |bound: &str| {
+        replaced(
+            "[experiment]",
+            &format!(
+                "[learning]\nkernel = {{ type = \"squared_exponential\" }}\nprior_bound = {bound}\n\n[experiment]"
+            ),
+        )
+    };
+    for (bound, shown) in [
+        ("{ value = -1.0, jacobian = 0.5 }", "-1"),
+        ("{ value = inf, jacobian = 0.5 }", "inf"),
+        ("{ value = nan, jacobian = 0.5 }", "NaN"),
+        ("{ value = 1.0, jacobian = 1e308 }", "1e308"),
+    ] {
+        rejects_check_and_run(&learning(bound), &["learning.prior_bound.", shown]);
+    }
+    rejects_check_and_run(
+        &replaced(
+            "[experiment]",
+            "[certificate]\nrho_a = 1e308\n\n[experiment]",
+        ),
+        &["certificate.rho_a", "got 1e308", "diagonal"],
+    );
+    rejects_check_and_run(
+        &replaced(
+            "[experiment]",
+            "[planner]\ntype = \"altro\"\nhorizon = 8.0\ntime_step = 0.08\ntube_radius = 1e308\n\n[experiment]",
+        ),
+        &["planner.tube_radius", "got 1e308"],
+    );
+    rejects_check_and_run(
+        &replaced("runs = 2", "runs = 2\ninitial_error = { v = 1e308 }"),
+        &["experiment.initial_error.v", "got 1e308"],
+    );
+}
+
+#[test]
+fn check_prints_the_work_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = write(dir.path(), "ok.toml", &with_altro("8.0", "0.08", "5.0"));
+    let out = cl1(&["check", world.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("work"))
+        .unwrap_or_else(|| panic!("no work line in {stdout}"));
+    // 8 s / 0.08 s = 100 intervals; 8 s / 1 ms plant steps (the default) × 2 runs × 1 mode.
+    assert!(line.contains("101 knots"), "{line}");
+    assert!(line.contains("obstacles"), "{line}");
+    assert!(line.contains("MB"), "{line}");
+}
