@@ -337,7 +337,7 @@ fn a_time_step_giving_too_many_or_no_knots_is_refused() {
     }
     rejects_check_and_run(
         &with_altro("1e9", "0.08", "5.0"),
-        &["planner.time_step", "1.25e10 knots"],
+        &["planner.time_step", "1.2500000001e10 knots"],
     );
     rejects_check_and_run(
         &with_bit_star("1e-9", "batch_size = 10"),
@@ -366,7 +366,12 @@ fn a_huge_state_bound_is_refused() {
 
 #[test]
 fn simulations_beyond_the_step_limit_are_refused() {
-    let sim = |body: &str| replaced("[experiment]", &format!("[simulation]\n{body}\n\n[experiment]"));
+    let sim = |body: &str| {
+        replaced(
+            "[experiment]",
+            &format!("[simulation]\n{body}\n\n[experiment]"),
+        )
+    };
     for extra in ["1e9", "1e308"] {
         rejects_check_and_run(
             &sim(&format!("extra_time = {extra}")),
@@ -395,7 +400,12 @@ fn gram_matrices_obstacles_and_batches_beyond_the_limits_are_refused() {
     };
     rejects_check_and_run(
         &learning("batches = [0, 100000000000]"),
-        &["learning.batches", "100000000000 points", "8e16 MB", "20000"],
+        &[
+            "learning.batches",
+            "100000000000 points",
+            "8e16 MB",
+            "20000",
+        ],
     );
     rejects_check_and_run(
         &learning("fit = { size = 50000 }"),
@@ -476,4 +486,45 @@ fn check_prints_the_work_estimate() {
     assert!(line.contains("101 knots"), "{line}");
     assert!(line.contains("obstacles"), "{line}");
     assert!(line.contains("MB"), "{line}");
+}
+
+#[test]
+fn metric_verify_refuses_absurd_metrics_and_grids() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = common::repo_root().join("worlds/metrics/dubins_car.json");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&shipped).unwrap()).unwrap();
+    for (key, value, needle) in [
+        ("lambda", serde_json::json!(1e308), "1e308"),
+        ("lambda", serde_json::json!(2e6), "2e6"),
+        ("alpha_lower", serde_json::json!(1e308), "1e308"),
+        ("w_upper", serde_json::json!(-1.0), "-1"),
+    ] {
+        let mut bad = doc.clone();
+        bad[key] = value;
+        let path = write(dir.path(), "bad.json", &bad.to_string());
+        let out = cl1(&["metric", "verify", "--metric", path.to_str().unwrap()]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{key}: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        for n in ["bad.json", key, needle] {
+            assert!(stderr.contains(n), "expected `{n}` in: {stderr}");
+        }
+        assert!(out.stdout.is_empty(), "no verdict printed");
+    }
+    let quad = common::repo_root().join("worlds/metrics/planar_quadrotor.json");
+    let out = cl1(&[
+        "metric",
+        "verify",
+        "--metric",
+        quad.to_str().unwrap(),
+        "--samples",
+        "2000",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--samples") && stderr.contains("1.6e13"),
+        "{stderr}"
+    );
 }

@@ -307,6 +307,9 @@ pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
 }
 
 /// `cl1 metric verify`.
+/// Largest grid `metric verify` evaluates (the product of the points per axis).
+const MAX_VERIFY_POINTS: f64 = 1e7;
+
 pub fn verify_file(path: &Path, samples: Option<usize>, random: usize) -> Result<ExitCode> {
     let (metric, file) = Metric::load(path)?;
     let system = system_by_name(metric.system_name())
@@ -333,6 +336,18 @@ pub fn verify_file(path: &Path, samples: Option<usize>, random: usize) -> Result
         (None, Some(points)) => VerifySettings::denser_than(&points, 4, random),
         (None, None) => VerifySettings::uniform(&metric, 21, random),
     };
+    let grid: f64 = settings.points.iter().map(|&p| p as f64).product();
+    if !(grid <= MAX_VERIFY_POINTS) {
+        return Err(Error::setting(
+            "--samples",
+            format!(
+                "{} grid points ({:?} per axis); the limit is {}",
+                cl1::limits::num(grid),
+                settings.points,
+                cl1::limits::num(MAX_VERIFY_POINTS)
+            ),
+        ));
+    }
     let report = verify(&*system, &metric, &settings)?;
     println!(
         "{} metric for `{}`, λ = {}",

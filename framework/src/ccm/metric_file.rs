@@ -36,6 +36,11 @@ use crate::report::write_file_atomically;
 /// The format tag written to every file.
 pub const METRIC_FORMAT: &str = "cl1-metric/1";
 
+/// Largest contraction rate `λ` (1/s) a metric file may state.
+pub const MAX_LAMBDA: f64 = 1e6;
+/// Largest `w̄`, `ᾱ` (and reciprocal of the smallest `w̲`, `α̲`) a metric file may state.
+pub const MAX_METRIC_BOUND: f64 = 1e12;
+
 /// A box with `null` for infinite ends (JSON has no infinity).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -127,12 +132,70 @@ impl Metric {
         }
     }
 
-    /// Builds the metric from a parsed document, checking every field.
+    /// Builds the metric from a parsed document, checking every field: `lambda` in
+    /// `(0, MAX_LAMBDA]`, `w` and `α` bounds in `[1/MAX_METRIC_BOUND, MAX_METRIC_BOUND]` and
+    /// ordered, finite coefficients.
     pub fn from_file(file: &MetricFile) -> Result<Self> {
         if file.format != METRIC_FORMAT {
             return Err(Error::setting(
                 "format",
                 format!("expected \"{METRIC_FORMAT}\", got \"{}\"", file.format),
+            ));
+        }
+        // A contraction rate or a metric bound outside these ranges is no metric anyone
+        // synthesised: its checks would overflow or pass vacuously.
+        let num = crate::limits::num;
+        if !(file.lambda.is_finite() && file.lambda > 0.0 && file.lambda <= MAX_LAMBDA) {
+            return Err(Error::setting(
+                "lambda",
+                format!(
+                    "expected a contraction rate in (0, {}], got {}",
+                    num(MAX_LAMBDA),
+                    num(file.lambda)
+                ),
+            ));
+        }
+        for (name, v) in [
+            ("w_lower", file.w_lower),
+            ("w_upper", file.w_upper),
+            ("alpha_lower", file.alpha_lower),
+            ("alpha_upper", file.alpha_upper),
+        ] {
+            if !(v.is_finite() && (1.0 / MAX_METRIC_BOUND..=MAX_METRIC_BOUND).contains(&v)) {
+                return Err(Error::setting(
+                    name,
+                    format!(
+                        "expected a bound in [{}, {}], got {}",
+                        num(1.0 / MAX_METRIC_BOUND),
+                        num(MAX_METRIC_BOUND),
+                        num(v)
+                    ),
+                ));
+            }
+        }
+        if file.w_lower > file.w_upper || file.alpha_lower > file.alpha_upper {
+            return Err(Error::setting(
+                "w_lower/w_upper",
+                format!(
+                    "expected w_lower ≤ w_upper and alpha_lower ≤ alpha_upper, got w = [{}, {}], α = [{}, {}]",
+                    num(file.w_lower),
+                    num(file.w_upper),
+                    num(file.alpha_lower),
+                    num(file.alpha_upper)
+                ),
+            ));
+        }
+        if let Some(k) = file.coefficients.iter().position(|rows| {
+            rows.iter()
+                .flatten()
+                .any(|v| !v.is_finite() || v.abs() > crate::limits::MAX_MAGNITUDE)
+        }) {
+            return Err(Error::setting(
+                "coefficients",
+                format!(
+                    "coefficient {k} has an entry that is not finite or exceeds {} in magnitude",
+                    num(crate::limits::MAX_MAGNITUDE)
+                ),
             ));
         }
         let n = file.state_dim;

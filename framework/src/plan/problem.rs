@@ -367,8 +367,26 @@ impl ProblemSettings {
         (self.horizon / self.time_step).round().max(1.0) + 1.0
     }
 
+    /// A fixed-horizon planner's check: at most [`limits::MAX_KNOTS`] knots.
+    pub fn validate_knots(&self) -> Result<()> {
+        let knots = self.knots();
+        if !(knots <= limits::MAX_KNOTS) {
+            return Err(Error::setting(
+                "time_step",
+                format!(
+                    "horizon / time_step = {} / {} gives {} knots; the limit is {}",
+                    limits::num(self.horizon),
+                    limits::num(self.time_step),
+                    limits::num(knots),
+                    limits::num(limits::MAX_KNOTS)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Checks the values, naming the first bad field: finite and positive, a budget of at
-    /// most [`limits::MAX_TIME_BUDGET`] and at most [`limits::MAX_KNOTS`] knots.
+    /// most [`limits::MAX_TIME_BUDGET`].
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [
             ("horizon", self.horizon),
@@ -399,19 +417,6 @@ impl ProblemSettings {
                     "expected a step ≤ the horizon {} s, got {}",
                     limits::num(self.horizon),
                     limits::num(self.time_step)
-                ),
-            ));
-        }
-        let knots = self.knots();
-        if !(knots <= limits::MAX_KNOTS) {
-            return Err(Error::setting(
-                "time_step",
-                format!(
-                    "horizon / time_step = {} / {} gives {} knots; the limit is {}",
-                    limits::num(self.horizon),
-                    limits::num(self.time_step),
-                    limits::num(knots),
-                    limits::num(limits::MAX_KNOTS)
                 ),
             ));
         }

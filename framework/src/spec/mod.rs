@@ -21,9 +21,9 @@ pub use components::{
 pub use error::SpecError;
 pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
 pub use locate::line_column;
-pub use work::WorkEstimate;
 pub use schema::{
     AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection, FitSection,
     GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,
     PriorBound, SimulationSection, Suprema, SynthesisSection, WorldFile, WorldSection,
 };
+pub use work::WorkEstimate;

@@ -177,7 +177,11 @@ impl Experiment {
             format!(
                 "{knots}, {} plant steps per run{} ({} in all), largest Gram matrix {} MB ({} points), {} obstacles",
                 crate::limits::num(w.steps_per_run.ceil()),
-                if w.plan_duration > 0.0 { "" } else { " + the plan's" },
+                if w.plan_duration > 0.0 {
+                    ""
+                } else {
+                    " + the plan's"
+                },
                 crate::limits::num(w.total_steps.ceil()),
                 crate::limits::num(w.gram_megabytes()),
                 w.gram_points,

@@ -161,7 +161,9 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                     ),
                 ));
             }
-            if !(l.noise_std.is_finite() && l.noise_std > 0.0 && l.noise_std <= limits::MAX_MAGNITUDE)
+            if !(l.noise_std.is_finite()
+                && l.noise_std > 0.0
+                && l.noise_std <= limits::MAX_MAGNITUDE)
             {
                 return Err(ctx.err(
                     "learning.noise_std",
@@ -263,7 +265,10 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     if !(sim.plant_step.is_finite() && sim.plant_step > 0.0) {
         return Err(ctx.err(
             "simulation.plant_step",
-            format!("expected a positive duration in seconds, got {}", num(sim.plant_step)),
+            format!(
+                "expected a positive duration in seconds, got {}",
+                num(sim.plant_step)
+            ),
         ));
     }
     if !(sim.measurement_noise_std.is_finite()

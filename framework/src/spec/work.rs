@@ -92,9 +92,8 @@ impl Experiment {
         let knots = if free_horizon { 0.0 } else { settings.knots() };
         let steps_per_run =
             (plan_duration + self.simulation.extra_time) / self.simulation.plant_step;
-        let total_steps = steps_per_run
-            * self.monte_carlo.runs as f64
-            * self.monte_carlo.modes.len() as f64;
+        let total_steps =
+            steps_per_run * self.monte_carlo.runs as f64 * self.monte_carlo.modes.len() as f64;
         let gram_points = self.learning.as_ref().map_or(0, |l| {
             let batch = l.batches.iter().copied().max().unwrap_or(0);
             batch.max(l.fit.map_or(0, |f| f.size))
