@@ -36,6 +36,11 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// Whether `v` is a number no larger than `limit` (NaN is not).
+pub fn within(v: f64, limit: f64) -> bool {
+    v.is_finite() && v <= limit
+}
+
 /// Bytes of an `n × n` matrix of doubles, in MB.
 pub fn gram_megabytes(n: usize) -> f64 {
     (n as f64) * (n as f64) * 8.0 / 1e6

@@ -337,7 +337,7 @@ pub fn verify_file(path: &Path, samples: Option<usize>, random: usize) -> Result
         (None, None) => VerifySettings::uniform(&metric, 21, random),
     };
     let grid: f64 = settings.points.iter().map(|&p| p as f64).product();
-    if !(grid <= MAX_VERIFY_POINTS) {
+    if !cl1::limits::within(grid, MAX_VERIFY_POINTS) {
         return Err(Error::setting(
             "--samples",
             format!(

@@ -39,7 +39,7 @@ pub(crate) fn positive(name: &str, value: f64) -> Result<()> {
 
 /// `value` must be non-negative and at most [`MAX_MAGNITUDE`].
 pub(crate) fn non_negative(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value >= 0.0 && value <= MAX_MAGNITUDE {
+    if value.is_finite() && (0.0..=MAX_MAGNITUDE).contains(&value) {
         Ok(())
     } else {
         Err(Error::setting(

@@ -370,7 +370,7 @@ impl ProblemSettings {
     /// A fixed-horizon planner's check: at most [`limits::MAX_KNOTS`] knots.
     pub fn validate_knots(&self) -> Result<()> {
         let knots = self.knots();
-        if !(knots <= limits::MAX_KNOTS) {
+        if !limits::within(knots, limits::MAX_KNOTS) {
             return Err(Error::setting(
                 "time_step",
                 format!(

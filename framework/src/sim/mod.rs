@@ -72,7 +72,7 @@ impl SimSettings {
             ));
         }
         let run_steps = self.duration / self.plant_step;
-        if !(run_steps <= crate::limits::MAX_STEPS_PER_RUN) {
+        if !crate::limits::within(run_steps, crate::limits::MAX_STEPS_PER_RUN) {
             return Err(Error::setting(
                 "plant_step",
                 format!(

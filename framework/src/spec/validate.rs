@@ -203,7 +203,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
             };
             if let Some(pb) = &l.prior_bound {
                 for (field, v) in [("value", pb.value), ("jacobian", pb.jacobian)] {
-                    if !(v.is_finite() && v >= 0.0 && v <= limits::MAX_MAGNITUDE) {
+                    if !(v.is_finite() && (0.0..=limits::MAX_MAGNITUDE).contains(&v)) {
                         return Err(ctx.err(
                             &format!("learning.prior_bound.{field}"),
                             format!(

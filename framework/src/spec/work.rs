@@ -33,7 +33,7 @@ impl WorkEstimate {
 
     /// The field and the reason of the first estimate beyond its limit.
     pub fn first_excess(&self) -> Option<(&'static str, String)> {
-        if !(self.knots <= limits::MAX_KNOTS) {
+        if !limits::within(self.knots, limits::MAX_KNOTS) {
             return Some((
                 "planner.time_step",
                 format!(
@@ -43,7 +43,7 @@ impl WorkEstimate {
                 ),
             ));
         }
-        if !(self.steps_per_run <= limits::MAX_STEPS_PER_RUN) {
+        if !limits::within(self.steps_per_run, limits::MAX_STEPS_PER_RUN) {
             // Name the setting that makes the count large: a long extra time or a short step.
             let field = if self.extra_time > self.plan_duration.max(1.0) {
                 "simulation.extra_time"
@@ -59,7 +59,7 @@ impl WorkEstimate {
                 ),
             ));
         }
-        if !(self.total_steps <= limits::MAX_TOTAL_STEPS) {
+        if !limits::within(self.total_steps, limits::MAX_TOTAL_STEPS) {
             return Some((
                 "experiment.runs",
                 format!(

@@ -354,7 +354,7 @@ impl PlannerSpec for BitStarSpec {
         let s = &self.search;
         let longest = (s.max_edge_length / s.nominal_speed).max(s.min_edge_duration);
         let knots = (longest / self.time_step).ceil() + 1.0;
-        if !(knots <= limits::MAX_KNOTS) {
+        if !limits::within(knots, limits::MAX_KNOTS) {
             return Err(crate::Error::setting(
                 "time_step",
                 format!(
