@@ -12,6 +12,7 @@ mod locate;
 mod schema;
 mod summary;
 mod validate;
+mod work;
 
 pub use components::{
     FilterSpec, FirstOrderSpec, KernelSpec, PlannerSpec, SquaredExponentialSpec, SystemSpec,
@@ -25,3 +26,4 @@ pub use schema::{
     GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,
     PriorBound, SimulationSection, Suprema, SynthesisSection, WorldFile, WorldSection,
 };
+pub use work::WorkEstimate;
