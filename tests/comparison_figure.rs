@@ -6,25 +6,11 @@ mod common;
 
 use std::path::Path;
 
-use common::cl1;
+use common::run_ok;
 
 /// Runs `cl1 run WORLD --runs RUNS` into `out` and asserts exit 0.
 fn run(world: &str, runs: &str, out: &Path) {
-    let o = cl1(&[
-        "run",
-        world,
-        "--runs",
-        runs,
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    run_ok(&[world, "--runs", runs], out);
 }
 
 /// How many lines of `svg` are exactly `text` (the SVG backend writes every text on a line

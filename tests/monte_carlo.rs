@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{cl1, repo_root, results, write};
+use common::{cl1, repo_root, results, run_ok, write};
 use serde_json::Value;
 
 /// A shipped world without its obstacles: its `[planner]` table replaced by `planner` (if
@@ -220,26 +220,18 @@ fn a_hundred_quadrotor_runs_under_drag_and_thrust_offset_stay_in_their_tubes() {
 fn a_thousand_forest_runs_per_certified_mode_stay_in_their_tubes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("forest");
-    let o = cl1(&[
-        "run",
-        "worlds/dubins_forest.toml",
-        "--modes",
-        "cl1,cl1_gp",
-        "--runs",
-        "1000",
-        "--traces",
-        "failed",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+    let r = run_ok(
+        &[
+            "worlds/dubins_forest.toml",
+            "--modes",
+            "cl1,cl1_gp",
+            "--runs",
+            "1000",
+            "--traces",
+            "failed",
+        ],
+        &out,
     );
-    let r = results(&out);
     assert_eq!(r["modes"].as_array().unwrap().len(), 3);
     assert_all_in_tube(&r, 1000);
     for m in r["modes"].as_array().unwrap() {

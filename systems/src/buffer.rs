@@ -25,6 +25,22 @@ pub(crate) fn zeroed_vector(out: &mut DVector<f64>, len: usize) {
     }
 }
 
+/// Makes `lo` and `hi` zero `n × n` matrices and writes the interval `ranges[k].1` into entry
+/// `ranges[k].0` of both (an enclosure of a Jacobian with its structural zeros).
+pub(crate) fn write_ranges(
+    lo: &mut DMatrix<f64>,
+    hi: &mut DMatrix<f64>,
+    n: usize,
+    ranges: &[((usize, usize), cl1::numerics::Interval)],
+) {
+    zeroed_matrix(lo, n, n);
+    zeroed_matrix(hi, n, n);
+    for &((i, j), r) in ranges {
+        lo[(i, j)] = r.lo;
+        hi[(i, j)] = r.hi;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

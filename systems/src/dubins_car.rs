@@ -21,7 +21,7 @@ use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, DriftBounds, Error, Re
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::buffer::{zeroed_matrix, zeroed_vector};
+use crate::buffer::{write_ranges, zeroed_matrix, zeroed_vector};
 use crate::checks;
 
 /// Parameters of [`DubinsCar`]; every field has a default (C3M's ranges).
@@ -244,17 +244,17 @@ impl DriftBounds for DubinsCar {
         let theta = Interval::new(cell.lower[2], cell.upper[2]);
         let v = Interval::new(cell.lower[3], cell.upper[3]);
         let (s, c) = (theta.sin(), theta.cos());
-        zeroed_matrix(lo, Self::STATE_DIM, Self::STATE_DIM);
-        zeroed_matrix(hi, Self::STATE_DIM, Self::STATE_DIM);
-        for ((i, j), r) in [
-            ((0, 2), -(v * s)),
-            ((0, 3), c),
-            ((1, 2), v * c),
-            ((1, 3), s),
-        ] {
-            lo[(i, j)] = r.lo;
-            hi[(i, j)] = r.hi;
-        }
+        write_ranges(
+            lo,
+            hi,
+            Self::STATE_DIM,
+            &[
+                ((0, 2), -(v * s)),
+                ((0, 3), c),
+                ((1, 2), v * c),
+                ((1, 3), s),
+            ],
+        );
         true
     }
 }

@@ -31,7 +31,7 @@ use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, DriftBounds, Error, Re
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::buffer::{zeroed_matrix, zeroed_vector};
+use crate::buffer::{write_ranges, zeroed_matrix, zeroed_vector};
 use crate::checks;
 
 /// Default mass `m` in kg (RobustMP).
@@ -376,26 +376,26 @@ impl DriftBounds for PlanarQuadrotor {
         let iv = |i: usize| Interval::new(cell.lower[i], cell.upper[i]);
         let (phi, vx, vz, w) = (iv(2), iv(3), iv(4), iv(5));
         let (s, c) = (phi.sin(), phi.cos());
-        zeroed_matrix(lo, Self::STATE_DIM, Self::STATE_DIM);
-        zeroed_matrix(hi, Self::STATE_DIM, Self::STATE_DIM);
-        for ((i, j), r) in [
-            ((0, 2), -(vx * s) - vz * c),
-            ((0, 3), c),
-            ((0, 4), -s),
-            ((1, 2), vx * c - vz * s),
-            ((1, 3), s),
-            ((1, 4), c),
-            ((2, 5), Interval::point(1.0)),
-            ((3, 2), -c.scale(g)),
-            ((3, 4), w),
-            ((3, 5), vz),
-            ((4, 2), s.scale(g)),
-            ((4, 3), -w),
-            ((4, 5), -vx),
-        ] {
-            lo[(i, j)] = r.lo;
-            hi[(i, j)] = r.hi;
-        }
+        write_ranges(
+            lo,
+            hi,
+            Self::STATE_DIM,
+            &[
+                ((0, 2), -(vx * s) - vz * c),
+                ((0, 3), c),
+                ((0, 4), -s),
+                ((1, 2), vx * c - vz * s),
+                ((1, 3), s),
+                ((1, 4), c),
+                ((2, 5), Interval::point(1.0)),
+                ((3, 2), -c.scale(g)),
+                ((3, 4), w),
+                ((3, 5), vz),
+                ((4, 2), s.scale(g)),
+                ((4, 3), -w),
+                ((4, 5), -vx),
+            ],
+        );
         true
     }
 }

@@ -45,6 +45,21 @@ pub fn certify(args: &[&str]) -> (serde_json::Value, String) {
     (doc, String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// Runs `cl1 run ARGS --out OUT --quiet`, asserts exit 0 and returns `results.json`.
+pub fn run_ok(args: &[&str], out: &Path) -> serde_json::Value {
+    let mut all = vec!["run"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", out.to_str().unwrap(), "--quiet"]);
+    let o = cl1(&all);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    results(out)
+}
+
 /// Writes `text` to `dir/name` and returns the path.
 pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let path = dir.join(name);
