@@ -20,6 +20,46 @@ use crate::report::{Panel, Series, WorldFigure, save_series_panels};
 use crate::spec::Experiment;
 
 const RUN: (u8, u8, u8) = (40, 90, 220);
+
+/// Time bins of an error curve in `tracking_error`: far more than the panel's pixels.
+const ERROR_BINS: usize = 1500;
+
+/// A curve sampled at the control rate, reduced to at most two points per time bin — the
+/// smallest and the largest value of the bin, in time order — so the figure shows the same
+/// envelope (every peak of `‖x − x_d‖` stays) with a fraction of the points; the first and
+/// last samples are kept.
+fn envelope(times: &[f64], values: &[f64], bins: usize) -> Vec<(f64, f64)> {
+    let (Some(&t0), Some(&t1)) = (times.first(), times.last()) else {
+        return Vec::new();
+    };
+    let width = ((t1 - t0) / bins as f64).max(f64::MIN_POSITIVE);
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(2 * bins + 2);
+    let mut k = 0;
+    while k < times.len() {
+        let bin = ((times[k] - t0) / width).floor();
+        let (mut lo, mut hi) = (k, k);
+        let mut j = k + 1;
+        while j < times.len() && ((times[j] - t0) / width).floor() == bin {
+            if values[j] < values[lo] {
+                lo = j;
+            }
+            if values[j] > values[hi] {
+                hi = j;
+            }
+            j += 1;
+        }
+        let (a, b) = (lo.min(hi), lo.max(hi));
+        out.push((times[a], values[a]));
+        if b != a {
+            out.push((times[b], values[b]));
+        }
+        k = j;
+    }
+    if out.last().map(|p| p.0) != Some(t1) {
+        out.push((t1, values[values.len() - 1]));
+    }
+    out
+}
 const RHO: (u8, u8, u8) = (220, 110, 20);
 const UUB: (u8, u8, u8) = (40, 160, 70);
 
@@ -65,12 +105,7 @@ pub fn write_figures(
                 .map(|(_, t)| t)
                 .enumerate()
                 .map(|(k, t)| Series {
-                    points: t
-                        .times
-                        .iter()
-                        .copied()
-                        .zip(t.errors.iter().copied())
-                        .collect(),
+                    points: envelope(&t.times, &t.errors, ERROR_BINS),
                     label: if k == 0 {
                         "‖x − x_d‖".into()
                     } else {
@@ -220,4 +255,27 @@ pub(super) fn mode_figure<'a>(
 fn runs_last(t: &super::RunTrace, px: usize, py: usize) -> Option<Point2<f64>> {
     let j = t.states.ncols().checked_sub(1)?;
     Some(Point2::new(t.states[(px, j)], t.states[(py, j)]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::envelope;
+
+    #[test]
+    fn the_envelope_keeps_every_peak_and_the_ends_with_few_points() {
+        let times: Vec<f64> = (0..=8000).map(|k| k as f64 * 1e-3).collect();
+        let values: Vec<f64> = times
+            .iter()
+            .map(|t| (37.0 * t).sin().abs() + if (t - 3.217).abs() < 5e-4 { 2.0 } else { 0.0 })
+            .collect();
+        let e = envelope(&times, &values, 1500);
+        assert!(e.len() <= 2 * 1500 + 2, "{}", e.len());
+        assert_eq!(e.first().unwrap().0, 0.0);
+        assert_eq!(e.last().unwrap().0, 8.0);
+        // The one-sample spike survives, and so does the curve's maximum and minimum.
+        let max = e.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        let top = values.iter().copied().fold(f64::MIN, f64::max);
+        assert_eq!(max, top);
+        assert!(e.windows(2).all(|w| w[0].0 < w[1].0));
+    }
 }
