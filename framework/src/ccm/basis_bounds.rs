@@ -83,9 +83,7 @@ impl Basis {
                 true
             }
             Basis::CarTrig { .. } => {
-                let (a, b) = (centre[0] - half[0], centre[0] + half[0]);
-                let s = sup_abs_sin(a, b);
-                let c = sup_abs_cos(a, b);
+                let (s, c) = heading_suprema(centre, half);
                 let v_min = centre[1] - half[1];
                 if !(v_min > 0.0) {
                     return false;
@@ -166,8 +164,7 @@ impl Basis {
         });
         if !bounded {
             let (ht, hv) = (half[0], half[1]);
-            let s = sup_abs_sin(centre[0] - ht, centre[0] + ht);
-            let c = sup_abs_cos(centre[0] - ht, centre[0] + ht);
+            let (s, c) = heading_suprema(centre, half);
             dev[..8].copy_from_slice(&[
                 0.0,
                 c * ht,
@@ -226,9 +223,7 @@ impl Basis {
                 true
             }
             Basis::CarTrig { .. } => {
-                let (a, b) = (centre[0] - half[0], centre[0] + half[0]);
-                let s = sup_abs_sin(a, b);
-                let c = sup_abs_cos(a, b);
+                let (s, c) = heading_suprema(centre, half);
                 let v_min = centre[1] - half[1];
                 if !(v_min > 0.0) {
                     return false;
@@ -296,8 +291,7 @@ impl Basis {
         });
         if !bounded {
             let ht = half[0];
-            let s = sup_abs_sin(centre[0] - ht, centre[0] + ht);
-            let c = sup_abs_cos(centre[0] - ht, centre[0] + ht);
+            let (s, c) = heading_suprema(centre, half);
             rem[..8].copy_from_slice(&[
                 0.0,
                 s * ht * ht,
@@ -318,6 +312,12 @@ impl Basis {
 /// Slack on the test "the interval holds a multiple of `π` (or `π/2 + kπ`)": a near miss
 /// counts as a hit, which only makes the bound 1 (always valid).
 const EXTREMUM_SLACK: f64 = 1e-9;
+
+/// `(sup |sin θ|, sup |cos θ|)` over the car cell's heading interval `centre[0] ± half[0]`.
+fn heading_suprema(centre: &[f64], half: &[f64]) -> (f64, f64) {
+    let (a, b) = (centre[0] - half[0], centre[0] + half[0]);
+    (sup_abs_sin(a, b), sup_abs_cos(a, b))
+}
 
 /// `sup_{θ ∈ [a, b]} |cos θ|`: 1 if the interval holds some `kπ`, else the larger end value.
 fn sup_abs_cos(a: f64, b: f64) -> f64 {
