@@ -114,6 +114,25 @@ pub enum Error {
         /// What failed.
         failure: crate::plugin::PluginFailure,
     },
+    /// The work was asked to stop (SIGINT, SIGTERM) before it finished; nothing was written.
+    #[error("interrupted by signal {signal}; nothing was written")]
+    Interrupted {
+        /// The signal number (2 for SIGINT, 15 for SIGTERM).
+        signal: i32,
+    },
+    /// A simulated run of an experiment failed: which mode and run, with the failure.
+    #[error("mode `{mode}`, run {run} (seed {seed}): {source}")]
+    InRun {
+        /// The mode's name.
+        mode: String,
+        /// The run index (0-based, as in runs.csv).
+        run: usize,
+        /// The run's seed.
+        seed: u64,
+        /// What failed.
+        #[source]
+        source: Box<Error>,
+    },
     /// Drawing a figure failed.
     #[error("figure {path}: {message}")]
     Figure {
@@ -128,6 +147,9 @@ impl Error {
     /// Whether the failure is the user's input (exit status 2 in the CLI) rather than a
     /// failure of the computation itself.
     pub fn is_bad_input(&self) -> bool {
+        if let Error::InRun { source, .. } = self {
+            return source.is_bad_input();
+        }
         matches!(
             self,
             Error::Spec(_)

@@ -19,6 +19,7 @@ pub mod certify;
 pub mod error;
 pub mod experiment;
 pub mod gp;
+pub mod interrupt;
 pub mod io;
 pub mod kernel;
 pub mod l1;

@@ -10,6 +10,7 @@ mod plan;
 mod plugins;
 mod render;
 mod run;
+pub mod signals;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

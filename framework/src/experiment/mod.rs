@@ -499,25 +499,34 @@ pub fn run_experiment(
         pool.install(|| {
             jobs.par_iter()
                 .map(|&(i, k)| {
+                    // A stop request ends the runs not yet started; a failed run names itself.
+                    crate::interrupt::check()?;
                     // A trace not kept is dropped here, so memory stays per worker.
-                    let r = simulate_run(experiment, &metric, &mode_runs[i].tracker, k).map(
-                        |(result, trace)| {
+                    let r = simulate_run(experiment, &metric, &mode_runs[i].tracker, k)
+                        .map(|(result, trace)| {
                             let keep = options.traces.keeps(k, &result);
                             (result, keep.then_some(trace))
-                        },
-                    );
+                        })
+                        .map_err(|e| Error::InRun {
+                            mode: mode_runs[i].mode.as_str().to_string(),
+                            run: k,
+                            seed: run_seed(experiment.seed, k),
+                            source: Box::new(e),
+                        });
                     progress.advance();
                     r
                 })
-                .collect::<Vec<_>>()
+                // The first failure (or a stop request) ends the runs not yet started.
+                .collect::<Result<Vec<_>>>()
         })
     });
     progress.end();
+    let outputs = outputs?;
 
     let mut per_mode: Vec<Vec<RunResult>> = mode_runs.iter().map(|_| Vec::new()).collect();
     let mut traces: Vec<Vec<(usize, RunTrace)>> = mode_runs.iter().map(|_| Vec::new()).collect();
     for (&(i, k), out) in jobs.iter().zip(outputs) {
-        let (result, trace) = out?;
+        let (result, trace) = out;
         per_mode[i].push(result);
         if let Some(t) = trace {
             traces[i].push((k, t));

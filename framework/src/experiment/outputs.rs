@@ -36,11 +36,14 @@ pub fn write_outputs(
     std::fs::create_dir(&runs).map_err(|e| Error::io(&runs, e))?;
     for (m, traces) in outcome.modes.iter().zip(&outcome.traces) {
         for (k, trace) in traces {
+            // A stop request between files: the caller's atomic writer removes the rest.
+            crate::interrupt::check()?;
             let path = runs.join(format!("{}_{k}.csv", m.label()));
             let text = run_csv(experiment, &m.tracker.reference, m.tracker.tube.rho, trace);
             std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
         }
     }
+    crate::interrupt::check()?;
     figures::write_figures(dir, experiment, outcome)
 }
 

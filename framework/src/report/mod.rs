@@ -7,7 +7,10 @@ mod legend;
 mod series_figure;
 mod world_figure;
 
-pub use atomic::{write_atomically, write_dir_atomically, write_file_atomically};
+pub use atomic::{
+    remove_live_temporaries, remove_stale_temporaries, write_atomically, write_dir_atomically,
+    write_file_atomically,
+};
 pub use figure::FigureFormat;
 pub use series_figure::{Panel, Series, save_series_panels};
 pub use world_figure::WorldFigure;
