@@ -341,7 +341,7 @@ fn a_time_step_giving_too_many_or_no_knots_is_refused() {
     );
     rejects_check_and_run(
         &with_bit_star("1e-9", "batch_size = 10"),
-        &["planner.time_step", "longest edge", "knots"],
+        &["planner.time_step", "longest steered edge", "knots"],
     );
 }
 
@@ -527,4 +527,135 @@ fn metric_verify_refuses_absurd_metrics_and_grids() {
         stderr.contains("--samples") && stderr.contains("1.6e13"),
         "{stderr}"
     );
+}
+
+#[test]
+fn limits_are_raised_deliberately_by_the_world_file() {
+    let with_limits = |limits: &str, text: &str| format!("{text}\n[limits]\n{limits}\n");
+    // Beyond the default: refused, and the message names the key that raises it.
+    rejects_check_and_run(
+        &replaced("runs = 2", "runs = 100000000"),
+        &["experiment.runs", "[limits] max_total_steps"],
+    );
+    // Raised: the same file is accepted.
+    let dir = tempfile::tempdir().unwrap();
+    let raised = write(
+        dir.path(),
+        "raised.toml",
+        &with_limits(
+            "max_total_steps = 1e13",
+            &replaced("runs = 2", "runs = 100000000"),
+        ),
+    );
+    let out = cl1(&["check", raised.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Lowered: a file within the defaults is refused by its own ceiling.
+    rejects(
+        &with_limits("max_knots = 10", VALID_WORLD),
+        &["planner.time_step", "the limit is 10 "],
+    );
+    // A ceiling must be a positive number, and only known keys are accepted.
+    rejects(
+        &with_limits("max_knots = -1.0", VALID_WORLD),
+        &["limits.max_knots", "positive"],
+    );
+    rejects(
+        &with_limits("max_knots = nan", VALID_WORLD),
+        &["limits.max_knots", "positive"],
+    );
+    rejects(
+        &with_limits("max_widgets = 3", VALID_WORLD),
+        &["max_widgets"],
+    );
+}
+
+#[test]
+fn runs_on_the_command_line_are_held_to_the_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = write(dir.path(), "ok.toml", VALID_WORLD);
+    let out_dir = dir.path().join("out");
+    let run = cl1(&[
+        "run",
+        world.to_str().unwrap(),
+        "--runs",
+        "100000000000",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--runs"), "{stderr}");
+    assert!(stderr.contains("plant steps in all"), "{stderr}");
+    assert!(!out_dir.exists());
+}
+
+#[test]
+fn metric_verification_stops_at_its_time_budget() {
+    let quad = common::repo_root().join("worlds/metrics/planar_quadrotor.json");
+    // 30 points per bounded axis: 810 000 grid states, far more than 0.2 s checks.
+    let out = cl1(&[
+        "metric",
+        "verify",
+        "--metric",
+        quad.to_str().unwrap(),
+        "--samples",
+        "30",
+        "--time-budget",
+        "0.2",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.contains("time budget of 0.2 s spent after"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("CCM conditions verified"), "{stdout}");
+    for bad in ["0", "-1", "inf", "1e308"] {
+        let out = cl1(&[
+            "metric",
+            "verify",
+            "--metric",
+            quad.to_str().unwrap(),
+            &format!("--time-budget={bad}"),
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {stderr}");
+        assert!(stderr.contains("--time-budget"), "{stderr}");
+    }
+}
+
+#[test]
+fn invalid_utf8_is_located_by_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = VALID_WORLD.as_bytes().to_vec();
+    // A Latin-1 "é" in the comment of line 3.
+    let line3 = VALID_WORLD
+        .lines()
+        .take(2)
+        .map(|l| l.len() + 1)
+        .sum::<usize>();
+    bytes.splice(line3..line3, b"# caf\xe9\n".iter().copied());
+    let path = dir.path().join("latin1.toml");
+    std::fs::write(&path, &bytes).unwrap();
+    for cmd in ["check", "run", "plan", "certify"] {
+        let o = dir.path().join("o");
+        let out = if cmd == "check" {
+            cl1(&[cmd, path.to_str().unwrap()])
+        } else {
+            cl1(&[cmd, path.to_str().unwrap(), "--out", o.to_str().unwrap()])
+        };
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{cmd}: {stderr}");
+        assert!(stderr.contains("latin1.toml:3:6"), "{cmd}: {stderr}");
+        assert!(
+            stderr.contains("0xE9") && stderr.contains("UTF-8"),
+            "{stderr}"
+        );
+    }
 }

@@ -21,9 +21,79 @@ pub const MAX_BIT_BATCHES: usize = 10_000;
 pub const MAX_BIT_BATCH_SIZE: usize = 100_000;
 /// Largest wall-clock budget of a search (s): one day.
 pub const MAX_TIME_BUDGET: f64 = 86_400.0;
+/// Largest world or metric file (bytes): far beyond [`MAX_OBSTACLES`] obstacles' worth of
+/// text, refused before it is read whole.
+pub const MAX_DOCUMENT_BYTES: u64 = 64_000_000;
 /// Largest magnitude of a physical parameter, length or rate: beyond it sums and squares
 /// overflow long before any result means anything.
 pub const MAX_MAGNITUDE: f64 = 1e12;
+
+/// The work ceilings of one experiment: the defaults above, raised (or lowered) deliberately
+/// by a world file's `[limits]` section. Every field is optional there; a value must be a
+/// positive number (a count for the integer ones).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Planner knots per trajectory ([`MAX_KNOTS`]).
+    pub max_knots: f64,
+    /// Plant steps of one run ([`MAX_STEPS_PER_RUN`]).
+    pub max_steps_per_run: f64,
+    /// Plant steps of the whole experiment ([`MAX_TOTAL_STEPS`]).
+    pub max_total_steps: f64,
+    /// Points of one GP data set ([`MAX_GRAM_POINTS`]).
+    pub max_gram_points: usize,
+    /// Obstacles of the world ([`MAX_OBSTACLES`]).
+    pub max_obstacles: usize,
+    /// BIT* batches ([`MAX_BIT_BATCHES`]).
+    pub max_bit_batches: usize,
+    /// BIT* samples per batch ([`MAX_BIT_BATCH_SIZE`]).
+    pub max_bit_batch_size: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_knots: MAX_KNOTS,
+            max_steps_per_run: MAX_STEPS_PER_RUN,
+            max_total_steps: MAX_TOTAL_STEPS,
+            max_gram_points: MAX_GRAM_POINTS,
+            max_obstacles: MAX_OBSTACLES,
+            max_bit_batches: MAX_BIT_BATCHES,
+            max_bit_batch_size: MAX_BIT_BATCH_SIZE,
+        }
+    }
+}
+
+impl Limits {
+    /// The first field that is not a positive number (its key and value), if any.
+    pub fn first_invalid(&self) -> Option<(&'static str, String)> {
+        for (key, v) in [
+            ("max_knots", self.max_knots),
+            ("max_steps_per_run", self.max_steps_per_run),
+            ("max_total_steps", self.max_total_steps),
+        ] {
+            if !(v.is_finite() && v >= 1.0) {
+                return Some((key, num(v)));
+            }
+        }
+        for (key, v) in [
+            ("max_gram_points", self.max_gram_points),
+            ("max_obstacles", self.max_obstacles),
+            ("max_bit_batches", self.max_bit_batches),
+            ("max_bit_batch_size", self.max_bit_batch_size),
+        ] {
+            if v == 0 {
+                return Some((key, "0".into()));
+            }
+        }
+        None
+    }
+
+    /// The hint a refusal ends with: which key raises the limit.
+    pub fn raise_hint(key: &str) -> String {
+        format!("raise it deliberately with `[limits] {key} = …` in the world file")
+    }
+}
 
 /// A number for a message: plain when moderate (`0.25`, `1500`), in exponent form when huge
 /// or tiny (`1e308`, `1e-12`), so that no message holds a 309-digit number.

@@ -310,7 +310,25 @@ pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
 /// Largest grid `metric verify` evaluates (the product of the points per axis).
 const MAX_VERIFY_POINTS: f64 = 1e7;
 
-pub fn verify_file(path: &Path, samples: Option<usize>, random: usize) -> Result<ExitCode> {
+pub fn verify_file(
+    path: &Path,
+    samples: Option<usize>,
+    random: usize,
+    time_budget: f64,
+) -> Result<ExitCode> {
+    if !(time_budget.is_finite()
+        && time_budget > 0.0
+        && time_budget <= cl1::limits::MAX_TIME_BUDGET)
+    {
+        return Err(Error::setting(
+            "--time-budget",
+            format!(
+                "expected seconds in (0, {}], got {}",
+                cl1::limits::num(cl1::limits::MAX_TIME_BUDGET),
+                cl1::limits::num(time_budget)
+            ),
+        ));
+    }
     let (metric, file) = Metric::load(path)?;
     let system = system_by_name(metric.system_name())
         .map_err(|e| Error::bad_file(path, format!("field `system`: {e}")))?;
@@ -335,7 +353,8 @@ pub fn verify_file(path: &Path, samples: Option<usize>, random: usize) -> Result
         (Some(n), _) => VerifySettings::uniform(&metric, n, random),
         (None, Some(points)) => VerifySettings::denser_than(&points, 4, random),
         (None, None) => VerifySettings::uniform(&metric, 21, random),
-    };
+    }
+    .with_time_budget(time_budget);
     let grid: f64 = settings.points.iter().map(|&p| p as f64).product();
     if !cl1::limits::within(grid, MAX_VERIFY_POINTS) {
         return Err(Error::setting(

@@ -149,6 +149,10 @@ enum MetricCommand {
         /// Random states checked in addition to the grid.
         #[arg(long, default_value_t = 2000)]
         random: usize,
+        /// Wall-clock budget (s): the check stops at it and fails (exit 1), saying how far it
+        /// got.
+        #[arg(long, default_value_t = 600.0)]
+        time_budget: f64,
     },
     /// Evaluate W and ∂W/∂x at the states of a CSV (header row, one column per state).
     Eval {
@@ -218,7 +222,8 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
                 metric: path,
                 samples,
                 random,
-            } => metric::verify_file(&path, samples, random),
+                time_budget,
+            } => metric::verify_file(&path, samples, random, time_budget),
             MetricCommand::Eval {
                 metric: path,
                 states,

@@ -246,7 +246,14 @@ impl Metric {
 
     /// Reads a metric JSON; a malformed file is an [`Error::BadFile`] naming what is wrong.
     pub fn load(path: &Path) -> Result<(Self, MetricFile)> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text =
+            crate::io::read_text(path, crate::limits::MAX_DOCUMENT_BYTES).map_err(|e| match e {
+                crate::io::TextError::Io(e) => Error::io(path, e),
+                other @ crate::io::TextError::NotUtf8 { line, column, .. } => {
+                    Error::bad_file(path, format!("line {line}, column {column}: {other}"))
+                }
+                other => Error::bad_file(path, other.to_string()),
+            })?;
         let file: MetricFile = serde_json::from_str(&text)
             .map_err(|e| Error::bad_file(path, format!("not a metric file: {e}")))?;
         let metric = Metric::from_file(&file).map_err(|e| Error::bad_file(path, e.to_string()))?;

@@ -40,6 +40,18 @@ pub struct VerifySettings {
     pub random_states: usize,
     /// Seed of the random states.
     pub seed: u64,
+    /// Wall-clock budget (s): the check stops at it and fails, saying how many states it
+    /// reached (none: no budget).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_budget: Option<f64>,
+}
+
+impl VerifySettings {
+    /// With a wall-clock budget of `seconds`.
+    pub fn with_time_budget(mut self, seconds: f64) -> Self {
+        self.time_budget = Some(seconds);
+        self
+    }
 }
 
 impl VerifySettings {
@@ -58,6 +70,7 @@ impl VerifySettings {
                 .collect(),
             random_states,
             seed: 0,
+            time_budget: None,
         }
     }
 
@@ -70,6 +83,7 @@ impl VerifySettings {
                 .collect(),
             random_states,
             seed: 0,
+            time_budget: None,
         }
     }
 }
@@ -268,7 +282,27 @@ pub fn verify(
         failures: vec![],
     };
     let lambda = metric.lambda();
+    let deadline = match settings.time_budget {
+        None => None,
+        Some(t) => Some(
+            std::time::Instant::now()
+                + std::time::Duration::try_from_secs_f64(t).map_err(|_| {
+                    Error::setting(
+                        "time_budget",
+                        format!(
+                            "expected a finite number of seconds ≥ 0, got {}",
+                            crate::limits::num(t)
+                        ),
+                    )
+                })?,
+        ),
+    };
+    let mut checked = 0;
     for x in &states {
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            break;
+        }
+        checked += 1;
         metric.eval(x.as_slice(), &mut ws, &mut w, Some(&mut dw));
         system.f(x, &mut f);
         system.df_dx(x, &mut a);
@@ -320,6 +354,14 @@ pub fn verify(
         }
     }
     let (lo, hi) = metric.w_bounds();
+    out.states = checked;
+    if checked < states.len() {
+        out.failures.push(format!(
+            "time budget of {} s spent after {checked} of {} states: not verified",
+            crate::limits::num(settings.time_budget.unwrap_or(0.0)),
+            states.len()
+        ));
+    }
     if !(out.worst_c1 < 0.0) {
         out.failures.push(format!(
             "C1 fails: λ_max(B⊥ᵀFB⊥) = {:.3e} ≥ 0 at {:?}",
@@ -327,7 +369,7 @@ pub fn verify(
         ));
     }
     let killing_ok = out.killing_residual <= 1e-9 * (1.0 + hi);
-    out.conditions_passed = out.worst_c1 < 0.0 && killing_ok;
+    out.conditions_passed = out.worst_c1 < 0.0 && killing_ok && checked == states.len();
     if !(out.w_min >= lo * (1.0 - 1e-9)) {
         out.failures.push(format!(
             "λ_min(W) = {:.6e} < w_lower = {lo:.6e} at {:?}",

@@ -278,6 +278,14 @@ pub fn run_experiment(
         }
         experiment.monte_carlo.modes = m.clone();
     }
+    // The overrides change the work: refuse it beyond the limits before any is spent.
+    if let Some((field, reason)) = experiment.work_estimate().first_excess(&experiment.limits) {
+        let name = match field {
+            "experiment.runs" if options.runs.is_some() => "--runs",
+            other => other,
+        };
+        return Err(Error::setting(name, reason));
+    }
     let experiment = &*experiment;
     let mut timings = Vec::new();
     let source = experiment

@@ -2,6 +2,8 @@
 
 mod csv_table;
 mod digest;
+mod text;
 
 pub use csv_table::{Table, read_table, write_table};
 pub use digest::sha256_hex;
+pub use text::{TextError, read_text};

@@ -16,7 +16,7 @@ pub use graph::SearchGraph;
 pub use observer::{PlanEvent, PlanObserver};
 pub use preflight::preflight;
 pub use problem::{
-    GoalRegion, Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
-    TubeMargins, TubeProfile, interpolate_samples,
+    GoalRegion, Plan, PlanStats, PlanStatus, Planner, PlannerWork, PlanningProblem,
+    ProblemSettings, TubeMargins, TubeProfile, interpolate_samples,
 };
 pub use verify::{Verification, VerificationFailure, VerifySettings, verify};

@@ -367,24 +367,6 @@ impl ProblemSettings {
         (self.horizon / self.time_step).round().max(1.0) + 1.0
     }
 
-    /// A fixed-horizon planner's check: at most [`limits::MAX_KNOTS`] knots.
-    pub fn validate_knots(&self) -> Result<()> {
-        let knots = self.knots();
-        if !limits::within(knots, limits::MAX_KNOTS) {
-            return Err(Error::setting(
-                "time_step",
-                format!(
-                    "horizon / time_step = {} / {} gives {} knots; the limit is {}",
-                    limits::num(self.horizon),
-                    limits::num(self.time_step),
-                    limits::num(knots),
-                    limits::num(limits::MAX_KNOTS)
-                ),
-            ));
-        }
-        Ok(())
-    }
-
     /// Checks the values, naming the first bad field: finite and positive, a budget of at
     /// most [`limits::MAX_TIME_BUDGET`].
     pub fn validate(&self) -> Result<()> {
@@ -450,4 +432,28 @@ pub trait Planner: Send + Sync + Debug {
     fn problem_settings(&self) -> Option<&ProblemSettings> {
         None
     }
+    /// The work one [`plan`](Self::plan) call asks for, estimated before it is spent (the
+    /// world-file layer refuses it beyond its limits). By default: the fixed horizon's knots.
+    fn work(&self) -> PlannerWork {
+        PlannerWork {
+            knots: self.problem_settings().map_or(0.0, ProblemSettings::knots),
+            duration: self.problem_settings().map_or(0.0, |s| s.horizon),
+            batches: 0,
+            batch_size: 0,
+        }
+    }
+}
+
+/// What a planner will allocate and search, from its settings alone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannerWork {
+    /// Knots of the longest trajectory it solves for (a fixed horizon, or a sampling
+    /// planner's longest steered edge).
+    pub knots: f64,
+    /// The plan's duration (s) when it is fixed in advance, 0 when the search decides it.
+    pub duration: f64,
+    /// Sampling batches (0 for a planner that does not sample).
+    pub batches: usize,
+    /// Samples per batch.
+    pub batch_size: usize,
 }

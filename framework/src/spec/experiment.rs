@@ -124,6 +124,8 @@ pub struct Experiment {
     pub simulation: SimulationSection,
     /// Monte Carlo settings.
     pub monte_carlo: MonteCarlo,
+    /// The work ceilings (`[limits]`, else the defaults).
+    pub limits: crate::limits::Limits,
 }
 
 /// Reading and checking world files.
@@ -131,8 +133,13 @@ impl Experiment {
     /// Reads and validates the world file at `path`.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let src = std::fs::read_to_string(path)
-            .map_err(|e| SpecError::file(path, format!("cannot read the world file: {e}")))?;
+        let src = crate::io::read_text(path, crate::limits::MAX_DOCUMENT_BYTES).map_err(|e| {
+            let mut err = SpecError::file(path, format!("cannot read the world file: {e}"));
+            if let crate::io::TextError::NotUtf8 { line, column, .. } = e {
+                (err.line, err.column) = (Some(line), Some(column));
+            }
+            err
+        })?;
         Self::parse(&src, path)
     }
 

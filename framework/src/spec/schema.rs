@@ -49,6 +49,10 @@ pub struct WorldFile {
     /// Monte Carlo settings.
     #[serde(default)]
     pub experiment: ExperimentSection,
+    /// Work ceilings raised (or lowered) deliberately; the defaults are
+    /// [`crate::limits::Limits::default`].
+    #[serde(default)]
+    pub limits: crate::limits::Limits,
     /// Plugin libraries that `type = "plugin"` components name (loaded before any component
     /// is built; nothing else is loaded).
     #[serde(default)]

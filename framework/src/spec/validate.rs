@@ -66,6 +66,13 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     if file.name.trim().is_empty() {
         return Err(ctx.err("name", "expected a non-empty experiment name"));
     }
+    let lim = file.limits;
+    if let Some((key, value)) = lim.first_invalid() {
+        return Err(ctx.err(
+            &format!("limits.{key}"),
+            format!("expected a positive number, got {value}"),
+        ));
+    }
     let plugins = check_plugins(ctx, &file.plugins)?;
     let system = component::build_system(file.system.as_ref(), &plugins)
         .map_err(|e| ctx.within("system", e))?;
@@ -92,13 +99,14 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     };
 
     let w = &file.world;
-    if w.obstacles.len() > limits::MAX_OBSTACLES {
+    if w.obstacles.len() > lim.max_obstacles {
         return Err(ctx.err(
             "world.obstacles",
             format!(
-                "expected at most {} obstacles, got {}",
-                limits::MAX_OBSTACLES,
-                w.obstacles.len()
+                "expected at most {} obstacles, got {} ({})",
+                lim.max_obstacles,
+                w.obstacles.len(),
+                limits::Limits::raise_hint("max_obstacles")
             ),
         ));
     }
@@ -175,14 +183,15 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 ));
             }
             if let Some(&big) = l.batches.iter().max()
-                && big > limits::MAX_GRAM_POINTS
+                && big > lim.max_gram_points
             {
                 return Err(ctx.err(
                     "learning.batches",
                     format!(
-                        "a batch of {big} points needs a {} MB Gram matrix; the limit is {} points",
+                        "a batch of {big} points needs a {} MB Gram matrix; the limit is {} points ({})",
                         num(limits::gram_megabytes(big)),
-                        limits::MAX_GRAM_POINTS
+                        lim.max_gram_points,
+                        limits::Limits::raise_hint("max_gram_points")
                     ),
                 ));
             }
@@ -216,12 +225,12 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 }
             }
             if let Some(fit) = &l.fit {
-                if !(10..=limits::MAX_GRAM_POINTS).contains(&fit.size) {
+                if !(10..=lim.max_gram_points).contains(&fit.size) {
                     return Err(ctx.err(
                         "learning.fit.size",
                         format!(
-                            "expected between 10 and {} fitting points, got {}",
-                            limits::MAX_GRAM_POINTS,
+                            "expected between 10 and {} fitting points, got {} (the upper limit is `[limits] max_gram_points`)",
+                            lim.max_gram_points,
                             fit.size
                         ),
                     ));
@@ -428,8 +437,9 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         planner,
         simulation: file.simulation.clone(),
         monte_carlo,
+        limits: lim,
     };
-    if let Some((field, reason)) = experiment.work_estimate().first_excess() {
+    if let Some((field, reason)) = experiment.work_estimate().first_excess(&lim) {
         return Err(ctx.err(field, reason));
     }
     Ok(experiment)

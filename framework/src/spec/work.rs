@@ -2,14 +2,18 @@
 //! and refused beyond [`crate::limits`].
 
 use super::experiment::Experiment;
-use crate::limits::{self, num};
-use crate::plan::ProblemSettings;
+use crate::limits::{self, Limits, num};
+use crate::plan::{PlannerWork, ProblemSettings};
 
 /// What a run of the experiment will cost, from its validated settings alone.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorkEstimate {
     /// Knots of the planned trajectory (ALTRO), or of BIT*'s longest steered edge.
     pub knots: f64,
+    /// Sampling batches of the planner (BIT*; 0 for ALTRO).
+    pub batches: usize,
+    /// Samples per batch.
+    pub batch_size: usize,
     /// Plant steps of one simulated run: `(plan duration + extra_time) / plant_step` (for a
     /// planner without a fixed horizon, BIT*, `extra_time` only; the run checks the rest).
     pub steps_per_run: f64,
@@ -31,19 +35,46 @@ impl WorkEstimate {
         limits::gram_megabytes(self.gram_points)
     }
 
-    /// The field and the reason of the first estimate beyond its limit.
-    pub fn first_excess(&self) -> Option<(&'static str, String)> {
-        if !limits::within(self.knots, limits::MAX_KNOTS) {
+    /// The field and the reason of the first estimate beyond its limit in `limits`.
+    pub fn first_excess(&self, limits: &Limits) -> Option<(&'static str, String)> {
+        let beyond = |what: String, limit: String, key: &str| {
+            format!("{what}; the limit is {limit} ({})", Limits::raise_hint(key))
+        };
+        if !limits::within(self.knots, limits.max_knots) {
             return Some((
                 "planner.time_step",
-                format!(
-                    "{} knots; the limit is {}",
-                    num(self.knots),
-                    num(limits::MAX_KNOTS)
+                beyond(
+                    if self.batches > 0 {
+                        format!("the longest steered edge has {} knots", num(self.knots))
+                    } else {
+                        format!("horizon / time_step gives {} knots", num(self.knots))
+                    },
+                    num(limits.max_knots),
+                    "max_knots",
                 ),
             ));
         }
-        if !limits::within(self.steps_per_run, limits::MAX_STEPS_PER_RUN) {
+        if self.batches > limits.max_bit_batches {
+            return Some((
+                "planner.search.max_batches",
+                beyond(
+                    format!("{} batches", self.batches),
+                    limits.max_bit_batches.to_string(),
+                    "max_bit_batches",
+                ),
+            ));
+        }
+        if self.batch_size > limits.max_bit_batch_size {
+            return Some((
+                "planner.search.batch_size",
+                beyond(
+                    format!("{} samples per batch", self.batch_size),
+                    limits.max_bit_batch_size.to_string(),
+                    "max_bit_batch_size",
+                ),
+            ));
+        }
+        if !limits::within(self.steps_per_run, limits.max_steps_per_run) {
             // Name the setting that makes the count large: a long extra time or a short step.
             let field = if self.extra_time > self.plan_duration.max(1.0) {
                 "simulation.extra_time"
@@ -52,20 +83,40 @@ impl WorkEstimate {
             };
             return Some((
                 field,
-                format!(
-                    "(plan duration + extra_time) / plant_step = {} plant steps per run; the limit is {}",
-                    num(self.steps_per_run),
-                    num(limits::MAX_STEPS_PER_RUN)
+                beyond(
+                    format!(
+                        "(plan duration + extra_time) / plant_step = {} plant steps per run",
+                        num(self.steps_per_run)
+                    ),
+                    num(limits.max_steps_per_run),
+                    "max_steps_per_run",
                 ),
             ));
         }
-        if !limits::within(self.total_steps, limits::MAX_TOTAL_STEPS) {
+        if !limits::within(self.total_steps, limits.max_total_steps) {
             return Some((
                 "experiment.runs",
-                format!(
-                    "{} plant steps in all (steps per run × runs × modes); the limit is {}",
-                    num(self.total_steps),
-                    num(limits::MAX_TOTAL_STEPS)
+                beyond(
+                    format!(
+                        "{} plant steps in all (steps per run × runs × modes)",
+                        num(self.total_steps)
+                    ),
+                    num(limits.max_total_steps),
+                    "max_total_steps",
+                ),
+            ));
+        }
+        if self.gram_points > limits.max_gram_points {
+            return Some((
+                "learning.batches",
+                beyond(
+                    format!(
+                        "a data set of {} points needs a {} MB Gram matrix",
+                        self.gram_points,
+                        num(self.gram_megabytes())
+                    ),
+                    format!("{} points", limits.max_gram_points),
+                    "max_gram_points",
                 ),
             ));
         }
@@ -74,24 +125,19 @@ impl WorkEstimate {
 }
 
 impl Experiment {
-    /// The settings the planner will use (the defaults without a `[planner]`).
-    fn planned_settings(&self) -> (ProblemSettings, bool) {
-        match &self.planner {
-            Some(p) => (
-                p.problem_settings().cloned().unwrap_or_default(),
-                p.name() == "bit_star",
-            ),
-            None => (ProblemSettings::default(), false),
-        }
-    }
-
     /// The work this experiment asks for (see [`WorkEstimate`]).
     pub fn work_estimate(&self) -> WorkEstimate {
-        let (settings, free_horizon) = self.planned_settings();
-        let plan_duration = if free_horizon { 0.0 } else { settings.horizon };
-        let knots = if free_horizon { 0.0 } else { settings.knots() };
+        let planner = self.planner.as_ref().map_or(
+            PlannerWork {
+                knots: ProblemSettings::default().knots(),
+                duration: ProblemSettings::default().horizon,
+                batches: 0,
+                batch_size: 0,
+            },
+            |p| p.work(),
+        );
         let steps_per_run =
-            (plan_duration + self.simulation.extra_time) / self.simulation.plant_step;
+            (planner.duration + self.simulation.extra_time) / self.simulation.plant_step;
         let total_steps =
             steps_per_run * self.monte_carlo.runs as f64 * self.monte_carlo.modes.len() as f64;
         let gram_points = self.learning.as_ref().map_or(0, |l| {
@@ -99,9 +145,11 @@ impl Experiment {
             batch.max(l.fit.map_or(0, |f| f.size))
         });
         WorkEstimate {
-            knots,
+            knots: planner.knots,
+            batches: planner.batches,
+            batch_size: planner.batch_size,
             steps_per_run,
-            plan_duration,
+            plan_duration: planner.duration,
             extra_time: self.simulation.extra_time,
             total_steps,
             gram_points,

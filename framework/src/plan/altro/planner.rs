@@ -50,7 +50,6 @@ impl AltroPlanner {
     /// With the problem settings a world file gave.
     pub fn with_problem_settings(mut self, problem: ProblemSettings) -> Result<Self> {
         problem.validate()?;
-        problem.validate_knots()?;
         self.problem = Some(problem);
         Ok(self)
     }

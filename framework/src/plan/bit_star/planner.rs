@@ -16,7 +16,7 @@ use crate::plan::graph::SearchGraph;
 use crate::plan::observer::PlanObserver;
 use crate::plan::preflight::preflight;
 use crate::plan::problem::{
-    Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
+    Plan, PlanStats, PlanStatus, Planner, PlannerWork, PlanningProblem, ProblemSettings,
 };
 use crate::plan::verify::{VerifySettings, verify};
 use crate::spec::PlannerSpec;
@@ -73,26 +73,6 @@ impl BitStarSettings {
         }
         if self.max_batches == 0 {
             return Err(Error::setting("max_batches", "expected at least 1 batch"));
-        }
-        if self.batch_size > limits::MAX_BIT_BATCH_SIZE {
-            return Err(Error::setting(
-                "batch_size",
-                format!(
-                    "expected at most {} samples per batch, got {}",
-                    limits::MAX_BIT_BATCH_SIZE,
-                    self.batch_size
-                ),
-            ));
-        }
-        if self.max_batches > limits::MAX_BIT_BATCHES {
-            return Err(Error::setting(
-                "max_batches",
-                format!(
-                    "expected at most {} batches, got {}",
-                    limits::MAX_BIT_BATCHES,
-                    self.max_batches
-                ),
-            ));
         }
         for (name, v) in [
             ("rewire_factor", self.rewire_factor),
@@ -175,6 +155,20 @@ impl Planner for BitStarPlanner {
 
     fn problem_settings(&self) -> Option<&ProblemSettings> {
         self.problem.as_ref()
+    }
+
+    /// The longest edge the steering solves, `max(max_edge_length / nominal_speed,
+    /// min_edge_duration)`, at the problem's time step; the batches and their size.
+    fn work(&self) -> PlannerWork {
+        let s = &self.settings;
+        let longest = (s.max_edge_length / s.nominal_speed).max(s.min_edge_duration);
+        let step = self.problem.as_ref().map_or(0.1, |p| p.time_step);
+        PlannerWork {
+            knots: (longest / step).ceil() + 1.0,
+            duration: 0.0,
+            batches: s.max_batches,
+            batch_size: s.batch_size,
+        }
     }
 
     fn plan(&self, problem: &PlanningProblem<'_>) -> Result<Plan> {
@@ -350,22 +344,6 @@ impl PlannerSpec for BitStarSpec {
                 time_budget: self.time_budget,
                 tube_radius: self.tube_radius,
             })?;
-        // The longest edge the steering solves: its knot count must stay within the limit.
-        let s = &self.search;
-        let longest = (s.max_edge_length / s.nominal_speed).max(s.min_edge_duration);
-        let knots = (longest / self.time_step).ceil() + 1.0;
-        if !limits::within(knots, limits::MAX_KNOTS) {
-            return Err(crate::Error::setting(
-                "time_step",
-                format!(
-                    "the longest edge ({} s) at time_step = {} s has {} knots; the limit is {}",
-                    limits::num(longest),
-                    limits::num(self.time_step),
-                    limits::num(knots),
-                    limits::num(limits::MAX_KNOTS)
-                ),
-            ));
-        }
         Ok(Box::new(planner))
     }
 }
