@@ -136,6 +136,7 @@ pub fn run(
     suprema: Option<&str>,
 ) -> Result<ExitCode> {
     let mut experiment = Experiment::load(world)?;
+    experiment.require(cl1::spec::Command::Certify)?;
     match suprema {
         None => {}
         Some("rigorous") => experiment.certificate.suprema = Suprema::Rigorous,

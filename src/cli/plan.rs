@@ -22,6 +22,7 @@ pub fn run(
     out: &Path,
 ) -> cl1::Result<ExitCode> {
     let experiment = Experiment::load(world)?;
+    experiment.require(cl1::spec::Command::Plan)?;
     let planner = experiment.planner.as_ref().ok_or_else(|| {
         Error::setting(
             "planner",

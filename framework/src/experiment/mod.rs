@@ -263,6 +263,7 @@ pub fn run_experiment(
     options: &RunOptions,
     progress: &dyn Progress,
 ) -> Result<ExperimentOutcome> {
+    experiment.require(crate::spec::Command::Run)?;
     if let Some(s) = options.seed {
         experiment.seed = s;
     }

@@ -9,6 +9,7 @@ mod components;
 mod error;
 mod experiment;
 mod locate;
+mod readiness;
 mod schema;
 mod summary;
 mod validate;
@@ -21,6 +22,7 @@ pub use components::{
 pub use error::SpecError;
 pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
 pub use locate::line_column;
+pub use readiness::Command;
 pub use schema::{
     AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection, FitSection,
     GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,

@@ -188,6 +188,7 @@ impl Experiment {
                 w.obstacles
             ),
         );
+        row(&mut s, "commands", self.readiness());
         s
     }
 }
