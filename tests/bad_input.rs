@@ -577,11 +577,10 @@ fn limits_are_raised_deliberately_by_the_world_file() {
 #[test]
 fn runs_on_the_command_line_are_held_to_the_limits() {
     let dir = tempfile::tempdir().unwrap();
-    let world = write(dir.path(), "ok.toml", VALID_WORLD);
     let out_dir = dir.path().join("out");
     let run = cl1(&[
         "run",
-        world.to_str().unwrap(),
+        "worlds/dubins_forest.toml",
         "--runs",
         "100000000000",
         "--out",
@@ -658,4 +657,12 @@ fn invalid_utf8_is_located_by_line_and_column() {
             "{stderr}"
         );
     }
+}
+
+#[test]
+fn world_bounds_beyond_any_sane_size_are_refused() {
+    rejects_check_and_run(
+        &replaced("max = [8.0, 3.0]", "max = [1e308, 3.0]"),
+        &["world.bounds.max", "1e308", "1e12"],
+    );
 }

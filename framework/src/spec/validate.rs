@@ -53,6 +53,11 @@ impl Context<'_> {
     }
 }
 
+/// A finite number no larger in magnitude than [`limits::MAX_MAGNITUDE`].
+fn within_magnitude(x: f64) -> bool {
+    x.is_finite() && x.abs() <= limits::MAX_MAGNITUDE
+}
+
 fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
@@ -109,6 +114,18 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 limits::Limits::raise_hint("max_obstacles")
             ),
         ));
+    }
+    for (corner, v) in [("min", w.bounds.min), ("max", w.bounds.max)] {
+        if let Some(x) = v.iter().find(|x| !within_magnitude(**x)) {
+            return Err(ctx.err(
+                &format!("world.bounds.{corner}"),
+                format!(
+                    "expected coordinates of magnitude ≤ {} m, got {}",
+                    num(limits::MAX_MAGNITUDE),
+                    num(*x)
+                ),
+            ));
+        }
     }
     let world = World::new(w.bounds, w.obstacles.clone()).map_err(|e| ctx.within("world", e))?;
     let start = check_start(ctx, system.as_ref(), &world, &w.start)?;
