@@ -110,6 +110,12 @@ pub trait ControlAffineSystem: Send + Sync + Debug {
     fn drift_bounds(&self) -> Option<&dyn DriftBounds> {
         None
     }
+    /// The metric-synthesis settings this model recommends when the user gives none (basis,
+    /// box, λ, ε, samples: [`crate::ccm::SynthesisPreset::new`]), if it has them; without,
+    /// `cl1 metric synth` and `[metric] synthesize` use the generic preset and say so.
+    fn synthesis_preset(&self) -> Option<crate::Result<crate::ccm::SynthesisPreset>> {
+        None
+    }
 
     /// The planar position of state `x`.
     fn position(&self, x: &DVector<f64>) -> Point2<f64> {

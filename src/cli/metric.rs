@@ -205,6 +205,7 @@ fn print_verification(report: &cl1::ccm::Verification) {
 pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
     let system = system_by_name(&opts.system)?;
     let mut p = SynthesisPreset::for_system(&*system)?;
+    println!("defaults: {}", p.describe(&*system));
     if let Some(b) = &opts.basis {
         let basis = parse_basis(b, &p.basis)?;
         p = p.with_basis(basis);

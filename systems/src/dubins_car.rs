@@ -16,6 +16,7 @@
 
 use std::f64::consts::PI;
 
+use cl1::ccm::{Basis, PresetChoice, SynthesisPreset};
 use cl1::numerics::Interval;
 use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, DriftBounds, Error, Result};
 use nalgebra::{DMatrix, DVector};
@@ -187,6 +188,28 @@ impl ControlAffineSystem for DubinsCar {
 
     fn drift_bounds(&self) -> Option<&dyn DriftBounds> {
         Some(self)
+    }
+
+    /// Car trig in `(θ, v)` over `θ ∈ [−π, π]`, `v ∈ [0.5, 3]` (containing the planner's box
+    /// with room for the tube), `λ = 1`, `ε = 0.05`, 13 × 13 samples.
+    fn synthesis_preset(&self) -> Option<Result<SynthesisPreset>> {
+        let inf = f64::INFINITY;
+        Some(
+            Bounds::from_slices(&[-inf, -inf, -PI, 0.5], &[inf, inf, PI, 3.0]).and_then(|domain| {
+                SynthesisPreset::new(PresetChoice {
+                    basis: Basis::CarTrig {
+                        heading: 2,
+                        speed: 3,
+                    },
+                    domain,
+                    lambda: 1.0,
+                    epsilon: 0.05,
+                    samples: 13,
+                    other_samples: 3,
+                    regularization: 0.0,
+                })
+            }),
+        )
     }
 
     fn b_pinv(&self, _x: &DVector<f64>, out: &mut DMatrix<f64>) {

@@ -26,6 +26,7 @@
 
 use std::f64::consts::PI;
 
+use cl1::ccm::{Basis, PresetChoice, SynthesisPreset};
 use cl1::numerics::Interval;
 use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, DriftBounds, Error, Result};
 use nalgebra::{DMatrix, DVector};
@@ -289,6 +290,39 @@ impl ControlAffineSystem for PlanarQuadrotor {
     /// The hover thrust `(mg/2, mg/2)`.
     fn trim_input(&self) -> DVector<f64> {
         DVector::from_element(Self::INPUT_DIM, 0.5 * self.weight())
+    }
+
+    /// A degree-4 polynomial in `(φ, v_x)` over `|φ| ≤ π/3`, `|v_x| ≤ 2.5`, `|v_z| ≤ 1.5`,
+    /// `|φ̇| ≤ π/2`, `λ = 0.8`, `ε = 5`, 9 × 9 samples and the corners of `v_z, φ̇`.
+    ///
+    /// `ε = 5` is large in absolute terms because C1's entries scale with `w̄·g` (`w̄ ≈ 460`):
+    /// relative to them it is a margin of about `10⁻³`, which keeps C1 negative between the
+    /// samples (with `ε = 0.05` the dense check finds violations). `v_z, φ̇` are sampled at
+    /// the corners only: C1 is affine in each of them separately (the only product is `v_z φ̇`
+    /// in `∂_f W`), and an LMI affine in each coordinate of a box holds on the box iff it holds
+    /// at its corners.
+    fn synthesis_preset(&self) -> Option<Result<SynthesisPreset>> {
+        let inf = f64::INFINITY;
+        Some(
+            Bounds::from_slices(
+                &[-inf, -inf, -PI / 3.0, -2.5, -1.5, -PI / 2.0],
+                &[inf, inf, PI / 3.0, 2.5, 1.5, PI / 2.0],
+            )
+            .and_then(|domain| {
+                SynthesisPreset::new(PresetChoice {
+                    basis: Basis::Polynomial {
+                        coordinates: vec![2, 3],
+                        degree: 4,
+                    },
+                    domain,
+                    lambda: 0.8,
+                    epsilon: 5.0,
+                    samples: 9,
+                    other_samples: 2,
+                    regularization: 0.01,
+                })
+            }),
+        )
     }
 
     fn analytic_jacobians(&self) -> Option<&dyn AnalyticJacobians> {

@@ -57,7 +57,7 @@ pub use metric_bounds::{
     sup_m_quadratic, w_lower_bound, w_lower_bound_with, w_upper_bound, w_upper_bound_with,
 };
 pub use metric_file::{BoxJson, METRIC_FORMAT, MetricFile};
-pub use preset::{SynthesisPreset, metric_for_world};
+pub use preset::{PresetChoice, PresetSource, SynthesisPreset, metric_for_world};
 pub use rigorous_c1::{RigorousC1, rigorous_c1};
 pub use sampling::Grid;
 pub use search::{LambdaTrial, eigen_extremes, search_lambda};

@@ -2,21 +2,11 @@
 //! none (`cl1 metric synth`, `[metric] synthesize = …` in a world file), and loading or
 //! synthesising the metric a world file asks for.
 //!
-//! | system | basis | box (non-position states) | λ | ε | samples |
-//! |---|---|---|---|---|---|
-//! | `dubins_car` | car trig in `(θ, v)` | `θ ∈ [−π, π]`, `v ∈ [0.5, 3]` | 1.0 | 0.05 | 13 × 13 |
-//! | `planar_quadrotor` | degree-4 polynomial in `(φ, v_x)` | `|φ| ≤ π/3`, `|v_x| ≤ 2.5`, `|v_z| ≤ 1.5`, `|φ̇| ≤ π/2` | 0.8 | 5 | 9 × 9 × 2 × 2 |
-//! | any other | degree-2 polynomial of its bounded unactuated states | its state bounds | 0.5 | 0.1 | 9 per basis coordinate, 3 otherwise |
-//!
-//! Both built-in boxes contain the planners' boxes (math.md §7) with room for the tube. The
-//! quadrotor's `ε = 5` is large in absolute terms because C1's entries scale with `w̄·g`
-//! (`w̄ ≈ 460`): relative to them it is a margin of about `10⁻³`, which is what keeps C1
-//! negative between the samples (with `ε = 0.05` the dense check finds violations). Its
-//! `v_z, φ̇` are sampled at the corners only: C1 is affine in each of them separately (the
-//! only product is `v_z φ̇` in `∂_f W`), and an LMI that is affine in each coordinate of a
-//! box holds on the box iff it holds at its corners.
-
-use std::f64::consts::PI;
+//! A system declares its own preset ([`ControlAffineSystem::synthesis_preset`]: the built-in
+//! car and quadrotor, the pendulum plugin); any other gets the generic one — a degree-2
+//! polynomial of its bounded unactuated states over its state bounds, `λ = 0.5`, `ε = 0.1`, 9
+//! samples per basis coordinate and 3 per other bounded one — and every command that uses it
+//! says so ([`PresetSource::Generic`]). No code branches on a system's name.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -27,6 +17,15 @@ use crate::error::{Error, Result};
 use crate::numerics::Bounds;
 use crate::spec::{BasisKind, MetricSource, SynthesisSection};
 use crate::system::ControlAffineSystem;
+
+/// Where a preset came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PresetSource {
+    /// The system declared it.
+    System,
+    /// The system declares none: the generic preset.
+    Generic,
+}
 
 /// A basis, a box and SDP settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,83 +40,120 @@ pub struct SynthesisPreset {
     pub samples: usize,
     /// Samples per other bounded coordinate.
     pub other_samples: usize,
+    /// Declared by the system, or the generic one.
+    pub source: PresetSource,
+}
+
+/// What a system declares as its preset ([`SynthesisPreset::new`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PresetChoice {
+    /// The basis.
+    pub basis: Basis,
+    /// The synthesis box (unbounded position coordinates stay infinite).
+    pub domain: Bounds,
+    /// The contraction rate λ.
+    pub lambda: f64,
+    /// The C1 margin ε.
+    pub epsilon: f64,
+    /// Samples per basis coordinate.
+    pub samples: usize,
+    /// Samples per other bounded coordinate.
+    pub other_samples: usize,
+    /// The SDP's regularisation weight.
+    pub regularization: f64,
 }
 
 impl SynthesisPreset {
-    /// The preset of `system` (see the table in the module doc).
-    pub fn for_system(system: &dyn ControlAffineSystem) -> Result<Self> {
-        let inf = f64::INFINITY;
-        let (basis, domain, lambda, epsilon, samples, other, regularization) = match system.name() {
-            "dubins_car" => (
-                Basis::CarTrig {
-                    heading: 2,
-                    speed: 3,
-                },
-                Bounds::from_slices(&[-inf, -inf, -PI, 0.5], &[inf, inf, PI, 3.0])?,
-                1.0,
-                0.05,
-                13,
-                3,
-                0.0,
-            ),
-            "planar_quadrotor" => (
-                Basis::Polynomial {
-                    coordinates: vec![2, 3],
-                    degree: 4,
-                },
-                Bounds::from_slices(
-                    &[-inf, -inf, -PI / 3.0, -2.5, -1.5, -PI / 2.0],
-                    &[inf, inf, PI / 3.0, 2.5, 1.5, PI / 2.0],
-                )?,
-                0.8,
-                5.0,
-                9,
-                2,
-                0.01,
-            ),
-            _ => {
-                let domain = system.state_bounds();
-                let (n, m) = (system.state_dim(), system.input_dim());
-                let mut b = DMatrix::zeros(n, m);
-                system.b(&DVector::zeros(n), &mut b);
-                let bounded =
-                    |i: &usize| domain.lower[*i].is_finite() && domain.upper[*i].is_finite();
-                let mut coords: Vec<usize> = (0..n)
-                    .filter(bounded)
-                    .filter(|&i| b.row(i).amax() == 0.0)
-                    .collect();
-                if coords.is_empty() {
-                    coords = (0..n).filter(bounded).collect();
-                }
-                (
-                    Basis::Polynomial {
-                        coordinates: coords,
-                        degree: 2,
-                    },
-                    domain,
-                    0.5,
-                    0.1,
-                    9,
-                    3,
-                    0.0,
-                )
+    /// A system's declared preset; the sample points follow its basis and box.
+    pub fn new(choice: PresetChoice) -> Result<Self> {
+        Self::from_choice(choice, PresetSource::System)
+    }
+
+    fn from_choice(c: PresetChoice, source: PresetSource) -> Result<Self> {
+        for (name, v) in [("lambda", c.lambda), ("epsilon", c.epsilon)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::setting(
+                    name,
+                    format!("a preset needs a positive {name}, got {v}"),
+                ));
             }
-        };
-        let points = SynthesisSettings::default_points(&basis, &domain, samples, other);
+        }
+        if let Some(&i) = c.basis.coordinates().iter().find(|&&i| i >= c.domain.dim()) {
+            return Err(Error::Dimension {
+                what: "a preset basis coordinate against its box".into(),
+                expected: c.domain.dim(),
+                got: i + 1,
+            });
+        }
+        let points =
+            SynthesisSettings::default_points(&c.basis, &c.domain, c.samples, c.other_samples);
         Ok(Self {
-            basis,
-            domain,
+            basis: c.basis,
+            domain: c.domain,
             settings: SynthesisSettings {
-                lambda,
-                epsilon,
+                lambda: c.lambda,
+                epsilon: c.epsilon,
                 condition_cap: None,
                 points,
                 max_iterations: 200,
-                regularization,
+                regularization: c.regularization,
             },
-            samples,
-            other_samples: other,
+            samples: c.samples,
+            other_samples: c.other_samples,
+            source,
         })
+    }
+
+    /// The preset of `system`: its own, else the generic one (see the module doc).
+    pub fn for_system(system: &dyn ControlAffineSystem) -> Result<Self> {
+        match system.synthesis_preset() {
+            Some(preset) => preset,
+            None => Self::generic(system),
+        }
+    }
+
+    /// The generic preset: a degree-2 polynomial of the bounded unactuated states (all
+    /// bounded states when every one is actuated) over the state bounds.
+    pub fn generic(system: &dyn ControlAffineSystem) -> Result<Self> {
+        let domain = system.state_bounds();
+        let (n, m) = (system.state_dim(), system.input_dim());
+        let mut b = DMatrix::zeros(n, m);
+        system.b(&DVector::zeros(n), &mut b);
+        let bounded = |i: &usize| domain.lower[*i].is_finite() && domain.upper[*i].is_finite();
+        let mut coords: Vec<usize> = (0..n)
+            .filter(bounded)
+            .filter(|&i| b.row(i).amax() == 0.0)
+            .collect();
+        if coords.is_empty() {
+            coords = (0..n).filter(bounded).collect();
+        }
+        Self::from_choice(
+            PresetChoice {
+                basis: Basis::Polynomial {
+                    coordinates: coords,
+                    degree: 2,
+                },
+                domain,
+                lambda: 0.5,
+                epsilon: 0.1,
+                samples: 9,
+                other_samples: 3,
+                regularization: 0.0,
+            },
+            PresetSource::Generic,
+        )
+    }
+
+    /// One line for a command's output: where the preset came from.
+    pub fn describe(&self, system: &dyn ControlAffineSystem) -> String {
+        match self.source {
+            PresetSource::System => format!("the preset `{}` declares", system.name()),
+            PresetSource::Generic => format!(
+                "the generic preset (`{}` declares none: implement \
+                 ControlAffineSystem::synthesis_preset to choose the basis, box and λ)",
+                system.name()
+            ),
+        }
     }
 
     /// Replaces the basis (and recomputes the sample points).

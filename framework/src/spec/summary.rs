@@ -94,7 +94,12 @@ impl Experiment {
             match &self.metric {
                 None => "none".into(),
                 Some(MetricSource::Synthesize(m)) => {
-                    format!("synthesise, basis {:?}, λ = {}", m.basis, m.lambda)
+                    let from = crate::ccm::SynthesisPreset::for_system(sys.as_ref())
+                        .map_or_else(|e| format!("no preset: {e}"), |p| p.describe(sys.as_ref()));
+                    format!(
+                        "synthesise, basis {:?}, λ = {}, box and samples from {from}",
+                        m.basis, m.lambda
+                    )
                 }
                 Some(MetricSource::File(f)) => format!("from {}", f.display()),
             },

@@ -1,6 +1,7 @@
 //! The inverted pendulum `θ̇ = ω`, `ω̇ = (g/l) sin θ + τ/(m l²)` (θ from upright), a
 //! control-affine model with constant `B` and closed-form Jacobians.
 
+use cl1::ccm::{Basis, PresetChoice, SynthesisPreset};
 use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, Error, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -108,6 +109,22 @@ impl ControlAffineSystem for InvertedPendulum {
         out.resize_mut(2, 1, 0.0);
         out[(0, 0)] = 0.0;
         out[(1, 0)] = self.gain;
+    }
+    /// A degree-2 polynomial in θ over the state bounds, `λ = 1`, `ε = 0.1`, 9 × 3 samples:
+    /// the settings `worlds/metrics/inverted_pendulum.json` was synthesised with.
+    fn synthesis_preset(&self) -> Option<Result<SynthesisPreset>> {
+        Some(SynthesisPreset::new(PresetChoice {
+            basis: Basis::Polynomial {
+                coordinates: vec![0],
+                degree: 2,
+            },
+            domain: self.state_bounds(),
+            lambda: 1.0,
+            epsilon: 0.1,
+            samples: 9,
+            other_samples: 3,
+            regularization: 0.0,
+        }))
     }
     fn state_bounds(&self) -> Bounds {
         let (a, r) = (self.params.max_angle, self.params.max_rate);
