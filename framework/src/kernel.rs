@@ -11,6 +11,7 @@ use std::fmt::Debug;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+use crate::ard::StationaryArd;
 use crate::error::{Error, Result};
 use crate::numerics::Bounds;
 
@@ -226,35 +227,30 @@ pub fn lengthscales_for(given: Option<&[f64]>, input_dim: usize) -> Result<Vec<f
 /// per input coordinate).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SquaredExponential {
-    signal_std: f64,
-    lengthscales: Vec<f64>,
+    #[serde(flatten)]
+    ard: StationaryArd,
 }
 
 impl SquaredExponential {
     /// `σ_f` and `ℓ₁..ℓ_d`; all must be positive and finite.
     pub fn new(signal_std: f64, lengthscales: Vec<f64>) -> Result<Self> {
-        check_hyperparameters(signal_std, &lengthscales)?;
         Ok(Self {
-            signal_std,
-            lengthscales,
+            ard: StationaryArd::new(signal_std, lengthscales)?,
         })
     }
 
     /// `σ_f`.
     pub fn signal_std(&self) -> f64 {
-        self.signal_std
+        self.ard.signal_std()
     }
 
     /// `ℓ₁..ℓ_d`.
     pub fn lengthscales(&self) -> &[f64] {
-        &self.lengthscales
+        self.ard.lengthscales()
     }
 
     fn min_lengthscale(&self) -> f64 {
-        self.lengthscales
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min)
+        self.ard.min_lengthscale()
     }
 }
 
@@ -264,22 +260,17 @@ impl Kernel for SquaredExponential {
     }
 
     fn input_dim(&self) -> usize {
-        self.lengthscales.len()
+        self.ard.input_dim()
     }
 
     fn value(&self, x: &[f64], y: &[f64]) -> f64 {
-        let mut q = 0.0;
-        for ((a, b), l) in x.iter().zip(y).zip(&self.lengthscales) {
-            let z = (a - b) / l;
-            q += z * z;
-        }
-        self.signal_std * self.signal_std * (-0.5 * q).exp()
+        self.ard.prior_variance() * (-0.5 * self.ard.scaled_sq_distance(x, y)).exp()
     }
 
     fn gradient(&self, x: &[f64], y: &[f64], out: &mut [f64]) {
         let k = self.value(x, y);
         for i in 0..self.input_dim() {
-            let l2 = self.lengthscales[i] * self.lengthscales[i];
+            let l2 = self.ard.lengthscales()[i] * self.ard.lengthscales()[i];
             out[i] = -(x[i] - y[i]) / l2 * k;
         }
     }
@@ -289,11 +280,11 @@ impl Kernel for SquaredExponential {
         let k = self.value(x, y);
         out.resize_mut(d, d, 0.0);
         for i in 0..d {
-            let wi = (x[i] - y[i]) / self.lengthscales[i].powi(2);
+            let wi = (x[i] - y[i]) / self.ard.lengthscales()[i].powi(2);
             for j in 0..d {
-                let wj = (x[j] - y[j]) / self.lengthscales[j].powi(2);
+                let wj = (x[j] - y[j]) / self.ard.lengthscales()[j].powi(2);
                 let diag = if i == j {
-                    1.0 / self.lengthscales[i].powi(2)
+                    1.0 / self.ard.lengthscales()[i].powi(2)
                 } else {
                     0.0
                 };
@@ -308,17 +299,15 @@ impl Kernel for SquaredExponential {
     }
 
     fn prior_variance(&self) -> f64 {
-        self.signal_std * self.signal_std
+        self.ard.prior_variance()
     }
 
     fn log_hyperparameters(&self) -> DVector<f64> {
-        log_hyperparameters(self.signal_std, &self.lengthscales)
+        self.ard.log_hyperparameters()
     }
 
     fn set_log_hyperparameters(&mut self, theta: &DVector<f64>) -> Result<()> {
-        let (signal_std, lengthscales) =
-            hyperparameters_from_log(theta, self.input_dim(), "squared-exponential")?;
-        *self = Self::new(signal_std, lengthscales)?;
+        self.ard = StationaryArd::from_log(theta, self.input_dim(), "squared-exponential")?;
         Ok(())
     }
 
@@ -326,7 +315,7 @@ impl Kernel for SquaredExponential {
         let k = self.value(x, y);
         out[0] = 2.0 * k;
         for i in 0..self.input_dim() {
-            let z = (x[i] - y[i]) / self.lengthscales[i];
+            let z = (x[i] - y[i]) / self.ard.lengthscales()[i];
             out[1 + i] = z * z * k;
         }
     }
@@ -345,9 +334,9 @@ impl Kernel for SquaredExponential {
         const HE1: f64 = 0.606_530_659_712_633_4;
         const HE3: f64 = 1.380_12;
         const HE5: f64 = 5.783_06;
-        let sf = self.signal_std;
+        let sf = self.ard.signal_std();
         let s2 = sf * sf;
-        let l = &self.lengthscales;
+        let l = self.ard.lengthscales();
         let lmin = self.min_lengthscale();
         let d = l.len();
         Some(DerivativeConstants {
@@ -376,7 +365,10 @@ impl Kernel for SquaredExponential {
             3 => 15.0f64,
             _ => return None,
         };
-        Some(self.signal_std * double_factorial.sqrt() / self.min_lengthscale().powi(order as i32))
+        Some(
+            self.ard.signal_std() * double_factorial.sqrt()
+                / self.min_lengthscale().powi(order as i32),
+        )
     }
 
     /// With `M = W ∘ K`, `r = M 1`: `½ tr(W ∂K/∂log σ_f) = Σ_ab M_ab` and
@@ -397,7 +389,7 @@ impl Kernel for SquaredExponential {
             let xi = inputs.row(i).transpose();
             let quad = xi.dot(&(&m * &xi));
             let lin: f64 = xi.iter().zip(r.iter()).map(|(x, ra)| x * x * ra).sum();
-            out[1 + i] = (lin - quad) / (self.lengthscales[i] * self.lengthscales[i]);
+            out[1 + i] = (lin - quad) / (self.ard.lengthscales()[i] * self.ard.lengthscales()[i]);
         }
         Some(out)
     }
@@ -405,11 +397,11 @@ impl Kernel for SquaredExponential {
     fn value_and_gradient(&self, x: &[f64], y: &[f64], grad: &mut [f64]) -> f64 {
         let mut q = 0.0;
         for i in 0..x.len() {
-            let w = (x[i] - y[i]) / (self.lengthscales[i] * self.lengthscales[i]);
+            let w = (x[i] - y[i]) / (self.ard.lengthscales()[i] * self.ard.lengthscales()[i]);
             grad[i] = w;
             q += w * (x[i] - y[i]);
         }
-        let k = self.signal_std * self.signal_std * (-0.5 * q).exp();
+        let k = self.ard.signal_std() * self.ard.signal_std() * (-0.5 * q).exp();
         grad.iter_mut().for_each(|g| *g *= -k);
         k
     }
@@ -426,14 +418,18 @@ impl Kernel for SquaredExponential {
         let mut inv_l2 = [0.0; 16];
         let big = d > 16;
         let inv_heap: Vec<f64> = if big {
-            self.lengthscales.iter().map(|l| 1.0 / (l * l)).collect()
+            self.ard
+                .lengthscales()
+                .iter()
+                .map(|l| 1.0 / (l * l))
+                .collect()
         } else {
             Vec::new()
         };
         let inv: &[f64] = if big {
             &inv_heap
         } else {
-            for (i, l) in self.lengthscales.iter().enumerate() {
+            for (i, l) in self.ard.lengthscales().iter().enumerate() {
                 inv_l2[i] = 1.0 / (l * l);
             }
             &inv_l2[..d]
@@ -469,7 +465,7 @@ impl Kernel for SquaredExponential {
                 grad[i] *= -inv[i];
             }
         }
-        let s2 = self.signal_std * self.signal_std;
+        let s2 = self.ard.signal_std() * self.ard.signal_std();
         grad.iter_mut().for_each(|g| *g *= s2);
         sum * s2
     }

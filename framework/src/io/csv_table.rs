@@ -131,14 +131,20 @@ pub fn read_table(path: &Path) -> Result<Table> {
 
 /// Writes a table (header plus rows, full precision) atomically.
 pub fn write_table(path: &Path, header: &[String], values: &DMatrix<f64>) -> Result<()> {
-    let mut text = header.join(",");
-    text.push('\n');
+    let io = |e: csv::Error| Error::io(path, std::io::Error::other(e));
+    // The csv writer quotes a header name holding a comma, a quote or a newline.
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).map_err(io)?;
+    let mut row = Vec::with_capacity(values.ncols());
     for r in 0..values.nrows() {
-        let row: Vec<String> = values.row(r).iter().map(|v| format!("{v:e}")).collect();
-        text.push_str(&row.join(","));
-        text.push('\n');
+        row.clear();
+        row.extend(values.row(r).iter().map(|v| format!("{v:e}")));
+        w.write_record(&row).map_err(io)?;
     }
-    write_file_atomically(path, text.as_bytes())
+    let bytes = w
+        .into_inner()
+        .map_err(|e| Error::io(path, std::io::Error::other(e.to_string())))?;
+    write_file_atomically(path, &bytes)
 }
 
 #[cfg(test)]
@@ -165,6 +171,22 @@ mod tests {
         let q = p.with_file_name("out.csv");
         write_table(&q, &t.header, &t.values).unwrap();
         assert_eq!(read_table(&q).unwrap(), t);
+    }
+
+    #[test]
+    fn header_names_with_commas_are_quoted_and_read_back() {
+        let p = file("names.csv", "a\n1\n");
+        let header = vec!["x, [m]".to_string(), "say \"hi\"".to_string()];
+        let values = DMatrix::from_row_slice(1, 2, &[1.0, 2.0]);
+        write_table(&p, &header, &values).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(
+            text.starts_with("\"x, [m]\",\"say \"\"hi\"\"\"\n"),
+            "{text}"
+        );
+        let t = read_table(&p).unwrap();
+        assert_eq!(t.header, header);
+        assert_eq!(t.values, values);
     }
 
     #[test]

@@ -5,10 +5,8 @@
 //! `∇_x k = φ w`, `∇²_x k = ψ wwᵀ + φ Λ⁻¹`, `∇_x∇_yᵀ k = −∇²_x k`,
 //! `∂k/∂log σ_f = 2k`, `∂k/∂log ℓ_i = −φ (x_i − y_i)²/ℓ_i²`. All are continuous at `r = 0`.
 
-use cl1::kernel::{
-    DerivativeConstants, check_hyperparameters, hyperparameters_from_log, lengthscales_for,
-    log_hyperparameters,
-};
+use cl1::ard::StationaryArd;
+use cl1::kernel::{DerivativeConstants, lengthscales_for};
 use cl1::{Bounds, Kernel, KernelLipschitz, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -34,17 +32,14 @@ fn one() -> f64 {
 /// Matérn 5/2 ARD kernel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Matern52 {
-    signal_std: f64,
-    lengthscales: Vec<f64>,
+    ard: StationaryArd,
 }
 
 impl Matern52 {
     /// `σ_f` and `ℓ₁..ℓ_d`, all positive and finite.
     pub fn new(signal_std: f64, lengthscales: Vec<f64>) -> Result<Self> {
-        check_hyperparameters(signal_std, &lengthscales)?;
         Ok(Self {
-            signal_std,
-            lengthscales,
+            ard: StationaryArd::new(signal_std, lengthscales)?,
         })
     }
 
@@ -56,29 +51,21 @@ impl Matern52 {
 
     /// `σ_f`.
     pub fn signal_std(&self) -> f64 {
-        self.signal_std
+        self.ard.signal_std()
     }
 
     /// `ℓ₁..ℓ_d`.
     pub fn lengthscales(&self) -> &[f64] {
-        &self.lengthscales
+        self.ard.lengthscales()
     }
 
     fn min_lengthscale(&self) -> f64 {
-        self.lengthscales
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min)
+        self.ard.min_lengthscale()
     }
 
     /// `s = √5 r` of the pair.
     fn scaled_distance(&self, x: &[f64], y: &[f64]) -> f64 {
-        let mut q = 0.0;
-        for ((a, b), l) in x.iter().zip(y).zip(&self.lengthscales) {
-            let z = (a - b) / l;
-            q += z * z;
-        }
-        (5.0 * q).sqrt()
+        (5.0 * self.ard.scaled_sq_distance(x, y)).sqrt()
     }
 }
 
@@ -88,7 +75,7 @@ impl Kernel for Matern52 {
     }
 
     fn input_dim(&self) -> usize {
-        self.lengthscales.len()
+        self.ard.input_dim()
     }
 
     fn value(&self, x: &[f64], y: &[f64]) -> f64 {
@@ -106,7 +93,7 @@ impl Kernel for Matern52 {
         let s2 = self.prior_variance();
         let phi = -5.0 / 3.0 * s2 * (1.0 + s) * e;
         for (i, g) in grad.iter_mut().enumerate().take(x.len()) {
-            let l = self.lengthscales[i];
+            let l = self.ard.lengthscales()[i];
             *g = phi * (x[i] - y[i]) / (l * l);
         }
         s2 * (1.0 + s + s * s / 3.0) * e
@@ -121,11 +108,11 @@ impl Kernel for Matern52 {
         let psi = 25.0 / 3.0 * s2 * e;
         out.resize_mut(d, d, 0.0);
         for i in 0..d {
-            let wi = (x[i] - y[i]) / self.lengthscales[i].powi(2);
+            let wi = (x[i] - y[i]) / self.ard.lengthscales()[i].powi(2);
             for j in 0..d {
-                let wj = (x[j] - y[j]) / self.lengthscales[j].powi(2);
+                let wj = (x[j] - y[j]) / self.ard.lengthscales()[j].powi(2);
                 let diag = if i == j {
-                    phi / self.lengthscales[i].powi(2)
+                    phi / self.ard.lengthscales()[i].powi(2)
                 } else {
                     0.0
                 };
@@ -140,17 +127,15 @@ impl Kernel for Matern52 {
     }
 
     fn prior_variance(&self) -> f64 {
-        self.signal_std * self.signal_std
+        self.ard.prior_variance()
     }
 
     fn log_hyperparameters(&self) -> DVector<f64> {
-        log_hyperparameters(self.signal_std, &self.lengthscales)
+        self.ard.log_hyperparameters()
     }
 
     fn set_log_hyperparameters(&mut self, theta: &DVector<f64>) -> Result<()> {
-        let (signal_std, lengthscales) =
-            hyperparameters_from_log(theta, self.input_dim(), "Matérn 5/2")?;
-        *self = Self::new(signal_std, lengthscales)?;
+        self.ard = StationaryArd::from_log(theta, self.input_dim(), "Matérn 5/2")?;
         Ok(())
     }
 
@@ -161,7 +146,7 @@ impl Kernel for Matern52 {
         out[0] = 2.0 * s2 * (1.0 + s + s * s / 3.0) * e;
         let minus_phi = 5.0 / 3.0 * s2 * (1.0 + s) * e;
         for i in 0..self.input_dim() {
-            let z = (x[i] - y[i]) / self.lengthscales[i];
+            let z = (x[i] - y[i]) / self.ard.lengthscales()[i];
             out[1 + i] = minus_phi * z * z;
         }
     }
@@ -176,9 +161,9 @@ impl Kernel for Matern52 {
     }
 
     fn derivative_constants(&self, _domain: &Bounds) -> Option<DerivativeConstants> {
-        let sf = self.signal_std;
+        let sf = self.ard.signal_std();
         let s2 = sf * sf;
-        let l = &self.lengthscales;
+        let l = self.ard.lengthscales();
         let lmin = self.min_lengthscale();
         let d = l.len();
         Some(DerivativeConstants {

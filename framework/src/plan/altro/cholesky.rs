@@ -1,10 +1,9 @@
-//! Small dense Cholesky factorisation and solves on preallocated buffers, for the `m × m`
-//! matrix `Q_uu + ρI` of the backward pass (math.md §8.1): a failed factorisation is the
+//! Column and vector solves with a factor of [`crate::numerics::small_cholesky`], for the
+//! `m × m` matrix `Q_uu + ρI` of the backward pass (math.md §8.1): a failed factorisation is the
 //! signal to raise the regularisation `ρ`.
 
 use nalgebra::{DMatrix, DVector};
 
-pub(super) use crate::numerics::small_cholesky as cholesky;
 use crate::numerics::small_cholesky_solve;
 
 /// Solves `LLᵀ y = b` in place for column `col` of `b`.
@@ -21,13 +20,14 @@ pub(super) fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::numerics::small_cholesky;
 
     /// `LLᵀ` reproduces an SPD matrix, the solves invert it, and an indefinite one fails.
     #[test]
     fn factorises_solves_and_rejects_indefinite_matrices() {
         let a = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
         let mut l = a.clone();
-        assert!(cholesky(&mut l));
+        assert!(small_cholesky(&mut l));
         let lower = l.lower_triangle();
         assert!((&lower * lower.transpose() - &a).amax() < 1e-12);
         let mut b = DVector::from_vec(vec![1.0, -2.0, 0.5]);
@@ -41,6 +41,6 @@ mod tests {
         }
         assert!((&a * &cols - &rhs).amax() < 1e-12);
         let mut indefinite = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
-        assert!(!cholesky(&mut indefinite));
+        assert!(!small_cholesky(&mut indefinite));
     }
 }

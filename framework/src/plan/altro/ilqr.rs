@@ -15,8 +15,9 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::cholesky::{cholesky, cholesky_solve_column, cholesky_solve_vector};
+use super::cholesky::{cholesky_solve_column, cholesky_solve_vector};
 use super::solver::Altro;
+use crate::numerics::small_cholesky;
 
 /// Buffers of the backward pass.
 #[derive(Debug, Clone)]
@@ -106,7 +107,7 @@ impl Altro {
             for i in 0..self.mc {
                 ws.chol[(i, i)] += reg;
             }
-            if !cholesky(&mut ws.chol) {
+            if !small_cholesky(&mut ws.chol) {
                 return None;
             }
             let (gain, ff) = (&mut self.gain[k], &mut self.feedforward[k]);
