@@ -31,7 +31,65 @@ fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// Directories a linker searches for `-lopenblas` here: `LIBRARY_PATH`, the directories
+/// `ldconfig` knows, and the usual system ones.
+fn library_dirs() -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = std::env::var_os("LIBRARY_PATH")
+        .map(|p| std::env::split_paths(&p).collect())
+        .unwrap_or_default();
+    if let Ok(out) = Command::new("ldconfig").arg("-p").output() {
+        for line in String::from_utf8_lossy(&out.stdout).lines() {
+            if let Some(parent) = line
+                .rsplit_once("=> ")
+                .and_then(|(_, p)| Path::new(p.trim()).parent())
+            {
+                dirs.push(parent.to_path_buf());
+            }
+        }
+    }
+    for d in [
+        "/usr/lib",
+        "/usr/lib64",
+        "/usr/local/lib",
+        "/usr/lib/x86_64-linux-gnu",
+        "/usr/lib/aarch64-linux-gnu",
+        "/opt/homebrew/opt/openblas/lib",
+        "/usr/local/opt/openblas/lib",
+    ] {
+        dirs.push(PathBuf::from(d));
+    }
+    dirs
+}
+
+/// Stops the build with a message that says what to install when the linker would not find
+/// OpenBLAS (otherwise it says only "unable to find library -lopenblas"). The check is
+/// skipped with `CL1_SKIP_OPENBLAS_CHECK=1` (a library in a place this does not look).
+fn check_openblas() {
+    println!("cargo:rerun-if-env-changed=CL1_SKIP_OPENBLAS_CHECK");
+    println!("cargo:rerun-if-env-changed=LIBRARY_PATH");
+    if std::env::var_os("CL1_SKIP_OPENBLAS_CHECK").is_some_and(|v| v == "1") {
+        return;
+    }
+    let names = ["libopenblas.so", "libopenblas.a", "libopenblas.dylib"];
+    let found = library_dirs()
+        .iter()
+        .any(|d| names.iter().any(|n| d.join(n).exists()));
+    if !found {
+        panic!(
+            "\n\ncl1 links OpenBLAS (BLAS and LAPACK for Clarabel's SDP cones and the GP), and no \
+             libopenblas was found in LIBRARY_PATH, ldconfig's directories or the system ones.\n\
+             Install it:  sudo apt-get install libopenblas-dev   (Debian, Ubuntu)\n\
+             \x20           sudo dnf install openblas-devel     (Fedora)\n\
+             \x20           brew install openblas                (macOS; then export \
+             LIBRARY_PATH=$(brew --prefix openblas)/lib)\n\
+             If it is installed somewhere else, add that directory to LIBRARY_PATH, or set \
+             CL1_SKIP_OPENBLAS_CHECK=1 to skip this check.\n"
+        );
+    }
+}
+
 fn main() {
+    check_openblas();
     let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".to_string());
     let version = Command::new(&rustc)
         .arg("--version")

@@ -5,6 +5,82 @@
 //! Hyperparameters live in log space, `θ = (log σ_f, log ℓ₁, …, log ℓ_d)`:
 //! `∂k/∂log σ_f = 2k`, `∂k/∂log ℓ_i = (d_i²/ℓ_i²) k`.
 //! Lipschitz constants (math.md §2.4): `L_K = σ_f² e^{−1/2}/ℓ_min`, `∇L_K = σ_f²/ℓ_min²`.
+//!
+//! # Implementing a kernel
+//!
+//! Ten methods are required (value, derivatives, hyperparameters in log space, Lipschitz
+//! constants); the derivative-process constants of the Jacobian bound are optional. A kernel
+//! `c·k` that scales another by a fixed `c > 0`:
+//!
+//! ```
+//! use cl1::{Bounds, Kernel, KernelLipschitz, Result, SquaredExponential};
+//! use nalgebra::{DMatrix, DVector};
+//!
+//! #[derive(Debug, Clone)]
+//! struct Scaled {
+//!     c: f64,
+//!     inner: SquaredExponential,
+//! }
+//!
+//! impl Kernel for Scaled {
+//!     fn name(&self) -> &str {
+//!         "scaled_squared_exponential"
+//!     }
+//!     fn input_dim(&self) -> usize {
+//!         self.inner.input_dim()
+//!     }
+//!     fn value(&self, x: &[f64], y: &[f64]) -> f64 {
+//!         self.c * self.inner.value(x, y)
+//!     }
+//!     fn gradient(&self, x: &[f64], y: &[f64], out: &mut [f64]) {
+//!         self.inner.gradient(x, y, out);
+//!         out.iter_mut().for_each(|g| *g *= self.c);
+//!     }
+//!     fn hessian(&self, x: &[f64], y: &[f64], out: &mut DMatrix<f64>) {
+//!         self.inner.hessian(x, y, out);
+//!         *out *= self.c;
+//!     }
+//!     fn cross_hessian(&self, x: &[f64], y: &[f64], out: &mut DMatrix<f64>) {
+//!         self.inner.cross_hessian(x, y, out);
+//!         *out *= self.c;
+//!     }
+//!     fn prior_variance(&self) -> f64 {
+//!         self.c * self.inner.prior_variance()
+//!     }
+//!     fn log_hyperparameters(&self) -> DVector<f64> {
+//!         self.inner.log_hyperparameters()
+//!     }
+//!     fn set_log_hyperparameters(&mut self, theta: &DVector<f64>) -> Result<()> {
+//!         self.inner.set_log_hyperparameters(theta)
+//!     }
+//!     fn hyperparameter_gradient(&self, x: &[f64], y: &[f64], out: &mut [f64]) {
+//!         self.inner.hyperparameter_gradient(x, y, out);
+//!         out.iter_mut().for_each(|g| *g *= self.c);
+//!     }
+//!     fn lipschitz(&self, domain: &Bounds) -> KernelLipschitz {
+//!         let l = self.inner.lipschitz(domain);
+//!         KernelLipschitz { value: self.c * l.value, gradient: self.c * l.gradient }
+//!     }
+//!     fn box_clone(&self) -> Box<dyn Kernel> {
+//!         Box::new(self.clone())
+//!     }
+//! }
+//!
+//! let k = Scaled { c: 3.0, inner: SquaredExponential::new(1.0, vec![0.5, 2.0])? };
+//! let (x, y) = ([0.3, -0.2], [0.1, 0.4]);
+//! // The gradient agrees with central differences of the value.
+//! let mut g = [0.0; 2];
+//! k.gradient(&x, &y, &mut g);
+//! for i in 0..2 {
+//!     let (mut up, mut down) = (x, x);
+//!     up[i] += 1e-6;
+//!     down[i] -= 1e-6;
+//!     let fd = (k.value(&up, &y) - k.value(&down, &y)) / 2e-6;
+//!     assert!((g[i] - fd).abs() < 1e-6);
+//! }
+//! assert_eq!(k.prior_variance(), 3.0);
+//! # Ok::<(), cl1::Error>(())
+//! ```
 
 use std::fmt::Debug;
 

@@ -7,6 +7,63 @@
 //! Conventions: states `x ∈ ℝⁿ`, inputs `u ∈ ℝᵐ`, `B(x) ∈ ℝ^{n×m}` of full column rank
 //! (Assumption 2). Outputs are written into caller-provided buffers so that a control step
 //! does not allocate.
+//!
+//! # Implementing a system
+//!
+//! Six methods are required; Jacobians default to central differences, `B†` and `B⊥` to
+//! their numerical forms, and the optional capabilities (closed-form Jacobians, drift
+//! enclosures, a synthesis preset) to none. A double integrator `ṗ = v, v̇ = u`:
+//!
+//! ```
+//! use cl1::{Bounds, ControlAffineSystem};
+//! use nalgebra::{DMatrix, DVector};
+//!
+//! #[derive(Debug)]
+//! struct DoubleIntegrator;
+//!
+//! impl ControlAffineSystem for DoubleIntegrator {
+//!     fn name(&self) -> &str {
+//!         "double_integrator"
+//!     }
+//!     fn state_dim(&self) -> usize {
+//!         2
+//!     }
+//!     fn input_dim(&self) -> usize {
+//!         1
+//!     }
+//!     fn f(&self, x: &DVector<f64>, out: &mut DVector<f64>) {
+//!         out[0] = x[1];
+//!         out[1] = 0.0;
+//!     }
+//!     fn b(&self, _x: &DVector<f64>, out: &mut DMatrix<f64>) {
+//!         out.fill(0.0);
+//!         out[(1, 0)] = 1.0;
+//!     }
+//!     fn state_bounds(&self) -> Bounds {
+//!         Bounds::from_slices(&[-10.0, -2.0], &[10.0, 2.0]).unwrap()
+//!     }
+//!     fn input_bounds(&self) -> Bounds {
+//!         Bounds::from_slices(&[-1.0], &[1.0]).unwrap()
+//!     }
+//!     fn position_coordinates(&self) -> [usize; 2] {
+//!         [0, 1]
+//!     }
+//! }
+//!
+//! let sys = DoubleIntegrator;
+//! let x = DVector::from_vec(vec![0.5, -0.25]);
+//! // The default Jacobian is central differences of `f`: ∂f/∂x = [[0, 1], [0, 0]].
+//! let mut a = DMatrix::zeros(2, 2);
+//! sys.df_dx(&x, &mut a);
+//! assert!((a - DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0])).amax() < 1e-6);
+//! // `B†` is the left inverse of `B` and `B⊥` spans the unactuated direction.
+//! let (mut b, mut pinv, mut perp) = (DMatrix::zeros(2, 1), DMatrix::zeros(1, 2), DMatrix::zeros(2, 1));
+//! sys.b(&x, &mut b);
+//! sys.b_pinv(&x, &mut pinv);
+//! sys.b_perp(&x, &mut perp);
+//! assert!((&pinv * &b)[(0, 0)] - 1.0 < 1e-12);
+//! assert!((perp.transpose() * &b).amax() < 1e-12);
+//! ```
 
 use std::fmt::Debug;
 

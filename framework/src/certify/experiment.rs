@@ -256,7 +256,7 @@ pub struct ModelSuprema {
 /// is only a lower bound of the supremum.
 ///
 /// With uncertainty directions `E` (`h = Eη`, `u_a ∈ span E`) every input matrix is taken
-/// along them [DER]: `Δ_ΘB = sup‖M^{1/2}BE‖`, `Δ_B† = sup‖EᵀB†‖`, `‖BE‖`, `‖B_I E‖` — the
+/// along them (derived): `Δ_ΘB = sup‖M^{1/2}BE‖`, `Δ_B† = sup‖EᵀB†‖`, `‖BE‖`, `‖B_I E‖` — the
 /// comparison inequality of math.md §6.3 only ever applies `B` to `u_a + h̃ ∈ span E`.
 pub fn sampled_model_constants(
     metric: &Metric,
@@ -573,7 +573,7 @@ fn killing_exact(metric: &Metric, system: &dyn crate::system::ControlAffineSyste
 /// provenance says which did:
 /// * a constant `B` makes `‖B‖`, `‖B†‖`, `‖B_I‖`, `‖B_I E‖` exact (`analytic`);
 /// * a system with [`crate::DriftBounds`] gets `sup ‖f̄‖`, `sup ‖f̄_I‖` and `L_I` by branch and
-///   bound plus the mean's suprema ([`super::model_bounds`]);
+///   bound plus the mean's suprema (`model_bounds`);
 /// * the plan rate `Δ_{ẋ_d}` covers the whole plan, not only its knots:
 ///   `+ L_I·max_step/2`;
 /// * a metric whose contraction is proven gets the feedback bound of

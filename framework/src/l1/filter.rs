@@ -5,6 +5,67 @@
 //! three of its norms (math.md §5.4, §6): `‖C‖_L1`, `‖(1 − C(s))/s‖_L1` and `‖s C(s)‖_L1`.
 //! Lifecycle: [`Filter::reset`] at the start of every run (state to zero, the channel
 //! count fixed), then [`Filter::step`] at every control step.
+//!
+//! # Implementing a filter
+//!
+//! A cascade of two first-order sections `C(s) = (ω/(s + ω))²`, discretised exactly under a
+//! zero-order hold. Its impulse response is positive, so `‖C‖_L1 = C(0) = 1`; `(1 − C)/s`
+//! has the positive-impulse-response form `(s + 2ω)/(s + ω)²` with `L1` norm `2/ω`; and
+//! `‖sC‖_L1 = 2ω/e`, the total variation of the impulse response `ω² t e^{−ωt}` of `C`
+//! (twice its peak `ω/e`).
+//!
+//! ```
+//! use cl1::l1::{Filter, FilterNorms};
+//! use nalgebra::DVector;
+//!
+//! #[derive(Debug, Clone)]
+//! struct SecondOrder {
+//!     omega: f64,
+//!     first: DVector<f64>,
+//!     second: DVector<f64>,
+//! }
+//!
+//! impl Filter for SecondOrder {
+//!     fn name(&self) -> &str {
+//!         "second_order"
+//!     }
+//!     fn reset(&mut self, channels: usize) {
+//!         self.first = DVector::zeros(channels);
+//!         self.second = DVector::zeros(channels);
+//!     }
+//!     fn step(&mut self, input: &DVector<f64>, dt: f64, output: &mut DVector<f64>) {
+//!         // Each section: y ← e^{−ωdt} y + (1 − e^{−ωdt}) u (exact for a held input).
+//!         let a = (-self.omega * dt).exp();
+//!         for i in 0..input.len() {
+//!             self.first[i] = a * self.first[i] + (1.0 - a) * input[i];
+//!             self.second[i] = a * self.second[i] + (1.0 - a) * self.first[i];
+//!             output[i] = self.second[i];
+//!         }
+//!     }
+//!     fn bandwidth(&self) -> f64 {
+//!         self.omega
+//!     }
+//!     fn norms(&self) -> FilterNorms {
+//!         FilterNorms {
+//!             c: 1.0,
+//!             one_minus_c_over_s: 2.0 / self.omega,
+//!             s_c: 2.0 * self.omega / std::f64::consts::E,
+//!         }
+//!     }
+//!     fn box_clone(&self) -> Box<dyn Filter> {
+//!         Box::new(self.clone())
+//!     }
+//! }
+//!
+//! let mut c = SecondOrder { omega: 50.0, first: DVector::zeros(0), second: DVector::zeros(0) };
+//! c.reset(1);
+//! let (u, mut y) = (DVector::from_element(1, 1.0), DVector::zeros(1));
+//! for _ in 0..2000 {
+//!     c.step(&u, 1e-3, &mut y);
+//! }
+//! // C(0) = 1: a held step input passes through after 2 s ≫ 2/ω.
+//! assert!((y[0] - 1.0).abs() < 1e-9);
+//! ```
 
 use std::fmt::Debug;
 

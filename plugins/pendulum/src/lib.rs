@@ -12,7 +12,7 @@
 //!
 //! Build it with `cargo build --release -p cl1-pendulum` (the same toolchain as `cl1`) and
 //! name `target/release/libcl1_pendulum` in a world file's `[[plugins]]`; or link the crate and
-//! call [`register`] on a [`Registrar`](cl1::plugin::Registrar).
+//! call [`register`] on a [`cl1::plugin::Registrar`].
 #![warn(missing_docs)]
 
 mod friction;
