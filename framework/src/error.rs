@@ -10,6 +10,7 @@ use crate::spec::SpecError;
 
 /// Every failure the `cl1` library reports.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A world file (or another user-supplied document) is malformed or inconsistent.
     #[error("{0}")]

@@ -187,6 +187,7 @@ fn print_verification(report: &cl1::ccm::Verification) {
                 BoundStatus::Violated => println!(
                     "  stored {name} = {stored:.6e} is violated (eigenvalue {found:.6e} found)"
                 ),
+                other => println!("  stored {name} = {stored:.6e}: {other:?}"),
             }
         }
     }

@@ -29,6 +29,7 @@ use crate::numerics::Bounds;
 /// Status of the bounded-input QP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum QpStatus {
     /// The constraint was inactive (`a ≤ 0`) and `u_d` is within bounds: `k = 0`, no QP.
     Inactive,

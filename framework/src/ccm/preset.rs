@@ -20,6 +20,7 @@ use crate::system::ControlAffineSystem;
 
 /// Where a preset came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum PresetSource {
     /// The system declared it.
     System,
@@ -157,6 +158,7 @@ impl SynthesisPreset {
     }
 
     /// Replaces the basis (and recomputes the sample points).
+    #[must_use = "a builder returns the changed value"]
     pub fn with_basis(mut self, basis: Basis) -> Self {
         self.settings.points = SynthesisSettings::default_points(
             &basis,
@@ -169,6 +171,7 @@ impl SynthesisPreset {
     }
 
     /// Replaces the box (and recomputes the sample points).
+    #[must_use = "a builder returns the changed value"]
     pub fn with_domain(mut self, domain: Bounds) -> Self {
         self.settings.points = SynthesisSettings::default_points(
             &self.basis,
@@ -181,6 +184,7 @@ impl SynthesisPreset {
     }
 
     /// Replaces the number of samples per basis coordinate.
+    #[must_use = "a builder returns the changed value"]
     pub fn with_samples(mut self, samples: usize) -> Self {
         self.samples = samples;
         self.settings.points = SynthesisSettings::default_points(

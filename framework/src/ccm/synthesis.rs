@@ -95,6 +95,7 @@ impl SynthesisSettings {
 /// Outcome of the SDP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum SynthesisStatus {
     /// Solved (to full or reduced accuracy): a metric was produced.
     Solved,

@@ -48,6 +48,7 @@ pub struct VerifySettings {
 
 impl VerifySettings {
     /// With a wall-clock budget of `seconds`.
+    #[must_use = "a builder returns the changed value"]
     pub fn with_time_budget(mut self, seconds: f64) -> Self {
         self.time_budget = Some(seconds);
         self
@@ -128,6 +129,7 @@ pub struct Verification {
 /// Status of one stored bound against the rigorous search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum BoundStatus {
     /// The rigorous bound is on the safe side of the stored one.
     Proven,

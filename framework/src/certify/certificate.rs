@@ -115,6 +115,7 @@ impl TubeCertificate {
     }
 
     /// The per-direction radii `κ ρ` of `directions` (math: [`TubeDirections`]).
+    #[must_use = "a builder returns the changed value"]
     pub fn with_directions(mut self, directions: &TubeDirections) -> Self {
         self.rho_position = directions.position(self.rho);
         self.rho_coordinates = directions.coordinates(self.rho);
@@ -124,6 +125,7 @@ impl TubeCertificate {
 
     /// The input margins `Δ_{u_fb} + θ_max‖e_j‖` for `m` channels with uncertainty directions
     /// `E` (`None`: `E = I`, `‖e_j‖ = 1`).
+    #[must_use = "a builder returns the changed value"]
     pub fn with_input_margins(mut self, m: usize, directions: Option<&DMatrix<f64>>) -> Self {
         let (fb, theta) = (
             self.solution.constants.u_feedback,
@@ -136,6 +138,7 @@ impl TubeCertificate {
     }
 
     /// Records the `Δ_h̃`, `Δ_∂h̃` the solution used.
+    #[must_use = "a builder returns the changed value"]
     pub fn with_h_bounds(mut self, h: HBounds) -> Self {
         self.h_bounds = Some(h);
         self

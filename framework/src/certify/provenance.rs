@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 /// How a number was obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Method {
     /// A closed form, exact (e.g. a constant `B`).
     Analytic,

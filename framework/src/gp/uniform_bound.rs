@@ -35,6 +35,7 @@ use crate::numerics::lapack;
 /// How to take the supremum over the box.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "method", rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum SupremumMethod {
     /// Prior stds (rigorous, data-free).
     Prior,

@@ -6,6 +6,7 @@ use std::path::Path;
 
 /// Why a text document could not be read.
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum TextError {
     /// The operating system refused (missing file, permissions, a directory).
     Io(std::io::Error),

@@ -68,6 +68,7 @@ impl Default for ProjectedLbfgsSettings {
 /// Why [`minimize_in_box`] stopped (a status, not an error).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Termination {
     /// The projected gradient is below its tolerance: a stationary point of the box problem.
     ProjectedGradient,

@@ -6,6 +6,7 @@ use std::fmt::Debug;
 
 /// One progress report.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum PlanEvent {
     /// An augmented-Lagrangian (outer) iteration of ALTRO finished.
     AltroOuterIteration {

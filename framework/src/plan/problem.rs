@@ -248,6 +248,7 @@ fn ranges(lower: &[f64], upper: &[f64]) -> String {
 /// How a planner finished.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum PlanStatus {
     /// Converged, and the plan passed verification.
     Solved,

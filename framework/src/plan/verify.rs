@@ -51,6 +51,7 @@ impl Default for VerifySettings {
 /// Where and how a plan failed the check.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum VerificationFailure {
     /// The tube touches an obstacle.
     Collision {

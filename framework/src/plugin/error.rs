@@ -3,6 +3,7 @@
 
 /// Why a plugin library was refused or a plugin component could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PluginFailure {
     /// No file at the path (nor with the platform's library prefix and extension added).
     #[error("no plugin library found (tried {})", tried.join(", "))]

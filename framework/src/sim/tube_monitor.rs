@@ -110,6 +110,7 @@ impl<'a> TubeMonitor<'a> {
 
     /// Also watches the per-direction tubes: `‖P(x − x_d)‖ ≤ rho_position` over the position
     /// coordinates and `|x_i − x_d,i| ≤ margins[i]` per coordinate (angles wrapped).
+    #[must_use = "a builder returns the changed value"]
     pub fn with_directions(mut self, rho_position: f64, margins: &[f64]) -> Self {
         self.record.rho_position = rho_position;
         self.record.max_coordinate_ratio = vec![0.0; margins.len()];

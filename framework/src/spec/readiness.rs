@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 
 /// A command that consumes a world file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Command {
     /// `cl1 render`: the world alone.
     Render,

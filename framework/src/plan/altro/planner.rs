@@ -42,6 +42,7 @@ impl AltroPlanner {
     }
 
     /// With an observer of every outer iteration.
+    #[must_use = "a builder returns the changed value"]
     pub fn with_observer(mut self, observer: Arc<dyn PlanObserver>) -> Self {
         self.observers.push(observer);
         self

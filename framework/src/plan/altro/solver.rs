@@ -21,6 +21,7 @@ use crate::plan::observer::{PlanEvent, PlanObserver, notify};
 /// How an ALTRO solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum AltroStatus {
     /// Every constraint within tolerance and the inner loop converged.
     Solved,

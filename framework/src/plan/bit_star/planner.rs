@@ -130,6 +130,7 @@ impl BitStarPlanner {
     }
 
     /// With an observer of every batch and improvement.
+    #[must_use = "a builder returns the changed value"]
     pub fn with_observer(mut self, observer: Arc<dyn PlanObserver>) -> Self {
         self.observers.push(observer);
         self
