@@ -43,6 +43,7 @@
 
 pub mod component;
 pub mod declaration;
+pub mod elf;
 pub mod error;
 pub mod loader;
 pub mod registrar;
