@@ -114,6 +114,10 @@ pub enum Error {
         /// What failed.
         failure: crate::plugin::PluginFailure,
     },
+    /// A world file names plugin libraries that are not trusted (not pinned, not named by
+    /// the user); none was opened (issue #20, [`crate::plugin::trust`]).
+    #[error("{0}")]
+    Untrusted(Box<crate::plugin::trust::UntrustedPlugin>),
     /// Drawing a figure failed.
     #[error("figure {path}: {message}")]
     Figure {
@@ -138,6 +142,7 @@ impl Error {
                 | Error::Infeasible { .. }
                 | Error::BadFile { .. }
                 | Error::Plugin { .. }
+                | Error::Untrusted(_)
         )
     }
 
@@ -169,6 +174,12 @@ impl Error {
 impl From<SpecError> for Error {
     fn from(e: SpecError) -> Self {
         Error::Spec(Box::new(e))
+    }
+}
+
+impl From<crate::plugin::trust::UntrustedPlugin> for Error {
+    fn from(e: crate::plugin::trust::UntrustedPlugin) -> Self {
+        Error::Untrusted(Box::new(e))
     }
 }
 

@@ -45,9 +45,13 @@ pub mod component;
 pub mod declaration;
 pub mod elf;
 pub mod error;
+pub mod library_file;
 pub mod loader;
 pub mod registrar;
 pub mod registry;
+mod sealed;
+pub mod standin;
+pub mod trust;
 
 pub use component::PluginComponent;
 pub use declaration::{

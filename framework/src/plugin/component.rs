@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::PluginFailure;
 use super::registry::{LoadedPlugin, PluginSet};
+use super::standin::{StandInFilter, StandInKernel, StandInPlanner, StandInUncertainty};
 use crate::error::{Error, Result};
 use crate::kernel::Kernel;
 use crate::l1::Filter;
@@ -87,8 +88,21 @@ impl PluginComponent {
         }
     }
 
+    /// How a stand-in for this component is named (its library was not opened).
+    fn stand_in_label(&self) -> String {
+        format!("{} (plugin `{}`, not opened)", self.name, self.plugin)
+    }
+
     /// The system.
     pub fn build_system(&self, plugins: &PluginSet) -> Result<Arc<dyn ControlAffineSystem>> {
+        if plugins.unopened(&self.plugin).is_some() {
+            return plugins.stand_in_system().cloned().ok_or_else(|| {
+                Error::setting(
+                    "plugin",
+                    format!("{}: not opened (not trusted)", self.stand_in_label()),
+                )
+            });
+        }
         self.library(plugins)?
             .registrar()
             .build_system(&self.name, &self.params_json())
@@ -101,6 +115,12 @@ impl PluginComponent {
         plugins: &PluginSet,
         system: &dyn ControlAffineSystem,
     ) -> Result<Arc<dyn Uncertainty>> {
+        if plugins.unopened(&self.plugin).is_some() {
+            return Ok(StandInUncertainty::for_system(
+                self.stand_in_label(),
+                system,
+            ));
+        }
         self.library(plugins)?
             .registrar()
             .build_uncertainty(&self.name, &self.params_json(), system)
@@ -109,6 +129,12 @@ impl PluginComponent {
 
     /// The kernel on `input_dim` inputs.
     pub fn build_kernel(&self, plugins: &PluginSet, input_dim: usize) -> Result<Box<dyn Kernel>> {
+        if plugins.unopened(&self.plugin).is_some() {
+            return Ok(Box::new(StandInKernel {
+                label: self.stand_in_label(),
+                input_dim,
+            }));
+        }
         self.library(plugins)?
             .registrar()
             .build_kernel(&self.name, &self.params_json(), input_dim)
@@ -117,6 +143,11 @@ impl PluginComponent {
 
     /// The planner.
     pub fn build_planner(&self, plugins: &PluginSet) -> Result<Box<dyn Planner>> {
+        if plugins.unopened(&self.plugin).is_some() {
+            return Ok(Box::new(StandInPlanner {
+                label: self.stand_in_label(),
+            }));
+        }
         self.library(plugins)?
             .registrar()
             .build_planner(&self.name, &self.params_json())
@@ -125,6 +156,11 @@ impl PluginComponent {
 
     /// The filter.
     pub fn build_filter(&self, plugins: &PluginSet) -> Result<Box<dyn Filter>> {
+        if plugins.unopened(&self.plugin).is_some() {
+            return Ok(Box::new(StandInFilter {
+                label: self.stand_in_label(),
+            }));
+        }
         self.library(plugins)?
             .registrar()
             .build_filter(&self.name, &self.params_json())
@@ -205,12 +241,20 @@ pub fn build_system(
     }
 }
 
-/// The uncertainty a `[truth]` spec describes, for `system`.
+/// The uncertainty a `[truth]` spec describes, for `system` (a stand-in when `system` is
+/// the stand-in of an unopened library: a truth is only checked against its system).
 pub fn build_uncertainty(
     spec: &dyn UncertaintySpec,
     plugins: &PluginSet,
     system: &dyn ControlAffineSystem,
 ) -> Result<Arc<dyn Uncertainty>> {
+    if plugins.is_stand_in(system) {
+        let label = match spec.plugin_component() {
+            Some(p) => p.stand_in_label(),
+            None => format!("{} (for a system not opened)", spec.typetag_name()),
+        };
+        return Ok(StandInUncertainty::for_system(label, system));
+    }
     match spec.plugin_component() {
         Some(p) => p.build_uncertainty(plugins, system),
         None => spec.build(system),

@@ -12,6 +12,7 @@
 use std::ffi::c_char;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
+use super::error::PluginFailure;
 use super::registrar::Registrar;
 
 /// The plugin ABI version of this framework (bumped on any change of a boundary type).
@@ -56,6 +57,35 @@ pub struct PluginDeclaration {
 // SAFETY: the declaration is immutable static data; its pointers point to `'static`
 // NUL-terminated string literals of the library, which is never unloaded.
 unsafe impl Sync for PluginDeclaration {}
+
+/// Why a library declaring these versions would be refused by this host: another ABI
+/// version, another `cl1` (version or sources) or another compiler; `None` if it matches.
+pub fn version_mismatch(
+    abi_version: u32,
+    framework_version: &str,
+    rustc_version: &str,
+) -> Option<PluginFailure> {
+    let host_framework = FRAMEWORK_VERSION.trim_end_matches('\0');
+    let host_rustc = RUSTC_VERSION.trim_end_matches('\0');
+    if abi_version != ABI_VERSION {
+        Some(PluginFailure::AbiMismatch {
+            plugin: abi_version,
+            host: ABI_VERSION,
+        })
+    } else if framework_version != host_framework {
+        Some(PluginFailure::FrameworkMismatch {
+            plugin: framework_version.to_string(),
+            host: host_framework.to_string(),
+        })
+    } else if rustc_version != host_rustc {
+        Some(PluginFailure::CompilerMismatch {
+            plugin: rustc_version.to_string(),
+            host: host_rustc.to_string(),
+        })
+    } else {
+        None
+    }
+}
 
 /// Runs a plugin's registration function, catching a panic (this function is compiled into
 /// the plugin, so the plugin's own `std` catches its own panic) and recording it in the

@@ -1,21 +1,23 @@
-//! Finding, pinning, opening and checking one plugin library. This file holds every `unsafe`
-//! block of the plugin system.
+//! Finding, pinning, opening and checking one plugin library. This file and [`super::sealed`]
+//! hold every `unsafe` block of the plugin system.
 //!
-//! Order matters: the file is hashed (and refused on a pin mismatch) *before* the dynamic
-//! loader opens it; the declaration's ABI, framework and compiler versions are compared
-//! before anything of the library is called; only then does its registration run. Opening a
-//! library runs its ELF initialisers (there is no way to read a symbol without opening it);
-//! a library is never closed, refused or not, because closing is practically never safe.
+//! Order matters: the file is read once and its bytes hashed (and refused on a pin mismatch)
+//! *before* the dynamic loader opens anything; on Linux the loader then opens a sealed
+//! in-memory copy of those very bytes ([`super::sealed`]), so what runs is what was hashed.
+//! The declaration's ABI, framework and compiler versions are compared before anything of
+//! the library is called; only then does its registration run. Opening a library runs its
+//! ELF initialisers, which is why a library a world file names is opened only when trusted
+//! ([`super::trust`]; [`super::elf`] reads the declaration from the file without opening
+//! it); a library is never closed, refused or not, because closing is practically never safe.
 
 use std::ffi::{CStr, c_char};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use super::declaration::{
-    ABI_VERSION, DECLARATION_SYMBOL, FRAMEWORK_VERSION, PluginDeclaration, RUSTC_VERSION,
-};
+use super::declaration::{ABI_VERSION, DECLARATION_SYMBOL, PluginDeclaration, version_mismatch};
 use super::error::PluginFailure;
 use super::registrar::Registrar;
+use super::sealed::sealed_copy;
 use crate::error::{Error, Result};
 
 /// What a loaded library declared, and where it came from.
@@ -101,9 +103,9 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
         failure,
     };
     let started = Instant::now();
+    // The bytes that are hashed are the bytes that are mapped (a sealed copy on Linux).
     let bytes = std::fs::read(file).map_err(|e| Error::io(file, e))?;
     let sha256 = crate::io::sha256_hex(&bytes);
-    drop(bytes);
     if let Some(pin) = pin {
         let expected = normalize_pin(pin).map_err(fail)?;
         if expected != sha256 {
@@ -114,16 +116,36 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
         }
     }
 
-    // SAFETY: opening a library runs its initialisers. The user named this file (world file
-    // or command line) and, if pinned, its hash matched; nothing else of it runs before the
-    // declaration is checked below. The library is leaked, never closed.
-    let library = unsafe { libloading::Library::new(file) }.map_err(|e| {
+    let label = file
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let sealed = match sealed_copy(&label, &bytes) {
+        Ok(copy) => Some(copy),
+        Err(e) if cfg!(target_os = "linux") => {
+            return Err(fail(PluginFailure::Open {
+                reason: format!("cannot make a sealed in-memory copy to load from: {e}"),
+            }));
+        }
+        // No sealed copies on this platform: the file is opened by path (see sealed.rs).
+        Err(_) => None,
+    };
+    drop(bytes);
+    let open_path = sealed.as_ref().map_or(file, |c| c.path());
+
+    // SAFETY: opening a library runs its initialisers. The caller decided it is trusted (the
+    // user named it, or its pin matched the bytes being opened); nothing else of it runs
+    // before the declaration is checked below. The library is leaked, never closed.
+    let library = unsafe { libloading::Library::new(open_path) }.map_err(|e| {
         fail(PluginFailure::Open {
             reason: std::error::Error::source(&e)
                 .map(|s| s.to_string())
                 .unwrap_or_else(|| format!("{e:?}")),
         })
     })?;
+    if let Some(copy) = sealed {
+        copy.keep();
+    }
     let library: &'static libloading::Library = Box::leak(Box::new(library));
 
     // SAFETY: the symbol is read as a pointer to a `PluginDeclaration`; every cl1 plugin
@@ -162,19 +184,10 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
             declared_string(declaration.name, "name").map_err(fail)?,
         )
     };
-    let host_framework = FRAMEWORK_VERSION.trim_end_matches('\0');
-    if framework_version != host_framework {
-        return Err(fail(PluginFailure::FrameworkMismatch {
-            plugin: framework_version,
-            host: host_framework.to_string(),
-        }));
-    }
-    let host_rustc = RUSTC_VERSION.trim_end_matches('\0');
-    if rustc_version != host_rustc {
-        return Err(fail(PluginFailure::CompilerMismatch {
-            plugin: rustc_version,
-            host: host_rustc.to_string(),
-        }));
+    if let Some(mismatch) =
+        version_mismatch(declaration.abi_version, &framework_version, &rustc_version)
+    {
+        return Err(fail(mismatch));
     }
 
     let mut registrar = Registrar::new(&file.display().to_string());

@@ -7,12 +7,13 @@
 //! registry in a [`PluginSet`], so two world files may use the same name for different
 //! libraries.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use super::error::PluginFailure;
 use super::loader::{self, LibraryInfo, normalize_pin, resolve_library_path};
 use super::registrar::{ComponentKind, Registrar};
+use super::standin::{StandInShape, StandInSystem};
 use crate::error::{Error, Result};
 use crate::spec::{FilterSpec, KernelSpec, PlannerSpec, SystemSpec, UncertaintySpec};
 use crate::system::ControlAffineSystem;
@@ -153,10 +154,22 @@ pub fn kernel_factory(
     }
 }
 
-/// The plugins one world file names: its `[[plugins]]` names, bound to loaded libraries.
+/// What a `[[plugins]]` name is bound to.
+#[derive(Debug, Clone)]
+enum Binding {
+    /// A loaded, checked and registered library.
+    Loaded(Arc<LoadedPlugin>),
+    /// A library that was not opened because it is not trusted (`cl1 check` only): its
+    /// components are stand-ins ([`super::standin`]).
+    Unopened(PathBuf),
+}
+
+/// The plugins one world file names: its `[[plugins]]` names, bound to loaded libraries
+/// (or, inside `cl1 check`, to libraries left unopened because they are not trusted).
 #[derive(Debug, Clone, Default)]
 pub struct PluginSet {
-    entries: Vec<(String, Arc<LoadedPlugin>)>,
+    entries: Vec<(String, Binding)>,
+    stand_in_system: Option<Arc<dyn ControlAffineSystem>>,
 }
 
 impl PluginSet {
@@ -167,19 +180,38 @@ impl PluginSet {
 
     /// Binds `name` to `plugin`; `false` (and no change) if the name is bound already.
     pub fn insert(&mut self, name: &str, plugin: Arc<LoadedPlugin>) -> bool {
-        if self.get(name).is_some() {
+        self.bind(name, Binding::Loaded(plugin))
+    }
+
+    /// Binds `name` to the library at `library`, which is not opened: components of it
+    /// become stand-ins that validation can use but nothing can run. `false` (and no
+    /// change) if the name is bound already.
+    pub(crate) fn insert_unopened(&mut self, name: &str, library: PathBuf) -> bool {
+        self.bind(name, Binding::Unopened(library))
+    }
+
+    fn bind(&mut self, name: &str, binding: Binding) -> bool {
+        if self.entries.iter().any(|(n, _)| n == name) {
             return false;
         }
-        self.entries.push((name.to_string(), plugin));
+        self.entries.push((name.to_string(), binding));
         true
     }
 
-    /// The library bound to `name`.
+    /// The library bound to `name` (`None` for an unopened one).
     pub fn get(&self, name: &str) -> Option<&LoadedPlugin> {
-        self.entries
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, p)| p.as_ref())
+        self.entries.iter().find_map(|(n, b)| match b {
+            Binding::Loaded(p) if n == name => Some(p.as_ref()),
+            _ => None,
+        })
+    }
+
+    /// The library file of `name` if it is bound but was not opened.
+    pub fn unopened(&self, name: &str) -> Option<&Path> {
+        self.entries.iter().find_map(|(n, b)| match b {
+            Binding::Unopened(path) if n == name => Some(path.as_path()),
+            _ => None,
+        })
     }
 
     /// The bound names, in declaration order.
@@ -190,6 +222,24 @@ impl PluginSet {
     /// Whether no plugin is bound.
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
+    }
+
+    /// Sets the stand-in that a system of an unopened library becomes.
+    pub(crate) fn set_stand_in_system(&mut self, shape: StandInShape) {
+        self.stand_in_system = Some(Arc::new(StandInSystem(shape)));
+    }
+
+    /// The stand-in system, if set.
+    pub(crate) fn stand_in_system(&self) -> Option<&Arc<dyn ControlAffineSystem>> {
+        self.stand_in_system.as_ref()
+    }
+
+    /// Whether `system` is this set's stand-in system (then everything built for it, such
+    /// as the truth, is a stand-in too).
+    pub(crate) fn is_stand_in(&self, system: &dyn ControlAffineSystem) -> bool {
+        self.stand_in_system.as_ref().is_some_and(|s| {
+            std::ptr::addr_eq(Arc::as_ptr(s), system as *const dyn ControlAffineSystem)
+        })
     }
 }
 

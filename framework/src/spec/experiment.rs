@@ -12,11 +12,12 @@ use super::locate::{Locator, line_column};
 use super::schema::{
     AdaptationLaw, CertificateSection, Mode, SimulationSection, SynthesisSection, WorldFile,
 };
-use super::validate;
+use super::{trust, validate};
 use crate::error::{Error, Result};
 use crate::kernel::Kernel;
 use crate::l1::Filter;
 use crate::plan::{GoalRegion, Planner};
+use crate::plugin::trust::PluginTrust;
 use crate::system::{ControlAffineSystem, Uncertainty};
 use crate::world::World;
 
@@ -128,23 +129,41 @@ pub struct Experiment {
 
 /// Reading and checking world files.
 impl Experiment {
-    /// Reads and validates the world file at `path`.
+    /// Reads and validates the world file at `path`, opening only the plugin libraries that
+    /// are pinned with a matching `sha256` (see [`Experiment::load_trusting`]).
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        Self::load_trusting(path, &PluginTrust::pinned_only())
+    }
+
+    /// Reads and validates the world file at `path`. Its plugin libraries are opened only
+    /// when `trust` allows every one of them (issue #20, [`crate::plugin::trust`]); otherwise
+    /// the file is refused with [`Error::Untrusted`] before any library is opened.
+    pub fn load_trusting(path: impl AsRef<Path>, trust: &PluginTrust) -> Result<Self> {
         let path = path.as_ref();
-        let src = std::fs::read_to_string(path)
-            .map_err(|e| SpecError::file(path, format!("cannot read the world file: {e}")))?;
-        Self::parse(&src, path)
+        let src = read_source(path)?;
+        Self::parse_trusting(&src, path, trust)
     }
 
     /// Validates world-file text `src`; `path` names it in messages and anchors relative
-    /// paths inside it.
+    /// paths inside it. Opens only pinned plugin libraries (see [`Experiment::load`]).
     pub fn parse(src: &str, path: &Path) -> Result<Self> {
+        Self::parse_trusting(src, path, &PluginTrust::pinned_only())
+    }
+
+    /// [`Experiment::parse`] under `trust` (see [`Experiment::load_trusting`]).
+    pub fn parse_trusting(src: &str, path: &Path, trust: &PluginTrust) -> Result<Self> {
         let locator = Locator::new(src);
         let file: WorldFile =
             toml::from_str(src).map_err(|e| from_toml(&e, src, path, &locator))?;
+        let admitted = trust::admit(path, &locator, &file.plugins, trust)?;
+        if let Some(refusal) = trust::refusal(path, &locator, &admitted) {
+            return Err(refusal.into());
+        }
+        let plugins = trust::bind(path, &locator, &admitted)?;
         let ctx = validate::Context {
             path,
             locator: &locator,
+            plugins: &plugins,
         };
         let file_hash = crate::io::sha256_hex(src.as_bytes());
         validate::check(file, &ctx, file_hash)
@@ -156,8 +175,14 @@ impl Experiment {
     }
 }
 
+/// The text of the world file at `path`.
+pub(super) fn read_source(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path)
+        .map_err(|e| SpecError::file(path, format!("cannot read the world file: {e}")).into())
+}
+
 /// A serde/TOML error as a [`SpecError`] with line, column and the field at that position.
-fn from_toml(e: &toml::de::Error, src: &str, path: &Path, locator: &Locator<'_>) -> Error {
+pub(super) fn from_toml(e: &toml::de::Error, src: &str, path: &Path, locator: &Locator<'_>) -> Error {
     let mut err = SpecError::file(path, e.message().trim().to_string());
     if let Some(span) = e.span() {
         let mut field = locator.path_at(span.start);

@@ -8,9 +8,12 @@
 mod components;
 mod error;
 mod experiment;
+mod inspect;
 mod locate;
+mod pin;
 mod schema;
 mod summary;
+mod trust;
 mod validate;
 mod work;
 
@@ -20,7 +23,10 @@ pub use components::{
 };
 pub use error::SpecError;
 pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
+pub use inspect::{EntryReport, PartialCheck, Unvalidated, WorldCheck};
 pub use locate::line_column;
+pub use pin::{PinEntry, PinPlan, plan_pins};
+pub use trust::AdmittedEntry;
 pub use schema::{
     AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection, FitSection,
     GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,

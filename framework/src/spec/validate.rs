@@ -12,19 +12,21 @@ use super::experiment::{
     ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo,
 };
 use super::locate::Locator;
-use super::schema::{AdaptationLaw, Mode, PluginEntry, WorldFile};
+use super::schema::{AdaptationLaw, Mode, WorldFile};
 use crate::error::{Error, Result};
 use crate::limits::{self, num};
 use crate::plan::GoalRegion;
-use crate::plugin::{self, PluginFailure, PluginSet, component};
+use crate::plugin::{PluginSet, component};
 use crate::sim::SimSettings;
 use crate::system::ControlAffineSystem;
 use crate::world::World;
 
-/// The file being checked and its spans.
+/// The file being checked, its spans, and its `[[plugins]]` (admitted and bound before
+/// validation: spec/trust.rs).
 pub(super) struct Context<'a> {
     pub path: &'a Path,
     pub locator: &'a Locator<'a>,
+    pub plugins: &'a PluginSet,
 }
 
 impl Context<'_> {
@@ -66,7 +68,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     if file.name.trim().is_empty() {
         return Err(ctx.err("name", "expected a non-empty experiment name"));
     }
-    let plugins = check_plugins(ctx, &file.plugins)?;
+    let plugins = ctx.plugins.clone();
     let system = component::build_system(file.system.as_ref(), &plugins)
         .map_err(|e| ctx.within("system", e))?;
     let (n, m) = (system.state_dim(), system.input_dim());
@@ -433,39 +435,6 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         return Err(ctx.err(field, reason));
     }
     Ok(experiment)
-}
-
-/// Loads the `[[plugins]]` libraries (paths relative to the world file) and binds their names.
-fn check_plugins(ctx: &Context<'_>, entries: &[PluginEntry]) -> Result<PluginSet> {
-    let mut set = PluginSet::new();
-    for (i, entry) in entries.iter().enumerate() {
-        let field = |key: &str| format!("plugins[{i}].{key}");
-        if entry.name.trim().is_empty() {
-            return Err(ctx.err(&field("name"), "expected a non-empty plugin name"));
-        }
-        let path = ctx
-            .path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(&entry.path);
-        let loaded = plugin::load_pinned(&path, entry.sha256.as_deref()).map_err(|e| {
-            let key = match &e {
-                Error::Plugin {
-                    failure: PluginFailure::HashMismatch { .. } | PluginFailure::BadHash { .. },
-                    ..
-                } => "sha256",
-                _ => "path",
-            };
-            ctx.err(&field(key), e.to_string())
-        })?;
-        if !set.insert(&entry.name, loaded) {
-            return Err(ctx.err(
-                &field("name"),
-                format!("the plugin name `{}` is declared twice", entry.name),
-            ));
-        }
-    }
-    Ok(set)
 }
 
 fn check_start(
