@@ -2,7 +2,8 @@
 //! plugin library, the GP kernel from another) runs: `cl1 check`, `cl1 plan`, `cl1 certify`,
 //! and the planned tube holds in closed loop on the true plant. The file is used with its
 //! library paths pointed at this build's cdylibs (`plugin_support::pendulum_world`, which
-//! fails if the shipped paths change).
+//! fails if the shipped paths change), and trusted with `--trust-world-plugins`, the
+//! documented command (the shipped file carries no pins: build outputs change every build).
 
 mod common;
 mod plugin_support;
@@ -12,6 +13,7 @@ use std::sync::Arc;
 use cl1::LearnedModel;
 use cl1::ccm::{CcmController, GeodesicSettings, metric_for_world};
 use cl1::plan::{PlanningProblem, TubeProfile};
+use cl1::plugin::trust::PluginTrust;
 use cl1::sim::{SimSettings, Simulator};
 use cl1::spec::Experiment;
 use common::cl1;
@@ -33,7 +35,7 @@ fn the_plugin_world_checks_plans_and_certifies_from_the_cli() {
     let dir = tempfile::tempdir().unwrap();
     let world = plugin_support::pendulum_world(dir.path(), |t| t);
     let w = world.to_str().unwrap();
-    let text = ok(&cl1(&["check", w]));
+    let text = ok(&cl1(&["check", w, "--trust-world-plugins"]));
     assert!(
         text.contains("system      inverted_pendulum: n = 2"),
         "{text}"
@@ -42,7 +44,13 @@ fn the_plugin_world_checks_plans_and_certifies_from_the_cli() {
     assert!(text.contains("learning    matern52"), "{text}");
 
     let cert = dir.path().join("cert");
-    let text = ok(&cl1(&["certify", w, "--out", cert.to_str().unwrap()]));
+    let text = ok(&cl1(&[
+        "certify",
+        w,
+        "--out",
+        cert.to_str().unwrap(),
+        "--trust-world-plugins",
+    ]));
     assert!(text.contains("mode cl1_gp"), "{text}");
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(cert.join("certificate.json")).unwrap())
@@ -83,6 +91,7 @@ fn the_plugin_world_checks_plans_and_certifies_from_the_cli() {
         "100",
         "--out",
         plan.to_str().unwrap(),
+        "--trust-world-plugins",
     ]));
     assert!(text.starts_with("altro: solved"), "{text}");
     assert!(plan.join("plan.csv").is_file());
@@ -101,6 +110,7 @@ fn the_plugin_world_runs_end_to_end_with_cl1_run() {
         "--runs",
         "4",
         "--quiet",
+        "--trust-world-plugins",
     ]));
     assert!(
         text.contains("every certified run stayed in its tubes without saturating"),
@@ -122,7 +132,11 @@ fn the_plugin_world_runs_end_to_end_with_cl1_run() {
 #[test]
 fn the_plugin_world_tracks_its_plan_inside_the_tube_in_closed_loop() {
     let dir = tempfile::tempdir().unwrap();
-    let experiment = Experiment::load(plugin_support::pendulum_world(dir.path(), |t| t)).unwrap();
+    let experiment = Experiment::load_trusting(
+        plugin_support::pendulum_world(dir.path(), |t| t),
+        &PluginTrust::every_world_plugin(),
+    )
+    .unwrap();
     let system = Arc::clone(&experiment.system);
     let truth = experiment.truth.clone().expect("the world has a truth");
     let (metric, _) =

@@ -385,7 +385,13 @@ fn a_sha256_pin_is_checked_before_loading() {
             1,
         )
     });
-    let out = cl1(&["check", pinned.to_str().unwrap()]);
+    // The pinned library is trusted; the other one is trusted by naming it on the command line.
+    let out = cl1(&[
+        "check",
+        pinned.to_str().unwrap(),
+        "--plugin",
+        plugin_support::matern().to_str().unwrap(),
+    ]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
 
     let wrong = "0".repeat(64);
@@ -396,7 +402,8 @@ fn a_sha256_pin_is_checked_before_loading() {
             1,
         )
     });
-    let out = cl1(&["check", bad.to_str().unwrap()]);
+    // A wrong pin is refused even when every world-file plugin is trusted.
+    let out = cl1(&["check", bad.to_str().unwrap(), "--trust-world-plugins"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     let err = stderr(&out);
     assert!(
@@ -471,7 +478,7 @@ fn missing_libraries_and_unknown_names_are_clear_errors_with_exit_2() {
             assert!(t.contains(from), "{from}");
             t.replacen(from, to, 1)
         });
-        let out = cl1(&["check", world.to_str().unwrap()]);
+        let out = cl1(&["check", world.to_str().unwrap(), "--trust-world-plugins"]);
         assert_eq!(out.status.code(), Some(2), "{to}: {}", stderr(&out));
         let err = stderr(&out);
         assert!(err.contains(&format!("field `{field}`")), "{to}: {err}");

@@ -14,7 +14,7 @@ use cl1::certify::{
 };
 use cl1::gp::{FrozenHyperparameters, LearnedBatch};
 use cl1::report::write_file_atomically;
-use cl1::spec::{Experiment, Suprema};
+use cl1::spec::Suprema;
 use cl1::{Error, LearnedModel, Result};
 use serde_json::json;
 
@@ -135,7 +135,7 @@ pub fn run(
     rho_a: Option<f64>,
     suprema: Option<&str>,
 ) -> Result<ExitCode> {
-    let mut experiment = Experiment::load(world)?;
+    let mut experiment = super::trust::load_world(world)?;
     match suprema {
         None => {}
         Some("rigorous") => experiment.certificate.suprema = Suprema::Rigorous,

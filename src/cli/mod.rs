@@ -10,6 +10,7 @@ mod plan;
 mod plugins;
 mod render;
 mod run;
+mod trust;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -24,9 +25,15 @@ pub struct Cli {
     /// Without a command, `cl1` runs the embedded Dubins-car forest (`cl1 run`).
     #[command(subcommand)]
     command: Option<Command>,
-    /// Load this plugin library first (repeatable); its systems become known to `--system`.
+    /// Load this plugin library first (repeatable); its systems become known to `--system`,
+    /// and a world file naming the same file may open it (explicit trust).
     #[arg(long = "plugin", value_name = "PATH", global = true)]
     plugins: Vec<PathBuf>,
+    /// Trust every plugin library a world file names, pinned or not (a pin that is present
+    /// must still match). Without it, a world file's library is opened only when its entry
+    /// pins it with a matching `sha256` or `--plugin` names it.
+    #[arg(long, global = true)]
+    trust_world_plugins: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -103,6 +110,16 @@ enum Command {
 enum PluginsCommand {
     /// The built-in components and, per `--plugin` library, its versions and components.
     List,
+    /// Show each library a world file's `[[plugins]]` names (path, size, the declaration
+    /// read from the file without running it) and its sha256; `--write` pins them into the
+    /// file, changing nothing else in it.
+    Pin {
+        /// The world file (TOML).
+        world: PathBuf,
+        /// Write the `sha256` pins into the world file (atomically).
+        #[arg(long)]
+        write: bool,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -170,6 +187,21 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
         .iter()
         .map(|p| cl1::plugin::load(p))
         .collect::<cl1::Result<Vec<_>>>()?;
+    let mut policy = if cli.trust_world_plugins {
+        cl1::plugin::trust::PluginTrust::every_world_plugin()
+    } else {
+        cl1::plugin::trust::PluginTrust::pinned_only()
+    };
+    for library in &libraries {
+        let path = &library.info().path;
+        policy
+            .trust_library(path)
+            .map_err(|failure| cl1::Error::Plugin {
+                plugin: path.display().to_string(),
+                failure,
+            })?;
+    }
+    trust::grant(policy);
     let Some(command) = cli.command else {
         return run::run(&run::RunArgs::default());
     };
@@ -178,6 +210,9 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
         Command::Plugins {
             command: PluginsCommand::List,
         } => plugins::list(&libraries),
+        Command::Plugins {
+            command: PluginsCommand::Pin { world, write },
+        } => plugins::pin(&world, write),
         Command::Bench { json } => bench::run(json),
         Command::Certify {
             world,

@@ -21,7 +21,7 @@ pub fn run(
     data_size: Option<usize>,
     out: &Path,
 ) -> cl1::Result<ExitCode> {
-    let experiment = Experiment::load(world)?;
+    let experiment = super::trust::load_world(world)?;
     let planner = experiment.planner.as_ref().ok_or_else(|| {
         Error::setting(
             "planner",

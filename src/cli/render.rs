@@ -4,12 +4,11 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use cl1::report::{FigureFormat, WorldFigure};
-use cl1::spec::Experiment;
 
 /// Draws the world of a validated world file to `out`.
 pub fn run(world: &Path, out: &Path) -> cl1::Result<ExitCode> {
     FigureFormat::from_path(out)?;
-    let experiment = Experiment::load(world)?;
+    let experiment = super::trust::load_world(world)?;
     let title = format!("{} ({})", experiment.name, experiment.system.name());
     let names = experiment.system.state_names();
     let [i, j] = experiment.system.position_coordinates();

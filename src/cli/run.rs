@@ -111,7 +111,7 @@ fn parse_modes(names: &[String]) -> Result<Vec<Mode>> {
 
 fn load(world: Option<&Path>) -> Result<Experiment> {
     match world {
-        Some(p) => Experiment::load(p),
+        Some(p) => super::trust::load_world(p),
         None => Experiment::parse(FOREST, Path::new("worlds/dubins_forest.toml (embedded)")),
     }
 }

@@ -76,6 +76,35 @@ pub fn panicking() -> PathBuf {
     library("cl1-fixture-panic", "cl1_fixture_panic")
 }
 
+/// The fixture that leaves a file behind when it is opened and when it registers.
+pub fn marker() -> PathBuf {
+    library("cl1-fixture-marker", "cl1_fixture_marker")
+}
+
+/// The pendulum world with a third library, the marker fixture, as `plugins[2]` (named
+/// `marker`) providing the L1 filter; `edit` may change the text further.
+pub fn marker_world(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    pendulum_world(dir, |t| {
+        let filter = "filter = { type = \"first_order\", bandwidth = 150.0 }";
+        assert!(t.contains(filter), "the world's filter changed");
+        let t = t
+            .replacen(
+                "[system]",
+                &format!(
+                    "[[plugins]]\nname = \"marker\"\npath = {:?}\n\n[system]",
+                    marker().display().to_string()
+                ),
+                1,
+            )
+            .replacen(
+                filter,
+                "filter = { type = \"plugin\", plugin = \"marker\", name = \"marker_first_order\", params = { bandwidth = 150.0 } }",
+                1,
+            );
+        edit(t)
+    })
+}
+
 /// The repository root.
 pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -161,9 +161,9 @@ impl fmt::Display for UntrustedPlugin {
         };
         write!(
             f,
-            ": plugins[{}] `{}` ({}) is not trusted (no sha256 pin; not named with --plugin): \
-             pin it with `cl1 plugins pin {world} --write`, or pass --plugin {} or \
-             --trust-world-plugins; nothing was opened",
+            ": plugins[{}] `{}` ({}) is not trusted, so it was not opened (no sha256 pin, not \
+             named with --plugin): pin it with `cl1 plugins pin {world} --write`, or pass \
+             --plugin {} or --trust-world-plugins",
             first.index,
             first.name,
             first.library.display(),
@@ -268,7 +268,9 @@ mod tests {
         let text = e.to_string();
         assert!(!text.contains('\n'), "{text}");
         assert!(
-            text.starts_with("worlds/x.toml:15:1: plugins[0] `pendulum` (/t/libp.so) is not trusted"),
+            text.starts_with(
+                "worlds/x.toml:15:1: plugins[0] `pendulum` (/t/libp.so) is not trusted, so it was not opened"
+            ),
             "{text}"
         );
         assert!(
