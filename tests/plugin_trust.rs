@@ -67,7 +67,10 @@ fn sha256(path: &Path) -> String {
 
 /// Adds `sha256 = PIN` to the marker's entry.
 fn pin_marker(text: String, pin: &str) -> String {
-    let marker = format!("path = {:?}\n", plugin_support::marker().display().to_string());
+    let marker = format!(
+        "path = {:?}\n",
+        plugin_support::marker().display().to_string()
+    );
     assert!(text.contains(&marker));
     text.replacen(&marker, &format!("{marker}sha256 = \"{pin}\"\n"), 1)
 }
@@ -105,8 +108,14 @@ fn an_unpinned_world_is_refused_with_exit_2_before_any_of_its_libraries_is_opene
         ] {
             assert!(err.contains(&part), "{args:?}: `{part}` in {err}");
         }
-        assert!(!err.contains("plugins[2]"), "the pinned one is trusted: {err}");
-        assert!(markers.none(), "{args:?} opened a library of a refused world");
+        assert!(
+            !err.contains("plugins[2]"),
+            "the pinned one is trusted: {err}"
+        );
+        assert!(
+            markers.none(),
+            "{args:?} opened a library of a refused world"
+        );
         assert!(!out_dir.exists() && !figure.exists(), "nothing written");
     }
     // The markers work: trusting the other two, the same world opens the marker.
@@ -125,8 +134,14 @@ fn check_validates_the_rest_of_an_untrusted_world_and_opens_none_of_it() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let (text, err) = (stdout(&o), stderr(&o));
     assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(err.starts_with(&format!("error: {w}:15:1: plugins[0] `pendulum`")), "{err}");
-    assert!(err.contains("also not trusted: plugins[1] `matern`, plugins[2] `marker`"), "{err}");
+    assert!(
+        err.starts_with(&format!("error: {w}:15:1: plugins[0] `pendulum`")),
+        "{err}"
+    );
+    assert!(
+        err.contains("also not trusted: plugins[1] `matern`, plugins[2] `marker`"),
+        "{err}"
+    );
     // Each library: path, size, hash and the declaration read from the file.
     let marker = plugin_support::marker().canonicalize().unwrap();
     let size = std::fs::metadata(&marker).unwrap().len();
@@ -157,7 +172,11 @@ fn check_validates_the_rest_of_an_untrusted_world_and_opens_none_of_it() {
     // What does not need the libraries is validated: an error anywhere else is reported
     // as for a trusted world, even in sections validated after the (stand-in) system.
     for (from, to, field) in [
-        ("plant_step = 0.001", "plant_step = -0.001", "simulation.plant_step"),
+        (
+            "plant_step = 0.001",
+            "plant_step = -0.001",
+            "simulation.plant_step",
+        ),
         ("runs = 10", "runs = 0", "experiment.runs"),
         ("start = [0.4, 0.0]", "start = [0.4, nan]", "world.start"),
         ("radius = 0.05 }", "radius = -0.05 }", "world.goal.radius"),
@@ -168,7 +187,11 @@ fn check_validates_the_rest_of_an_untrusted_world_and_opens_none_of_it() {
         let bad = plugin_support::marker_world(dir.path(), |t| {
             if from == "inputs" {
                 // Three state indices for a two-state start.
-                t.replacen("batches = [0, 25, 100]", "inputs = [0, 1, 2]\nbatches = [0, 25, 100]", 1)
+                t.replacen(
+                    "batches = [0, 25, 100]",
+                    "inputs = [0, 1, 2]\nbatches = [0, 25, 100]",
+                    1,
+                )
             } else {
                 assert!(t.contains(from), "{from}");
                 t.replacen(from, to, 1)
@@ -184,7 +207,10 @@ fn check_validates_the_rest_of_an_untrusted_world_and_opens_none_of_it() {
 
     // Trusted, the same world validates completely, opening the libraries (the markers work).
     let world = plugin_support::marker_world(dir.path(), |t| t);
-    let o = cl1(&["check", world.to_str().unwrap(), "--trust-world-plugins"], &markers);
+    let o = cl1(
+        &["check", world.to_str().unwrap(), "--trust-world-plugins"],
+        &markers,
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(stdout(&o).contains("ok: "), "{}", stdout(&o));
     assert!(markers.both());
@@ -217,7 +243,11 @@ fn a_wrong_pin_is_refused_whatever_else_is_trusted() {
     let world = plugin_support::marker_world(dir.path(), |t| pin_marker(t, "abc"));
     let o = cl1(&["check", world.to_str().unwrap()], &markers);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("is not 64 hexadecimal digits"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("is not 64 hexadecimal digits"),
+        "{}",
+        stderr(&o)
+    );
     // With the right pin, the library is opened without any other trust in it.
     let world = plugin_support::marker_world(dir.path(), |t| {
         pin_marker(t, &sha256(&plugin_support::marker()).to_uppercase())
@@ -281,16 +311,29 @@ fn a_library_named_with_plugin_is_trusted_and_no_other() {
 
 #[test]
 fn pin_write_round_trips_the_world_file_outside_the_hash_lines_and_its_pins_are_accepted() {
-    let shipped = std::fs::read_to_string(plugin_support::repo_root().join("worlds/pendulum_upright.toml"))
-        .unwrap();
-    assert!(!shipped.contains("sha256"), "the shipped world pins no build output");
+    let shipped =
+        std::fs::read_to_string(plugin_support::repo_root().join("worlds/pendulum_upright.toml"))
+            .unwrap();
+    assert!(
+        !shipped
+            .lines()
+            .any(|l| l.trim_start().starts_with("sha256")),
+        "the shipped world pins no build output"
+    );
     let dir = tempfile::tempdir().unwrap();
     let markers = Markers::in_dir(dir.path());
     let stale = "f".repeat(64);
     // matern carries a stale pin (with a comment after it), the others none.
     let world = plugin_support::marker_world(dir.path(), |t| {
-        let matern = format!("path = {:?}\n", plugin_support::matern().display().to_string());
-        t.replacen(&matern, &format!("{matern}sha256 = \"{stale}\"   # old build\n"), 1)
+        let matern = format!(
+            "path = {:?}\n",
+            plugin_support::matern().display().to_string()
+        );
+        t.replacen(
+            &matern,
+            &format!("{matern}sha256 = \"{stale}\"   # old build\n"),
+            1,
+        )
     });
     let w = world.to_str().unwrap();
     let original = std::fs::read_to_string(&world).unwrap();
@@ -311,33 +354,58 @@ fn pin_write_round_trips_the_world_file_outside_the_hash_lines_and_its_pins_are_
         for part in [
             format!("plugins[{k}] `"),
             format!("library      {} ({size} bytes)", lib.display()),
-            format!("declaration  plugin {name}, ABI {}, cl1 ", cl1::plugin::ABI_VERSION),
+            format!(
+                "declaration  plugin {name}, ABI {}, cl1 ",
+                cl1::plugin::ABI_VERSION
+            ),
             format!("sha256 = \"{}\"", sha256(&lib)),
         ] {
             assert!(text.contains(&part), "`{part}` in {text}");
         }
     }
     assert!(text.contains("matches this cl1"), "{text}");
-    assert!(text.contains(&format!("replaces the pin {stale}")), "{text}");
+    assert!(
+        text.contains(&format!("replaces the pin {stale}")),
+        "{text}"
+    );
     assert!(text.contains("3 pin(s) not written"), "{text}");
-    assert_eq!(std::fs::read_to_string(&world).unwrap(), original, "written without --write");
+    assert_eq!(
+        std::fs::read_to_string(&world).unwrap(),
+        original,
+        "written without --write"
+    );
     // The declaration was read from the file: the marker's code never ran.
     assert!(markers.none(), "pinning opened a library");
 
     let o = cl1(&["plugins", "pin", w, "--write"], &markers);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert!(stdout(&o).contains(&format!("pinned 3 of 3 in {w}")), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains(&format!("pinned 3 of 3 in {w}")),
+        "{}",
+        stdout(&o)
+    );
     assert!(markers.none(), "pinning opened a library");
     let pinned = std::fs::read_to_string(&world).unwrap();
     let is_pin = |l: &&str| l.starts_with("sha256 = ");
-    let outside = |s: &str| s.split_inclusive('\n').filter(|l| !is_pin(l)).collect::<String>();
-    assert_eq!(outside(&pinned), outside(&original), "only the hash lines change");
+    let outside = |s: &str| {
+        s.split_inclusive('\n')
+            .filter(|l| !is_pin(l))
+            .collect::<String>()
+    };
+    assert_eq!(
+        outside(&pinned),
+        outside(&original),
+        "only the hash lines change"
+    );
     let pins: Vec<&str> = pinned.split_inclusive('\n').filter(is_pin).collect();
     assert_eq!(
         pins,
         [
             format!("sha256 = \"{}\"\n", sha256(&plugin_support::pendulum())),
-            format!("sha256 = \"{}\"   # old build\n", sha256(&plugin_support::matern())),
+            format!(
+                "sha256 = \"{}\"   # old build\n",
+                sha256(&plugin_support::matern())
+            ),
             format!("sha256 = \"{}\"\n", sha256(&plugin_support::marker())),
         ]
     );
@@ -353,7 +421,11 @@ fn pin_write_round_trips_the_world_file_outside_the_hash_lines_and_its_pins_are_
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(markers.both());
     let o = cl1(&["plugins", "pin", w, "--write"], &markers);
-    assert!(stdout(&o).contains("every library is pinned already"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("every library is pinned already"),
+        "{}",
+        stdout(&o)
+    );
     assert_eq!(std::fs::read_to_string(&world).unwrap(), pinned);
 }
 
@@ -379,7 +451,10 @@ fn an_untrusted_library_is_not_mapped_into_the_process() {
         let markers = Markers::in_dir(dir.path());
         let world = plugin_support::marker_world(dir.path(), |t| t);
         let out = Command::new(std::env::current_exe().unwrap())
-            .args(["--exact", "an_untrusted_library_is_not_mapped_into_the_process"])
+            .args([
+                "--exact",
+                "an_untrusted_library_is_not_mapped_into_the_process",
+            ])
             .args(["--nocapture", "--test-threads=1"])
             .env(CHILD, &world)
             .env("CL1_MARKER_OPENED", &markers.opened)
@@ -389,7 +464,10 @@ fn an_untrusted_library_is_not_mapped_into_the_process() {
         let all = format!("{}{}", stdout(&out), stderr(&out));
         assert!(out.status.success(), "{all}");
         assert!(all.contains("1 passed"), "the child ran the test: {all}");
-        assert!(markers.both(), "the child's control step opened the library");
+        assert!(
+            markers.both(),
+            "the child's control step opened the library"
+        );
         return;
     };
     let markers = Markers {
@@ -415,7 +493,11 @@ fn an_untrusted_library_is_not_mapped_into_the_process() {
     match Experiment::inspect(&world, &PluginTrust::pinned_only()).unwrap() {
         WorldCheck::Partial(p) => {
             assert_eq!(p.refusal.entries.len(), 3);
-            assert!(p.unvalidated.iter().any(|u| u.field == "controller.l1.filter"));
+            assert!(
+                p.unvalidated
+                    .iter()
+                    .any(|u| u.field == "controller.l1.filter")
+            );
         }
         WorldCheck::Complete(_) => panic!("an untrusted world validated completely"),
     }
@@ -429,8 +511,61 @@ fn an_untrusted_library_is_not_mapped_into_the_process() {
     let maps = mapped("libcl1_fixture_marker.so");
     assert!(!maps.is_empty(), "the trusted library is mapped");
     assert!(
-        maps.iter().all(|l| l.contains("/memfd:cl1-plugin:libcl1_fixture_marker.so")),
+        maps.iter()
+            .all(|l| l.contains("/memfd:cl1-plugin:libcl1_fixture_marker.so")),
         "mapped from the sealed copy of the hashed bytes: {maps:?}"
     );
     assert!(markers.both());
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn the_declaration_read_from_the_file_is_the_one_the_loader_reads() {
+    use cl1::plugin::library_file::LibraryFile;
+    use cl1::plugin::{ABI_VERSION, PluginFailure};
+    for path in [plugin_support::pendulum(), plugin_support::matern()] {
+        let file = LibraryFile::read(&path.canonicalize().unwrap()).unwrap();
+        let declared = file.declaration.clone().unwrap();
+        assert!(
+            file.incompatibility().is_none(),
+            "{:?}",
+            file.incompatibility()
+        );
+        let info = cl1::plugin::load(&path).unwrap().info().clone();
+        assert_eq!(
+            (
+                declared.name.as_str(),
+                declared.abi_version,
+                declared.framework_version.as_str(),
+                declared.rustc_version.as_str(),
+                file.sha256.as_str(),
+                file.path.as_path(),
+            ),
+            (
+                info.name.as_str(),
+                info.abi_version,
+                info.framework_version.as_str(),
+                info.rustc_version.as_str(),
+                info.sha256.as_str(),
+                info.path.as_path(),
+            )
+        );
+        assert_eq!(file.size, std::fs::metadata(&path).unwrap().len());
+    }
+    // The wrong-ABI fixture is seen to be incompatible from its bytes alone.
+    let file = LibraryFile::read(&plugin_support::wrong_abi()).unwrap();
+    assert_eq!(
+        file.incompatibility(),
+        Some(PluginFailure::AbiMismatch {
+            plugin: ABI_VERSION + 1000,
+            host: ABI_VERSION
+        })
+    );
+    assert!(
+        file.declaration_line()
+            .to_string()
+            .contains("would be refused by this cl1: plugin ABI version"),
+        "{}",
+        file.declaration_line()
+    );
 }

@@ -10,7 +10,7 @@
 //! [[plugins]]
 //! name = "pendulum"
 //! path = "../target/release/libcl1_pendulum"   # relative to the world file; extension added
-//! sha256 = "…"                                  # optional pin; a mismatch refuses to load
+//! sha256 = "…"                                  # the pin that lets it open (`cl1 plugins pin`)
 //!
 //! [system]
 //! type = "plugin"
@@ -19,6 +19,11 @@
 //! params = { mass = 1.0 }
 //! ```
 //!
+//! A world file is data: the libraries it names are opened only when trusted, that is,
+//! pinned with a matching `sha256`, named by the user (`--plugin PATH`), or all trusted
+//! (`--trust-world-plugins`), decided for every entry before any library is opened
+//! ([`trust`], issue #20).
+//!
 //! The pieces, one per file:
 //!
 //! * [`declaration`]: the exported declaration, the versions it carries and
@@ -26,10 +31,18 @@
 //!   `catch_unwind`;
 //! * [`registrar`]: what a plugin's registration function fills (factories by kind and name)
 //!   and the host logger it can keep;
-//! * [`loader`]: finding, hashing, opening and checking a library (the only `unsafe` code);
+//! * [`trust`]: which libraries a world file may make the host open, and the refusal;
+//! * [`elf`]: the declaration read from an ELF file's bytes without loading it;
+//! * [`library_file`]: what the host knows of a library file without running it (path, size,
+//!   SHA-256, declaration), shown by `cl1 plugins pin` and `cl1 check`;
+//! * [`loader`]: finding, hashing, opening and checking a library (with `sealed`, the only
+//!   `unsafe` code);
+//! * `sealed`: the sealed in-memory copy of the hashed bytes that the loader opens (Linux);
 //! * [`registry`]: the process-wide set of loaded libraries (never unloaded), the plugins a
 //!   world file names, and the built-in component names;
 //! * [`component`]: the `type = "plugin"` world-file component of every extension trait;
+//! * [`standin`]: the components of an unopened (untrusted) library while `cl1 check`
+//!   validates the rest of the world file;
 //! * [`error`]: the typed failures ([`PluginFailure`]), all bad input (exit status 2).
 //!
 //! Rules (style.md, "Runtime plugins: the sharp edge"): the host checks the ABI version, the

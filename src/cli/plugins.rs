@@ -64,7 +64,11 @@ pub fn pin(world: &Path, write: bool) -> Result<ExitCode> {
         (_, 0) => println!("{}: every library is pinned already", world.display()),
         (true, n) => {
             plan.write()?;
-            println!("pinned {n} of {} in {}", plan.entries.len(), world.display());
+            println!(
+                "pinned {n} of {} in {}",
+                plan.entries.len(),
+                world.display()
+            );
         }
         (false, n) => println!(
             "{n} pin(s) not written: `cl1 plugins pin {} --write` writes them",

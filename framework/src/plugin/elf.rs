@@ -152,8 +152,16 @@ impl<'a> Elf<'a> {
         let mut sections = Vec::new();
         for i in 0..shnum {
             let field = |f: u64| at(shoff, i, shentsize, f).ok_or(ElfError::Malformed("tables"));
-            let read32 = |f| bytes.u32(field(f)?).ok_or(ElfError::Malformed("section headers"));
-            let read64 = |f| bytes.u64(field(f)?).ok_or(ElfError::Malformed("section headers"));
+            let read32 = |f| {
+                bytes
+                    .u32(field(f)?)
+                    .ok_or(ElfError::Malformed("section headers"))
+            };
+            let read64 = |f| {
+                bytes
+                    .u64(field(f)?)
+                    .ok_or(ElfError::Malformed("section headers"))
+            };
             sections.push(Section {
                 kind: read32(4)?,
                 offset: read64(24)?,
@@ -165,8 +173,16 @@ impl<'a> Elf<'a> {
         let mut segments = Vec::new();
         for i in 0..phnum {
             let field = |f: u64| at(phoff, i, phentsize, f).ok_or(ElfError::Malformed("tables"));
-            let read32 = |f| bytes.u32(field(f)?).ok_or(ElfError::Malformed("program headers"));
-            let read64 = |f| bytes.u64(field(f)?).ok_or(ElfError::Malformed("program headers"));
+            let read32 = |f| {
+                bytes
+                    .u32(field(f)?)
+                    .ok_or(ElfError::Malformed("program headers"))
+            };
+            let read64 = |f| {
+                bytes
+                    .u64(field(f)?)
+                    .ok_or(ElfError::Malformed("program headers"))
+            };
             if read32(0)? == PT_LOAD {
                 segments.push(Segment {
                     offset: read64(8)?,
@@ -243,9 +259,8 @@ impl<'a> Elf<'a> {
             let Some(tail) = usize::try_from(name).ok().and_then(|n| strings.get(n..)) else {
                 continue;
             };
-            let matches = tail.len() > wanted.len()
-                && tail.starts_with(wanted)
-                && tail[wanted.len()] == 0;
+            let matches =
+                tail.len() > wanted.len() && tail.starts_with(wanted) && tail[wanted.len()] == 0;
             if matches && shndx != 0 {
                 if size < DECLARATION_PREFIX {
                     return Err(ElfError::Malformed("declaration symbol size"));
@@ -312,7 +327,9 @@ pub fn read_declaration(data: &[u8]) -> Result<StaticDeclaration, ElfError> {
     let (symtab, address, _size) = elf.declaration_symbol()?;
     let base = elf
         .file_offset(address, DECLARATION_PREFIX)
-        .ok_or(ElfError::Malformed("declaration outside the file's segments"))?;
+        .ok_or(ElfError::Malformed(
+            "declaration outside the file's segments",
+        ))?;
     let abi_version = elf
         .bytes
         .u32(base)
@@ -430,12 +447,18 @@ mod tests {
 
     #[test]
     fn the_declaration_is_read_through_its_relocations() {
-        assert_eq!(read_declaration(&synthetic(7, STRINGS, true)), Ok(expected(7)));
+        assert_eq!(
+            read_declaration(&synthetic(7, STRINGS, true)),
+            Ok(expected(7))
+        );
     }
 
     #[test]
     fn without_relocations_the_words_in_the_file_are_the_addresses() {
-        assert_eq!(read_declaration(&synthetic(1, STRINGS, false)), Ok(expected(1)));
+        assert_eq!(
+            read_declaration(&synthetic(1, STRINGS, false)),
+            Ok(expected(1))
+        );
     }
 
     #[test]

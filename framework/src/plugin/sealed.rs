@@ -98,7 +98,9 @@ mod tests {
         assert_eq!(std::fs::read(copy.path()).unwrap(), b"exact bytes");
         let target = std::fs::read_link(copy.path()).unwrap();
         assert!(
-            target.to_string_lossy().starts_with("/memfd:cl1-plugin:testname"),
+            target
+                .to_string_lossy()
+                .starts_with("/memfd:cl1-plugin:testname"),
             "{}",
             target.display()
         );

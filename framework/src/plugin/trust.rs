@@ -237,7 +237,7 @@ mod tests {
             .with_library(&dir.join("sub/../thing"))
             .unwrap();
         let resolved = resolve_library_path(&lib).unwrap();
-        assert_eq!(trust.libraries(), [resolved.clone()]);
+        assert_eq!(trust.libraries(), std::slice::from_ref(&resolved));
         assert_eq!(grant(&trust, &resolved, None, ""), "Named");
         assert!(matches!(
             PluginTrust::pinned_only().with_library(&dir.join("missing")),

@@ -182,7 +182,12 @@ pub(super) fn read_source(path: &Path) -> Result<String> {
 }
 
 /// A serde/TOML error as a [`SpecError`] with line, column and the field at that position.
-pub(super) fn from_toml(e: &toml::de::Error, src: &str, path: &Path, locator: &Locator<'_>) -> Error {
+pub(super) fn from_toml(
+    e: &toml::de::Error,
+    src: &str,
+    path: &Path,
+    locator: &Locator<'_>,
+) -> Error {
     let mut err = SpecError::file(path, e.message().trim().to_string());
     if let Some(span) = e.span() {
         let mut field = locator.path_at(span.start);

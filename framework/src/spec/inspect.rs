@@ -244,8 +244,7 @@ impl Experiment {
                     line: pos.map(|p| p.0),
                     column: pos.map(|p| p.1),
                     field: Some("world.start".into()),
-                    message: "expected the initial state, one value per state coordinate"
-                        .into(),
+                    message: "expected the initial state, one value per state coordinate".into(),
                 }
                 .into());
             }

@@ -102,10 +102,14 @@ fn string<'t>(
 ) -> Result<Option<&'t str>> {
     match table.get(key) {
         None => Ok(None),
-        Some(item) => item
-            .as_str()
-            .map(Some)
-            .ok_or_else(|| at(ctx.0, ctx.1, field, format!("expected a string for `{key}`"))),
+        Some(item) => item.as_str().map(Some).ok_or_else(|| {
+            at(
+                ctx.0,
+                ctx.1,
+                field,
+                format!("expected a string for `{key}`"),
+            )
+        }),
     }
 }
 
@@ -189,8 +193,14 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
     for (index, table) in tables.into_iter().enumerate() {
         let field = |key: &str| format!("plugins[{index}].{key}");
         let name = string(&*table, "name", &field("name"), ctx)?.unwrap_or_default();
-        let path = string(&*table, "path", &field("path"), ctx)?
-            .ok_or_else(|| at(world, &locator, &field("path"), "expected the library's path"))?;
+        let path = string(&*table, "path", &field("path"), ctx)?.ok_or_else(|| {
+            at(
+                world,
+                &locator,
+                &field("path"),
+                "expected the library's path",
+            )
+        })?;
         let previous = string(&*table, "sha256", &field("sha256"), ctx)?.map(str::to_string);
         let joined = dir.join(path);
         let file = resolve_library_path(&joined).map_err(|failure| {
@@ -318,7 +328,10 @@ name = \"x\"
         let world = WORLD.replace("path = 'libb.so'", "path = 3");
         let (_dir, path) = setup("type", &world);
         let e = plan_pins(&path).unwrap_err().to_string();
-        assert!(e.contains("field `plugins[1].path`: expected a string"), "{e}");
+        assert!(
+            e.contains("field `plugins[1].path`: expected a string"),
+            "{e}"
+        );
         let (_dir, path) = setup("syntax", "name = \n");
         let e = plan_pins(&path).unwrap_err().to_string();
         assert!(e.contains("world.toml:1:"), "{e}");
