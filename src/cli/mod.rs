@@ -187,21 +187,7 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
         .iter()
         .map(|p| cl1::plugin::load(p))
         .collect::<cl1::Result<Vec<_>>>()?;
-    let mut policy = if cli.trust_world_plugins {
-        cl1::plugin::trust::PluginTrust::every_world_plugin()
-    } else {
-        cl1::plugin::trust::PluginTrust::pinned_only()
-    };
-    for library in &libraries {
-        let path = &library.info().path;
-        policy
-            .trust_library(path)
-            .map_err(|failure| cl1::Error::Plugin {
-                plugin: path.display().to_string(),
-                failure,
-            })?;
-    }
-    trust::grant(policy);
+    trust::grant(cli.trust_world_plugins, &libraries)?;
     let Some(command) = cli.command else {
         return run::run(&run::RunArgs::default());
     };

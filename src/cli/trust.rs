@@ -4,16 +4,34 @@
 //! Without either, only libraries pinned with a matching `sha256` are opened.
 
 use std::path::Path;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
+use cl1::plugin::LoadedPlugin;
 use cl1::plugin::trust::PluginTrust;
 use cl1::spec::Experiment;
 
 static TRUST: OnceLock<PluginTrust> = OnceLock::new();
 
-/// Sets the process's trust (the first call wins; `cli::run` makes the only one).
-pub fn grant(trust: PluginTrust) {
+/// Sets the process's trust from the command line: every world-file library with
+/// `--trust-world-plugins` (`every`), else the pinned ones, and in any case the `libraries`
+/// loaded with `--plugin` (the first call wins; `cli::run` makes the only one).
+pub fn grant(every: bool, libraries: &[Arc<LoadedPlugin>]) -> cl1::Result<()> {
+    let mut trust = if every {
+        PluginTrust::every_world_plugin()
+    } else {
+        PluginTrust::pinned_only()
+    };
+    for library in libraries {
+        let path = &library.info().path;
+        trust
+            .trust_library(path)
+            .map_err(|failure| cl1::Error::Plugin {
+                plugin: path.display().to_string(),
+                failure,
+            })?;
+    }
     let _ = TRUST.set(trust);
+    Ok(())
 }
 
 /// The process's trust: what [`grant`] set, else pinned libraries only.
