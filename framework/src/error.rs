@@ -134,6 +134,10 @@ pub enum Error {
         #[source]
         source: Box<Error>,
     },
+    /// A world file names plugin libraries that are not trusted (not pinned, not named by
+    /// the user); none was opened (issue #20, [`crate::plugin::trust`]).
+    #[error("{0}")]
+    Untrusted(Box<crate::plugin::trust::UntrustedPlugin>),
     /// Drawing a figure failed.
     #[error("figure {path}: {message}")]
     Figure {
@@ -161,6 +165,7 @@ impl Error {
                 | Error::Infeasible { .. }
                 | Error::BadFile { .. }
                 | Error::Plugin { .. }
+                | Error::Untrusted(_)
         )
     }
 
@@ -192,6 +197,12 @@ impl Error {
 impl From<SpecError> for Error {
     fn from(e: SpecError) -> Self {
         Error::Spec(Box::new(e))
+    }
+}
+
+impl From<crate::plugin::trust::UntrustedPlugin> for Error {
+    fn from(e: crate::plugin::trust::UntrustedPlugin) -> Self {
+        Error::Untrusted(Box::new(e))
     }
 }
 
