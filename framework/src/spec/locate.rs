@@ -135,6 +135,24 @@ impl<'a> Locator<'a> {
     }
 }
 
+/// An error at `field` of the world file `path`, with the line and column `locator` finds.
+pub(super) fn error_at(
+    path: &std::path::Path,
+    locator: &Locator<'_>,
+    field: &str,
+    message: impl Into<String>,
+) -> crate::error::Error {
+    let pos = locator.position_of(field);
+    super::SpecError {
+        file: path.to_path_buf(),
+        line: pos.map(|p| p.0),
+        column: pos.map(|p| p.1),
+        field: Some(field.to_string()),
+        message: message.into(),
+    }
+    .into()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

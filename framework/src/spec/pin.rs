@@ -13,7 +13,7 @@ use toml_edit::{DocumentMut, Item, TableLike, Value};
 
 use super::error::SpecError;
 use super::experiment::read_source;
-use super::locate::{Locator, line_column};
+use super::locate::{Locator, error_at, line_column};
 use crate::error::{Error, Result};
 use crate::plugin::library_file::LibraryFile;
 use crate::plugin::resolve_library_path;
@@ -80,19 +80,6 @@ impl PinPlan {
     }
 }
 
-/// An error at `field` of the world file.
-fn at(path: &Path, locator: &Locator<'_>, field: &str, message: impl Into<String>) -> Error {
-    let pos = locator.position_of(field);
-    SpecError {
-        file: path.to_path_buf(),
-        line: pos.map(|p| p.0),
-        column: pos.map(|p| p.1),
-        field: Some(field.to_string()),
-        message: message.into(),
-    }
-    .into()
-}
-
 /// A string key of a `[[plugins]]` entry.
 fn string<'t>(
     table: &'t dyn TableLike,
@@ -103,7 +90,7 @@ fn string<'t>(
     match table.get(key) {
         None => Ok(None),
         Some(item) => item.as_str().map(Some).ok_or_else(|| {
-            at(
+            error_at(
                 ctx.0,
                 ctx.1,
                 field,
@@ -168,7 +155,7 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
                 match v.as_inline_table_mut() {
                     Some(t) => tables.push(t as &mut dyn TableLike),
                     None => {
-                        return Err(at(
+                        return Err(error_at(
                             world,
                             &locator,
                             &format!("plugins[{i}]"),
@@ -180,7 +167,7 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
             (tables, true)
         }
         Some(_) => {
-            return Err(at(
+            return Err(error_at(
                 world,
                 &locator,
                 "plugins",
@@ -194,7 +181,7 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
         let field = |key: &str| format!("plugins[{index}].{key}");
         let name = string(&*table, "name", &field("name"), ctx)?.unwrap_or_default();
         let path = string(&*table, "path", &field("path"), ctx)?.ok_or_else(|| {
-            at(
+            error_at(
                 world,
                 &locator,
                 &field("path"),
@@ -205,7 +192,7 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
         let joined = dir.join(path);
         let file = resolve_library_path(&joined).map_err(|failure| {
             let plugin = joined.display().to_string();
-            at(
+            error_at(
                 world,
                 &locator,
                 &field("path"),

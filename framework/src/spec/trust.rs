@@ -8,8 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::error::SpecError;
-use super::locate::Locator;
+use super::locate::{Locator, error_at};
 use super::schema::PluginEntry;
 use crate::error::{Error, Result};
 use crate::plugin::trust::{Grant, PluginTrust, UntrustedEntry, UntrustedPlugin, check_pin};
@@ -30,19 +29,6 @@ pub struct AdmittedEntry {
     pub grant: Option<Grant>,
 }
 
-/// An error at `field` of the world file `path`.
-fn at(path: &Path, locator: &Locator<'_>, field: &str, message: impl Into<String>) -> Error {
-    let pos = locator.position_of(field);
-    SpecError {
-        file: path.to_path_buf(),
-        line: pos.map(|p| p.0),
-        column: pos.map(|p| p.1),
-        field: Some(field.to_string()),
-        message: message.into(),
-    }
-    .into()
-}
-
 /// The library an entry names: its path relative to the world file, resolved.
 fn library_of(path: &Path, entry: &PluginEntry) -> std::result::Result<PathBuf, PluginFailure> {
     resolve_library_path(&path.parent().unwrap_or(Path::new(".")).join(&entry.path))
@@ -60,7 +46,7 @@ pub(super) fn admit(
     for (index, entry) in entries.iter().enumerate() {
         let field = |key: &str| format!("plugins[{index}].{key}");
         if entry.name.trim().is_empty() {
-            return Err(at(
+            return Err(error_at(
                 path,
                 locator,
                 &field("name"),
@@ -68,7 +54,7 @@ pub(super) fn admit(
             ));
         }
         if admitted.iter().any(|a| a.name == entry.name) {
-            return Err(at(
+            return Err(error_at(
                 path,
                 locator,
                 &field("name"),
@@ -82,7 +68,7 @@ pub(super) fn admit(
                 .join(&entry.path)
                 .display()
                 .to_string();
-            at(
+            error_at(
                 path,
                 locator,
                 &field("path"),
@@ -92,7 +78,7 @@ pub(super) fn admit(
         let grant = match &entry.sha256 {
             Some(pin) => {
                 let bytes = std::fs::read(&library).map_err(|e| {
-                    at(
+                    error_at(
                         path,
                         locator,
                         &field("path"),
@@ -102,7 +88,7 @@ pub(super) fn admit(
                 let actual = crate::io::sha256_hex(&bytes);
                 let granted = check_pin(pin, &actual).map_err(|failure| {
                     let plugin = library.display().to_string();
-                    at(
+                    error_at(
                         path,
                         locator,
                         &field("sha256"),
@@ -172,7 +158,7 @@ pub(super) fn bind(
                 } => "sha256",
                 _ => "path",
             };
-            at(path, locator, &field(key), e.to_string())
+            error_at(path, locator, &field(key), e.to_string())
         })?;
         set.insert(&entry.name, loaded);
     }

@@ -7,7 +7,6 @@ use std::path::Path;
 
 use nalgebra::{DMatrix, DVector, Point2};
 
-use super::error::SpecError;
 use super::experiment::{
     ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo,
 };
@@ -32,15 +31,7 @@ pub(super) struct Context<'a> {
 impl Context<'_> {
     /// An error at `field`.
     fn err(&self, field: &str, message: impl Into<String>) -> Error {
-        let pos = self.locator.position_of(field);
-        SpecError {
-            file: self.path.to_path_buf(),
-            line: pos.map(|p| p.0),
-            column: pos.map(|p| p.1),
-            field: Some(field.to_string()),
-            message: message.into(),
-        }
-        .into()
+        super::locate::error_at(self.path, self.locator, field, message)
     }
 
     /// Re-anchors a component's [`Error::InvalidSetting`] under `section`.
