@@ -272,10 +272,18 @@ pub fn sampled_model_constants(
         .analytic_jacobians()
         .is_some_and(|j| j.input_matrix_is_constant())
     {
+        let why = if system.analytic_jacobians().is_none() {
+            "the system offers no analytic Jacobians: if B does not depend on x, implement \
+             ControlAffineSystem::analytic_jacobians returning Some(self) and \
+             AnalyticJacobians::input_matrix_is_constant returning true (docs/writing_plugins.md)"
+        } else {
+            "its AnalyticJacobians::input_matrix_is_constant returns false (a state-dependent B \
+             is not certified yet)"
+        };
         return Err(Error::setting(
             "system",
             format!(
-                "certification of `{}` needs a constant B (Δ_Ḃ† = 0)",
+                "certification of `{}` needs a constant input matrix B (Δ_Ḃ† = 0): {why}",
                 system.name()
             ),
         ));
