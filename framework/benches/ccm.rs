@@ -1,4 +1,4 @@
-//! Latency of the CCM control step's parts (math.md §4.6–4.7): the warm-started D = 3
+//! Latency of the CCM control step's parts (theory.md §4.6–4.7): the warm-started D = 3
 //! geodesic for the car and the quadrotor (shipped metrics), and the min-norm law given a
 //! solved geodesic. Each geodesic iteration moves the state a little along a fixed seeded
 //! path, as consecutive control steps do, so the solver warm-starts from the previous one.

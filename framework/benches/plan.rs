@@ -1,4 +1,4 @@
-//! Planner latency (math.md §8): ALTRO on the Dubins forest (100 knots, the shipped
+//! Planner latency (theory.md §8): ALTRO on the Dubins forest (100 knots, the shipped
 //! `[planner]`), both the solver alone and the whole `plan` (preflight connectivity grid,
 //! solve, dense verification); BIT* with ALTRO steering on the bug trap to its first solution.
 //! Problems are built outside the timed closures; everything is seeded.

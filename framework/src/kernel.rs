@@ -1,10 +1,10 @@
-//! Covariance kernels (math.md §2.2, §2.4) and the squared-exponential ARD kernel.
+//! Covariance kernels (theory.md §2.2, §2.4) and the squared-exponential ARD kernel.
 //!
 //! `k(x, x') = σ_f² exp(−½ dᵀΛ⁻¹d)`, `d = x − x'`, `Λ = diag(ℓ₁², …, ℓ_d²)`. With
 //! `w = Λ⁻¹d`: `∇_x k = −w k`, `∇²_x k = (wwᵀ − Λ⁻¹) k`, `∇_x∇_{x'}ᵀ k = (Λ⁻¹ − wwᵀ) k`.
 //! Hyperparameters live in log space, `θ = (log σ_f, log ℓ₁, …, log ℓ_d)`:
 //! `∂k/∂log σ_f = 2k`, `∂k/∂log ℓ_i = (d_i²/ℓ_i²) k`.
-//! Lipschitz constants (math.md §2.4): `L_K = σ_f² e^{−1/2}/ℓ_min`, `∇L_K = σ_f²/ℓ_min²`.
+//! Lipschitz constants (theory.md §2.4): `L_K = σ_f² e^{−1/2}/ℓ_min`, `∇L_K = σ_f²/ℓ_min²`.
 //!
 //! # Implementing a kernel
 //!
@@ -91,7 +91,7 @@ use crate::ard::StationaryArd;
 use crate::error::{Error, Result};
 use crate::numerics::Bounds;
 
-/// Lipschitz constants of a kernel over a domain (math.md §2.4).
+/// Lipschitz constants of a kernel over a domain (theory.md §2.4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct KernelLipschitz {
     /// `L_K ≥ sup ‖∇_x k(x, x')‖`.
@@ -100,7 +100,7 @@ pub struct KernelLipschitz {
     pub gradient: f64,
 }
 
-/// Constants of the derivative processes of a kernel (math.md §2.4, §3.3–3.4), needed for the
+/// Constants of the derivative processes of a kernel (theory.md §2.4, §3.3–3.4), needed for the
 /// Jacobian error bound. Index `j` is an input coordinate; matrices are indexed `(l, j)`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DerivativeConstants {
@@ -135,7 +135,7 @@ pub trait Kernel: Send + Sync + Debug {
     /// `∇²_x k(x, y)` (`d × d`).
     fn hessian(&self, x: &[f64], y: &[f64], out: &mut DMatrix<f64>);
     /// The cross-derivative kernel `∇_x ∇_yᵀ k(x, y)` (`d × d`): the covariance of the
-    /// gradient process, used for the derivative posterior (math.md §2.3).
+    /// gradient process, used for the derivative posterior (theory.md §2.3).
     fn cross_hessian(&self, x: &[f64], y: &[f64], out: &mut DMatrix<f64>);
     /// The prior variance `sup_x k(x, x)`.
     fn prior_variance(&self) -> f64;
@@ -163,7 +163,7 @@ pub trait Kernel: Send + Sync + Debug {
     }
     /// `½ tr(W ∂K/∂θ_j)` for every log-hyperparameter `θ_j`, given the inputs (`d × N`), the
     /// noise-free Gram matrix `K` and a symmetric `W` (the marginal-likelihood gradient,
-    /// math.md §2.5), when the kernel has a faster form than the pairwise loop; `None` uses
+    /// theory.md §2.5), when the kernel has a faster form than the pairwise loop; `None` uses
     /// [`Kernel::hyperparameter_gradient`] pair by pair.
     fn gram_hyperparameter_traces(
         &self,
@@ -180,7 +180,7 @@ pub trait Kernel: Send + Sync + Debug {
     }
     /// `Σ_k w_k k(x, p_k)` over the columns `p_k` of `points` (`d × N`), with its gradient
     /// `Σ_k w_k ∇_x k(x, p_k)` written into `grad`: the posterior mean and its gradient
-    /// (math.md §2.1, §2.3). Hot path: implementations must not allocate (this default uses a
+    /// (theory.md §2.1, §2.3). Hot path: implementations must not allocate (this default uses a
     /// stack buffer for `d ≤ 16` and allocates only beyond).
     fn weighted_sum_with_gradient(
         &self,
@@ -406,7 +406,7 @@ impl Kernel for SquaredExponential {
     }
 
     fn derivative_constants(&self, _domain: &Bounds) -> Option<DerivativeConstants> {
-        // math.md §2.4: Hermite maxima max|He_p(z)| e^{−z²/2} for p = 1..5.
+        // theory.md §2.4: Hermite maxima max|He_p(z)| e^{−z²/2} for p = 1..5.
         const HE1: f64 = 0.606_530_659_712_633_4;
         const HE3: f64 = 1.380_12;
         const HE5: f64 = 5.783_06;
@@ -667,7 +667,7 @@ mod tests {
             lip.gradient,
             max_relative = 1e-12
         );
-        // L_K is attained at d = ℓ_min e_min (math.md §2.4).
+        // L_K is attained at d = ℓ_min e_min (theory.md §2.4).
         k.gradient(&[0.0, 0.0, 0.4], &[0.0; 3], &mut g);
         assert_relative_eq!(g[2].abs(), lip.value, max_relative = 1e-12);
     }

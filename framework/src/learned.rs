@@ -1,4 +1,4 @@
-//! The learned model `f̄ = f + Bν` (math.md §1.2): the known system plus the learned mean
+//! The learned model `f̄ = f + Bν` (theory.md §1.2): the known system plus the learned mean
 //! `ν(x)` of the matched uncertainty. The planner plans with it and the controller's CCM law
 //! uses it; neither ever sees the true `h`.
 

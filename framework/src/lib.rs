@@ -3,8 +3,8 @@
 //! The library behind the `cl1` tool: control-affine models `ẋ = f(x) + B(x)(u + h(x))`
 //! whose matched uncertainty `h` is learned by Gaussian processes, tracked by a
 //! control-contraction-metric law with an L1 adaptive augmentation inside a certified tube,
-//! and planned around obstacles with the learned mean model (see `docs/math.md` of the
-//! design notes for every equation).
+//! and planned around obstacles with the learned mean model (see `docs/theory.md` for every
+//! equation and its derivation).
 //!
 //! Extension points are object-safe traits: [`ControlAffineSystem`], [`Uncertainty`],
 //! [`Kernel`], [`Planner`] and [`Filter`]. World files choose implementations by `type`;

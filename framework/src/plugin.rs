@@ -1,8 +1,8 @@
 //! Runtime plugins: a registry of named component factories, filled by libraries loaded at
 //! run time (libloading) behind an ABI guard.
 //!
-//! Rust has no stable ABI, and typetag's registry does not cross a dynamically loaded library
-//! (deps.md §5). So built-in components stay typetag (`type = "dubins_car"`), and a plugin
+//! Rust has no stable ABI, and typetag's registry does not cross a dynamically loaded
+//! library. So built-in components stay typetag (`type = "dubins_car"`), and a plugin
 //! library registers explicit factories through one exported, `#[repr(C)]`
 //! [`PluginDeclaration`]. A world file uses them with `type = "plugin"`:
 //!
@@ -45,7 +45,7 @@
 //!   validates the rest of the world file;
 //! * [`error`]: the typed failures ([`PluginFailure`]), all bad input (exit status 2).
 //!
-//! Rules (style.md, "Runtime plugins: the sharp edge"): the host checks the ABI version, the
+//! Rules (docs/writing_plugins.md): the host checks the ABI version, the
 //! framework version and the compiler version before calling anything; factories take their
 //! parameters as a JSON string and parse them themselves; libraries are never unloaded, so
 //! every object, vtable and function pointer a plugin made stays valid; there is no

@@ -1,4 +1,4 @@
-//! The system class of the paper (math.md §1.1) and the simulator's ground truth.
+//! The system class of the paper (theory.md §1.1) and the simulator's ground truth.
 //!
 //! A [`ControlAffineSystem`] is the *known* model `ẋ = f(x) + B(x) u`; an [`Uncertainty`] is
 //! the unknown matched term `h(x)` of the actual plant `ẋ = f(x) + B(x)(u + h(x))`. The
@@ -79,7 +79,7 @@ pub trait AnalyticJacobians: Send + Sync {
     /// `∂B/∂x_k (x)`, an `n × m` matrix (zero for the built-in models, whose `B` is constant).
     fn db_dx(&self, x: &DVector<f64>, k: usize, out: &mut DMatrix<f64>);
     /// Whether `B` does not depend on `x` (every `∂B/∂x_k = 0`), so callers may skip the
-    /// `n` calls to [`AnalyticJacobians::db_dx`] (both built-in models: math.md §1.3).
+    /// `n` calls to [`AnalyticJacobians::db_dx`] (both built-in models: theory.md §1.3).
     fn input_matrix_is_constant(&self) -> bool {
         false
     }
@@ -110,7 +110,7 @@ pub trait DriftBounds: Send + Sync {
     }
 }
 
-/// A control-affine model `ẋ = f(x) + B(x) u` (math.md §1.1).
+/// A control-affine model `ẋ = f(x) + B(x) u` (theory.md §1.1).
 ///
 /// Object-safe: the framework holds systems as `Arc<dyn ControlAffineSystem>`. Only the
 /// dimensions, `f`, `B`, the bounds and the position map are required; derivatives,
@@ -197,7 +197,7 @@ pub trait ControlAffineSystem: Send + Sync + Debug {
             }
         }
     }
-    /// The Moore–Penrose inverse `B† = (BᵀB)⁻¹Bᵀ` (`m × n`, math.md §1.3), computed by SVD.
+    /// The Moore–Penrose inverse `B† = (BᵀB)⁻¹Bᵀ` (`m × n`, theory.md §1.3), computed by SVD.
     fn b_pinv(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
         let mut b = DMatrix::zeros(self.state_dim(), self.input_dim());
         self.b(x, &mut b);
@@ -230,8 +230,8 @@ pub trait ControlAffineSystem: Send + Sync + Debug {
     }
 }
 
-/// The simulator's true matched uncertainty `h(x) ∈ ℝᵐ` (math.md §1.1). Never visible to the
-/// controller or the planner; the GP learns it from data (math.md §1.4).
+/// The simulator's true matched uncertainty `h(x) ∈ ℝᵐ` (theory.md §1.1). Never visible to the
+/// controller or the planner; the GP learns it from data (theory.md §1.4).
 pub trait Uncertainty: Send + Sync + Debug {
     /// The registered name (the world file's `type`).
     fn name(&self) -> &str;

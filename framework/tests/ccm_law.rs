@@ -1,4 +1,4 @@
-//! The CCM law's pieces (math.md §4.7–4.8): the min-norm feedback meets `Ė ≤ −2λE` to first
+//! The CCM law's pieces (theory.md §4.7–4.8): the min-norm feedback meets `Ė ≤ −2λE` to first
 //! order, the bounded QP respects the input bounds and reports its status, the feedback
 //! bound of §4.8 dominates sampled feedbacks, and metric files round-trip.
 

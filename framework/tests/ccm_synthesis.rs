@@ -1,4 +1,4 @@
-//! Synthesis and verification of contraction metrics (math.md §4.3–4.4): the analytic car
+//! Synthesis and verification of contraction metrics (theory.md §4.3–4.4): the analytic car
 //! metric passes verification (oracle), a synthesised car metric passes too, a deliberately
 //! broken metric fails, infeasibility is a status, and the quadrotor SDP solves.
 
@@ -22,7 +22,7 @@ fn analytic_car_metric_passes_verification() {
     let metric = analytic_car_metric(1.0, 0.5, 1.0, (1.0, 2.0)).unwrap();
     let report = verify(&car, &metric, &VerifySettings::uniform(&metric, 41, 500)).unwrap();
     assert!(report.passed, "{report:?}");
-    // B⊥ᵀ(…)B⊥ = −2κ I exactly (math.md §4.4).
+    // B⊥ᵀ(…)B⊥ = −2κ I exactly (theory.md §4.4).
     assert!((report.worst_c1 + 1.0).abs() < 1e-9, "{}", report.worst_c1);
     assert!(report.killing_residual < 1e-12);
     assert!(report.w_min >= 0.25 - 1e-12 && report.w_max <= 4.0 + 1e-12);
@@ -81,7 +81,7 @@ fn synthesised_car_metric_passes_verification() {
 
 #[test]
 fn infeasible_sdp_is_a_status_not_an_error() {
-    // A constant metric cannot contract the car over the full heading range (math.md §4.4).
+    // A constant metric cannot contract the car over the full heading range (theory.md §4.4).
     let car = DubinsCar::default();
     let domain = car_box((1.0, 2.0));
     let basis = Basis::Constant;

@@ -1,4 +1,4 @@
-//! Geodesics and closed-loop CCM tracking (math.md §4.6–4.8).
+//! Geodesics and closed-loop CCM tracking (theory.md §4.6–4.8).
 //!
 //! * constant metric: the geodesic energy is exactly `(x − x_d)ᵀM(x − x_d)`;
 //! * non-constant metric: the optimised energy is at most the straight line's, the quality
@@ -142,7 +142,7 @@ fn car_geodesic_beats_the_straight_line_and_passes_the_quality_check() {
 
 #[test]
 fn geodesic_energy_is_consistent_with_its_end_point_derivative() {
-    // First variation: dE/dx = 2 M(x) γ_s(1) at a geodesic (math.md §4.7).
+    // First variation: dE/dx = 2 M(x) γ_s(1) at a geodesic (theory.md §4.7).
     let metric = car_metric();
     let mut solver = GeodesicSolver::new(
         &metric,
@@ -387,7 +387,7 @@ impl cl1::MatchedMean for ExactDrag {
 #[test]
 fn the_law_on_the_learned_model_contracts_the_uncertain_plant() {
     // Plant: car + drag h. Controller: CCM law on f̄ = f + Bν with ν = h, the same metric
-    // (math.md §1.2: a Killing CCM stays a CCM for f + Bν). The energy decays like e^{−2λt}.
+    // (theory.md §1.2: a Killing CCM stays a CCM for f + Bν). The energy decays like e^{−2λt}.
     let car: Arc<dyn ControlAffineSystem> = Arc::new(DubinsCar::default());
     let drag: Arc<dyn cl1::Uncertainty> = Arc::new(cl1_systems::QuadraticDrag::default());
     let metric = Arc::new(car_metric());

@@ -1,4 +1,4 @@
-//! Tube certification (math.md §6): the closed-form bandwidth meets its condition with
+//! Tube certification (theory.md §6): the closed-form bandwidth meets its condition with
 //! equality, the minimal Γ likewise, learning shrinks ρ with ω and Γ fixed, the UUB decays to
 //! its limit, and impossible requests are errors with the numbers.
 

@@ -1,6 +1,6 @@
 //! The L1 augmentation in closed loop on a double integrator with a constant matched
 //! disturbance `h = c`: the estimate converges to `h` within the piecewise-constant law's
-//! error bound (math.md §5.3), the adaptive input removes the steady-state offset a PD law
+//! error bound (theory.md §5.3), the adaptive input removes the steady-state offset a PD law
 //! alone leaves (`c/k_p`), and the projection law with a large `Γ` stays bounded and
 //! converges (no stiffness blow-up).
 

@@ -1,4 +1,4 @@
-//! ALTRO on the shipped worlds (math.md §8.1, §8.3): the forest is crossed with the tube
+//! ALTRO on the shipped worlds (theory.md §8.1, §8.3): the forest is crossed with the tube
 //! clear and the learned dynamics satisfied; the bug trap defeats it from the straight line;
 //! problems without a solution are `infeasible` at once.
 
@@ -307,7 +307,7 @@ fn an_iteration_cap_gives_max_iterations_not_solved() {
 
 #[test]
 fn a_decaying_tube_is_kept_clear_at_each_time() {
-    // δ̂(t) from 0.35 m down to 0.15 m over 4 s (math.md §8.3, the UUB capped by ρ).
+    // δ̂(t) from 0.35 m down to 0.15 m over 4 s (theory.md §8.3, the UUB capped by ρ).
     let case = forest();
     let tube = cl1::plan::TubeProfile::Decaying {
         rho: 0.35,

@@ -1,4 +1,4 @@
-//! BIT* with ALTRO steering on the bug trap (math.md §8.2): it finds the way out that ALTRO
+//! BIT* with ALTRO steering on the bug trap (theory.md §8.2): it finds the way out that ALTRO
 //! alone misses (see `plan_altro.rs`), deterministically for a seed, improving with batches.
 
 mod plan_common;

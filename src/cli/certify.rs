@@ -1,5 +1,5 @@
 //! `cl1 certify WORLD [--out DIR]`: the tube the CL1-GP controller guarantees for a world
-//! file (math.md §6.4) — designed on the prior-only bound (mode `cl1`) with the world's
+//! file (theory.md §6.4) — designed on the prior-only bound (mode `cl1`) with the world's
 //! filter bandwidth `ω` and `[certificate]` targets, which fixes the law's `T_s`/`Γ`, then
 //! re-certified with those fixed for every GP batch of `[learning]` (mode `cl1_gp`). Writes
 //! `DIR/certificate.json` and prints a table of every constant.

@@ -1,4 +1,4 @@
-//! `cl1 metric synth|verify|eval`: contraction-metric synthesis (math.md §4.3), verification
+//! `cl1 metric synth|verify|eval`: contraction-metric synthesis (theory.md §4.3), verification
 //! on a denser grid, and evaluation of `W` and `∂W/∂x` at given states.
 //!
 //! Options left out come from the system's preset (`cl1::ccm::SynthesisPreset`: car trig

@@ -1,4 +1,4 @@
-//! Command-line arguments and dispatch (design.md §6).
+//! Command-line arguments and dispatch (README.md, "Set up and run").
 
 mod bench;
 mod certify;

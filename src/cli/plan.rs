@@ -38,7 +38,7 @@ pub fn run(
         ));
     }
     let model = match data_size {
-        // The learned mean of N samples of the world's truth (math.md §1.2: plan with f + Bν).
+        // The learned mean of N samples of the world's truth (theory.md §1.2: plan with f + Bν).
         Some(n) if n > 0 => {
             let gp = cl1::gp::learn_for_experiment(&experiment, n)?;
             LearnedModel::with_mean(Arc::clone(&experiment.system), Arc::new(gp))

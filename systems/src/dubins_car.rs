@@ -1,4 +1,4 @@
-//! The Dubins car with speed as a state (math.md §7.1; C3M's `systems/system_CAR.py`).
+//! The Dubins car with speed as a state (theory.md §7.1; C3M's `systems/system_CAR.py`).
 //!
 //! State `x = (p_x, p_y, θ, v)`, input `u = (ω, a)` (turn rate and acceleration):
 //!
@@ -74,7 +74,7 @@ impl DubinsCarParams {
     }
 }
 
-/// The Dubins car `ṗ = v (cos θ, sin θ)`, `θ̇ = ω`, `v̇ = a` (math.md §7.1).
+/// The Dubins car `ṗ = v (cos θ, sin θ)`, `θ̇ = ω`, `v̇ = a` (theory.md §7.1).
 ///
 /// Deserialises from [`DubinsCarParams`] and validates them; serialises back to them.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

@@ -2,7 +2,7 @@
 //!
 //! Control-affine models `ẋ = f(x) + B(x) u` ([`cl1::ControlAffineSystem`]) and the true
 //! matched uncertainties `h(x)` the simulator adds to them ([`cl1::Uncertainty`]), as
-//! specified in math.md §7:
+//! specified in theory.md §7:
 //!
 //! * [`DubinsCar`] (§7.1): `x = (p_x, p_y, θ, v)`, `u = (ω, a)`, with the drag
 //!   [`QuadraticDrag`], `h = (0, −c v²)`;

@@ -1,4 +1,4 @@
-//! The planar quadrotor (PVTOL) of Singh et al. 2019 (math.md §7.2; RobustMP's
+//! The planar quadrotor (PVTOL) of Singh et al. 2019 (theory.md §7.2; RobustMP's
 //! `PVTOL/Sim/f_pvtol.m`, identical to C3M's `systems/system_PVTOL.py`).
 //!
 //! State `x = (p_x, p_z, φ, v_x, v_z, φ̇)` with **body-frame** velocities `v_x, v_z` and the
@@ -149,7 +149,7 @@ impl PlanarQuadrotorParams {
     }
 }
 
-/// The planar quadrotor with body-frame velocities and rotor-thrust inputs (math.md §7.2).
+/// The planar quadrotor with body-frame velocities and rotor-thrust inputs (theory.md §7.2).
 ///
 /// Deserialises from [`PlanarQuadrotorParams`] and validates them; serialises back to them.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -539,7 +539,7 @@ mod tests {
         expected[(5, 0)] = l / j;
         expected[(5, 1)] = -l / j;
         assert_relative_eq!(b, expected);
-        // math.md §7.2: ‖B‖ = √2 l/J = 92.3 and ‖B†‖ = m/√2 = 0.3437.
+        // theory.md §7.2: ‖B‖ = √2 l/J = 92.3 and ‖B†‖ = m/√2 = 0.3437.
         assert!((b.svd(false, false).singular_values.max() - 92.3).abs() < 0.05);
         assert!((b_pinv.svd(false, false).singular_values.max() - 0.3437).abs() < 5e-5);
     }

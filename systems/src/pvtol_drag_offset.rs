@@ -1,5 +1,5 @@
 //! The planar quadrotor's true uncertainty: drag plus a thrust offset along the thrust axis
-//! (math.md §7.2, the seed paper).
+//! (theory.md §7.2, the seed paper).
 //!
 //! For the PVTOL state `x = (p_x, p_z, φ, v_x, v_z, φ̇)` the per-rotor matched term is
 //!
@@ -50,7 +50,7 @@ impl PvtolDragOffsetParams {
     }
 }
 
-/// `h₁ = h₂ = ½ (−c (v_x² + v_z²) + c_T)` for the planar quadrotor (math.md §7.2).
+/// `h₁ = h₂ = ½ (−c (v_x² + v_z²) + c_T)` for the planar quadrotor (theory.md §7.2).
 ///
 /// Deserialises from [`PvtolDragOffsetParams`] and validates them; serialises back to them.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

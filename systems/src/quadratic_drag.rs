@@ -1,4 +1,4 @@
-//! The Dubins car's true uncertainty: a parasitic quadratic drag (math.md §7.1, the seed paper).
+//! The Dubins car's true uncertainty: a parasitic quadratic drag (theory.md §7.1, the seed paper).
 //!
 //! For the car state `x = (p_x, p_y, θ, v)` the matched term acting on the inputs `(ω, a)` is
 //!
@@ -37,7 +37,7 @@ impl QuadraticDragParams {
     }
 }
 
-/// `h(x) = (0, −c v²)` for the Dubins car (math.md §7.1).
+/// `h(x) = (0, −c v²)` for the Dubins car (theory.md §7.1).
 ///
 /// Deserialises from [`QuadraticDragParams`] and validates them; serialises back to them.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -147,7 +147,7 @@ mod tests {
         let drag = QuadraticDrag::default();
         assert_eq!(drag.name(), "quadratic_drag");
         assert_eq!((drag.state_dim(), drag.input_dim()), (4, 2));
-        // At v_max = 2: Δ_h = 0.4 and ‖∂h/∂x‖ = 0.4 (math.md §7.1).
+        // At v_max = 2: Δ_h = 0.4 and ‖∂h/∂x‖ = 0.4 (theory.md §7.1).
         let x = DVector::from_vec(vec![0.0, 0.0, 0.0, 2.0]);
         let (mut h, mut dh) = (DVector::zeros(2), DMatrix::zeros(2, 4));
         drag.h(&x, &mut h);

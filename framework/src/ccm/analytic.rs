@@ -1,4 +1,4 @@
-//! The analytic CCM of the Dubins car (math.md §4.4), the test oracle of synthesis and
+//! The analytic CCM of the Dubins car (theory.md §4.4), the test oracle of synthesis and
 //! verification.
 //!
 //! For `f = (v cos θ, v sin θ, 0, 0)`, `B = [0; I₂]`, with `c = λ + κ`, `κ > 0`, `β > 0` and
@@ -15,7 +15,7 @@
 //! `[1 −cs; −cs c²s² + β]` with determinant `β` and trace `1 + β + c²s²`. The extreme
 //! eigenvalues are those of the largest `s = max(1, 1/v_min)`:
 //! `w̄ = (T + √(T² − 4β))/2`, `w̲ = β/w̄` with `T = 1 + β + c²s²`. For `λ = 1`, `κ = 0.5`,
-//! `β = 1`, `v ∈ [1, 2]` this is `[0.25, 4]`, as math.md states.
+//! `β = 1`, `v ∈ [1, 2]` this is `[0.25, 4]`, as theory.md §4.4 states.
 
 use std::f64::consts::PI;
 
@@ -26,7 +26,7 @@ use super::metric::Metric;
 use crate::error::{Error, Result};
 use crate::numerics::Bounds;
 
-/// The analytic car metric of math.md §4.4 on the box `θ ∈ [−π, π]`, `v ∈ [v_min, v_max]`,
+/// The analytic car metric of theory.md §4.4 on the box `θ ∈ [−π, π]`, `v ∈ [v_min, v_max]`,
 /// for the state `(p_x, p_y, θ, v)` of the built-in `dubins_car`.
 pub fn analytic_car_metric(
     lambda: f64,

@@ -1,4 +1,4 @@
-//! Scalar basis functions `φ_k(x)` of the dual metric `W(x) = Σ_k φ_k(x) W_k` (math.md §4.3,
+//! Scalar basis functions `φ_k(x)` of the dual metric `W(x) = Σ_k φ_k(x) W_k` (theory.md §4.3,
 //! §4.4, §4.5), with their analytic gradients.
 //!
 //! A basis depends on a few *coordinates* `z = (x_{i_1}, …, x_{i_p})` of the state:
@@ -7,7 +7,7 @@
 //! * [`Basis::Polynomial`]: every monomial `z^e = Π_j z_j^{e_j}` with `|e| ≤ degree`, ordered by
 //!   total degree, then lexicographically with the first coordinate's exponent descending
 //!   (`1, z₁, z₂, z₁², z₁z₂, z₂², …`); `∂z^e/∂z_j = e_j z^{e − 1_j}`;
-//! * [`Basis::CarTrig`]: the car's basis of math.md §4.4 in `(θ, v)`,
+//! * [`Basis::CarTrig`]: the car's basis of theory.md §4.4 in `(θ, v)`,
 //!   `{1, sin θ, cos θ, 1/v, sin θ/v, cos θ/v, 1/v², v}`, which contains the analytic car
 //!   metric exactly.
 //!
@@ -29,7 +29,7 @@ pub enum Basis {
         degree: u32,
     },
     /// `{1, sin θ, cos θ, 1/v, sin θ/v, cos θ/v, 1/v², v}` with `θ = x[heading]`,
-    /// `v = x[speed]` (math.md §4.4); `2π`-periodic in the heading.
+    /// `v = x[speed]` (theory.md §4.4); `2π`-periodic in the heading.
     CarTrig {
         /// Index of the heading angle `θ`.
         heading: usize,

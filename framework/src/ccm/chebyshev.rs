@@ -1,5 +1,5 @@
 //! Chebyshev–Gauss–Lobatto nodes, Clenshaw–Curtis weights and Chebyshev polynomial tables
-//! for the pseudospectral geodesic (math.md §4.6).
+//! for the pseudospectral geodesic (theory.md §4.6).
 //!
 //! Nodes `t_j = cos(πj/K)`, `j = 0..K` (so `t_0 = +1` is the end point `x`, `t_K = −1` the
 //! start `x_d`), with weights (`θ_j = πj/K`, summing to 2):

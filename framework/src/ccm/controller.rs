@@ -1,4 +1,4 @@
-//! A [`Controller`] that tracks a [`Trajectory`] with the CCM law (math.md §4.7): at every
+//! A [`Controller`] that tracks a [`Trajectory`] with the CCM law (theory.md §4.7): at every
 //! control step, the geodesic from `x_d(t)` to the measured `x` (warm-started), then
 //! `u = u_d(t) + k` with the min-norm `k` (or the bounded QP when input bounds are given).
 //! The control step does not allocate unless the bounded QP is needed.

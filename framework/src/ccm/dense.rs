@@ -1,5 +1,5 @@
 //! Allocation-free small dense kernels for the control step: Cholesky `W = LLᵀ` of an `n × n`
-//! metric and the solve `M v = W⁻¹ v` by forward and back substitution (math.md §9, "Cost per
+//! metric and the solve `M v = W⁻¹ v` by forward and back substitution (theory.md §9, "Cost per
 //! control step": one factorisation per quadrature node).
 
 use nalgebra::DMatrix;

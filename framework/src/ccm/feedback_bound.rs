@@ -1,5 +1,5 @@
-//! Bounds on the CCM feedback `k = u − u_d` (math.md §4.8), used for `Δ_ẋ` in the tube
-//! (math.md §6).
+//! Bounds on the CCM feedback `k = u − u_d` (theory.md §4.8), used for `Δ_ẋ` in the tube
+//! (theory.md §6).
 //!
 //! * [`feedback_gain_bound`] (RobustMP `compute_CCM_PVTOL.m`): with `W = LᵀL`,
 //!   `F = −∂_{f̄}W + ĀW + WĀᵀ + 2λW` and `Ā = ∂f̄/∂x`,
@@ -8,7 +8,7 @@
 //!   `‖Bᵀη‖ ≥ √λ⁺_min ‖ξ‖`, which holds only for `ξ` in the range of `L⁻ᵀB`: it is a
 //!   first-order estimate, not a certificate (C1's strict negativity on the kernel is what
 //!   keeps the true ratio finite). Hence the sampled alternative:
-//! * [`sampled_feedback_bound`] (math.md §4.8, "Alternative"): the largest `‖k‖/d` over
+//! * [`sampled_feedback_bound`] (theory.md §4.8, "Alternative"): the largest `‖k‖/d` over
 //!   random pairs `(x_d, x)` with `‖x − x_d‖∞ ≤ radius`, times a safety factor chosen by the
 //!   caller.
 
@@ -50,7 +50,7 @@ pub fn learned_jacobian(model: &LearnedModel, x: &DVector<f64>) -> DMatrix<f64> 
     a
 }
 
-/// The feedback bound of math.md §4.8 per unit Riemannian distance, maximised over the grid
+/// The feedback bound of theory.md §4.8 per unit Riemannian distance, maximised over the grid
 /// states: multiply by `d̄` for `max ‖k‖`.
 pub fn feedback_gain_bound(metric: &Metric, model: &LearnedModel, grid: &Grid) -> Result<f64> {
     let sys = model.system();

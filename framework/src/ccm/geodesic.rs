@@ -1,5 +1,5 @@
 //! Riemannian energy and minimising geodesics by Chebyshev pseudospectral optimisation
-//! (math.md §4.6; Leung & Manchester 2017; RobustMP's `Geodesic_Opt`).
+//! (theory.md §4.6; Leung & Manchester 2017; RobustMP's `Geodesic_Opt`).
 //!
 //! The curve `γ(t) = Σ_{k=0}^{D} c_k T_k(t)`, `t = 2s − 1`, has `γ_s = 2Σ c_k T_k'(t)` and
 //! discrete energy `E(c) = ½ Σ_j w_j γ_s(t_j)ᵀ M(γ(t_j)) γ_s(t_j)` on the `K + 1 = 2D + 1`
@@ -21,7 +21,7 @@
 //! that converges with `err` above the tolerance is [`GeodesicStatus::PoorQuality`] (the
 //! curve is kept: its energy is still an upper bound of the true one). A solve that does not
 //! converge and fails the check, or meets a non-finite energy, falls back to the straight line
-//! ([`GeodesicStatus::Fallback`], counted; math.md §9). Angle coordinates of `x` are shifted
+//! ([`GeodesicStatus::Fallback`], counted; theory.md §9). Angle coordinates of `x` are shifted
 //! so that `|θ − θ_d| ≤ π` first. A solve does not allocate.
 
 use nalgebra::DMatrix;
@@ -40,7 +40,7 @@ pub struct GeodesicSettings {
     pub max_iterations: usize,
     /// Stop when `‖∇E‖∞ ≤ gradient_tolerance · √E`.
     pub gradient_tolerance: f64,
-    /// Accept the curve when the quality measure is below this (math.md §4.6: `10⁻³`).
+    /// Accept the curve when the quality measure is below this (theory.md §4.6: `10⁻³`).
     pub quality_tolerance: f64,
 }
 

@@ -1,4 +1,4 @@
-//! The discrete energy of the pseudospectral curve and its reduced gradient (math.md §4.6),
+//! The discrete energy of the pseudospectral curve and its reduced gradient (theory.md §4.6),
 //! the BFGS preconditioner and the geodesic-quality measure, for [`GeodesicSolver`].
 //!
 //! `E(c) = ½ Σ_j w_j γ_{s,j}ᵀ M(γ_j) γ_{s,j}`, and with `μ_j = M(γ_j)γ_{s,j}`

@@ -1,4 +1,4 @@
-//! The CCM tracking law on the learned model `f̄ = f + Bν` (math.md §4.7).
+//! The CCM tracking law on the learned model `f̄ = f + Bν` (theory.md §4.7).
 //!
 //! With the geodesic's tangents `γ_s(1)` at `x`, `γ_s(0)` at `x_d` and energy `E`:
 //!
@@ -8,12 +8,12 @@
 //! k = 0 if a ≤ 0,   k = −a b/‖b‖² otherwise   (min ‖k‖² s.t. bᵀk ≤ −a),
 //! ```
 //!
-//! so that `Ė ≤ −2λE` for the learned model (`‖b‖²` is guarded by `10⁻⁸`, math.md §9). With
+//! so that `Ė ≤ −2λE` for the learned model (`‖b‖²` is guarded by `10⁻⁸`, theory.md §9). With
 //! input bounds the QP `min ‖k‖² s.t. bᵀk ≤ −a, u_min ≤ u_d + k ≤ u_max` is solved by
 //! Clarabel and its status returned; when it is infeasible the closed form is clamped into
 //! the bounds (the guarantee is void for that step, as with any saturation).
 //!
-//! The bound on `‖k‖` (math.md §4.8) is in `feedback_bound.rs`.
+//! The bound on `‖k‖` (theory.md §4.8) is in `feedback_bound.rs`.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -123,7 +123,7 @@ impl CcmLaw {
         *k *= -a / denom;
     }
 
-    /// The feedback with input bounds `u_min ≤ u_d + k ≤ u_max` (the QP of math.md §4.7).
+    /// The feedback with input bounds `u_min ≤ u_d + k ≤ u_max` (the QP of theory.md §4.7).
     pub fn bounded(
         &mut self,
         geodesic: &GeodesicSolver,

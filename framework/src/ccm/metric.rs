@@ -1,10 +1,10 @@
-//! The dual contraction metric `W(x) = Σ_k φ_k(x) W_k` (math.md §4.2–4.3), its analytic
+//! The dual contraction metric `W(x) = Σ_k φ_k(x) W_k` (theory.md §4.2–4.3), its analytic
 //! derivatives `∂W/∂x_i = Σ_k ∂φ_k/∂x_i W_k`, the metric `M = W⁻¹`, and its bounds.
 //!
 //! The bounds `w̲ I ⪯ W(x) ⪯ w̄ I` on the synthesis box give the bounds on `M` used everywhere
-//! else: `α̲ = 1/w̄`, `ᾱ = 1/w̲` (math.md §4.2), so `α̲‖δ‖² ≤ δᵀMδ ≤ ᾱ‖δ‖²`.
+//! else: `α̲ = 1/w̄`, `ᾱ = 1/w̲` (theory.md §4.2), so `α̲‖δ‖² ≤ δᵀMδ ≤ ᾱ‖δ‖²`.
 //!
-//! Outside the box a polynomial `W` may lose definiteness (math.md §9, "Metric synthesis"), so
+//! Outside the box a polynomial `W` may lose definiteness (theory.md §9, "Metric synthesis"), so
 //! every coordinate the basis depends on is clamped into the box before evaluation, except a
 //! coordinate the basis is periodic in (the car's heading). `W` is therefore constant in a
 //! clamped coordinate outside the box, and its derivative there is zero.
@@ -162,7 +162,7 @@ impl Metric {
     pub fn coordinates(&self) -> &[usize] {
         &self.coordinates
     }
-    /// Whether `W` is constant (then geodesics are straight lines, math.md §4.6).
+    /// Whether `W` is constant (then geodesics are straight lines, theory.md §4.6).
     pub fn is_constant(&self) -> bool {
         self.coordinates.is_empty() || self.basis.len() == 1
     }

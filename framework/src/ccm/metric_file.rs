@@ -16,7 +16,7 @@
 //! }
 //! ```
 //!
-//! `alpha_lower = 1/w_upper` and `alpha_upper = 1/w_lower` bound `M = W⁻¹` (math.md §4.2);
+//! `alpha_lower = 1/w_upper` and `alpha_upper = 1/w_lower` bound `M = W⁻¹` (theory.md §4.2);
 //! `null` in the box means unbounded; `coefficients[k]` is `W_k` row by row, in the order of
 //! `functions` (informative labels of the basis). `synthesis` is an optional free-form record
 //! of how the metric was made (solver status, sample count, time). Loading checks every field

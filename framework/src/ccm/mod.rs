@@ -1,8 +1,8 @@
-//! Control contraction metrics (math.md §4): the dual metric `W(x) = Σ_k φ_k(x) W_k` and its
+//! Control contraction metrics (theory.md §4): the dual metric `W(x) = Σ_k φ_k(x) W_k` and its
 //! basis, SDP synthesis with Clarabel, verification on dense grids, Chebyshev-pseudospectral
 //! geodesics, and the CCM tracking law on the learned model `f̄ = f + Bν`.
 //!
-//! | file | math.md | what |
+//! | file | theory.md | what |
 //! |---|---|---|
 //! | `basis.rs` | §4.3–4.5 | `φ_k` and `∂φ_k/∂x` (constant, polynomial, car trig) |
 //! | `basis_bounds.rs` | — | rigorous `sup_cell |φ_k − φ_k(c)|` (closed-form gradient bounds) |

@@ -1,4 +1,4 @@
-//! Sample grids over a box: the sampled states of the SDP (math.md §4.3, "Samples") and the
+//! Sample grids over a box: the sampled states of the SDP (theory.md §4.3, "Samples") and the
 //! denser verification grid.
 //!
 //! A grid takes `points[i]` equally spaced values in coordinate `i` (both ends included); one

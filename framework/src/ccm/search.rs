@@ -1,5 +1,5 @@
 //! Extreme eigenvalues of `W` on a grid (the measured bounds stored with a synthesised
-//! metric) and the outer search on `λ` of math.md §4.3 ("Outer loop": a line search or
+//! metric) and the outer search on `λ` of theory.md §4.3 ("Outer loop": a line search or
 //! bisection on `λ` under a condition-number cap).
 
 use nalgebra::{DMatrix, DVector};
@@ -41,7 +41,7 @@ pub struct LambdaTrial {
     pub condition: Option<f64>,
 }
 
-/// Outer search on `λ` (math.md §4.3, "Outer loop"): bisection for the largest
+/// Outer search on `λ` (theory.md §4.3, "Outer loop"): bisection for the largest
 /// `λ ∈ [lo, hi]` whose SDP is feasible under `settings.condition_cap` (needed: without a
 /// cap the car is feasible at every `λ`). Returns the best solved synthesis (if any) and the
 /// trials.

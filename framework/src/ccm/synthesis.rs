@@ -1,4 +1,4 @@
-//! Sampled-state SDP synthesis of the dual metric with Clarabel (math.md §4.2–4.3).
+//! Sampled-state SDP synthesis of the dual metric with Clarabel (theory.md §4.2–4.3).
 //!
 //! Decision variables: the coefficients `W_k` of `W(x) = Σ_k φ_k(x) W_k` and the bounds
 //! `w̲, w̄`. For every sample `x_s` of the box
@@ -10,7 +10,7 @@
 //!
 //! minimising `w̄` (so, with `w̲ ≥ 1` fixing the scale, the condition number bound).
 //!
-//! The margin is `ε w̲` rather than math.md's `ε`: the constraints are then homogeneous in
+//! The margin is `ε w̲` rather than a fixed `ε`: the constraints are then homogeneous in
 //! `(W, w̲, w̄)`, so the margin cannot be made negligible by scaling `W` up (which a condition
 //! cap otherwise invites: with a cap the SDP inflates `w̲` to ~40 and a fixed `ε` is lost
 //! between the samples). With the usual `w̲ ≈ 1` the two coincide.
@@ -19,12 +19,12 @@
 //! `W_k` is written in the orthonormal frame `Q = [B⊥ B̃]` (`B̃` spans range `B`) as
 //! `W_k = Q Y_k Qᵀ`; for a basis function that depends on a coordinate `B` actuates, the
 //! block `B⊥ᵀ W_k B⊥ = (Y_k)_{⊥⊥}` is not a variable (it is zero), so `W⊥ = B⊥ᵀ W B⊥` does
-//! not depend on the actuated coordinates and C2 holds exactly (math.md §4.2).
+//! not depend on the actuated coordinates and C2 holds exactly (theory.md §4.2).
 //!
 //! **Clarabel form.** `min qᵀx` s.t. `s = b − A x ∈ K`; every matrix inequality
 //! `G₀ + Σ_v x_v G_v ⪰ 0` of order `p` is one `PSDTriangleConeT(p)` with rows
 //! `b = svec(G₀)`, `A_{:,v} = −svec(G_v)`, where `svec` stacks the upper triangle column by
-//! column with off-diagonal entries times `√2` (deps.md §2, math.md §4.3).
+//! column with off-diagonal entries times `√2` (theory.md §4.3).
 //!
 //! After solving, the bounds stored in the metric are *measured* on a grid four times denser
 //! than the samples (inflated by 0.5 %): sampled LMIs certify nothing between samples, and

@@ -1,5 +1,5 @@
 //! Verification of a metric on a grid denser than the synthesis samples plus random states
-//! (math.md §4.3, last bullet; §9 "Metric synthesis").
+//! (theory.md §4.3, last bullet; §9 "Metric synthesis").
 //!
 //! At every checked state `x` of the box it evaluates, with `F = −∂_f W + AW + WAᵀ + 2λW`:
 //!

@@ -18,14 +18,14 @@ use super::experiment::HBounds;
 use crate::error::Result;
 use crate::plan::{TubeProfile, interpolate_samples};
 
-/// Which bound forms the certificate relies on (math.md tags; `[DER]` means derived for cl1,
-/// not the paper's unpublished statement).
+/// Which bound forms the certificate relies on (`[SRC]`: from the named publication; `[DER]`:
+/// derived for cl1 in theory.md, not the paper's unpublished statement).
 pub const BOUND_FORMS: &[&str] = &[
-    "GP uniform error bound: Lederer et al. 2019 Thm 3.1 with Thm 3.2 (square-root form) [SRC], Jacobian extension and confidence split math.md §3.4-3.5 [DER]",
-    "tube conditions zeta_omega, zeta_Gamma / zeta_Ts and rho = rho_r + rho_a: math.md §6.3 [DER]",
-    "projection-law prediction error: math.md §5.6 [DER, rederived standard L1 argument]",
-    "piecewise-constant-law estimation error: math.md §5.3 [DER]",
-    "uniform ultimate bound delta_hat(omega, T): math.md §6.3 UUB [DER]",
+    "GP uniform error bound: Lederer et al. 2019 Thm 3.1 with Thm 3.2 (square-root form) [SRC], Jacobian extension and confidence split theory.md §3.4-3.5 [DER]",
+    "tube conditions zeta_omega, zeta_Gamma / zeta_Ts and rho = rho_r + rho_a: theory.md §6.3 [DER]",
+    "projection-law prediction error: theory.md §5.6 [DER, rederived standard L1 argument]",
+    "piecewise-constant-law estimation error: theory.md §5.3 [DER]",
+    "uniform ultimate bound delta_hat(omega, T): theory.md §6.3 UUB [DER]",
 ];
 
 /// A certified tube.

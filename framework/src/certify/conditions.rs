@@ -1,4 +1,4 @@
-//! The tube conditions of math.md §6.3 [DER] and the uniform ultimate bound.
+//! The tube conditions of theory.md §6.3 [DER] and the uniform ultimate bound.
 //!
 //! * filter: `ζ_ω = (Δ_ΘB/√α̲)[Δ_h̃/(ω − λ) + Δ_ḣ̃/(λω)] < ε`, `ω > λ`;
 //! * projection law: `ζ_Γ = (Δ_ΘB/(λ√α̲))((2ω + ‖A_m‖)Δ_B† + Δ_Ḃ†) x̄_Γ < ρ_a`,
@@ -172,7 +172,7 @@ pub fn minimal_rate(c: &TubeConstants, law: &LawParameters, omega: f64, rho_a: f
     Ok((z1 / rho_a).powi(2))
 }
 
-/// `δ̂(ω, T)` (math.md §6.3, UUB) for initial error `r₀`.
+/// `δ̂(ω, T)` (theory.md §6.3, UUB) for initial error `r₀`.
 pub fn ultimate_bound(
     c: &TubeConstants,
     d: &Derived,

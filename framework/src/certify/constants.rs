@@ -1,4 +1,4 @@
-//! The constants of the tube conditions (math.md §6.2): suprema over a set containing every
+//! The constants of the tube conditions (theory.md §6.2): suprema over a set containing every
 //! state of the tube — the system's state bounds `𝕏`, since the planner keeps `x_d` inside `𝕏`
 //! tightened by the tube's coordinate margins. Most are sampled maxima (see
 //! `certify::sampled_constants`), not proven suprema.
@@ -37,7 +37,7 @@ pub struct TubeConstants {
     /// `sup ‖B_I(x)E‖` along the uncertainty's directions `E` (`= ‖B_I‖` without them).
     #[serde(default)]
     pub input_b_dir_norm: f64,
-    /// `Δ_h̃ = Δ_{h−ν}` (math.md §3).
+    /// `Δ_h̃ = Δ_{h−ν}` (theory.md §3).
     pub h_tilde: f64,
     /// `Δ_∂h̃ = Δ_{∂(h−ν)}`.
     pub h_tilde_jacobian: f64,
@@ -117,7 +117,7 @@ impl TubeConstants {
     /// `Δ_ẋ ≤ Δ_{ẋ_d} + L_I ρ + ‖B_I‖Δ_{u_fb} + ‖B_I E‖(θ_max + Δ_h̃)` (constant `B`); the
     /// smaller of the two forms is used.
     ///
-    /// math.md §6.2 writes the full-state `sup‖f̄‖ + sup‖B‖(…)`, which is also valid but, for
+    /// The full-state form `sup‖f̄‖ + sup‖B‖(…)` (theory.md §6.2) is also valid but, for
     /// the planar quadrotor, multiplies every input by `‖B‖ = √2 l/J ≈ 92` although the
     /// drag's inputs `(v_x, v_z)` see only `‖B_I‖ = √2/m ≈ 2.9`; the full form makes the
     /// piecewise-constant law's condition `2‖B†‖‖B‖T_sΔ_∂h̃Δ_B < 1` unsatisfiable at 1 kHz.

@@ -1,4 +1,4 @@
-//! From constants to a tube (math.md §6.4 [DER]).
+//! From constants to a tube (theory.md §6.4 [DER]).
 //!
 //! * [`design`]: for targets `ε`, `ρ_a` and an initial-error bound `r₀`,
 //!   `ρ = √(ᾱ/α̲) r₀ + ε + ρ_a` (a fixed point when the constants depend on `ρ`), then

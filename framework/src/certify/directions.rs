@@ -1,6 +1,6 @@
 //! Tubes per direction [DER, cl1's own; docs/theory.md "Tubes per direction"].
 //!
-//! Every term of the tube bound (math.md §6.3: the initial term, `ζ_ω`, `ζ_Γ`/`ζ_Ts`, and the
+//! Every term of the tube bound (theory.md §6.3: the initial term, `ζ_ω`, `ζ_Γ`/`ζ_Ts`, and the
 //! decaying bound `δ̂`) bounds the Riemannian distance `D = √E(x_d, x)` itself; the Euclidean
 //! radius is `ρ = D̄/√α̲` with `D̄ = √α̲ ρ`. For a constant-speed geodesic `γ` from `x_d` to `x`,
 //! `γ_sᵀ M(γ) γ_s = D²`, and for any direction `c`, by Cauchy–Schwarz in the `M`-inner product,

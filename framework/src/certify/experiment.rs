@@ -1,4 +1,4 @@
-//! Certifying an experiment (math.md §6.4): the constants of §6.2 for a world file's system,
+//! Certifying an experiment (theory.md §6.4): the constants of §6.2 for a world file's system,
 //! metric, learned model and controller, then the tube for the prior-only bound (`cl1`) — which
 //! fixes `ω` — and, with `ω` and `T_s`/`Γ` unchanged, for each GP batch (`cl1_gp`).
 //!
@@ -140,7 +140,7 @@ const MEAN_SEARCH: SearchSettings = SearchSettings {
 };
 
 /// `Δ_h̃` and `Δ_∂h̃` of a GP on the tube set (its input coordinates), capped by the prior
-/// bound as [`HBounds`] states. The suprema over the box (math.md §3.6) are proven by branch
+/// bound as [`HBounds`] states. The suprema over the box (theory.md §3.6) are proven by branch
 /// and bound (1 % tolerance, 200 000 cells per search) for a GP with data and at most three
 /// inputs, the prior std for `N = 0`, and sampled (2000 samples) otherwise; the mean's
 /// suprema likewise, to 0.1 % (`MEAN_SEARCH`, [`crate::gp::mean_suprema`]; sampled when the
@@ -257,7 +257,7 @@ pub struct ModelSuprema {
 ///
 /// With uncertainty directions `E` (`h = Eη`, `u_a ∈ span E`) every input matrix is taken
 /// along them (derived): `Δ_ΘB = sup‖M^{1/2}BE‖`, `Δ_B† = sup‖EᵀB†‖`, `‖BE‖`, `‖B_I E‖` — the
-/// comparison inequality of math.md §6.3 only ever applies `B` to `u_a + h̃ ∈ span E`.
+/// comparison inequality of theory.md §6.3 only ever applies `B` to `u_a + h̃ ∈ span E`.
 pub fn sampled_model_constants(
     metric: &Metric,
     model: &LearnedModel,

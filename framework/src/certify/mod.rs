@@ -1,4 +1,4 @@
-//! Certification (math.md §6): the tube radius `ρ = ρ_r + ρ_a` the CL1-GP controller
+//! Certification (theory.md §6): the tube radius `ρ = ρ_r + ρ_a` the CL1-GP controller
 //! guarantees, the conditions on the filter bandwidth `ω` and the adaptation rate `Γ` (or
 //! sample period `T_s`), the decaying ultimate bound, and the [`TubeCertificate`].
 

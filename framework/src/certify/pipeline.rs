@@ -1,4 +1,4 @@
-//! Certifying a whole experiment (math.md §6.4): the design on the prior-only bound fixes
+//! Certifying a whole experiment (theory.md §6.4): the design on the prior-only bound fixes
 //! the filter bandwidth `ω` (the world's filter) and the law's `T_s`/`Γ`; the prior (mode
 //! `cl1`) and every GP batch of `[learning]` (mode `cl1_gp`) are then certified by the same
 //! minimal fixed point with those fixed (step 8: "no retuning"). Mode `ccm` gets the nominal
@@ -238,7 +238,7 @@ fn uub_times(experiment: &Experiment) -> Vec<f64> {
 /// Certifies the experiment for `batches` (the learned GPs, `N > 0`, conditioned with the
 /// `hyperparameters` frozen before them) under the plan bounds `plan` (`Δ_{u_d}`, `Δ_{ẋ_d}`).
 ///
-/// One procedure for every mode (math.md §6.4): the design ([`design`]) runs once, on the
+/// One procedure for every mode (theory.md §6.4): the design ([`design`]) runs once, on the
 /// prior-only bound, and fixes `ω` (the world's filter) and the law's `T_s` or `Γ`; then the
 /// prior and every batch are certified by the same minimal fixed point ([`recertify`]) with
 /// that design unchanged, so "ρ shrinks with data" compares like with like.

@@ -2,7 +2,7 @@
 //! the rate of the uncertainty's input coordinates along the plan,
 //! `Δ_{ẋ_d} ≥ ‖(f̄(x_d) + B u_d)_I‖`, which lets `Δ_ẋ` keep the cancellation between drift
 //! and input (a hovering quadrotor's `−g cos φ + (u₁ + u₂)/m ≈ 0`) instead of bounding
-//! `‖f̄_I‖` and `‖B_I u_d‖` apart (math.md §6.2 [DER, sharpened]).
+//! `‖f̄_I‖` and `‖B_I u_d‖` apart (theory.md §6.2 [DER, sharpened]).
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};

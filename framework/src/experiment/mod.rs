@@ -1,4 +1,4 @@
-//! The paper's experiments end to end (seed §4; design.md §6–7): for a world file, **learn**
+//! The paper's experiments end to end (seed §4; README.md, "Set up and run"): for a world file, **learn**
 //! the frozen hyperparameters, then each GP batch of `[learning]` (data seeded) → **certify**
 //! (the prior design fixes `ω` and `T_s`/`Γ`; the prior and every batch are certified by the
 //! same minimal fixed point with them fixed) → **plan** one trajectory per mode with its own

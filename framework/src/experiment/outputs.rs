@@ -1,4 +1,4 @@
-//! Writing a run's outputs into a directory (design.md §7): `results.json`; `runs.csv`, one
+//! Writing a run's outputs into a directory (README.md, "Set up and run"): `results.json`; `runs.csv`, one
 //! row per run of every mode (the columnar summary a notebook loads with one
 //! `pandas.read_csv`); one CSV per kept trace (`runs/<label>_<k>.csv`:
 //! `t, x, x_d, u, ‖x − x_d‖, ρ, UUB, E`; which runs keep theirs is

@@ -1,4 +1,4 @@
-//! The results of `cl1 run` (design.md §7): `results.json` as serde types. Everything here
+//! The results of `cl1 run` (README.md, "Set up and run"): `results.json` as serde types. Everything here
 //! is a deterministic function of the world file and the seed — no wall-clock times — so
 //! the same seed gives byte-identical files for any number of worker threads.
 

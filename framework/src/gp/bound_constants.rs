@@ -1,5 +1,5 @@
 //! The constants of the uniform error bound (Lederer, Umlauft & Hirche 2019, Thm 3.1–3.2;
-//! math.md §3.1–3.5) for one GP output on a box `𝕏 ⊂ ℝᵈ`.
+//! theory.md §3.1–3.5) for one GP output on a box `𝕏 ⊂ ℝᵈ`.
 //!
 //! * covering number: `log M(τ, 𝕏) = Σ_l log ⌈(b_l − a_l)√d/(2τ)⌉` (§3.2);
 //! * `β₁ = 2 log(M/δ₁)`, `β₂ = 2 log(M/δ₂)`, with `δ₁ = δ/(4m)` (values), `δ₂ = δ/(4md)`

@@ -1,4 +1,4 @@
-//! The paper's data model (math.md §1.4):
+//! The paper's data model (theory.md §1.4):
 //! `y_k = B†(x_k)(ẋ_k − f(x_k)) − u_k + κ_k`, `κ_k ~ N(0, σ²I_m)`, always with the *original*
 //! `f` (the GP learns all of `h`). Data come from the simulated truth at states sampled
 //! uniformly in a box (seeded; `ẋ_k = f + B(u_k + h)` with random admissible `u_k`), or from a

@@ -1,5 +1,5 @@
 //! Learning for an experiment: the world file's `[learning]` settings applied to data drawn
-//! from its `[truth]` (math.md §1.4), giving the GP whose mean `ν` the planner and the
+//! from its `[truth]` (theory.md §1.4), giving the GP whose mean `ν` the planner and the
 //! controller use.
 //!
 //! The uniform error bound (Theorem 3) holds for hyperparameters that do not depend on the
@@ -133,7 +133,7 @@ fn data_hash(data: &Dataset) -> String {
 
 impl FrozenHyperparameters {
     /// The experiment's hyperparameters: the given kernel for every output, or the fit of
-    /// `[learning.fit]` on its own data set (math.md §2.5), never on a batch.
+    /// `[learning.fit]` on its own data set (theory.md §2.5), never on a batch.
     pub fn for_experiment(experiment: &Experiment) -> Result<Self> {
         let learning = learning(experiment)?;
         let q = learning.outputs(experiment.system.input_dim());
@@ -252,7 +252,7 @@ pub struct LearnedBatch {
 }
 
 impl LearnedBatch {
-    /// Learns batch `n` of the experiment with `frozen` hyperparameters (math.md §1.4).
+    /// Learns batch `n` of the experiment with `frozen` hyperparameters (theory.md §1.4).
     pub fn learn(
         experiment: &Experiment,
         frozen: &FrozenHyperparameters,

@@ -1,4 +1,4 @@
-//! Hyperparameter fitting: maximise the log marginal likelihood (math.md §2.5) over
+//! Hyperparameter fitting: maximise the log marginal likelihood (theory.md §2.5) over
 //! `θ = (log σ_f, log ℓ₁..log ℓ_d, log σ)` (the kernel's log-hyperparameters, then `log σ`
 //! when the noise is fitted) inside a box, by a projected L-BFGS from several starts.
 //!

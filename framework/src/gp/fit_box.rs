@@ -1,4 +1,4 @@
-//! The box and the starts of the hyperparameter fit (math.md §2.5), in log space
+//! The box and the starts of the hyperparameter fit (theory.md §2.5), in log space
 //! `θ = (log σ_f, log ℓ₁, …, log ℓ_d, log σ)` (the last entry only when the noise is fitted).
 //!
 //! **Box.** The interval hull of two boxes, intersected with the kernel's valid range

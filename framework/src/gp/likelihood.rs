@@ -1,4 +1,4 @@
-//! The log marginal likelihood and its gradient in log-hyperparameters (math.md §2.5,
+//! The log marginal likelihood and its gradient in log-hyperparameters (theory.md §2.5,
 //! Rasmussen & Williams eq. 5.8–5.9).
 //!
 //! `log p(y|X,θ) = −½ yᵀα − Σ log L_ii − (N/2) log 2π`,

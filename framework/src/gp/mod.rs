@@ -1,4 +1,4 @@
-//! Gaussian-process learning of the matched uncertainty (math.md §1.4, §2, §3): one
+//! Gaussian-process learning of the matched uncertainty (theory.md §1.4, §2, §3): one
 //! independent GP per component of `h`, with the posterior of the Jacobian, hyperparameter
 //! fitting, online updates and the uniform error bounds of Theorem 3.
 

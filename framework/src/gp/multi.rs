@@ -1,4 +1,4 @@
-//! The multi-output GP of math.md §1.4 and §2: one independent GP per component `h_i` of the
+//! The multi-output GP of theory.md §1.4 and §2: one independent GP per component `h_i` of the
 //! matched uncertainty, each seeing the same chosen state coordinates (e.g. the car's drag
 //! GP sees only `v`). As a [`MatchedMean`] it supplies `ν(x)` and `∂ν/∂x` (zero columns for
 //! the coordinates the GPs do not see) to the planner and the controller.

@@ -1,12 +1,12 @@
 //! One GP output: the exact posterior of a zero-mean GP `g ~ GP(0, k)` from noisy samples
-//! `y_k = g(x_k) + κ_k`, `κ_k ~ N(0, σ²)` (math.md §2.1, §2.3).
+//! `y_k = g(x_k) + κ_k`, `κ_k ~ N(0, σ²)` (theory.md §2.1, §2.3).
 //!
 //! With `K̃ = K(X, X) + (σ² + ε) I = LLᵀ`, `α = L⁻ᵀL⁻¹y`, `k_* = K(X, x_*)`, `v = L⁻¹k_*`:
 //! `ν(x_*) = k_*ᵀα`, `σ²_N(x_*) = k(x_*, x_*) − vᵀv` (clamped at 0),
 //! `∇ν(x_*) = Jᵀα` with `J_{k,:} = ∇_x k(x_*, x_k)ᵀ`, and the gradient covariance
 //! `Σ_∇(x_*) = ∇_x∇_{x'}ᵀk(x_*, x_*) − VᵀV`, `V = L⁻¹J`.
 //! The jitter `ε` is 0 unless the factorisation fails; it then starts at `10⁻⁸σ_f²` and
-//! grows ×10 up to `10⁻⁴σ_f²` (math.md §9), and the status records it.
+//! grows ×10 up to `10⁻⁴σ_f²` (theory.md §9), and the status records it.
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -257,12 +257,12 @@ impl GpOutput {
         self.status
     }
 
-    /// `‖K̃⁻¹‖ ≤ 1/(σ² + ε)`: the safe bound of math.md §3.1 (`K` is positive semidefinite).
+    /// `‖K̃⁻¹‖ ≤ 1/(σ² + ε)`: the safe bound of theory.md §3.1 (`K` is positive semidefinite).
     pub fn inverse_gram_norm_bound(&self) -> f64 {
         1.0 / (self.noise_std * self.noise_std + self.status.jitter)
     }
 
-    /// `log p(y | X, θ) = −½ yᵀα − Σ log L_ii − (N/2) log 2π` (math.md §2.5).
+    /// `log p(y | X, θ) = −½ yᵀα − Σ log L_ii − (N/2) log 2π` (theory.md §2.5).
     pub fn log_marginal_likelihood(&self) -> f64 {
         let n = self.len() as f64;
         -0.5 * self.targets.dot(&self.alpha)

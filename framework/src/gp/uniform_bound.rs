@@ -1,4 +1,4 @@
-//! The uniform error bounds of Theorem 3 (math.md §3.5–3.6) for a multi-output GP:
+//! The uniform error bounds of Theorem 3 (theory.md §3.5–3.6) for a multi-output GP:
 //!
 //! `Δh(x, τ) = (Σ_i (√β₁ σ_{N,i}(x) + γ_i)²)^{1/2}`,
 //! `∇Δh(x, τ) = (Σ_{i,j} (√β₂ σ_{N,ij}(x) + γ_ij)²)^{1/2}` (Frobenius, hence spectral),
@@ -327,7 +327,7 @@ impl CellConstants {
 }
 
 impl<'a> UniformErrorBound<'a> {
-    /// Computes every constant (math.md §3.7 steps 1–4).
+    /// Computes every constant (theory.md §3.7 steps 1–4).
     pub fn new(gp: &'a MultiOutputGp, domain: Bounds, settings: BoundSettings) -> Result<Self> {
         let m = gp.outputs().len();
         let constants = gp
@@ -369,7 +369,7 @@ impl<'a> UniformErrorBound<'a> {
         }
     }
 
-    /// The suprema over the box by `method` (math.md §3.6).
+    /// The suprema over the box by `method` (theory.md §3.6).
     pub fn supremum(&self, method: &SupremumMethod) -> Result<BoundReport> {
         let d = self.domain.dim();
         let mut covering = None;

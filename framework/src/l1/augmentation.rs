@@ -1,4 +1,4 @@
-//! The L1 adaptive augmentation `u_a = −C(s) μ̂` (math.md §5): predictor, adaptation law and
+//! The L1 adaptive augmentation `u_a = −C(s) μ̂` (theory.md §5): predictor, adaptation law and
 //! low-pass filter, run at the control rate.
 //!
 //! At each control sample `t_k` with measured `x_k`: [`L1Augmentation::adapt`] forms
@@ -152,7 +152,7 @@ impl L1Augmentation {
         Ok(self)
     }
 
-    /// Starts a run from `x₀`: `x̂ = x₀`, `μ̂ = 0`, `u_f = 0` (math.md §9).
+    /// Starts a run from `x₀`: `x̂ = x₀`, `μ̂ = 0`, `u_f = 0` (theory.md §9).
     pub fn reset(&mut self, x0: &DVector<f64>) {
         self.predictor.reset(x0);
         self.mu_hat.fill(0.0);

@@ -1,11 +1,11 @@
-//! The CL1-GP controller (seed §3; math.md §4.7, §5): `u = u_c + u_a`, with `u_c` the CCM law
+//! The CL1-GP controller (seed §3; theory.md §4.7, §5): `u = u_c + u_a`, with `u_c` the CCM law
 //! on the learned model `f̄ = f + Bν` and `u_a = −C(s)μ̂` the L1 augmentation compensating
 //! `h̃ = h − ν`. Without an augmentation it is the `ccm` mode of the experiments.
 //!
 //! Order at each sample `t_k` (measured `x_k`): propagate the predictor over the previous
 //! interval with the input that was applied, `u_c = u_d + k` from the geodesic, `u_a` from
 //! `x̃_k`, then `u = u_c + u_a` clamped to the input bounds (the predictor sees the clamped
-//! input, math.md §9; saturation voids the guarantee). A new GP is swapped in between runs by
+//! input, theory.md §9; saturation voids the guarantee). A new GP is swapped in between runs by
 //! [`Cl1Controller::set_model`], with `Γ`/`T_s`, `ω` and the metric unchanged.
 
 use nalgebra::DVector;

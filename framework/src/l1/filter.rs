@@ -1,8 +1,8 @@
 //! The `Filter` trait: the strictly proper low-pass filter `C(s)` of the L1 augmentation,
-//! `u_a = −C(s) μ̂` (math.md §5.4), with `C(0) = I`.
+//! `u_a = −C(s) μ̂` (theory.md §5.4), with `C(0) = I`.
 //!
 //! A filter is a small state machine advanced once per control step. The certificate needs
-//! three of its norms (math.md §5.4, §6): `‖C‖_L1`, `‖(1 − C(s))/s‖_L1` and `‖s C(s)‖_L1`.
+//! three of its norms (theory.md §5.4, §6): `‖C‖_L1`, `‖(1 − C(s))/s‖_L1` and `‖s C(s)‖_L1`.
 //! Lifecycle: [`Filter::reset`] at the start of every run (state to zero, the channel
 //! count fixed), then [`Filter::step`] at every control step.
 //!
@@ -72,7 +72,7 @@ use std::fmt::Debug;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
-/// The `𝓛₁` norms of a filter that enter the tube conditions (math.md §5.4).
+/// The `𝓛₁` norms of a filter that enter the tube conditions (theory.md §5.4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FilterNorms {
     /// `‖C(s)‖_L1` (1 for a filter with a positive impulse response and `C(0) = 1`).

@@ -1,4 +1,4 @@
-//! The first-order low-pass filter `C(s) = ω/(s + ω) I_m` (math.md §5.4).
+//! The first-order low-pass filter `C(s) = ω/(s + ω) I_m` (theory.md §5.4).
 //!
 //! State form `u̇_f = −ω u_f + ω μ̂`, discretised exactly under zero-order hold:
 //! `u_f[k+1] = e^{−ωT} u_f[k] + (1 − e^{−ωT}) μ̂[k]`, unconditionally stable for any `ωT`.

@@ -1,4 +1,4 @@
-//! The Lyapunov equation `A_mᵀP + PA_m = −Q` of the L1 predictor (math.md §5.5).
+//! The Lyapunov equation `A_mᵀP + PA_m = −Q` of the L1 predictor (theory.md §5.5).
 //!
 //! Solved as the linear system `(I ⊗ A_mᵀ + A_mᵀ ⊗ I) vec(P) = −vec(Q)` by LU (`n ≤ 6` here,
 //! so the `n² × n²` system is tiny), then symmetrised. For `A_m = −a_s I`, `Q = qI` the

@@ -1,4 +1,4 @@
-//! The L1 adaptive augmentation (math.md §5): the state predictor, the adaptation laws
+//! The L1 adaptive augmentation (theory.md §5): the state predictor, the adaptation laws
 //! (projection, piecewise constant), the low-pass filter `C(s)`, the Lyapunov solve, and the
 //! CL1-GP controller that adds the augmentation to the CCM law.
 

@@ -1,4 +1,4 @@
-//! The L1 state predictor (math.md §5.1, the seed's typo fixed):
+//! The L1 state predictor (theory.md §5.1, the seed's typo fixed):
 //! `x̂̇ = f̄(x) + B(x)(u + μ̂) + A_m x̃`, `x̃ = x̂ − x`, `x̂(0) = x₀`, with `A_m` Hurwitz.
 //!
 //! Sampled-data form [DER]: with the measured `x_k`, `f̄(x_k)`, `B(x_k)`, `u_k`, `μ̂_k` held
@@ -56,7 +56,7 @@ impl StatePredictor {
         })
     }
 
-    /// `A_m = −a_s I_n` (math.md §5.1's recommended choice).
+    /// `A_m = −a_s I_n` (theory.md §5.1's recommended choice).
     pub fn diagonal(a_s: f64, n: usize) -> Result<Self> {
         if !(a_s.is_finite() && a_s > 0.0) {
             return Err(Error::setting(
@@ -111,7 +111,7 @@ impl StatePredictor {
         (&self.exp_at, &self.phi)
     }
 
-    /// The piecewise-constant law's gain `Φ(T)⁻¹e^{A_mT}` (math.md §5.3), cached per `T`.
+    /// The piecewise-constant law's gain `Φ(T)⁻¹e^{A_mT}` (theory.md §5.3), cached per `T`.
     pub fn piecewise_gain(&mut self, dt: f64) -> &DMatrix<f64> {
         self.discretisation(dt);
         &self.gain

@@ -1,4 +1,4 @@
-//! The projection operator of the L1 adaptation law (math.md §5.2; Hovakimyan & Cao 2010,
+//! The projection operator of the L1 adaptation law (theory.md §5.2; Hovakimyan & Cao 2010,
 //! App. B).
 //!
 //! With the convex `f_p(θ) = ((ε_θ + 1)‖θ‖² − θ_max²)/(ε_θ θ_max²)`,

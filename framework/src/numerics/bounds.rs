@@ -83,7 +83,7 @@ impl Bounds {
     }
 
     /// The box shrunk by `margin_i` on every side of coordinate `i` (tube tightening,
-    /// math.md §8.3). Fails if a coordinate becomes empty.
+    /// theory.md §8.3). Fails if a coordinate becomes empty.
     pub fn tightened(&self, margin: &DVector<f64>) -> Result<Self> {
         Self::new(&self.lower + margin, &self.upper - margin)
     }

@@ -2,8 +2,8 @@
 //!
 //! `x⁺ = x + h/6 (k₁ + 2k₂ + 2k₃ + k₄)` with `k₁ = F(x)`, `k₂ = F(x + h/2 k₁)`,
 //! `k₃ = F(x + h/2 k₂)`, `k₄ = F(x + h k₃)`; local error `O(h⁵)`, global `O(h⁴)`.
-//! Used by the simulator (the plant, math.md §9 "Sampling time and simulation") and by the
-//! planners' discretisation (math.md §8.1), so both integrate the same way.
+//! Used by the simulator (the plant, theory.md §9 "Sampling time and simulation") and by the
+//! planners' discretisation (theory.md §8.1), so both integrate the same way.
 
 use nalgebra::DVector;
 

@@ -1,6 +1,6 @@
 //! Allocation-free Cholesky factorisation and solves for the small (`n ≤ ~10`) SPD matrices of
 //! the control step and the planner: the metric `W(x)` at each geodesic quadrature node
-//! (math.md §4.6, §9) and `Q_uu + ρI` in ALTRO's backward pass (math.md §8.1). The large GP
+//! (theory.md §4.6, §9) and `Q_uu + ρI` in ALTRO's backward pass (theory.md §8.1). The large GP
 //! Gram matrices go through LAPACK instead ([`super::lapack`]).
 
 use nalgebra::DMatrix;

@@ -1,4 +1,4 @@
-//! Planning with tubes (math.md §8): the [`Planner`] trait, the planning problem and the plan;
+//! Planning with tubes (theory.md §8): the [`Planner`] trait, the planning problem and the plan;
 //! ALTRO (§8.1) and kinodynamic BIT* with ALTRO steering (§8.2), both keeping the tube of
 //! §8.3 clear, and the independent [`verify()`] every plan passes before it is called solved.
 //!

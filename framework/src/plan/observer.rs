@@ -1,4 +1,4 @@
-//! Progress reports of the iterative planners (argmin's `Observe` habit, style.md §12): a
+//! Progress reports of the iterative planners (argmin's `Observe` habit): a
 //! planner calls every observer it was given at each outer ALTRO iteration and at each BIT*
 //! batch and improvement. Observers see values, never the solver, and cannot change it.
 

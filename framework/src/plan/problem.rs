@@ -1,4 +1,4 @@
-//! What a planner is given and what it returns (math.md §8, §8.3).
+//! What a planner is given and what it returns (theory.md §8, §8.3).
 //!
 //! The problem carries the *learned* model `f̄ = f + Bν` (never the true `h`), the world, the
 //! start, the goal region, the tube (a constant radius `ρ` or the decaying ultimate bound
@@ -42,7 +42,7 @@ impl GoalRegion {
 pub enum TubeProfile {
     /// A constant radius `ρ`.
     Constant(f64),
-    /// Samples `(t, δ̂(t))` of the decaying ultimate bound, capped by `ρ` (math.md §8.3).
+    /// Samples `(t, δ̂(t))` of the decaying ultimate bound, capped by `ρ` (theory.md §8.3).
     Decaying {
         /// The cap `ρ`.
         rho: f64,
@@ -127,7 +127,7 @@ pub struct PlanningProblem<'a> {
 impl<'a> PlanningProblem<'a> {
     /// The problem of a world file: its world, start and goal, the model's state bounds
     /// tightened by the tube's largest radius `ρ` in every coordinate and its input bounds as
-    /// the model gives them (math.md §8.3), the settings' horizon, step and budget. A
+    /// the model gives them (theory.md §8.3), the settings' horizon, step and budget. A
     /// certified tube replaces both tightenings with its own margins through
     /// [`PlanningProblem::with_margins`].
     pub fn for_experiment(

@@ -1,4 +1,4 @@
-//! Independent verification of a plan (math.md §8.3, §9 "Planner"), run on every plan before
+//! Independent verification of a plan (theory.md §8.3, §9 "Planner"), run on every plan before
 //! it may be called solved.
 //!
 //! For each knot interval `[t_k, t_{k+1}]` the learned model is re-integrated from `x_d(t_k)`
@@ -24,7 +24,7 @@ use crate::trajectory::Trajectory;
 /// Tolerances of the check.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VerifySettings {
-    /// RK4 sub-steps per knot interval (math.md §8.3: `h/10`).
+    /// RK4 sub-steps per knot interval (theory.md §8.3: `h/10`).
     pub substeps: usize,
     /// Largest admissible one-interval defect (state units).
     pub defect_tolerance: f64,

@@ -6,7 +6,7 @@
 //! coordinates are wrapped into `(−π, π]` and the state is checked: a non-finite state is an
 //! [`Error::NonFiniteState`], never a panic. An optional Gaussian measurement noise on the
 //! state the controller sees is drawn from a generator seeded by [`SimSettings::seed`], so a
-//! run is a deterministic function of its inputs and seed. math.md §9 ("Sampling time and
+//! run is a deterministic function of its inputs and seed. theory.md §9 ("Sampling time and
 //! simulation"): plant at 1–2 ms with ZOH control.
 
 mod tube_monitor;

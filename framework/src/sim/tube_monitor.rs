@@ -1,4 +1,4 @@
-//! The runtime tube monitor (seed Thm 4; math.md §6): at every control sample it records
+//! The runtime tube monitor (seed Thm 4; theory.md §6): at every control sample it records
 //! `‖x − x_d(t)‖` against the certified radius `ρ` and the decaying ultimate bound
 //! `δ̂(ω, t)`, the Riemannian energy when the controller reports one, the collisions with the
 //! world (clearance of the vehicle's disc), and ends the run at the first collision.

@@ -1,5 +1,5 @@
 //! World files: the TOML schema, its components, and validation into a checked
-//! [`Experiment`] before anything runs (design.md §5).
+//! [`Experiment`] before anything runs (README.md, "World files").
 //!
 //! Every table denies unknown fields; components (system, truth, kernel, filter, planner)
 //! are chosen by `type` through typetag; geometry is a closed enum. A bad file gets one

@@ -1,4 +1,4 @@
-//! The world-file schema as serde types (design.md §5). Every table denies unknown fields;
+//! The world-file schema as serde types (README.md, "World files"). Every table denies unknown fields;
 //! every default is written here, next to the field it fills.
 
 use std::collections::BTreeMap;
@@ -110,7 +110,7 @@ pub struct MetricSection {
     pub file: Option<PathBuf>,
 }
 
-/// The basis of the dual metric `W(x) = Σ φ_k(x) W_k` (math.md §4).
+/// The basis of the dual metric `W(x) = Σ φ_k(x) W_k` (theory.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BasisKind {
@@ -118,7 +118,7 @@ pub enum BasisKind {
     Constant,
     /// Monomials of the non-actuated coordinates up to `degree`.
     Polynomial,
-    /// The car's trigonometric/rational basis (math.md §4.4).
+    /// The car's trigonometric/rational basis (theory.md §4.4).
     CarTrig,
 }
 
@@ -152,10 +152,10 @@ pub struct LearningSection {
     /// Data-set sizes to learn from, in order (0 = prior only).
     #[serde(default = "default_batches")]
     pub batches: Vec<usize>,
-    /// Measurement-noise standard deviation `σ` of the data (math.md §1.4).
+    /// Measurement-noise standard deviation `σ` of the data (theory.md §1.4).
     #[serde(default = "default_noise_std")]
     pub noise_std: f64,
-    /// Failure probability `δ` of the uniform error bound (math.md §3).
+    /// Failure probability `δ` of the uniform error bound (theory.md §3).
     #[serde(default = "default_delta")]
     pub delta: f64,
     /// State coordinates the GP sees (default: all).
@@ -238,7 +238,7 @@ fn default_rate() -> f64 {
     1000.0
 }
 
-/// The adaptation law (math.md §5.2, §5.3).
+/// The adaptation law (theory.md §5.2, §5.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AdaptationLaw {
@@ -268,7 +268,7 @@ fn default_a_s() -> f64 {
     10.0
 }
 
-/// `[certificate]`: the targets of the prior-only design (math.md §6.4 step 1). The filter
+/// `[certificate]`: the targets of the prior-only design (theory.md §6.4 step 2). The filter
 /// bandwidth `ω` is the world's `[controller.l1.filter]` one, checked against `ε`; the
 /// learned batches are then re-certified with `ω` and `T_s`/`Γ` fixed (step 8).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

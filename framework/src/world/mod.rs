@@ -1,9 +1,9 @@
-//! The world over rapier2d: obstacles, bounds, and clearance queries (design.md §4–5).
+//! The world over rapier2d: obstacles, bounds, and clearance queries (README.md, "World files").
 //!
 //! The *signed clearance* of a point `p` is `c(p) = dist(p, ∂O)` outside the obstacle union
 //! `O` and `−depth` inside it. A disc of radius `r` at `p` is free iff `c(p) ≥ r`; a tube of
 //! radius `ρ` around a path of a vehicle of radius `r_v` is free iff `c ≥ ρ + r_v` along the
-//! whole path (math.md §8.3). Since `c` is 1-Lipschitz outside `O`, a path check can step
+//! whole path (theory.md §8.3). Since `c` is 1-Lipschitz outside `O`, a path check can step
 //! by `c − r` (sphere tracing) and be exact up to its minimum step.
 
 mod clearance;

@@ -1,4 +1,4 @@
-//! Obstacle geometry: a closed set of shapes (design.md §5; parry's `TypedShape` habit).
+//! Obstacle geometry: a closed set of shapes (README.md, "World files"; parry's `TypedShape` habit).
 //!
 //! * `circle`: centre `c`, radius `r > 0`;
 //! * `box`: centre, half extents `(h_x, h_y) > 0`, rotation `angle` (rad, counter-clockwise);

@@ -1,4 +1,4 @@
-//! The Matérn 5/2 constants of the GP bounds (math.md §2.4, §3.4), for `σ_f = 1` and unit
+//! The Matérn 5/2 constants of the GP bounds (theory.md §2.4, §3.4), for `σ_f = 1` and unit
 //! lengthscales; the kernel scales them by `σ_f²` and its lengthscales.
 //!
 //! With `z = Λ^{-1/2}(x − x')`, `r = ‖z‖`, `s = √5 r`, `k = σ_f² (1 + s + s²/3) e^{−s}` is radial

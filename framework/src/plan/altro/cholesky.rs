@@ -1,5 +1,5 @@
 //! Column and vector solves with a factor of [`crate::numerics::small_cholesky`], for the
-//! `m × m` matrix `Q_uu + ρI` of the backward pass (math.md §8.1): a failed factorisation is the
+//! `m × m` matrix `Q_uu + ρI` of the backward pass (theory.md §8.1): a failed factorisation is the
 //! signal to raise the regularisation `ρ`.
 
 use nalgebra::{DMatrix, DVector};

@@ -1,4 +1,4 @@
-//! The constraints of the tube-aware trajectory problem (math.md §8.1, §8.3), each a scalar
+//! The constraints of the tube-aware trajectory problem (theory.md §8.1, §8.3), each a scalar
 //! `c(x) ≤ 0` (or `= 0`) with a sparse gradient, evaluated without allocation.
 //!
 //! * Obstacles, inflated by `ι_k = ρ(t_k) + r_vehicle + margin` at knot `k`:

@@ -1,4 +1,4 @@
-//! The augmented-Lagrangian bookkeeping of ALTRO's outer loop (math.md §8.1): the dual and
+//! The augmented-Lagrangian bookkeeping of ALTRO's outer loop (theory.md §8.1): the dual and
 //! penalty updates `λ_i ← max(0, λ_i + μ_i c_i)` (inequalities), `λ_i ← λ_i + μ_i c_i`
 //! (equalities), `|λ| ≤ λ_max`, `μ ← min(φμ, μ_max)`; the largest violation
 //! (`max(c, 0)` or `|c|`); and the objective `J` with its optional path term.

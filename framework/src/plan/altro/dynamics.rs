@@ -1,5 +1,5 @@
 //! The RK4 discretisation `x_{k+1} = φ(x_k, u_k) (+ s_k)` of the learned model
-//! `ẋ = F(x, u) = f(x) + B(x)(u + ν(x))` (math.md §8.1), and its Jacobians `A_k = ∂φ/∂x`,
+//! `ẋ = F(x, u) = f(x) + B(x)(u + ν(x))` (theory.md §8.1), and its Jacobians `A_k = ∂φ/∂x`,
 //! `B_k = ∂φ/∂u`.
 //!
 //! With analytic model Jacobians, `F_x = ∂f/∂x + Σ_j (∂B/∂x_j)(u+ν) e_jᵀ + B ∂ν/∂x` and

@@ -1,4 +1,4 @@
-//! The quadratic expansion of the augmented Lagrangian at one knot (math.md §8.1):
+//! The quadratic expansion of the augmented Lagrangian at one knot (theory.md §8.1):
 //! `ℓ_x`, `ℓ_xx`, `ℓ_u`, `ℓ_uu`, `ℓ_ux` of
 //! `L_A = J + Σ_k [λ_kᵀ c_k + ½ c_kᵀ I_{μ,k} c_k]`, with `(I_μ)_ii = 0` for an inactive
 //! inequality (`c_i < 0`, `λ_i = 0`) and `μ_i` otherwise, the Gauss–Newton constraint Hessians

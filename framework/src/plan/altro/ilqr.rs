@@ -1,4 +1,4 @@
-//! The inner loop of ALTRO: iLQR on the augmented Lagrangian (math.md §8.1).
+//! The inner loop of ALTRO: iLQR on the augmented Lagrangian (theory.md §8.1).
 //!
 //! Backward pass from `P_N = ∇²ℓ_N`, `p_N = ∇ℓ_N`:
 //! `Q_xx = ℓ_xx + AᵀP′A`, `Q_uu = ℓ_uu + BᵀP′B + ρI`, `Q_ux = ℓ_ux + BᵀP′A`, `Q_x = ℓ_x + Aᵀp′`,

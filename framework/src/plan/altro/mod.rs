@@ -1,4 +1,4 @@
-//! ALTRO: augmented-Lagrangian iLQR (Howell, Jackson, Manchester 2019; math.md §8.1) on the
+//! ALTRO: augmented-Lagrangian iLQR (Howell, Jackson, Manchester 2019; theory.md §8.1) on the
 //! RK4-discretised learned model, with the tube's obstacle and bound constraints (§8.3).
 //!
 //! ```text

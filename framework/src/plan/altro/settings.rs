@@ -1,8 +1,8 @@
-//! ALTRO's settings, with the Altro.jl defaults (math.md §8.1; `src/solver_opts.jl` of
+//! ALTRO's settings, with the Altro.jl defaults (theory.md §8.1; `src/solver_opts.jl` of
 //! `RoboticExplorationLab/Altro.jl`, whose `SolverOptions` give `cost_tolerance_intermediate
 //! = 1e-4`, `gradient_tolerance_intermediate = 1`, a line-search interval `[1e-8, 10]`,
-//! `iterations_inner = 300`, `iterations = 1000`, `iterations_outer = 30`; math.md's
-//! `1e-3` and `[1e-4, 10]` differ from that file and are not used).
+//! `iterations_inner = 300`, `iterations = 1000`, `iterations_outer = 30`; the `1e-3` and
+//! `[1e-4, 10]` of an earlier design note differ from that file and are not used).
 
 use serde::{Deserialize, Serialize};
 
@@ -53,9 +53,9 @@ pub struct AltroSettings {
     /// `line_search_upper_bound`).
     pub line_search_bounds: [f64; 2],
     /// Regularisation bounds `[ρ_min, ρ_max]` of the backward pass (Altro.jl `bp_reg_min`,
-    /// `bp_reg_max`); failures multiply `ρ` by 10 (math.md §8.1).
+    /// `bp_reg_max`); failures multiply `ρ` by 10 (theory.md §8.1).
     pub regularization_bounds: [f64; 2],
-    /// Start from a straight-line state trajectory with slack controls (math.md §8.1).
+    /// Start from a straight-line state trajectory with slack controls (theory.md §8.1).
     pub infeasible_start: bool,
     /// Weight of the slack controls' cost in the infeasible start.
     pub slack_cost: f64,

@@ -1,4 +1,4 @@
-//! The augmented-Lagrangian outer loop of ALTRO (math.md §8.1) and the solver's buffers.
+//! The augmented-Lagrangian outer loop of ALTRO (theory.md §8.1) and the solver's buffers.
 //!
 //! `L_A = J + Σ_k [λ_kᵀ c_k + ½ c_kᵀ I_{μ,k} c_k]` is minimised by iLQR (see `ilqr.rs`) for
 //! fixed `(λ, μ)`; then `λ_i ← max(0, λ_i + μ_i c_i)` (inequalities), `λ_i ← λ_i + μ_i c_i`

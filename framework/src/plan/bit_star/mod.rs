@@ -1,4 +1,4 @@
-//! Kinodynamic BIT* with ALTRO steering (Gammell, Srinivasa, Barfoot 2015; math.md §8.2).
+//! Kinodynamic BIT* with ALTRO steering (Gammell, Srinivasa, Barfoot 2015; theory.md §8.2).
 //!
 //! Batches of informed samples, a vertex queue keyed by `g_T(v) + ĥ(v)` and an edge queue
 //! keyed by `g_T(v) + ĉ(v,x) + ĥ(x)`, pruning by `c_best`, rewiring; every edge is a

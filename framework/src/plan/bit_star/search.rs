@@ -1,4 +1,4 @@
-//! The BIT* loop (Gammell, Srinivasa, Barfoot 2015; math.md §8.2) over planar samples.
+//! The BIT* loop (Gammell, Srinivasa, Barfoot 2015; theory.md §8.2) over planar samples.
 //!
 //! Samples are positions drawn uniformly from the informed set `{ĝ + ĥ < c_best}` (the
 //! ellipse with foci start and goal and major axis `v_nom c_best`, intersected with the

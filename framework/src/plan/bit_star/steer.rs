@@ -1,4 +1,4 @@
-//! BIT*'s steering function (math.md §8.2): the two-point boundary-value problem between two
+//! BIT*'s steering function (theory.md §8.2): the two-point boundary-value problem between two
 //! states solved by ALTRO with the fixed duration `T_e = max(T_min, ‖Δp‖/v_nom)`, the edge
 //! accepted only if ALTRO reports *solved* and the edge passes the independent check (tube
 //! clearance `ρ + r_vehicle` at sub-steps of `h/10`, bounds, dynamics). Its cost is

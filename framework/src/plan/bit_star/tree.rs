@@ -1,4 +1,4 @@
-//! BIT*'s data (math.md §8.2): one arena of nodes that are either tree vertices (finite
+//! BIT*'s data (theory.md §8.2): one arena of nodes that are either tree vertices (finite
 //! cost-to-come `g_T`, a parent and the steered edge into them) or unconnected samples, with
 //! the admissible heuristics `ĝ`, `ĥ`, `ĉ` of time at the nominal speed.
 
