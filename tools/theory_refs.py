@@ -63,7 +63,11 @@ SECTION = re.compile(r"§(\d+(?:\.\d+)*)(?:\s*[–-]\s*(\d+(?:\.\d+)*))?")
 
 def walk(extensions=None):
     for dirpath, dirnames, filenames in os.walk(ROOT):
-        dirnames[:] = sorted(d for d in dirnames if d not in SKIP_DIRS)
+        # `/out/` is the default output directory (git-ignored), not the repository's.
+        dirnames[:] = sorted(
+            d for d in dirnames
+            if d not in SKIP_DIRS and not (d == "out" and os.path.exists(os.path.join(dirpath, "Cargo.lock")))
+        )
         for name in sorted(filenames):
             if extensions and not name.endswith(extensions):
                 continue

@@ -152,7 +152,9 @@ fn text_files(dir: &Path, out: &mut Vec<PathBuf>) {
             continue;
         };
         if kind.is_dir() {
-            if name != ".git" && name != "target" {
+            // `/out/` is the default output directory (git-ignored), not the repository's.
+            let default_outputs = name == "out" && dir.join("Cargo.lock").exists();
+            if name != ".git" && name != "target" && !default_outputs {
                 text_files(&path, out);
             }
         } else if kind.is_file() {
