@@ -27,7 +27,8 @@ use nalgebra::{DMatrix, DVector};
 use serde_json::json;
 
 const CAR_METRIC: &str = include_str!("../../worlds/metrics/dubins_car.json");
-const QUAD_METRIC: &str = include_str!("../../worlds/metrics/planar_quadrotor.json");
+/// The bug trap's metric (`worlds/quadrotor_bugtrap.toml`), the quadrotor's shipped one.
+const QUAD_METRIC: &str = include_str!("../../worlds/metrics/planar_quadrotor_bugtrap.json");
 
 struct Case {
     name: &'static str,
@@ -335,7 +336,8 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
             truth: Arc::new(cl1_systems::PvtolDragOffset::default()),
             metric: QUAD_METRIC,
             gp_inputs: vec![3, 4],
-            period: 2e-3,
+            // The bug trap's 2 kHz.
+            period: 5e-4,
             start: vec![0.0; 6],
             error: vec![0.1, -0.1, 0.05, 0.05, -0.05, 0.0],
             velocity: vec![0.0; 6],
