@@ -1,20 +1,35 @@
 //! `cl1 bench [--json]`: the real-time budget of one CL1-GP control step, part by part, for
-//! both built-in systems (shipped metrics, a GP of 100 samples of the true uncertainty, the
-//! piecewise-constant L1 law), measured in a closed-loop run so that the geodesic is
-//! warm-started as in use; plus the GP's mean and gradient at N = 1000.
+//! both built-in systems as shipped (the forest car at 1 kHz with `dubins_car.json`, the
+//! bug-trap quadrotor at 2 kHz with `planar_quadrotor_bugtrap.json`; a GP of 100 samples of
+//! the true uncertainty, the piecewise-constant L1 law), measured in a closed-loop run so that
+//! the geodesic is warm-started as in use; plus the GP's mean and gradient at N = 1000.
 //!
 //! `--json` prints `{"benchmarks": [{"name", "median_ns", "p99_ns", "max_ns", "samples",
 //! ..}, ..]}` with the entries `car_control_step_n100`, `pvtol_control_step_n100`,
 //! `gp_mean_grad_n1000`, `geodesic_car`, `geodesic_pvtol` and the parts of each step
 //! (`<system>_gp_mean_jacobian_n100`, `<system>_geodesic_law`, `<system>_l1`,
 //! `<system>_plant_rk4`), each with the control period's share of its median where it belongs
-//! to a control step. The table shows the same.
+//! to a control step. Extra fields: `capped`, the solves of the entry stopped by the
+//! geodesic's evaluation budget (`GeodesicSettings::step_evaluations`); on the whole-step
+//! entries `cpu_median_ns`, `cpu_p99_ns`, `cpu_max_ns`, the thread's CPU time of the same
+//! steps (`CLOCK_THREAD_CPUTIME_ID`), which leaves out the time the thread was preempted.
+//! The worst case is measured too: `<system>_control_step_jump` replays the run with the
+//! measured state displaced by a jump on every other step, so that every geodesic solve
+//! starts far from its warm start and spends the budget.
+//!
+//! Method: one untimed closed-loop run of the same controller first (instructions, data and
+//! the allocator's pages warm), then the timed run, every step of which is reported. The
+//! timed run starts with [`Controller::reset`], which solves the first geodesic to
+//! convergence, as a robot would before its loop starts. Wall time is
+//! [`Instant`] (a monotonic clock) around each call; nothing is discarded.
 
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Instant;
 
-use cl1::ccm::{CcmController, GeodesicSettings, GeodesicSolver, Metric, MetricFile};
+use cl1::ccm::{
+    CcmController, GeodesicSettings, GeodesicSolver, GeodesicStatus, Metric, MetricFile,
+};
 use cl1::gp::{Dataset, MultiOutputGp};
 use cl1::l1::{Cl1Controller, L1Augmentation, Law, StatePredictor};
 use cl1::numerics::Rk4;
@@ -30,6 +45,9 @@ const CAR_METRIC: &str = include_str!("../../worlds/metrics/dubins_car.json");
 /// The bug trap's metric (`worlds/quadrotor_bugtrap.toml`), the quadrotor's shipped one.
 const QUAD_METRIC: &str = include_str!("../../worlds/metrics/planar_quadrotor_bugtrap.json");
 
+/// Seconds simulated per run.
+const DURATION: f64 = 2.0;
+
 struct Case {
     name: &'static str,
     /// The prefix of its entries (`car`, `pvtol`).
@@ -42,15 +60,47 @@ struct Case {
     start: Vec<f64>,
     error: Vec<f64>,
     velocity: Vec<f64>,
+    /// The displacement of `<key>_control_step_jump`.
+    jump: Vec<f64>,
 }
 
-/// Records the wall-clock time of every control call.
+/// The calling thread's CPU time in ns (excludes the time it was not running).
+fn thread_cpu_ns() -> f64 {
+    let t = rustix::time::clock_gettime(rustix::time::ClockId::ThreadCPUTime);
+    t.tv_sec as f64 * 1e9 + t.tv_nsec as f64
+}
+
+/// Wall and CPU time of one call, in ns.
+fn timed<R>(f: impl FnOnce() -> R) -> (R, f64, f64) {
+    let cpu = thread_cpu_ns();
+    let start = Instant::now();
+    let r = f();
+    let wall = start.elapsed().as_nanos() as f64;
+    (r, wall, thread_cpu_ns() - cpu)
+}
+
+/// Records the wall-clock and CPU time of every control call and what it saw and did
+/// (buffers reserved up front: nothing grows during the run).
 struct Timed {
     inner: Cl1Controller,
-    micros: Vec<f64>,
+    wall: Vec<f64>,
+    cpu: Vec<f64>,
     states: Vec<DVector<f64>>,
     inputs: Vec<DVector<f64>>,
     times: Vec<f64>,
+}
+
+impl Timed {
+    fn new(inner: Cl1Controller, steps: usize) -> Self {
+        Self {
+            inner,
+            wall: Vec::with_capacity(steps),
+            cpu: Vec::with_capacity(steps),
+            states: Vec::with_capacity(steps),
+            inputs: Vec::with_capacity(steps),
+            times: Vec::with_capacity(steps),
+        }
+    }
 }
 
 impl Controller for Timed {
@@ -58,9 +108,10 @@ impl Controller for Timed {
         self.inner.reset(t0, x0);
     }
     fn control(&mut self, t: f64, x: &DVector<f64>, u: &mut DVector<f64>) -> Result<()> {
-        let start = Instant::now();
-        self.inner.control(t, x, u)?;
-        self.micros.push(start.elapsed().as_secs_f64() * 1e6);
+        let (r, wall, cpu) = timed(|| self.inner.control(t, x, u));
+        r?;
+        self.wall.push(wall);
+        self.cpu.push(cpu);
         self.states.push(x.clone());
         self.inputs.push(u.clone());
         self.times.push(t);
@@ -71,6 +122,16 @@ impl Controller for Timed {
 fn percentile(v: &mut [f64], q: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// `(median, p99, max)` of `samples`.
+fn quantiles(samples: &[f64]) -> (f64, f64, f64) {
+    let mut v = samples.to_vec();
+    (
+        percentile(&mut v, 0.5),
+        percentile(&mut v, 0.99),
+        percentile(&mut v, 1.0),
+    )
 }
 
 fn metric(text: &str) -> Result<Arc<Metric>> {
@@ -100,35 +161,39 @@ fn reference(case: &Case, model: &LearnedModel) -> Result<Trajectory> {
     )
 }
 
-/// One benchmark entry: its name, the control period it belongs to (if any) and the sampled
-/// wall-clock times in nanoseconds.
+/// One benchmark entry: its name, the control period it belongs to (if any), the sampled
+/// wall-clock times in ns, and optionally the capped solves and the CPU times in ns.
 struct Entry {
     name: String,
     period: Option<f64>,
     samples: Vec<f64>,
+    capped: Option<u64>,
+    cpu: Option<Vec<f64>>,
 }
 
 impl Entry {
-    fn new(name: String, period: Option<f64>, micros: &[f64]) -> Self {
+    fn new(name: String, period: Option<f64>, samples: Vec<f64>) -> Self {
         Self {
             name,
             period,
-            samples: micros.iter().map(|us| us * 1e3).collect(),
+            samples,
+            capped: None,
+            cpu: None,
         }
     }
 
-    /// `(median, p99, max)` in ns.
-    fn stats(&self) -> (f64, f64, f64) {
-        let mut v = self.samples.clone();
-        (
-            percentile(&mut v, 0.5),
-            percentile(&mut v, 0.99),
-            percentile(&mut v, 1.0),
-        )
+    fn capped(mut self, capped: u64) -> Self {
+        self.capped = Some(capped);
+        self
+    }
+
+    fn cpu(mut self, cpu: Vec<f64>) -> Self {
+        self.cpu = Some(cpu);
+        self
     }
 
     fn to_json(&self) -> serde_json::Value {
-        let (median, p99, max) = self.stats();
+        let (median, p99, max) = quantiles(&self.samples);
         let mut e = json!({
             "name": self.name,
             "median_ns": median,
@@ -139,6 +204,15 @@ impl Entry {
         if let Some(t) = self.period {
             e["control_period_s"] = json!(t);
             e["share_of_period"] = json!(median * 1e-9 / t);
+        }
+        if let Some(c) = self.capped {
+            e["capped"] = json!(c);
+        }
+        if let Some(cpu) = &self.cpu {
+            let (median, p99, max) = quantiles(cpu);
+            e["cpu_median_ns"] = json!(median);
+            e["cpu_p99_ns"] = json!(p99);
+            e["cpu_max_ns"] = json!(max);
         }
         e
     }
@@ -152,108 +226,159 @@ fn gp_n1000() -> Result<Entry> {
     let kernel = SquaredExponential::new(0.5, vec![1.0; 4])?;
     let gp = MultiOutputGp::fit(&kernel, 0.01, vec![0, 1, 2, 3], &data.states, &data.targets)?;
     let (mut nu, mut jac) = (DVector::zeros(2), DMatrix::zeros(2, 4));
-    let mut micros = Vec::with_capacity(2000);
+    let mut ns = Vec::with_capacity(2000);
     for k in 0..2000 {
         let x = data.states.column(k % data.states.ncols()).into_owned();
         let s = Instant::now();
         gp.mean(&x, &mut nu);
         gp.mean_jacobian(&x, &mut jac);
-        micros.push(s.elapsed().as_secs_f64() * 1e6);
+        ns.push(s.elapsed().as_nanos() as f64);
     }
-    Ok(Entry::new("gp_mean_grad_n1000".into(), None, &micros))
+    Ok(Entry::new("gp_mean_grad_n1000".into(), None, ns))
 }
 
-fn run_case(case: &Case) -> Result<(Vec<Entry>, String)> {
-    let system = &case.system;
-    let data = Dataset::from_truth(
-        system.as_ref(),
-        case.truth.as_ref(),
-        &system.state_bounds(),
-        100,
-        0.01,
-        1,
-    )?;
-    let kernel = SquaredExponential::new(0.5, vec![1.0; case.gp_inputs.len()])?;
-    let gp = Arc::new(MultiOutputGp::fit(
-        &kernel,
-        0.01,
-        case.gp_inputs.clone(),
-        &data.states,
-        &data.targets,
-    )?);
-    let model = LearnedModel::with_mean(system.clone(), gp.clone());
-    let metric = metric(case.metric)?;
-    let traj = reference(case, &model)?;
-    let n = system.state_dim();
-    let make = || -> Result<Cl1Controller> {
-        let ccm = CcmController::new(
-            metric.clone(),
-            model.clone(),
-            traj.clone(),
+/// The learned model, metric and reference of a case, and fresh controllers on them.
+struct Setup {
+    gp: Arc<MultiOutputGp>,
+    model: LearnedModel,
+    metric: Arc<Metric>,
+    traj: Trajectory,
+}
+
+impl Setup {
+    fn new(case: &Case) -> Result<Self> {
+        let system = &case.system;
+        let data = Dataset::from_truth(
+            system.as_ref(),
+            case.truth.as_ref(),
+            &system.state_bounds(),
+            100,
+            0.01,
+            1,
+        )?;
+        let kernel = SquaredExponential::new(0.5, vec![1.0; case.gp_inputs.len()])?;
+        let gp = Arc::new(MultiOutputGp::fit(
+            &kernel,
+            0.01,
+            case.gp_inputs.clone(),
+            &data.states,
+            &data.targets,
+        )?);
+        let model = LearnedModel::with_mean(system.clone(), gp.clone());
+        let metric = metric(case.metric)?;
+        let traj = reference(case, &model)?;
+        Ok(Self {
+            gp,
+            model,
+            metric,
+            traj,
+        })
+    }
+
+    fn ccm(&self) -> Result<CcmController> {
+        CcmController::new(
+            self.metric.clone(),
+            self.model.clone(),
+            self.traj.clone(),
             GeodesicSettings::default(),
             None,
-        )?;
-        let l1 = L1Augmentation::new(
-            StatePredictor::diagonal(10.0, n)?,
+        )
+    }
+
+    fn l1(&self, case: &Case) -> Result<L1Augmentation> {
+        L1Augmentation::new(
+            StatePredictor::diagonal(10.0, case.system.state_dim())?,
             Law::PiecewiseConstant,
             Box::new(FirstOrderLowPass::new(20.0)?),
-            system.input_dim(),
-        )?;
+            case.system.input_dim(),
+        )
+    }
+
+    fn controller(&self, case: &Case) -> Result<Cl1Controller> {
         Ok(Cl1Controller::new(
-            ccm,
-            Some(l1),
-            model.clone(),
+            self.ccm()?,
+            Some(self.l1(case)?),
+            self.model.clone(),
             case.period,
-            Some(system.input_bounds()),
+            Some(case.system.input_bounds()),
         ))
-    };
-    let mut timed = Timed {
-        inner: make()?,
-        micros: vec![],
-        states: vec![],
-        inputs: vec![],
-        times: vec![],
-    };
+    }
+}
+
+/// The closed-loop run: one untimed warm-up run, then the timed one.
+fn closed_loop(case: &Case, setup: &Setup) -> Result<Timed> {
+    let system = &case.system;
     let settings = SimSettings {
         plant_step: case.period,
         control_period: case.period,
-        duration: 2.0,
+        duration: DURATION,
         seed: 0,
         measurement_noise_std: 0.0,
         saturate_inputs: true,
     };
-    let mut sim = Simulator::new(system.clone(), Some(case.truth.clone()), settings)?;
+    let n = system.state_dim();
     let x0 = DVector::from_iterator(n, case.start.iter().zip(&case.error).map(|(a, e)| a + e));
+    let steps = (DURATION / case.period).round() as usize + 2;
+    let mut sim = Simulator::new(system.clone(), Some(case.truth.clone()), settings)?;
+    sim.run(&x0, &mut setup.controller(case)?, &mut ())?;
+    let mut timed = Timed::new(setup.controller(case)?, steps);
     sim.run(&x0, &mut timed, &mut ())?;
+    Ok(timed)
+}
 
-    // Parts, replayed on the recorded states (the geodesic warm-starts along the same path).
-    let (mut gp_t, mut ccm_t, mut l1_t, mut plant_t, mut geo_t) =
-        (vec![], vec![], vec![], vec![], vec![]);
-    let mut geodesic = GeodesicSolver::new(
-        &metric,
-        system.angle_coordinates(),
-        GeodesicSettings::default(),
-    );
+/// Whole control steps on the recorded states with `case.jump` added on every other step
+/// (every geodesic solve starts from the other pair's curve): the budget's worst case.
+fn jump_steps(case: &Case, setup: &Setup, run: &Timed) -> Result<Entry> {
+    let mut controller = setup.controller(case)?;
+    let jump = DVector::from_column_slice(&case.jump);
+    let mut x = run.states[0].clone();
+    let mut u = DVector::zeros(case.system.input_dim());
+    controller.reset(run.times[0], &x);
+    let mut wall = Vec::with_capacity(run.states.len());
+    let mut cpu = Vec::with_capacity(run.states.len());
+    let capped_before = controller.ccm().geodesic_stats().capped;
+    for (k, state) in run.states.iter().enumerate() {
+        x.copy_from(state);
+        if k % 2 == 1 {
+            x += &jump;
+        }
+        let (r, w, c) = timed(|| controller.control(run.times[k], &x, &mut u));
+        r?;
+        wall.push(w);
+        cpu.push(c);
+    }
+    let capped = controller.ccm().geodesic_stats().capped - capped_before;
+    Ok(Entry::new(
+        format!("{}_control_step_jump", case.key),
+        Some(case.period),
+        wall,
+    )
+    .capped(capped)
+    .cpu(cpu))
+}
+
+/// The parts of a step, replayed on the recorded states (the geodesic warm-starts along the
+/// same path, with the step's budget, after a converged solve at the first state).
+fn parts(case: &Case, setup: &Setup, run: &Timed) -> Result<Vec<Entry>> {
+    let system = &case.system;
+    let (gp, metric, model, traj) = (&setup.gp, &setup.metric, &setup.model, &setup.traj);
+    let n = system.state_dim();
+    let samples = run.states.len();
+    let mut t: [Vec<f64>; 5] = std::array::from_fn(|_| Vec::with_capacity(samples));
+    let settings = GeodesicSettings::default();
+    let budget = settings.step_evaluations;
+    let mut geodesic = GeodesicSolver::new(metric, system.angle_coordinates(), settings);
     let mut x_d = DVector::zeros(n);
+    traj.state_at(run.times[0], &mut x_d);
+    geodesic.solve(metric, x_d.as_slice(), run.states[0].as_slice());
     let (mut nu, mut jac) = (
         DVector::zeros(system.input_dim()),
         DMatrix::zeros(system.input_dim(), n),
     );
-    let mut ccm = CcmController::new(
-        metric.clone(),
-        model.clone(),
-        traj.clone(),
-        GeodesicSettings::default(),
-        None,
-    )?;
-    ccm.reset(0.0, &timed.states[0]);
-    let mut l1 = L1Augmentation::new(
-        StatePredictor::diagonal(10.0, n)?,
-        Law::PiecewiseConstant,
-        Box::new(FirstOrderLowPass::new(20.0)?),
-        system.input_dim(),
-    )?;
-    l1.reset(&timed.states[0]);
+    let mut ccm = setup.ccm()?;
+    ccm.reset(run.times[0], &run.states[0]);
+    let mut l1 = setup.l1(case)?;
+    l1.reset(&run.states[0]);
     let (mut rk, mut b, mut h, mut w) = (
         Rk4::new(n),
         DMatrix::zeros(n, system.input_dim()),
@@ -261,62 +386,83 @@ fn run_case(case: &Case) -> Result<(Vec<Entry>, String)> {
         DVector::zeros(system.input_dim()),
     );
     let mut u = DVector::zeros(system.input_dim());
-    for k in 0..timed.states.len() {
-        let x = &timed.states[k];
+    let mut xp = DVector::zeros(n);
+    let mut geodesic_capped = 0;
+    for k in 0..samples {
+        let x = &run.states[k];
         let s = Instant::now();
         gp.mean(x, &mut nu);
         gp.mean_jacobian(x, &mut jac);
-        gp_t.push(s.elapsed().as_secs_f64() * 1e6);
+        t[0].push(s.elapsed().as_nanos() as f64);
         let s = Instant::now();
-        ccm.control(timed.times[k], x, &mut u)?;
-        ccm_t.push(s.elapsed().as_secs_f64() * 1e6);
-        traj.state_at(timed.times[k], &mut x_d);
+        ccm.control(run.times[k], x, &mut u)?;
+        t[1].push(s.elapsed().as_nanos() as f64);
+        traj.state_at(run.times[k], &mut x_d);
         let s = Instant::now();
-        geodesic.solve(&metric, x_d.as_slice(), x.as_slice());
-        geo_t.push(s.elapsed().as_secs_f64() * 1e6);
+        let status = geodesic.solve_within(metric, x_d.as_slice(), x.as_slice(), budget);
+        t[2].push(s.elapsed().as_nanos() as f64);
+        geodesic_capped += u64::from(status == GeodesicStatus::Capped);
         let s = Instant::now();
         if k > 0 {
-            l1.propagate(
-                &timed.states[k - 1],
-                &timed.inputs[k - 1],
-                &model,
-                case.period,
-            );
+            l1.propagate(&run.states[k - 1], &run.inputs[k - 1], model, case.period);
         }
-        let _ = l1.adapt(x, &model, case.period);
-        l1_t.push(s.elapsed().as_secs_f64() * 1e6);
-        let mut xp = x.clone();
+        let _ = l1.adapt(x, model, case.period);
+        t[3].push(s.elapsed().as_nanos() as f64);
+        xp.copy_from(x);
         let s = Instant::now();
         rk.step(&mut xp, case.period, |x, dx| {
             system.f(x, dx);
             system.b(x, &mut b);
             case.truth.h(x, &mut h);
-            w.copy_from(&timed.inputs[k]);
+            w.copy_from(&run.inputs[k]);
             w += &h;
             dx.gemv(1.0, &b, &w, 1.0);
         });
-        plant_t.push(s.elapsed().as_secs_f64() * 1e6);
+        t[4].push(s.elapsed().as_nanos() as f64);
     }
     let (key, period) = (case.key, Some(case.period));
-    let entries = vec![
-        Entry::new(format!("{key}_control_step_n100"), period, &timed.micros),
-        Entry::new(format!("{key}_gp_mean_jacobian_n100"), period, &gp_t),
-        Entry::new(format!("{key}_geodesic_law"), period, &ccm_t),
-        Entry::new(format!("{key}_l1"), period, &l1_t),
-        Entry::new(format!("{key}_plant_rk4"), period, &plant_t),
-        Entry::new(format!("geodesic_{key}"), period, &geo_t),
+    let [gp_t, ccm_t, geo_t, l1_t, plant_t] = t;
+    let law_capped = ccm.geodesic_stats().capped;
+    Ok(vec![
+        Entry::new(format!("{key}_gp_mean_jacobian_n100"), period, gp_t),
+        Entry::new(format!("{key}_geodesic_law"), period, ccm_t).capped(law_capped),
+        Entry::new(format!("{key}_l1"), period, l1_t),
+        Entry::new(format!("{key}_plant_rk4"), period, plant_t),
+        Entry::new(format!("geodesic_{key}"), period, geo_t).capped(geodesic_capped),
+    ])
+}
+
+fn run_case(case: &Case) -> Result<(Vec<Entry>, String)> {
+    let setup = Setup::new(case)?;
+    let run = closed_loop(case, &setup)?;
+    let g = run.inner.ccm().geodesic_stats();
+    let mut entries = vec![
+        Entry::new(
+            format!("{}_control_step_n100", case.key),
+            Some(case.period),
+            run.wall.clone(),
+        )
+        .capped(g.capped)
+        .cpu(run.cpu.clone()),
     ];
-    let g = timed.inner.ccm().geodesic_stats();
+    entries.extend(parts(case, &setup, &run)?);
+    entries.push(jump_steps(case, &setup, &run)?);
+    let budget = GeodesicSettings::default().step_evaluations;
     let stats = format!(
-        "{} solves, {} poor quality, {} fallbacks",
-        g.solves, g.poor_quality, g.fallbacks
+        "{} solves (the first at reset, to convergence), {} capped at {budget} evaluations \
+         ({} at worst), {} poor quality, {} fallbacks, {:.2} evaluations per solve",
+        g.solves,
+        g.capped,
+        budget + 1,
+        g.poor_quality,
+        g.fallbacks,
+        g.evaluations as f64 / g.solves.max(1) as f64
     );
     Ok((entries, stats))
 }
 
-/// Runs the benchmark and prints a table (or JSON).
-pub fn run(as_json: bool) -> Result<ExitCode> {
-    let cases = [
+fn cases() -> [Case; 2] {
+    [
         Case {
             name: "dubins_car",
             key: "car",
@@ -324,10 +470,12 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
             truth: Arc::new(cl1_systems::QuadraticDrag::default()),
             metric: CAR_METRIC,
             gp_inputs: vec![3],
+            // The forest's 1 kHz.
             period: 1e-3,
             start: vec![0.0, 0.0, 0.0, 1.5],
             error: vec![0.2, -0.2, 0.1, 0.1],
             velocity: vec![1.5, 0.0, 0.0, 0.0],
+            jump: vec![0.5, -0.5, 0.3, 0.2],
         },
         Case {
             name: "planar_quadrotor",
@@ -341,11 +489,16 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
             start: vec![0.0; 6],
             error: vec![0.1, -0.1, 0.05, 0.05, -0.05, 0.0],
             velocity: vec![0.0; 6],
+            jump: vec![0.5, -0.5, 0.3, 0.3, -0.3, 0.3],
         },
-    ];
+    ]
+}
+
+/// Runs the benchmark and prints a table (or JSON).
+pub fn run(as_json: bool) -> Result<ExitCode> {
     let mut entries = Vec::new();
     let mut notes = Vec::new();
-    for case in &cases {
+    for case in &cases() {
         let (e, stats) = run_case(case)?;
         entries.extend(e);
         notes.push(format!(
@@ -363,27 +516,45 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    println!("cl1 bench — over a 2 s closed-loop run per system (µs)");
+    print_table(&entries, &notes);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_table(entries: &[Entry], notes: &[String]) {
+    println!("cl1 bench — over a {DURATION} s closed-loop run per system, wall clock (µs)");
     println!(
-        "\n  {:<32} {:>9} {:>9} {:>9} {:>8} {:>9}",
-        "name", "median", "p99", "max", "samples", "% period"
+        "\n  {:<32} {:>9} {:>9} {:>9} {:>8} {:>7} {:>9}",
+        "name", "median", "p99", "max", "samples", "capped", "% period"
     );
-    for e in &entries {
-        let (median, p99, max) = e.stats();
+    for e in entries {
+        let (median, p99, max) = quantiles(&e.samples);
         println!(
-            "  {:<32} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9}",
+            "  {:<32} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>7} {:>9}",
             e.name,
             median * 1e-3,
             p99 * 1e-3,
             max * 1e-3,
             e.samples.len(),
+            e.capped.map_or_else(String::new, |c| c.to_string()),
             e.period
                 .map_or_else(String::new, |t| format!("{:.2}", 100.0 * median * 1e-9 / t))
         );
+    }
+    println!("\n  the same steps in the thread's CPU time (µs; leaves out preemption)");
+    for e in entries {
+        if let Some(cpu) = &e.cpu {
+            let (median, p99, max) = quantiles(cpu);
+            println!(
+                "  {:<32} {:>9.2} {:>9.2} {:>9.2}",
+                e.name,
+                median * 1e-3,
+                p99 * 1e-3,
+                max * 1e-3
+            );
+        }
     }
     println!();
     for n in notes {
         println!("{n}");
     }
-    Ok(ExitCode::SUCCESS)
 }

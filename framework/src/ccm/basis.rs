@@ -73,16 +73,19 @@ impl Basis {
         table
     }
 
-    /// Number of functions `K`.
+    /// Number of functions `K`: for a polynomial basis of degree `d` in `p` coordinates the
+    /// monomials of total degree `≤ d`, `K = C(p + d, d)` (computed without the exponent
+    /// table: the geodesic asks for it at every solve and must not allocate).
     pub fn len(&self) -> usize {
         match self {
             Basis::Constant => 1,
-            Basis::Polynomial { coordinates, .. } => {
-                if coordinates.is_empty() {
-                    1
-                } else {
-                    self.exponents().len() / coordinates.len()
-                }
+            Basis::Polynomial {
+                coordinates,
+                degree,
+            } => {
+                let (p, d) = (coordinates.len(), *degree as usize);
+                // C(p + d, d) = Π_{i=1..d} (p + i)/i, exact in integers at every step.
+                (1..=d).fold(1, |c, i| c * (p + i) / i)
             }
             Basis::CarTrig { .. } => 8,
         }
@@ -270,6 +273,25 @@ mod tests {
         let (phi, _) = eval(&b, &[2.0, 3.0]);
         assert_eq!(&phi[..6], &[1.0, 2.0, 3.0, 4.0, 6.0, 9.0]);
         assert!(b.depends_on(4, 0) && b.depends_on(4, 1) && !b.depends_on(1, 1));
+    }
+
+    /// `len()` is the closed form `C(p + d, d)`; the exponent table is the enumeration.
+    #[test]
+    fn polynomial_basis_length_is_the_size_of_its_exponent_table() {
+        for p in 1..=5 {
+            for degree in 0..=4 {
+                let b = Basis::Polynomial {
+                    coordinates: (0..p).collect(),
+                    degree,
+                };
+                assert_eq!(b.len(), b.exponents().len() / p, "p = {p}, d = {degree}");
+            }
+        }
+        let constant = Basis::Polynomial {
+            coordinates: vec![],
+            degree: 3,
+        };
+        assert_eq!(constant.len(), 1);
     }
 
     #[test]

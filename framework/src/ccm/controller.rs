@@ -1,7 +1,17 @@
 //! A [`Controller`] that tracks a [`Trajectory`] with the CCM law (math.md §4.7): at every
 //! control step, the geodesic from `x_d(t)` to the measured `x` (warm-started), then
 //! `u = u_d(t) + k` with the min-norm `k` (or the bounded QP when input bounds are given).
-//! The control step does not allocate unless the bounded QP is needed.
+//!
+//! **Worst-case step.** The step's geodesic solve has a budget of
+//! [`GeodesicSettings::step_evaluations`] energy evaluations (`b + 1` at worst,
+//! [`GeodesicSolver::solve_within`]); everything else in the step is a fixed amount of work
+//! (two model evaluations, one reference look-up, `O(nm)` arithmetic). So the step costs at
+//! most `(b + 1)·t_E + t_law`, whatever the states: a cold start or a jump of `x_d` spreads
+//! its descent over several steps ([`GeodesicStatus::Capped`], counted in
+//! [`GeodesicStats::capped`]) instead of lengthening one. [`Controller::reset`] solves the
+//! first geodesic to convergence (outside the real-time loop), so a run's first step starts
+//! warm. The step does not allocate unless the bounded QP is needed (Clarabel allocates; the
+//! experiments clamp instead).
 
 use std::sync::Arc;
 
@@ -28,6 +38,7 @@ pub struct CcmController {
     u_d: DVector<f64>,
     k: DVector<f64>,
     last_qp: Option<QpStatus>,
+    step_evaluations: usize,
 }
 
 impl CcmController {
@@ -48,6 +59,7 @@ impl CcmController {
                 got: metric.state_dim().min(reference.state_dim()),
             });
         }
+        let step_evaluations = settings.step_evaluations.max(1);
         let geodesic = GeodesicSolver::new(&metric, sys.angle_coordinates(), settings);
         let law = CcmLaw::new(model, metric.lambda());
         Ok(Self {
@@ -60,6 +72,7 @@ impl CcmController {
             u_d: DVector::zeros(m),
             k: DVector::zeros(m),
             last_qp: None,
+            step_evaluations,
         })
     }
 
@@ -71,7 +84,7 @@ impl CcmController {
     pub fn geodesic_status(&self) -> GeodesicStatus {
         self.geodesic.status()
     }
-    /// Geodesic counters (solves, poor quality, fallbacks).
+    /// Geodesic counters (solves, poor quality, fallbacks, capped solves, evaluations).
     pub fn geodesic_stats(&self) -> GeodesicStats {
         self.geodesic.stats()
     }
@@ -95,15 +108,26 @@ impl CcmController {
 }
 
 impl Controller for CcmController {
-    fn reset(&mut self, _t0: f64, _x0: &DVector<f64>) {
+    /// Forgets the warm start and solves the geodesic from `x_d(t0)` to `x0` to convergence
+    /// (no budget: this is before the real-time loop), so the first step starts warm.
+    fn reset(&mut self, t0: f64, x0: &DVector<f64>) {
         self.geodesic.reset();
+        if x0.len() == self.x_d.len() {
+            self.reference.state_at(t0, &mut self.x_d);
+            self.geodesic
+                .solve(&self.metric, self.x_d.as_slice(), x0.as_slice());
+        }
     }
 
     fn control(&mut self, t: f64, x: &DVector<f64>, u: &mut DVector<f64>) -> Result<()> {
         self.reference.state_at(t, &mut self.x_d);
         self.reference.input_at(t, &mut self.u_d);
-        self.geodesic
-            .solve(&self.metric, self.x_d.as_slice(), x.as_slice());
+        self.geodesic.solve_within(
+            &self.metric,
+            self.x_d.as_slice(),
+            x.as_slice(),
+            self.step_evaluations,
+        );
         match &self.input_bounds {
             Some(bounds) => {
                 self.last_qp = Some(self.law.bounded(

@@ -13,9 +13,10 @@
 //! ∂E/∂c_k|free = ∂E/∂c_k − 1[k even] ∂E/∂c_0 − 1[k odd] ∂E/∂c_1,
 //! ```
 //!
-//! minimised by BFGS with Armijo backtracking (initial inverse Hessian `diag(1/k⁴)`), warm-started from the previous control step
-//! (coefficients and inverse-Hessian estimate). The straight line `c_2.. = 0` is the initial
-//! guess and, for a constant metric, the exact answer `E = (x − x_d)ᵀM(x − x_d)`.
+//! minimised by BFGS with Armijo backtracking (`geodesic_bfgs.rs`; initial inverse Hessian
+//! `diag(1/k⁴)`), warm-started from the previous control step (coefficients and
+//! inverse-Hessian estimate). The straight line `c_2.. = 0` is the initial guess and, for a
+//! constant metric, the exact answer `E = (x − x_d)ᵀM(x − x_d)`.
 //!
 //! Quality check (Leung & Manchester eq. 11): `err = √(Σ_j w_j(γ_sᵀMγ_s − E)²)/E`. A solve
 //! that converges with `err` above the tolerance is [`GeodesicStatus::PoorQuality`] (the
@@ -23,6 +24,14 @@
 //! converge and fails the check, or meets a non-finite energy, falls back to the straight line
 //! ([`GeodesicStatus::Fallback`], counted; math.md §9). Angle coordinates of `x` are shifted
 //! so that `|θ − θ_d| ≤ π` first. A solve does not allocate.
+//!
+//! **Bounded solves.** [`GeodesicSolver::solve_within`] stops after a budget of `b` energy
+//! evaluations (`b + 1` at worst), so its cost is at most `(b + 1)·t_E` with `t_E` the cost
+//! of one evaluation (`2D + 1` metric evaluations, Cholesky factorisations and `∂W` terms).
+//! A solve stopped by the budget is [`GeodesicStatus::Capped`]: the descent is monotone, so
+//! the kept curve joins `x_d` to `x` with energy `E_c` between the geodesic energy `E*` and
+//! the warm start's, and the next solve continues from it (no fallback to a cold start). What
+//! the CCM law still guarantees with such a curve is stated in `law.rs`.
 
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -42,6 +51,22 @@ pub struct GeodesicSettings {
     pub gradient_tolerance: f64,
     /// Accept the curve when the quality measure is below this (math.md §4.6: `10⁻³`).
     pub quality_tolerance: f64,
+    /// Energy evaluations a control step's solve may spend
+    /// ([`CcmController::control`](super::CcmController) through
+    /// [`GeodesicSolver::solve_within`]; `b + 1` at worst). Offline solves
+    /// ([`GeodesicSolver::solve`]) have no budget.
+    #[serde(default = "default_step_evaluations")]
+    pub step_evaluations: usize,
+}
+
+/// The default budget of a control step's geodesic solve: 8 evaluations. A warm-started
+/// step needs 2 (the warm start and one BFGS step) in all but a few percent of the steps of
+/// the shipped systems; after a reset (solved to convergence, not in the step) or a jump of
+/// the reference, the descent continues over the following steps.
+pub const DEFAULT_STEP_EVALUATIONS: usize = 8;
+
+fn default_step_evaluations() -> usize {
+    DEFAULT_STEP_EVALUATIONS
 }
 
 impl Default for GeodesicSettings {
@@ -51,6 +76,7 @@ impl Default for GeodesicSettings {
             max_iterations: 100,
             gradient_tolerance: 1e-6,
             quality_tolerance: 1e-3,
+            step_evaluations: DEFAULT_STEP_EVALUATIONS,
         }
     }
 }
@@ -67,10 +93,15 @@ pub enum GeodesicStatus {
     PoorQuality,
     /// Failed; the straight line is used instead.
     Fallback,
+    /// The evaluation budget of [`GeodesicSolver::solve_within`] ran out before the gradient
+    /// test passed: the best curve found is kept (energy at most the warm start's, at least
+    /// the geodesic's) and stays the warm start.
+    Capped,
 }
 
 /// Counters over the solver's lifetime.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct GeodesicStats {
     /// Solves.
     pub solves: u64,
@@ -80,8 +111,12 @@ pub struct GeodesicStats {
     pub poor_quality: u64,
     /// Solves with [`GeodesicStatus::Fallback`].
     pub fallbacks: u64,
+    /// Solves with [`GeodesicStatus::Capped`] (stopped by the evaluation budget).
+    pub capped: u64,
     /// BFGS iterations in total.
     pub iterations: u64,
+    /// Energy evaluations in total.
+    pub evaluations: u64,
 }
 
 /// The geodesic solver with its preallocated workspace.
@@ -176,8 +211,25 @@ impl GeodesicSolver {
         self.weights.len()
     }
 
-    /// Solves for the geodesic from `x_d` to `x` (both of length `n`).
+    /// Solves for the geodesic from `x_d` to `x` (both of length `n`), to convergence: at
+    /// most `max_iterations` BFGS iterations, with no budget of evaluations (offline use:
+    /// certificates, tests, the controller's [`reset`](crate::sim::Controller::reset)).
     pub fn solve(&mut self, metric: &Metric, x_d: &[f64], x: &[f64]) -> GeodesicStatus {
+        self.solve_within(metric, x_d, x, usize::MAX)
+    }
+
+    /// Solves for the geodesic from `x_d` to `x` with at most `evaluations` energy
+    /// evaluations (`b + 1` in the worst case, see `geodesic_bfgs.rs`), the control step's
+    /// bounded solve. When the budget runs out first the status is
+    /// [`GeodesicStatus::Capped`]: the curve found so far is kept, as the result and as the
+    /// next warm start. Its energy is at most the warm start's and at least the geodesic's.
+    pub fn solve_within(
+        &mut self,
+        metric: &Metric,
+        x_d: &[f64],
+        x: &[f64],
+        evaluations: usize,
+    ) -> GeodesicStatus {
         let n = self.n;
         self.x_start.copy_from_slice(&x_d[..n]);
         self.x_end.copy_from_slice(&x[..n]);
@@ -188,6 +240,7 @@ impl GeodesicSolver {
         if metric.is_constant() {
             self.z.fill(0.0);
             self.energy = self.evaluate(metric, false, false);
+            self.stats.evaluations += 1;
             self.status = GeodesicStatus::Straight;
             self.stats.good += 1;
             return self.status;
@@ -196,105 +249,16 @@ impl GeodesicSolver {
             self.z.fill(0.0);
             self.reset_inverse_hessian(1.0);
         }
-        let fresh = !self.warm;
-        let mut e = self.evaluate(metric, false, true);
-        self.grad.copy_from_slice(&self.grad_trial);
-        let mut converged = false;
-        let mut iterations = 0;
-        let nf = self.z.len();
-        while e.is_finite() && iterations < self.settings.max_iterations {
-            let gmax = self.grad.iter().fold(0.0f64, |m, g| m.max(g.abs()));
-            if gmax <= self.settings.gradient_tolerance * e.sqrt() + 1e-300 {
-                converged = true;
-                break;
-            }
-            iterations += 1;
-            // p = −H g (reset H if it is not a descent direction).
-            let mut slope = 0.0;
-            for r in 0..nf {
-                let mut s = 0.0;
-                for c in 0..nf {
-                    s += self.h_inv[(r, c)] * self.grad[c];
-                }
-                self.direction[r] = -s;
-                slope -= s * self.grad[r];
-            }
-            if !(slope < 0.0) {
-                self.reset_inverse_hessian(1.0);
-                slope = 0.0;
-                for r in 0..nf {
-                    self.direction[r] = -self.h_inv[(r, r)] * self.grad[r];
-                    slope += self.direction[r] * self.grad[r];
-                }
-            }
-            let mut alpha = 1.0;
-            let mut accepted = false;
-            for _ in 0..40 {
-                for r in 0..nf {
-                    self.z_trial[r] = self.z[r] + alpha * self.direction[r];
-                }
-                let et = self.evaluate(metric, true, true);
-                if et <= e + 1e-4 * alpha * slope {
-                    accepted = true;
-                    // BFGS update with s = z_trial − z, y = g_trial − g.
-                    let (mut sy, mut yy) = (0.0, 0.0);
-                    for r in 0..nf {
-                        let s = self.z_trial[r] - self.z[r];
-                        let y = self.grad_trial[r] - self.grad[r];
-                        sy += s * y;
-                        yy += y * y;
-                    }
-                    if sy > 1e-14 * yy.max(1e-300) && sy > 0.0 {
-                        if fresh && iterations == 1 {
-                            self.reset_inverse_hessian(1.0);
-                            let ydy: f64 = (0..nf)
-                                .map(|r| {
-                                    self.h_inv[(r, r)] * (self.grad_trial[r] - self.grad[r]).powi(2)
-                                })
-                                .sum();
-                            self.reset_inverse_hessian(sy / ydy);
-                        }
-                        let rho = 1.0 / sy;
-                        for r in 0..nf {
-                            let mut s = 0.0;
-                            for c in 0..nf {
-                                s += self.h_inv[(r, c)] * (self.grad_trial[c] - self.grad[c]);
-                            }
-                            self.hy[r] = s;
-                        }
-                        let yhy: f64 = (0..nf)
-                            .map(|r| (self.grad_trial[r] - self.grad[r]) * self.hy[r])
-                            .sum();
-                        let factor = rho * rho * yhy + rho;
-                        for r in 0..nf {
-                            let sr = self.z_trial[r] - self.z[r];
-                            for c in 0..nf {
-                                let sc = self.z_trial[c] - self.z[c];
-                                self.h_inv[(r, c)] +=
-                                    factor * sr * sc - rho * (self.hy[r] * sc + sr * self.hy[c]);
-                            }
-                        }
-                    }
-                    self.z.copy_from_slice(&self.z_trial);
-                    self.grad.copy_from_slice(&self.grad_trial);
-                    e = et;
-                    break;
-                }
-                alpha *= 0.5;
-            }
-            if !accepted {
-                // No decrease along the direction: stationary to rounding, or a bad H.
-                e = self.evaluate(metric, false, true);
-                let gmax = self.grad.iter().fold(0.0f64, |m, g| m.max(g.abs()));
-                converged = gmax <= 1e3 * self.settings.gradient_tolerance * e.sqrt();
-                break;
-            }
-        }
-        self.stats.iterations += iterations as u64;
+        let descent = self.descend(metric, evaluations.max(1));
+        let mut e = descent.energy;
+        self.stats.iterations += descent.iterations as u64;
+        self.stats.evaluations += descent.evaluations as u64;
         let quality_ok = e.is_finite() && self.quality_of(e) <= self.settings.quality_tolerance;
-        self.status = if quality_ok {
+        self.status = if descent.capped && e.is_finite() {
+            GeodesicStatus::Capped
+        } else if quality_ok {
             GeodesicStatus::Converged
-        } else if e.is_finite() && converged {
+        } else if e.is_finite() && descent.converged {
             GeodesicStatus::PoorQuality
         } else {
             GeodesicStatus::Fallback
@@ -304,12 +268,17 @@ impl GeodesicSolver {
                 self.z.fill(0.0);
                 self.reset_inverse_hessian(1.0);
                 e = self.evaluate(metric, false, false);
+                self.stats.evaluations += 1;
                 self.warm = false;
                 self.stats.fallbacks += 1;
             }
             GeodesicStatus::PoorQuality => {
                 self.warm = true;
                 self.stats.poor_quality += 1;
+            }
+            GeodesicStatus::Capped => {
+                self.warm = true;
+                self.stats.capped += 1;
             }
             _ => {
                 self.warm = true;

@@ -12,7 +12,7 @@
 //! | `synthesis.rs`, `sampling.rs`, `search.rs` | §4.3 | sampled-state SDP, grids, outer search on `λ` |
 //! | `preset.rs` | §4.3, §7 | default basis/box/settings per system, world-file metrics |
 //! | `verify.rs` | §4.3 | worst C1 margin, eigenvalue bounds, Killing residual |
-//! | `chebyshev.rs`, `geodesic.rs`, `geodesic_energy.rs` | §4.6 | nodes, weights, BFGS geodesic solver |
+//! | `chebyshev.rs`, `geodesic.rs`, `geodesic_energy.rs`, `geodesic_bfgs.rs` | §4.6 | nodes, weights, energy, budgeted BFGS geodesic solver |
 //! | `law.rs`, `controller.rs` | §4.7 | min-norm law, bounded QP, `Controller` |
 //! | `feedback_bound.rs` | §4.8 | bounds on `‖k‖` (RobustMP formula, sampled) |
 
@@ -28,6 +28,7 @@ mod dense;
 mod feedback_bound;
 mod feedback_gain;
 mod geodesic;
+mod geodesic_bfgs;
 mod geodesic_energy;
 mod law;
 mod metric;
@@ -49,7 +50,9 @@ pub use feedback_bound::{feedback_gain_bound, learned_jacobian, sampled_feedback
 pub use feedback_gain::{
     DifferentialGain, FeedbackGain, differential_gain, killing_gain, rigorous_feedback_gain,
 };
-pub use geodesic::{GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus};
+pub use geodesic::{
+    DEFAULT_STEP_EVALUATIONS, GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus,
+};
 pub use law::{CcmLaw, QpStatus};
 pub use metric::{Metric, MetricWorkspace};
 pub use metric_bounds::{

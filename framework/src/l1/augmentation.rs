@@ -13,7 +13,8 @@
 //!   (`‖BᵀPB‖ ≤ ‖B‖_F²‖P‖`; the coupled loop is stiff for large `Γ`), then clipped radially
 //!   to `θ_max`.
 //!
-//! Neither law allocates per control step (all work vectors live in the augmentation).
+//! Neither law allocates per control step (all work vectors live in the augmentation) once
+//! [`L1Augmentation::prepare`] has computed the discretisation for the control period.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -159,6 +160,14 @@ impl L1Augmentation {
         self.u_f.fill(0.0);
         self.u_a.fill(0.0);
         self.filter.reset(self.mu_hat.len());
+    }
+
+    /// Computes the predictor's discretisation `e^{A_mT}`, `Φ(T)` and the piecewise-constant
+    /// gain for the control period `T = dt` ahead of the first step. It allocates (a matrix
+    /// exponential and an LU solve) and is cached per `T`, so the steps at that period then
+    /// do not; [`Cl1Controller`](super::Cl1Controller) calls it when built and at each reset.
+    pub fn prepare(&mut self, dt: f64) {
+        self.predictor.discretisation(dt);
     }
 
     /// The adaptation law.

@@ -7,6 +7,11 @@
 //! `x̃_k`, then `u = u_c + u_a` clamped to the input bounds (the predictor sees the clamped
 //! input, math.md §9; saturation voids the guarantee). A new GP is swapped in between runs by
 //! [`Cl1Controller::set_model`], with `Γ`/`T_s`, `ω` and the metric unchanged.
+//!
+//! A step does not allocate (`framework/tests/no_alloc_step.rs` counts): the L1
+//! discretisation for the period is computed when the controller is built and at each reset,
+//! the geodesic's first solve at the reset, and the step's work is bounded by the geodesic's
+//! evaluation budget (`ccm/controller.rs`).
 
 use nalgebra::DVector;
 
@@ -36,12 +41,15 @@ impl Cl1Controller {
     /// `ccm` and `l1` must be built on the same `model`; `period` is the control period.
     pub fn new(
         ccm: CcmController,
-        l1: Option<L1Augmentation>,
+        mut l1: Option<L1Augmentation>,
         model: LearnedModel,
         period: f64,
         input_bounds: Option<Bounds>,
     ) -> Self {
         let (n, m) = (model.system().state_dim(), model.system().input_dim());
+        if let Some(l1) = &mut l1 {
+            l1.prepare(period);
+        }
         Self {
             ccm,
             l1,
@@ -151,6 +159,7 @@ impl Controller for Cl1Controller {
         self.ccm.reset(t0, x0);
         if let Some(l1) = &mut self.l1 {
             l1.reset(x0);
+            l1.prepare(self.period);
         }
         self.started = false;
         self.saturated_steps = 0;
