@@ -99,6 +99,10 @@ fn the_forest_reproduces_fig4() {
         assert_eq!(s["runs_with_coordinate_violations"], 0, "{label}: {s}");
         assert_eq!(s["saturated_steps"], 0, "{label}: {s}");
         assert_eq!(s["guarantee_void"], 0, "{label}: {s}");
+        // Every control step's geodesic converged within the step's evaluation budget: the
+        // law always used a geodesic, as the certificate assumes.
+        assert_eq!(s["geodesic_capped"], 0, "{label}: {s}");
+        assert_eq!(s["geodesic_capped_poor_quality"], 0, "{label}: {s}");
         assert!(m["rho_position"].as_f64().unwrap() < m["rho"].as_f64().unwrap());
         // The run says its certificate is proven throughout.
         assert_eq!(m["certificate_rigorous"], true, "{label}");
@@ -529,6 +533,10 @@ fn the_bug_trap_reproduces_fig5() {
         assert_eq!(s["runs_with_position_violations"], 0, "{label}: {s}");
         assert_eq!(s["runs_with_coordinate_violations"], 0, "{label}: {s}");
         assert_eq!(s["saturated_steps"], 0, "{label}: {s}");
+        // A few steps right after the start stop at the geodesic's evaluation budget (the
+        // BFGS descent continues at the next step), but every curve the law used passed the
+        // geodesic-quality check.
+        assert_eq!(s["geodesic_capped_poor_quality"], 0, "{label}: {s}");
         assert_eq!(s["collisions"], 0, "{label}: {s}");
         assert_eq!(s["reached_goal"], 4, "{label}: {s}");
     }

@@ -237,6 +237,27 @@ fn gp_n1000() -> Result<Entry> {
     Ok(Entry::new("gp_mean_grad_n1000".into(), None, ns))
 }
 
+/// The machine's own tail: a fixed floating-point recurrence of about a control step's
+/// length (no memory traffic, no allocation, no branches that depend on data), timed back to
+/// back like the steps. Its p99 and maximum over its median are what the machine does to
+/// constant work (interrupts, the hypervisor, other processes), not what cl1 does.
+fn fixed_loop() -> Entry {
+    let mut acc = 1.0f64;
+    let mut wall = Vec::with_capacity(4000);
+    let mut cpu = Vec::with_capacity(4000);
+    for _ in 0..4000 {
+        let ((), w, c) = timed(|| {
+            for i in 0..1000 {
+                acc = (acc * 1.000_000_1 + f64::from(i) * 1e-9).sqrt() + 0.5;
+            }
+        });
+        wall.push(w);
+        cpu.push(c);
+    }
+    std::hint::black_box(acc);
+    Entry::new("machine_fixed_loop".into(), None, wall).cpu(cpu)
+}
+
 /// The learned model, metric and reference of a case, and fresh controllers on them.
 struct Setup {
     gp: Arc<MultiOutputGp>,
@@ -450,10 +471,12 @@ fn run_case(case: &Case) -> Result<(Vec<Entry>, String)> {
     let budget = GeodesicSettings::default().step_evaluations;
     let stats = format!(
         "{} solves (the first at reset, to convergence), {} capped at {budget} evaluations \
-         ({} at worst), {} poor quality, {} fallbacks, {:.2} evaluations per solve",
+         ({} at worst; {} of them failing the quality check), {} poor quality, {} fallbacks, \
+         {:.2} evaluations per solve",
         g.solves,
         g.capped,
         budget + 1,
+        g.capped_poor_quality,
         g.poor_quality,
         g.fallbacks,
         g.evaluations as f64 / g.solves.max(1) as f64
@@ -475,7 +498,7 @@ fn cases() -> [Case; 2] {
             start: vec![0.0, 0.0, 0.0, 1.5],
             error: vec![0.2, -0.2, 0.1, 0.1],
             velocity: vec![1.5, 0.0, 0.0, 0.0],
-            jump: vec![0.5, -0.5, 0.3, 0.2],
+            jump: vec![1.0, -1.0, 1.5, 0.5],
         },
         Case {
             name: "planar_quadrotor",
@@ -508,6 +531,7 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
         ));
     }
     entries.push(gp_n1000()?);
+    entries.push(fixed_loop());
     if as_json {
         let list: Vec<serde_json::Value> = entries.iter().map(Entry::to_json).collect();
         println!(

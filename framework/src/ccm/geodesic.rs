@@ -95,7 +95,8 @@ pub enum GeodesicStatus {
     Fallback,
     /// The evaluation budget of [`GeodesicSolver::solve_within`] ran out before the gradient
     /// test passed: the best curve found is kept (energy at most the warm start's, at least
-    /// the geodesic's) and stays the warm start.
+    /// the geodesic's) and stays the warm start. [`GeodesicSolver::quality`] tells whether
+    /// it already passes the quality check.
     Capped,
 }
 
@@ -113,6 +114,9 @@ pub struct GeodesicStats {
     pub fallbacks: u64,
     /// Solves with [`GeodesicStatus::Capped`] (stopped by the evaluation budget).
     pub capped: u64,
+    /// Of those, the ones whose curve failed the quality check (not yet a geodesic by the
+    /// solver's own criterion; the others only missed the gradient test).
+    pub capped_poor_quality: u64,
     /// BFGS iterations in total.
     pub iterations: u64,
     /// Energy evaluations in total.
@@ -279,6 +283,7 @@ impl GeodesicSolver {
             GeodesicStatus::Capped => {
                 self.warm = true;
                 self.stats.capped += 1;
+                self.stats.capped_poor_quality += u64::from(!quality_ok);
             }
             _ => {
                 self.warm = true;

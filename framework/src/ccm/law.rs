@@ -14,6 +14,28 @@
 //! the bounds (the guarantee is void for that step, as with any saturation).
 //!
 //! The bound on `‖k‖` (math.md §4.8) is in `feedback_bound.rs`.
+//!
+//! **With a curve that is not a geodesic** (a solve stopped by the control step's budget,
+//! [`GeodesicStatus::Capped`](super::GeodesicStatus); also a poor-quality or fallback curve)
+//! the law takes the curve's own end tangents and its energy `E_c ≥ E*` (`E*` the geodesic
+//! energy). It stays well defined: `a` and `b` are finite (the descent keeps only finite
+//! energies, the fallback is the straight line) and `‖b‖²` is guarded. What it imposes is
+//! `2⟨γ_s(1), ẋ⟩_{M(x)} − 2⟨γ_s(0), ẋ_d⟩_{M(x_d)} ≤ −2λE_c` on the learned model. The first
+//! variation of the energy of the curve along a variation `V` with `V(0) = ẋ_d`, `V(1) = ẋ`,
+//!
+//! ```text
+//! δE_c[V] = 2⟨γ_s, V⟩_M |₀¹ − 2∫₀¹ ⟨∇_s γ_s, V⟩_M ds,
+//! ```
+//!
+//! has an interior term that vanishes on a geodesic and, on any other curve, is zero for a
+//! suitable choice of `V` between the end points. So after a time `dt` the geodesic energy
+//! obeys `E*(t + dt) ≤ E_c(γ + dt·V) = (1 − 2λ dt) E_c(t) + o(dt)`: the step contracts the
+//! true energy from the curve's energy, an upper bound, rather than from `E*(t)`. The rate
+//! `Ė* ≤ −2λE*` that the tube certificate uses then holds up to the gap `E_c − E*`, which
+//! the next solves close (the descent is monotone and continues from the kept curve); the
+//! certificate does not bound that gap, as it does not bound the gap of a converged numerical
+//! geodesic (theory.md, "The CCM and the feedback bound"). Capped steps are counted
+//! ([`GeodesicStats::capped`](super::GeodesicStats)).
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{

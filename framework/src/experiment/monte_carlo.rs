@@ -234,6 +234,7 @@ pub fn simulate_run(
     .with_directions(tracker.tube.rho_position, &tracker.tube.rho_coordinates);
     let record = sim.run(&x0, &mut controller, &mut monitor)?;
     let saturated_steps = controller.inner.saturated_steps();
+    let geodesic = controller.inner.ccm().geodesic_stats();
     let tube = monitor.into_record();
     let goal = experiment.goal;
     let [px, py] = system.position_coordinates();
@@ -263,6 +264,8 @@ pub fn simulate_run(
         coordinate_violations: tube.coordinate_violations,
         saturated_steps,
         guarantee_void: tracker.tube.certified && saturated_steps > 0,
+        geodesic_capped: geodesic.capped as usize,
+        geodesic_capped_poor_quality: geodesic.capped_poor_quality as usize,
     };
     let trace = RunTrace {
         times: record.times,

@@ -53,6 +53,14 @@ pub struct RunResult {
     pub saturated_steps: usize,
     /// A certified run whose input saturated: its tube was not guaranteed.
     pub guarantee_void: bool,
+    /// Control steps whose geodesic solve the step's evaluation budget stopped
+    /// (`GeodesicStatus::Capped`): the law used a curve that is not yet a geodesic, whose
+    /// energy is an upper bound (theory.md, "With a curve that is not a geodesic").
+    #[serde(default)]
+    pub geodesic_capped: usize,
+    /// Of those, the steps whose curve also failed the geodesic-quality check.
+    #[serde(default)]
+    pub geodesic_capped_poor_quality: usize,
 }
 
 /// What a mode's runs add up to.
@@ -86,6 +94,12 @@ pub struct ModeSummary {
     pub saturated_steps: usize,
     /// Certified runs whose guarantee is void (their input saturated).
     pub guarantee_void: usize,
+    /// Control steps whose geodesic solve the evaluation budget stopped, over all runs.
+    #[serde(default)]
+    pub geodesic_capped: usize,
+    /// Of those, the steps whose curve also failed the geodesic-quality check.
+    #[serde(default)]
+    pub geodesic_capped_poor_quality: usize,
     /// Runs that left `ρ`, `ρ_position` or a coordinate margin.
     pub runs_outside_a_tube: usize,
     /// One-sided 95 % Clopper–Pearson upper bound on the probability that a run leaves a
@@ -130,6 +144,8 @@ impl ModeSummary {
             saturated_runs: runs.iter().filter(|r| r.saturated_steps > 0).count(),
             saturated_steps: runs.iter().map(|r| r.saturated_steps).sum(),
             guarantee_void: runs.iter().filter(|r| r.guarantee_void).count(),
+            geodesic_capped: runs.iter().map(|r| r.geodesic_capped).sum(),
+            geodesic_capped_poor_quality: runs.iter().map(|r| r.geodesic_capped_poor_quality).sum(),
             runs_outside_a_tube: outside,
             violation_rate_upper_95: super::clopper_pearson_upper(outside, runs.len(), 0.95),
         }

@@ -89,6 +89,8 @@ mod tests {
             coordinate_violations: 0,
             saturated_steps,
             guarantee_void: false,
+            geodesic_capped: 0,
+            geodesic_capped_poor_quality: 0,
         }
     }
 
