@@ -94,8 +94,9 @@ fn help_and_usage_errors() {
 }
 
 /// `cl1 bench --json` is the contract `{"benchmarks": [{"name", "median_ns", "p99_ns",
-/// "max_ns", "samples"}, ..]}` with the named entries and the per-part breakdown (the numbers
-/// are reported, never asserted beyond their order).
+/// "max_ns", "samples"}, ..]}` with the named entries and the per-part breakdown (the times
+/// are reported, never asserted beyond their order), plus the extra fields `capped` and
+/// `cpu_*_ns`.
 #[test]
 fn bench_json_is_the_contract() {
     let out = cl1(&["bench", "--json"]);
@@ -133,5 +134,28 @@ fn bench_json_is_the_contract() {
             f("median_ns") > 0.0 && f("median_ns") <= f("p99_ns") && f("p99_ns") <= f("max_ns")
         );
         assert!(e["samples"].as_u64().unwrap() >= 1000, "{e}");
+    }
+    // The capped solves are reported (evaluation counts: deterministic, not timed). The
+    // closed loops never reach the geodesic's budget; the jump entries, built to spend it,
+    // do, and the whole-step entries carry the thread's CPU time.
+    let entry = |name: &str| entries.iter().find(|e| e["name"] == name).unwrap();
+    for key in ["car", "pvtol"] {
+        for name in [
+            format!("{key}_control_step_n100"),
+            format!("{key}_geodesic_law"),
+            format!("geodesic_{key}"),
+        ] {
+            assert_eq!(entry(&name)["capped"], 0, "{}", entry(&name));
+        }
+        let jump = entry(&format!("{key}_control_step_jump"));
+        assert!(jump["capped"].as_u64().unwrap() > 1000, "{jump}");
+        for name in [
+            format!("{key}_control_step_n100"),
+            format!("{key}_control_step_jump"),
+        ] {
+            let e = entry(&name);
+            assert!(e["cpu_median_ns"].as_f64().unwrap() > 0.0, "{e}");
+            assert!(e["cpu_p99_ns"].as_f64() <= e["cpu_max_ns"].as_f64(), "{e}");
+        }
     }
 }
