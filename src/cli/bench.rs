@@ -15,7 +15,9 @@
 //! steps (`CLOCK_THREAD_CPUTIME_ID`), which leaves out the time the thread was preempted.
 //! The worst case is measured too: `<system>_control_step_jump` replays the run with the
 //! measured state displaced by a jump on every other step, so that every geodesic solve
-//! starts far from its warm start and spends the budget.
+//! starts far from its warm start and spends the budget. `machine_fixed_loop` times constant
+//! work (a fixed floating-point recurrence of about a car step's length) the same way: its
+//! tail is the machine's, the yardstick for the steps' tails.
 //!
 //! Method: one untimed closed-loop run of the same controller first (instructions, data and
 //! the allocator's pages warm), then the timed run, every step of which is reported. The
