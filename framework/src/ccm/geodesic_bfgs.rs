@@ -15,8 +15,8 @@
 //! of the geodesic energy, never a worse curve than it started from.
 //!
 //! **Budget.** With `budget = b` the descent evaluates the energy at most `b` times, plus once
-//! more (without the gradient) to restore the buffers of the kept curve when the budget ran
-//! out inside a line search: `b + 1` in the worst case.
+//! more to restore the buffers of the kept curve when the budget ran out inside a line
+//! search: `b + 1` in the worst case.
 
 use super::geodesic::GeodesicSolver;
 use super::metric::Metric;
@@ -165,7 +165,7 @@ impl GeodesicSolver {
                 // that a fallback after it cannot exceed `b + 1` evaluations.
                 cut |= out.evaluations >= budget;
                 // The buffers hold the last rejected trial: restore those of `z`.
-                e = self.evaluate(metric, false, false);
+                e = self.evaluate(metric, false, true);
                 out.evaluations += 1;
                 if cut {
                     out.capped = true;
