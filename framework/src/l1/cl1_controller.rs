@@ -10,8 +10,11 @@
 //!
 //! A step does not allocate (`framework/tests/no_alloc_step.rs` counts): the L1
 //! discretisation for the period is computed when the controller is built and at each reset,
-//! the geodesic's first solve at the reset, and the step's work is bounded by the geodesic's
-//! evaluation budget (`ccm/controller.rs`).
+//! the geodesic's first solve at the reset. Its work is bounded: the CCM part by the
+//! geodesic's evaluation budget (`ccm/controller.rs`), the L1 part is fixed per step (the
+//! piecewise-constant law: a few matrix-vector products; the projection law: `⌈T/h⌉` RK4
+//! sub-steps with `h` set by `Γ‖B(x)‖_F²‖P‖`, a constant for a constant `B`, as in the
+//! built-in systems).
 
 use nalgebra::DVector;
 
