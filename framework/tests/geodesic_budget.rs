@@ -18,10 +18,13 @@ fn metric(text: &str) -> Metric {
     Metric::from_file(&file).unwrap()
 }
 
-/// `(metric, angle coordinates, seeded far pairs (x_d, x))` for each shipped system.
-fn cases() -> Vec<(&'static str, Metric, Vec<usize>, Vec<(Vec<f64>, Vec<f64>)>)> {
+/// Seeded pairs `(x_d, x)`.
+type Pairs = Vec<(Vec<f64>, Vec<f64>)>;
+
+/// `(label, metric, angle coordinates, seeded far pairs)` for each shipped system.
+fn cases() -> Vec<(&'static str, Metric, Vec<usize>, Pairs)> {
     let mut rng = StdRng::seed_from_u64(17);
-    let mut pairs = |n: usize, scale: &[f64]| -> Vec<(Vec<f64>, Vec<f64>)> {
+    let mut pairs = |n: usize, scale: &[f64]| -> Pairs {
         (0..20)
             .map(|_| {
                 let xd: Vec<f64> = (0..n)
