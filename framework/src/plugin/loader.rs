@@ -1,9 +1,9 @@
-//! Finding, pinning, opening and checking one plugin library. This file and [`super::sealed`]
+//! Finding, pinning, opening and checking one plugin library. This file and `sealed.rs`
 //! hold every `unsafe` block of the plugin system.
 //!
 //! Order matters: the file is read once and its bytes hashed (and refused on a pin mismatch)
 //! *before* the dynamic loader opens anything; on Linux the loader then opens a sealed
-//! in-memory copy of those very bytes ([`super::sealed`]), so what runs is what was hashed.
+//! in-memory copy of those very bytes (`sealed.rs`), so what runs is what was hashed.
 //! The declaration's ABI, framework and compiler versions are compared before anything of
 //! the library is called; only then does its registration run. Opening a library runs its
 //! ELF initialisers, which is why a library a world file names is opened only when trusted
