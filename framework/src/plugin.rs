@@ -49,7 +49,9 @@
 //! framework version and the compiler version before calling anything; factories take their
 //! parameters as a JSON string and parse them themselves; libraries are never unloaded, so
 //! every object, vtable and function pointer a plugin made stays valid; there is no
-//! `#[global_allocator]` anywhere (host and plugins both use the system allocator); a panic in
+//! `#[global_allocator]` in the host or a plugin (both use the system allocator; the one test
+//! binary that counts allocations, `framework/tests/no_alloc_step.rs`, forwards every call to
+//! `System` and loads no plugin); a panic in
 //! a registration function or a factory is caught on the plugin's side and reported as an
 //! error. A panic inside a method of a plugin object is not caught (it crosses two copies of
 //! `std` and aborts the process): plugin objects report failures through their return values.

@@ -5,7 +5,7 @@
 //! provided the input never saturates (the planner keeps `input_margins` free), the plan
 //! respects the assumed `Δ_{u_d}`, `Δ_{ẋ_d}`, the state is measured without noise, and the
 //! sampled constants (`certify::sampled_constants`) are the suprema they stand for
-//! (docs/theory.md, "What the guarantee assumes").
+//! (docs/theory.md §6.6, "What the guarantee assumes").
 
 use serde::{Deserialize, Serialize};
 

@@ -706,7 +706,7 @@ pub fn constants_fn<'a>(
     // With rigorous suprema and a metric whose contraction is proven (constant `B`, Killing
     // condition exact), the bound of [`crate::ccm::FeedbackGain`] replaces the sample: the
     // differential feedback it integrates meets the contraction condition pointwise, so
-    // the law's minimum-norm `k` is no larger (theory.md, "Feedback bound, proven"). The
+    // the law's minimum-norm `k` is no larger (theory.md §4.8, "Feedback bound, proven"). The
     // bound also rests on α̲ and ᾱ (c_ν, √α̲ρ and κ's metric units), so it is rigorous only
     // when they are.
     let rigorous_gain = proven.feedback;

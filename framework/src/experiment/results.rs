@@ -55,7 +55,7 @@ pub struct RunResult {
     pub guarantee_void: bool,
     /// Control steps whose geodesic solve the step's evaluation budget stopped
     /// (`GeodesicStatus::Capped`): the law used a curve that is not yet a geodesic, whose
-    /// energy is an upper bound (theory.md, "With a curve that is not a geodesic").
+    /// energy is an upper bound (theory.md §4.7, "With a curve that is not a geodesic").
     #[serde(default)]
     pub geodesic_capped: usize,
     /// Of those, the steps whose curve also failed the geodesic-quality check.
