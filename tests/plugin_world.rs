@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use cl1::LearnedModel;
 use cl1::ccm::{CcmController, GeodesicSettings, metric_for_world};
-use cl1::plan::{PlanningProblem, TubeProfile};
+use cl1::plan::TubeProfile;
 use cl1::plugin::trust::PluginTrust;
 use cl1::sim::{SimSettings, Simulator};
 use cl1::spec::Experiment;
@@ -145,9 +145,13 @@ fn the_plugin_world_tracks_its_plan_inside_the_tube_in_closed_loop() {
     let settings = planner.problem_settings().cloned().unwrap();
     let rho = settings.tube_radius;
     let model = LearnedModel::nominal(Arc::clone(&system));
-    let problem =
-        PlanningProblem::for_experiment(&experiment, &model, TubeProfile::Constant(rho), &settings)
-            .unwrap();
+    let problem = cl1::experiment::Experiment::planning_problem(
+        &experiment,
+        &model,
+        TubeProfile::Constant(rho),
+        &settings,
+    )
+    .unwrap();
     let plan = planner.plan(&problem).unwrap();
     assert!(
         plan.status.is_solved(),

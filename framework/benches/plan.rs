@@ -10,8 +10,8 @@ use std::time::Instant;
 use cl1::LearnedModel;
 use cl1::plan::altro::{Initialization, SolveRequest, Terminal};
 use cl1::plan::{
-    AltroPlanner, AltroSettings, BitStarPlanner, BitStarSettings, Planner, PlanningProblem,
-    ProblemSettings, TubeProfile,
+    AltroPlanner, AltroSettings, BitStarPlanner, BitStarSettings, Planner, ProblemSettings,
+    TubeProfile,
 };
 use cl1::spec::Experiment;
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -29,9 +29,13 @@ fn altro_forest(c: &mut Criterion) {
     let planner = exp.planner.as_deref().expect("the forest has a planner");
     let settings = planner.problem_settings().expect("with settings").clone();
     let rho = settings.tube_radius;
-    let problem =
-        PlanningProblem::for_experiment(&exp, &model, TubeProfile::Constant(rho), &settings)
-            .expect("a valid problem");
+    let problem = cl1::experiment::Experiment::planning_problem(
+        &exp,
+        &model,
+        TubeProfile::Constant(rho),
+        &settings,
+    )
+    .expect("a valid problem");
     c.bench_function("altro_plan/dubins_forest_100_knots", |b| {
         b.iter(|| black_box(planner.plan(&problem).expect("plans")))
     });
@@ -70,9 +74,13 @@ fn bit_star_bug_trap(c: &mut Criterion) {
         time_budget: 60.0,
         tube_radius: 0.1,
     };
-    let problem =
-        PlanningProblem::for_experiment(&exp, &model, TubeProfile::Constant(0.1), &settings)
-            .expect("a valid problem");
+    let problem = cl1::experiment::Experiment::planning_problem(
+        &exp,
+        &model,
+        TubeProfile::Constant(0.1),
+        &settings,
+    )
+    .expect("a valid problem");
     let planner = BitStarPlanner::new(BitStarSettings {
         stop_at_first_solution: true,
         ..BitStarSettings::default()

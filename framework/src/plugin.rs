@@ -77,6 +77,5 @@ pub use error::PluginFailure;
 pub use loader::{LibraryInfo, resolve_library_path};
 pub use registrar::{ComponentKind, LogLevel, Logger, Registrar, parse_params, set_log_sink};
 pub use registry::{
-    LoadedPlugin, PluginSet, builtin_components, kernel_factory, load, load_pinned, loaded_plugins,
-    system_factory,
+    LoadedPlugin, PluginSet, kernel_factory, load, load_pinned, loaded_plugins, system_factory,
 };

@@ -4,9 +4,10 @@
 
 use std::path::Path;
 
+use cl1::ccm::MetricSource;
 use cl1::ccm::{VerifySettings, metric_for_world, verify};
 use cl1::certify::tube_set;
-use cl1::spec::{Experiment, MetricSource};
+use cl1::spec::Experiment;
 
 fn world(name: &str) -> Experiment {
     let _ = cl1_systems::link();
@@ -39,7 +40,7 @@ fn shipped_worlds_get_verified_metrics() {
         let report = verify(exp.system.as_ref(), &metric, &settings).unwrap();
         assert!(report.passed, "{name}: {:?}", report.failures);
         // The certificate's suprema are taken over the tube set: the metric must hold there.
-        let set = tube_set(&exp).unwrap();
+        let set = tube_set(exp.system.as_ref(), &exp.world).unwrap();
         let domain = metric.domain();
         for i in 0..set.lower.len() {
             assert!(

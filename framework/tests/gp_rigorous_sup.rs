@@ -7,9 +7,10 @@ use std::path::Path;
 use std::time::Instant;
 
 use cl1::certify::{gp_bounds, tube_set};
+use cl1::experiment::{FrozenHyperparameters, LearnedBatch};
 use cl1::gp::{
-    BoundReport, BoundSettings, FrozenHyperparameters, LearnedBatch, MeanSupremumSettings,
-    MultiOutputGp, SupremumMethod, UniformErrorBound, mean_suprema,
+    BoundReport, BoundSettings, MeanSupremumSettings, MultiOutputGp, SupremumMethod,
+    UniformErrorBound, mean_suprema,
 };
 use cl1::numerics::branch_and_bound::SearchSettings;
 use cl1::spec::Experiment;
@@ -374,7 +375,7 @@ fn gp_bounds_of_the_shipped_worlds_are_rigorous_and_fast() {
     for name in ["dubins_forest", "quadrotor_bugtrap"] {
         let experiment = world(name);
         let frozen = FrozenHyperparameters::for_experiment(&experiment).unwrap();
-        let set = tube_set(&experiment).unwrap();
+        let set = tube_set(experiment.system.as_ref(), &experiment.world).unwrap();
         let learning = experiment.learning.as_ref().unwrap();
         let prior = learning.prior_bound.map(|p| (p.value, p.jacobian));
         for n in [25, 100] {

@@ -319,9 +319,13 @@ fn a_decaying_tube_is_kept_clear_at_each_time() {
         time_budget: 60.0,
         tube_radius: 0.35,
     };
-    let p =
-        cl1::plan::PlanningProblem::for_experiment(&case.exp, &case.model, tube.clone(), &settings)
-            .unwrap();
+    let p = cl1::experiment::Experiment::planning_problem(
+        &case.exp,
+        &case.model,
+        tube.clone(),
+        &settings,
+    )
+    .unwrap();
     let plan = altro(&case).plan(&p).unwrap();
     assert_eq!(plan.status, PlanStatus::Solved, "{:?}", plan.detail);
     let system = case.model.system();

@@ -263,7 +263,7 @@ fn a_metric_breaking_the_killing_condition_is_not_proven() {
     use cl1::LearnedModel;
     use cl1::ccm::{Metric, MetricFile};
     use cl1::certify::MetricSuprema;
-    use cl1::spec::Suprema;
+    use cl1::certify::Suprema;
     use std::sync::Arc;
     let car: Arc<dyn ControlAffineSystem> = Arc::new(DubinsCar::new(Default::default()).unwrap());
     let model = LearnedModel::nominal(Arc::clone(&car));

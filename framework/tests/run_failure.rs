@@ -51,7 +51,7 @@ fn a_diverging_run_names_its_mode_run_and_time() {
     }));
     let options = RunOptions {
         runs: Some(3),
-        modes: Some(vec![cl1::spec::Mode::Cl1]),
+        modes: Some(vec![cl1::experiment::Mode::Cl1]),
         jobs: Some(1),
         ..RunOptions::default()
     };

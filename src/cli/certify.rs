@@ -9,12 +9,10 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use cl1::ccm::metric_for_world;
-use cl1::certify::{
-    DirectionMethod, Method, TubeCertificate, certify_experiment, plan_input_bound, rigour_line,
-};
-use cl1::gp::{FrozenHyperparameters, LearnedBatch};
+use cl1::certify::Suprema;
+use cl1::certify::{DirectionMethod, Method, TubeCertificate, rigour_line};
+use cl1::experiment::{FrozenHyperparameters, LearnedBatch, certify_experiment, plan_input_bound};
 use cl1::report::write_file_atomically;
-use cl1::spec::Suprema;
 use cl1::{Error, LearnedModel, Result};
 use serde_json::json;
 

@@ -40,12 +40,12 @@ pub fn run(
     let model = match data_size {
         // The learned mean of N samples of the world's truth (theory.md §1.2: plan with f + Bν).
         Some(n) if n > 0 => {
-            let gp = cl1::gp::learn_for_experiment(&experiment, n)?;
+            let gp = cl1::experiment::learn_for_experiment(&experiment, n)?;
             LearnedModel::with_mean(Arc::clone(&experiment.system), Arc::new(gp))
         }
         _ => LearnedModel::nominal(Arc::clone(&experiment.system)),
     };
-    let problem = PlanningProblem::for_experiment(
+    let problem = cl1::experiment::Experiment::planning_problem(
         &experiment,
         &model,
         TubeProfile::Constant(rho),

@@ -10,7 +10,8 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use cl1::Result;
-use cl1::plugin::{LoadedPlugin, builtin_components};
+use cl1::plugin::LoadedPlugin;
+use cl1::spec::builtin_components;
 use cl1::spec::plan_pins;
 
 /// Prints the listing; `libraries` are the ones loaded from the command line.

@@ -12,12 +12,13 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use cl1::experiment::Mode;
 use cl1::experiment::{
     ExperimentOutcome, Progress, RunOptions, Silent, TraceSelection, results_json, run_experiment,
     write_outputs,
 };
 use cl1::report::write_dir_atomically;
-use cl1::spec::{Experiment, Mode};
+use cl1::spec::Experiment;
 use cl1::{Error, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 

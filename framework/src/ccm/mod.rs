@@ -35,6 +35,7 @@ mod metric;
 mod metric_bounds;
 mod metric_file;
 mod preset;
+mod request;
 mod rigorous_c1;
 mod sampling;
 mod search;
@@ -61,6 +62,7 @@ pub use metric_bounds::{
 };
 pub use metric_file::{BoxJson, METRIC_FORMAT, MetricFile};
 pub use preset::{PresetChoice, PresetSource, SynthesisPreset, metric_for_world};
+pub use request::{BasisKind, MetricSource, SynthesisRequest};
 pub use rigorous_c1::{RigorousC1, rigorous_c1};
 pub use sampling::Grid;
 pub use search::{LambdaTrial, eigen_extremes, search_lambda};

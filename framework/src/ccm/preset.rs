@@ -13,9 +13,9 @@ use nalgebra::{DMatrix, DVector};
 use super::basis::Basis;
 use super::metric::Metric;
 use super::synthesis::{Synthesis, SynthesisSettings, SynthesisStatus, synthesize};
+use super::{BasisKind, MetricSource, SynthesisRequest};
 use crate::error::{Error, Result};
 use crate::numerics::Bounds;
-use crate::spec::{BasisKind, MetricSource, SynthesisSection};
 use crate::system::ControlAffineSystem;
 
 /// Where a preset came from.
@@ -200,7 +200,7 @@ impl SynthesisPreset {
     /// over the preset's coordinates (a polynomial of the section's degree).
     pub fn for_section(
         system: &dyn ControlAffineSystem,
-        section: &SynthesisSection,
+        section: &SynthesisRequest,
     ) -> Result<Self> {
         let preset = Self::for_system(system)?;
         let coords = match &preset.basis {

@@ -15,6 +15,7 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use serde::{Deserialize, Serialize};
 
+use super::Suprema;
 use super::constants::TubeConstants;
 use super::model_bounds::drift_suprema;
 use super::plan_bounds::PlanBounds;
@@ -29,13 +30,13 @@ use crate::learned::LearnedModel;
 use crate::numerics::Bounds;
 use crate::numerics::branch_and_bound::SearchSettings;
 use crate::numerics::central_jacobian;
-use crate::spec::{Experiment, Suprema};
+use crate::system::ControlAffineSystem;
+use crate::world::World;
 
 /// The tube set `𝕏`: the system's state bounds with the positions bounded by the world.
-pub fn tube_set(experiment: &Experiment) -> Result<Bounds> {
-    let system = &experiment.system;
+pub fn tube_set(system: &dyn ControlAffineSystem, world: &World) -> Result<Bounds> {
     let mut b = system.state_bounds();
-    let w = experiment.world.bounds();
+    let w = world.bounds();
     for (k, &i) in system.position_coordinates().iter().enumerate() {
         b.lower[i] = b.lower[i].max(w.min[k]);
         b.upper[i] = b.upper[i].min(w.max[k]);

@@ -9,9 +9,10 @@ mod design;
 mod directions;
 mod experiment;
 mod model_bounds;
-mod pipeline;
 mod plan_bounds;
 mod provenance;
+mod rigour;
+mod targets;
 
 pub use certificate::{BOUND_FORMS, TubeCertificate};
 pub use conditions::{
@@ -26,9 +27,7 @@ pub use experiment::{
     sampled_model_constants, tube_set,
 };
 pub use model_bounds::{DriftSuprema, drift_suprema};
-pub use pipeline::{
-    ExperimentCertificates, certify_experiment, constants_with_provenance, plan_input_bound,
-    rigour_line, sampled_constants, sampled_labels,
-};
 pub use plan_bounds::{PlanBounds, RATE_GRID};
 pub use provenance::{Method, Provenance};
+pub use rigour::{constants_with_provenance, rigour_line, sampled_constants, sampled_labels};
+pub use targets::{CertificateTargets, Suprema};

@@ -16,10 +16,10 @@
 use std::path::Path;
 
 use super::figures::mode_figure;
+use super::{Experiment, Mode};
 use super::{ExperimentOutcome, ModeRun};
 use crate::error::Result;
 use crate::report::WorldFigure;
-use crate::spec::{Experiment, Mode};
 
 /// Width of one panel in pixels (three make the picture).
 const PANEL_WIDTH: u32 = 900;

@@ -14,10 +14,10 @@ use std::path::Path;
 
 use nalgebra::Point2;
 
+use super::Experiment;
 use super::{ExperimentOutcome, comparison_figure};
 use crate::error::Result;
 use crate::report::{Panel, Series, WorldFigure, save_series_panels};
-use crate::spec::Experiment;
 
 const RUN: (u8, u8, u8) = (40, 90, 220);
 

@@ -20,12 +20,17 @@
 //! Runs are simulated in parallel (rayon) but each is a pure function of its seed and the
 //! results are collected in order, so the outcome does not depend on the number of threads.
 
+mod certify;
 mod comparison_figure;
+mod definition;
 mod figures;
+mod learn;
+mod mode;
 mod mode_tube;
 mod monte_carlo;
 mod outputs;
 mod results;
+mod settings;
 mod traces;
 mod violation_rate;
 
@@ -34,6 +39,13 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+pub use certify::{ExperimentCertificates, certify_experiment, plan_input_bound};
+pub use definition::Experiment;
+pub use learn::{
+    FrozenHyperparameters, HyperparameterRecord, LearnedBatch, OutputHyperparameters,
+    default_fit_seed, experiment_dataset, learn_for_experiment,
+};
+pub use mode::Mode;
 pub use mode_tube::ModeTube;
 pub use monte_carlo::{
     DecayingBound, L1Design, RunTrace, Tracker, initial_state, run_seed, simulate_run,
@@ -42,20 +54,18 @@ pub use outputs::{CSV_RATE_HZ, results_json, write_outputs};
 pub use results::{
     ExperimentResults, GpBoundSummary, ModeResult, ModeSummary, PlanSummary, RunResult, WorldInfo,
 };
+pub use settings::{InitialErrorDraw, MonteCarlo, SimulationSettings};
 pub use traces::{TRACE_SAMPLE, TraceSelection};
 pub use violation_rate::clopper_pearson_upper;
 
 use crate::ccm::{Metric, metric_for_world};
 use crate::certify::{
-    ExperimentCertificates, LawParameters, PlanBounds, TubeCertificate, certify_experiment,
-    plan_input_bound, sampled_constants, sampled_labels,
+    LawParameters, PlanBounds, TubeCertificate, sampled_constants, sampled_labels,
 };
 use crate::error::{Error, Result};
-use crate::gp::{FrozenHyperparameters, LearnedBatch};
 use crate::l1::Law;
 use crate::learned::LearnedModel;
-use crate::plan::{Plan, PlanningProblem, ProblemSettings, TubeProfile};
-use crate::spec::{Experiment, Mode};
+use crate::plan::{Plan, ProblemSettings, TubeProfile};
 
 /// Overrides of the world file's `[experiment]` (the command line's).
 #[derive(Debug, Clone, Default)]
@@ -183,7 +193,7 @@ fn plan_mode(experiment: &Experiment, model: &LearnedModel, tube: &ModeTube) -> 
         .planner
         .as_ref()
         .expect("checked by planner_settings");
-    let problem = PlanningProblem::for_experiment(
+    let problem = Experiment::planning_problem(
         experiment,
         model,
         TubeProfile::Constant(tube.rho_position),
@@ -211,7 +221,7 @@ fn infeasible_plan(
     why: Error,
 ) -> Result<Plan> {
     let problem =
-        PlanningProblem::for_experiment(experiment, model, TubeProfile::Constant(0.0), settings)?;
+        Experiment::planning_problem(experiment, model, TubeProfile::Constant(0.0), settings)?;
     Plan::infeasible(&problem, why.to_string())
 }
 

@@ -4,7 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::certify::{ExperimentCertificates, TubeCertificate};
+use super::ExperimentCertificates;
+use crate::certify::TubeCertificate;
 use crate::plan::TubeMargins;
 
 /// What a mode plans with and is watched against.

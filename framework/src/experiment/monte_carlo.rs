@@ -13,12 +13,12 @@ use rand::{RngExt, SeedableRng};
 
 use super::mode_tube::ModeTube;
 use super::results::RunResult;
+use super::{Experiment, InitialErrorDraw};
 use crate::ccm::{CcmController, GeodesicSettings, Metric};
 use crate::error::Result;
 use crate::l1::{Cl1Controller, Filter, L1Augmentation, Law, StatePredictor};
 use crate::learned::LearnedModel;
 use crate::sim::{Controller, SimSettings, Simulator, TubeMonitor};
-use crate::spec::{Experiment, InitialErrorDraw};
 use crate::trajectory::Trajectory;
 
 /// The decaying bound a run is watched against.

@@ -10,9 +10,9 @@ use std::path::Path;
 
 use nalgebra::DVector;
 
+use super::Experiment;
 use super::{ExperimentOutcome, figures};
 use crate::error::{Error, Result};
-use crate::spec::Experiment;
 
 /// Rows of a run CSV per second at most (the control rate is decimated to this; the
 /// results' maxima are taken at the full control rate).

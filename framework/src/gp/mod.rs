@@ -4,9 +4,9 @@
 
 mod bound_constants;
 mod data;
-mod experiment_data;
 mod fit;
 mod fit_box;
+mod learning_settings;
 mod likelihood;
 mod mean_bound;
 mod memory;
@@ -20,12 +20,9 @@ pub use bound_constants::{
     probabilistic_lipschitz,
 };
 pub use data::Dataset;
-pub use experiment_data::{
-    FrozenHyperparameters, HyperparameterRecord, LearnedBatch, OutputHyperparameters,
-    default_fit_seed, experiment_dataset, learn_for_experiment,
-};
 pub use fit::{FitReport, FitSettings, FitStart, fit_hyperparameters};
 pub use fit_box::{FitBox, StartOrigin};
+pub use learning_settings::{HyperparameterFit, LearningSettings, PriorBound};
 pub use likelihood::log_marginal_likelihood_with_gradient;
 pub use mean_bound::{MeanSuprema, MeanSupremumSettings, mean_suprema, sampled_mean_suprema};
 pub use memory::{
@@ -33,6 +30,7 @@ pub use memory::{
     required_bytes,
 };
 pub use multi::MultiOutputGp;
+pub(crate) use multi::select_rows;
 pub use output::{CholeskyStatus, GpOutput, Prediction};
 pub use uniform_bound::{
     BoundReport, OutputSupremum, PointBound, SupremumMethod, UniformErrorBound,

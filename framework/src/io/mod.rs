@@ -6,4 +6,4 @@ mod text;
 
 pub use csv_table::{Table, read_table, write_table};
 pub use digest::sha256_hex;
-pub use text::{TextError, read_text};
+pub use text::{TextError, line_column, read_text};

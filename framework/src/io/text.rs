@@ -63,13 +63,22 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, TextError> {
         let bytes = e.as_bytes();
         // Everything before `good` is valid, so it can be counted as text.
         let before = std::str::from_utf8(&bytes[..good]).unwrap_or_default();
-        let (line, column) = crate::spec::line_column(before, good);
+        let (line, column) = line_column(before, good);
         TextError::NotUtf8 {
             line,
             column,
             byte: bytes[good],
         }
     })
+}
+
+/// 1-based line and column of byte offset `offset` in `src`.
+pub fn line_column(src: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(src.len());
+    let before = &src[..offset];
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, before[line_start..].chars().count() + 1)
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ mod low_pass;
 mod lyapunov;
 mod predictor;
 mod projection;
+mod settings;
 
 pub use augmentation::{L1Augmentation, Law};
 pub use cl1_controller::Cl1Controller;
@@ -17,3 +18,4 @@ pub use low_pass::FirstOrderLowPass;
 pub use lyapunov::solve_lyapunov;
 pub use predictor::StatePredictor;
 pub use projection::project;
+pub use settings::{AdaptationLaw, ControllerSettings};

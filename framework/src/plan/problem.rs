@@ -17,7 +17,6 @@ use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
 use crate::limits;
 use crate::numerics::Bounds;
-use crate::spec::Experiment;
 use crate::trajectory::Trajectory;
 use crate::world::World;
 
@@ -125,16 +124,19 @@ pub struct PlanningProblem<'a> {
 }
 
 impl<'a> PlanningProblem<'a> {
-    /// The problem of a world file: its world, start and goal, the model's state bounds
-    /// tightened by the tube's largest radius `ρ` in every coordinate and its input bounds as
-    /// the model gives them (theory.md §8.3), the settings' horizon, step and budget. A
-    /// certified tube replaces both tightenings with its own margins through
-    /// [`PlanningProblem::with_margins`].
-    pub fn for_experiment(
-        experiment: &'a Experiment,
+    /// The problem of going from `start` to `goal` in `world` with `model`: the model's state
+    /// bounds tightened by the tube's largest radius `ρ` in every coordinate and its input
+    /// bounds as the model gives them (theory.md §8.3), the settings' horizon, step and budget,
+    /// and `seed` for the planner's random choices. A certified tube replaces both tightenings
+    /// with its own margins through [`PlanningProblem::with_margins`].
+    pub fn new(
         model: &'a LearnedModel,
+        world: &'a World,
+        start: DVector<f64>,
+        goal: GoalRegion,
         tube: TubeProfile,
         settings: &ProblemSettings,
+        seed: u64,
     ) -> Result<Self> {
         let system = model.system();
         let rho = tube.max_radius();
@@ -149,9 +151,9 @@ impl<'a> PlanningProblem<'a> {
             })?;
         Ok(Self {
             model,
-            world: &experiment.world,
-            start: experiment.start.clone(),
-            goal: experiment.goal,
+            world,
+            start,
+            goal,
             tube,
             vehicle_radius: system.vehicle_radius(),
             state_bounds,
@@ -167,7 +169,7 @@ impl<'a> PlanningProblem<'a> {
                     ),
                 )
             })?,
-            seed: experiment.seed,
+            seed,
         })
     }
 }
@@ -186,7 +188,7 @@ pub struct TubeMargins {
 
 impl<'a> PlanningProblem<'a> {
     /// The model's state bounds tightened by `margins.state` and its input bounds by
-    /// `margins.input` (replacing the tightening of [`PlanningProblem::for_experiment`]).
+    /// `margins.input` (replacing the tightening of [`PlanningProblem::new`]).
     pub fn with_margins(mut self, margins: &TubeMargins) -> Result<Self> {
         let system = self.model.system();
         let (n, m) = (system.state_dim(), system.input_dim());

@@ -1,5 +1,6 @@
-//! The `type = "plugin"` world-file component: one struct registered under typetag's name
-//! `plugin` for every extension trait, resolved against the world file's [`PluginSet`].
+//! The `type = "plugin"` component: a plugin, a factory name and its parameters, built
+//! against a [`PluginSet`] (the world-file side, registered under typetag's name `plugin` for
+//! every extension trait, is `cl1::spec::plugin_components`).
 //!
 //! ```toml
 //! [learning.kernel]
@@ -24,7 +25,6 @@ use crate::error::{Error, Result};
 use crate::kernel::Kernel;
 use crate::l1::Filter;
 use crate::plan::Planner;
-use crate::spec::{FilterSpec, KernelSpec, PlannerSpec, SystemSpec, UncertaintySpec};
 use crate::system::{ControlAffineSystem, Uncertainty};
 
 /// `type = "plugin"`: a component made by a plugin library's factory.
@@ -89,7 +89,7 @@ impl PluginComponent {
     }
 
     /// How a stand-in for this component is named (its library was not opened).
-    fn stand_in_label(&self) -> String {
+    pub(crate) fn stand_in_label(&self) -> String {
         format!("{} (plugin `{}`, not opened)", self.name, self.plugin)
     }
 
@@ -165,126 +165,5 @@ impl PluginComponent {
             .registrar()
             .build_filter(&self.name, &self.params_json())
             .map_err(Self::relocate)
-    }
-
-    /// The error of building without a world file's [`PluginSet`].
-    fn unbound(&self) -> Error {
-        Error::setting(
-            "plugin",
-            format!(
-                "`{}` is resolved against a world file's [[plugins]]; build it with \
-                 cl1::plugin::component::build_* and a PluginSet (as Experiment::load does)",
-                self.plugin
-            ),
-        )
-    }
-}
-
-#[typetag::serde(name = "plugin")]
-impl SystemSpec for PluginComponent {
-    fn build(&self) -> Result<Arc<dyn ControlAffineSystem>> {
-        Err(self.unbound())
-    }
-    fn plugin_component(&self) -> Option<&PluginComponent> {
-        Some(self)
-    }
-}
-
-#[typetag::serde(name = "plugin")]
-impl UncertaintySpec for PluginComponent {
-    fn build(&self, _system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
-        Err(self.unbound())
-    }
-    fn plugin_component(&self) -> Option<&PluginComponent> {
-        Some(self)
-    }
-}
-
-#[typetag::serde(name = "plugin")]
-impl KernelSpec for PluginComponent {
-    fn build(&self, _input_dim: usize) -> Result<Box<dyn Kernel>> {
-        Err(self.unbound())
-    }
-    fn plugin_component(&self) -> Option<&PluginComponent> {
-        Some(self)
-    }
-}
-
-#[typetag::serde(name = "plugin")]
-impl PlannerSpec for PluginComponent {
-    fn build(&self) -> Result<Box<dyn Planner>> {
-        Err(self.unbound())
-    }
-    fn plugin_component(&self) -> Option<&PluginComponent> {
-        Some(self)
-    }
-}
-
-#[typetag::serde(name = "plugin")]
-impl FilterSpec for PluginComponent {
-    fn build(&self) -> Result<Box<dyn Filter>> {
-        Err(self.unbound())
-    }
-    fn plugin_component(&self) -> Option<&PluginComponent> {
-        Some(self)
-    }
-}
-
-/// The system a `[system]` spec describes: a built-in one, or a plugin's.
-pub fn build_system(
-    spec: &dyn SystemSpec,
-    plugins: &PluginSet,
-) -> Result<Arc<dyn ControlAffineSystem>> {
-    match spec.plugin_component() {
-        Some(p) => p.build_system(plugins),
-        None => spec.build(),
-    }
-}
-
-/// The uncertainty a `[truth]` spec describes, for `system` (a stand-in when `system` is
-/// the stand-in of an unopened library: a truth is only checked against its system).
-pub fn build_uncertainty(
-    spec: &dyn UncertaintySpec,
-    plugins: &PluginSet,
-    system: &dyn ControlAffineSystem,
-) -> Result<Arc<dyn Uncertainty>> {
-    if plugins.is_stand_in(system) {
-        let label = match spec.plugin_component() {
-            Some(p) => p.stand_in_label(),
-            None => format!("{} (for a system not opened)", spec.typetag_name()),
-        };
-        return Ok(StandInUncertainty::for_system(label, system));
-    }
-    match spec.plugin_component() {
-        Some(p) => p.build_uncertainty(plugins, system),
-        None => spec.build(system),
-    }
-}
-
-/// The kernel a `[learning].kernel` spec describes, on `input_dim` inputs.
-pub fn build_kernel(
-    spec: &dyn KernelSpec,
-    plugins: &PluginSet,
-    input_dim: usize,
-) -> Result<Box<dyn Kernel>> {
-    match spec.plugin_component() {
-        Some(p) => p.build_kernel(plugins, input_dim),
-        None => spec.build(input_dim),
-    }
-}
-
-/// The planner a `[planner]` spec describes.
-pub fn build_planner(spec: &dyn PlannerSpec, plugins: &PluginSet) -> Result<Box<dyn Planner>> {
-    match spec.plugin_component() {
-        Some(p) => p.build_planner(plugins),
-        None => spec.build(),
-    }
-}
-
-/// The filter a `[controller].l1.filter` spec describes.
-pub fn build_filter(spec: &dyn FilterSpec, plugins: &PluginSet) -> Result<Box<dyn Filter>> {
-    match spec.plugin_component() {
-        Some(p) => p.build_filter(plugins),
-        None => spec.build(),
     }
 }

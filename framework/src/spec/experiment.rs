@@ -1,133 +1,16 @@
-//! The checked experiment: a world file parsed, every component built, every field
-//! validated, before anything runs. Bad input is one [`SpecError`] naming the file, line,
+//! Reading a world file into an [`Experiment`]: the file parsed, every component built, every
+//! field validated, before anything runs. Bad input is one [`SpecError`] naming the file, line,
 //! column and field.
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::Path;
 
-use nalgebra::{DVector, Point2};
-
-use super::error::SpecError;
 use super::locate::{Locator, line_column};
-use super::schema::{
-    AdaptationLaw, CertificateSection, Mode, SimulationSection, SynthesisSection, WorldFile,
-};
+use super::schema::WorldFile;
 use super::{trust, validate};
 use crate::error::{Error, Result};
-use crate::kernel::Kernel;
-use crate::l1::Filter;
-use crate::plan::{GoalRegion, Planner};
+pub use crate::experiment::Experiment;
 use crate::plugin::trust::PluginTrust;
-use crate::system::{ControlAffineSystem, Uncertainty};
-use crate::world::World;
-
-/// Where the metric comes from.
-#[derive(Debug, Clone)]
-pub enum MetricSource {
-    /// Synthesise it (issue: contraction metrics).
-    Synthesize(SynthesisSection),
-    /// Load it from this file (resolved relative to the world file).
-    File(PathBuf),
-}
-
-/// Checked `[learning]`.
-#[derive(Debug)]
-pub struct LearningSettings {
-    /// The kernel (initial hyperparameters), one copy per output of `h`.
-    pub kernel: Box<dyn Kernel>,
-    /// Data-set sizes, in order.
-    pub batches: Vec<usize>,
-    /// Data noise `σ`.
-    pub noise_std: f64,
-    /// Failure probability `δ`.
-    pub delta: f64,
-    /// State coordinates the GP sees.
-    pub inputs: Vec<usize>,
-    /// Known deterministic bounds on `‖h‖`, `‖∂h/∂x‖`.
-    pub prior_bound: Option<super::schema::PriorBound>,
-    /// The separate hyperparameter fit, or `None` for the kernel's given values.
-    pub fit: Option<super::schema::FitSection>,
-    /// `E` (`m × q`, orthonormal columns): `h = Eη`; `None` is `E = I_m`.
-    pub directions: Option<nalgebra::DMatrix<f64>>,
-}
-
-impl LearningSettings {
-    /// The number of GP outputs `q` (components of `η`) for `m` input channels.
-    pub fn outputs(&self, m: usize) -> usize {
-        self.directions.as_ref().map_or(m, |e| e.ncols())
-    }
-}
-
-/// Checked `[controller]`.
-#[derive(Debug)]
-pub struct ControllerSettings {
-    /// Control rate (Hz).
-    pub rate_hz: f64,
-    /// Control period `T_s = 1/rate` (s), an integer multiple of the plant step.
-    pub control_period: f64,
-    /// The adaptation law.
-    pub law: AdaptationLaw,
-    /// Predictor pole `a_s` (`A_m = −a_s I`).
-    pub a_s: f64,
-    /// Adaptation rate `Γ` (projection law).
-    pub adaptation_rate: Option<f64>,
-    /// The low-pass filter.
-    pub filter: Box<dyn Filter>,
-}
-
-/// Checked `[experiment]`.
-#[derive(Debug, Clone)]
-pub struct MonteCarlo {
-    /// Modes to run.
-    pub modes: Vec<Mode>,
-    /// Runs per mode.
-    pub runs: usize,
-    /// Half-widths of the initial-error box, per state coordinate.
-    pub initial_error: DVector<f64>,
-    /// How the errors are drawn from it.
-    pub initial_error_draw: super::schema::InitialErrorDraw,
-}
-
-/// A validated experiment, ready to run.
-#[derive(Debug)]
-pub struct Experiment {
-    /// Experiment name.
-    pub name: String,
-    /// One-line description.
-    pub description: String,
-    /// The world file it came from.
-    pub file: PathBuf,
-    /// SHA-256 of the world file's bytes (hex).
-    pub file_hash: String,
-    /// Master seed.
-    pub seed: u64,
-    /// The robot model.
-    pub system: Arc<dyn ControlAffineSystem>,
-    /// The simulator's true uncertainty.
-    pub truth: Option<Arc<dyn Uncertainty>>,
-    /// Obstacles and bounds.
-    pub world: World,
-    /// `x_d(0)`.
-    pub start: DVector<f64>,
-    /// The goal region.
-    pub goal: GoalRegion,
-    /// The metric's source.
-    pub metric: Option<MetricSource>,
-    /// Learning settings.
-    pub learning: Option<LearningSettings>,
-    /// Controller settings.
-    pub controller: Option<ControllerSettings>,
-    /// The certificate's targets.
-    pub certificate: CertificateSection,
-    /// The planner.
-    pub planner: Option<Box<dyn Planner>>,
-    /// Plant integration settings.
-    pub simulation: SimulationSection,
-    /// Monte Carlo settings.
-    pub monte_carlo: MonteCarlo,
-    /// The work ceilings (`[limits]`, else the defaults).
-    pub limits: crate::limits::Limits,
-}
+use crate::spec_error::SpecError;
 
 /// Reading and checking world files.
 impl Experiment {
@@ -169,11 +52,6 @@ impl Experiment {
         };
         let file_hash = crate::io::sha256_hex(src.as_bytes());
         validate::check(file, &ctx, file_hash)
-    }
-
-    /// The start position.
-    pub fn start_position(&self) -> Point2<f64> {
-        self.system.position(&self.start)
     }
 }
 

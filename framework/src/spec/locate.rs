@@ -6,6 +6,7 @@
 
 use std::ops::Range;
 
+pub use crate::io::line_column;
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
@@ -33,15 +34,6 @@ fn parse_path(path: &str) -> Vec<Segment> {
         }
     }
     out
-}
-
-/// 1-based line and column of byte offset `offset` in `src`.
-pub fn line_column(src: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(src.len());
-    let before = &src[..offset];
-    let line = before.matches('\n').count() + 1;
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    (line, before[line_start..].chars().count() + 1)
 }
 
 /// A spanned view of a world file.

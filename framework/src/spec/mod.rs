@@ -8,12 +8,15 @@
 //! [`Experiment::inspect`] validates a file without its untrusted libraries (`cl1 check`) and
 //! [`plan_pins`] pins them (`cl1 plugins pin`).
 
+mod builtin;
 mod components;
-mod error;
+
 mod experiment;
 mod inspect;
 mod locate;
 mod pin;
+mod planners;
+mod plugin_components;
 mod readiness;
 mod schema;
 mod summary;
@@ -21,20 +24,24 @@ mod trust;
 mod validate;
 mod work;
 
+pub use crate::spec_error::SpecError;
+pub use builtin::builtin_components;
 pub use components::{
     FilterSpec, FirstOrderSpec, KernelSpec, PlannerSpec, SquaredExponentialSpec, SystemSpec,
     UncertaintySpec, kernel_by_name, system_by_name,
 };
-pub use error::SpecError;
-pub use experiment::{ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo};
+pub use experiment::Experiment;
 pub use inspect::{EntryReport, PartialCheck, Unvalidated, WorldCheck};
 pub use locate::line_column;
 pub use pin::{PinEntry, PinPlan, plan_pins};
+pub use planners::{AltroSpec, BitStarSpec};
+pub use plugin_components::{
+    build_filter, build_kernel, build_planner, build_system, build_uncertainty,
+};
 pub use readiness::Command;
 pub use schema::{
-    AdaptationLaw, BasisKind, CertificateSection, ControllerSection, ExperimentSection, FitSection,
-    GoalSection, InitialErrorDraw, L1Section, LearningSection, MetricSection, Mode, PluginEntry,
-    PriorBound, SimulationSection, Suprema, SynthesisSection, WorldFile, WorldSection,
+    ControllerSection, ExperimentSection, GoalSection, L1Section, LearningSection, MetricSection,
+    PluginEntry, WorldFile, WorldSection,
 };
 pub use trust::AdmittedEntry;
 pub use work::WorkEstimate;

@@ -11,12 +11,12 @@ use std::path::{Path, PathBuf};
 
 use toml_edit::{DocumentMut, Item, TableLike, Value};
 
-use super::error::SpecError;
 use super::experiment::read_source;
 use super::locate::{Locator, error_at, line_column};
 use crate::error::{Error, Result};
 use crate::plugin::library_file::LibraryFile;
 use crate::plugin::resolve_library_path;
+use crate::spec_error::SpecError;
 
 /// One `[[plugins]]` entry and the pin it gets.
 #[derive(Debug, Clone, PartialEq)]

@@ -3,7 +3,8 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use super::experiment::{Experiment, MetricSource};
+use crate::ccm::MetricSource;
+use crate::experiment::Experiment;
 
 fn list(v: &[f64]) -> String {
     v.iter()

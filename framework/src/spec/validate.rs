@@ -7,15 +7,16 @@ use std::path::Path;
 
 use nalgebra::{DMatrix, DVector, Point2};
 
-use super::experiment::{
-    ControllerSettings, Experiment, LearningSettings, MetricSource, MonteCarlo,
-};
 use super::locate::Locator;
-use super::schema::{AdaptationLaw, Mode, WorldFile};
+use super::schema::WorldFile;
+use crate::ccm::MetricSource;
 use crate::error::{Error, Result};
+use crate::experiment::{Experiment, Mode, MonteCarlo};
+use crate::gp::LearningSettings;
+use crate::l1::{AdaptationLaw, ControllerSettings};
 use crate::limits::{self, num};
 use crate::plan::GoalRegion;
-use crate::plugin::{PluginSet, component};
+use crate::plugin::PluginSet;
 use crate::sim::SimSettings;
 use crate::system::ControlAffineSystem;
 use crate::world::World;
@@ -72,12 +73,12 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         ));
     }
     let plugins = ctx.plugins.clone();
-    let system = component::build_system(file.system.as_ref(), &plugins)
-        .map_err(|e| ctx.within("system", e))?;
+    let system =
+        super::build_system(file.system.as_ref(), &plugins).map_err(|e| ctx.within("system", e))?;
     let (n, m) = (system.state_dim(), system.input_dim());
     let truth = match &file.truth {
         Some(t) => {
-            let h = component::build_uncertainty(t.as_ref(), &plugins, system.as_ref())
+            let h = super::build_uncertainty(t.as_ref(), &plugins, system.as_ref())
                 .map_err(|e| ctx.within("truth", e))?;
             if h.state_dim() != n || h.input_dim() != m {
                 return Err(ctx.err(
@@ -211,7 +212,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                     format!("expected a probability in (0, 1), got {}", num(l.delta)),
                 ));
             }
-            let kernel = component::build_kernel(l.kernel.as_ref(), &plugins, inputs.len())
+            let kernel = super::build_kernel(l.kernel.as_ref(), &plugins, inputs.len())
                 .map_err(|e| ctx.within("learning.kernel", e))?;
             let directions = match &l.directions {
                 None => None,
@@ -360,7 +361,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 }
                 _ => {}
             }
-            let filter = component::build_filter(c.l1.filter.as_ref(), &plugins)
+            let filter = super::build_filter(c.l1.filter.as_ref(), &plugins)
                 .map_err(|e| ctx.within("controller.l1.filter", e))?;
             Some(ControllerSettings {
                 rate_hz: c.rate_hz,
@@ -392,9 +393,9 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
 
     let planner = match &file.planner {
         None => None,
-        Some(p) => Some(
-            component::build_planner(p.as_ref(), &plugins).map_err(|e| ctx.within("planner", e))?,
-        ),
+        Some(p) => {
+            Some(super::build_planner(p.as_ref(), &plugins).map_err(|e| ctx.within("planner", e))?)
+        }
     };
 
     if let Some(ps) = planner.as_ref().and_then(|p| p.problem_settings())

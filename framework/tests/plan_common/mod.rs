@@ -37,7 +37,7 @@ pub fn problem(case: &Case, rho: f64, horizon: f64, time_step: f64) -> PlanningP
         time_budget: 60.0,
         tube_radius: rho,
     };
-    PlanningProblem::for_experiment(
+    cl1::experiment::Experiment::planning_problem(
         &case.exp,
         &case.model,
         TubeProfile::Constant(rho),

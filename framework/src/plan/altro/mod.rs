@@ -21,7 +21,7 @@ mod settings;
 mod solver;
 
 pub use constraints::{ConstraintSet, Gradient, Terminal};
-pub use planner::{AltroPlanner, AltroSpec};
-pub(crate) use planner::{default_tube, prefix};
+pub use planner::AltroPlanner;
+pub(crate) use planner::prefix;
 pub use settings::AltroSettings;
 pub use solver::{Altro, AltroOutcome, AltroStatus, Initialization, SolveRequest};

@@ -5,7 +5,6 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::DMatrix;
-use serde::{Deserialize, Serialize};
 
 use super::constraints::{ConstraintSet, Terminal};
 use super::settings::AltroSettings;
@@ -17,7 +16,6 @@ use crate::plan::problem::{
     Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
 };
 use crate::plan::verify::{VerifySettings, verify};
-use crate::spec::PlannerSpec;
 use crate::trajectory::Trajectory;
 
 /// The ALTRO planner.
@@ -165,48 +163,6 @@ impl Planner for AltroPlanner {
             graph: None,
             detail,
         })
-    }
-}
-
-/// `[planner] type = "altro"`: the problem settings and the solver's options.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AltroSpec {
-    /// Fixed duration of the plan (s).
-    pub horizon: f64,
-    /// Knot spacing (s).
-    pub time_step: f64,
-    /// Wall-clock budget (s, default 5).
-    #[serde(default = "default_budget")]
-    pub time_budget: f64,
-    /// Tube radius until a certificate gives one (m, default 0.25).
-    #[serde(default = "default_tube")]
-    pub tube_radius: f64,
-    /// Solver options (Altro.jl defaults).
-    #[serde(default)]
-    pub solver: AltroSettings,
-}
-
-pub(crate) fn default_budget() -> f64 {
-    5.0
-}
-
-pub(crate) fn default_tube() -> f64 {
-    0.25
-}
-
-#[typetag::serde(name = "altro")]
-impl PlannerSpec for AltroSpec {
-    fn build(&self) -> Result<Box<dyn Planner>> {
-        let planner = AltroPlanner::new(self.solver.clone())
-            .map_err(|e| prefix("solver", e))?
-            .with_problem_settings(ProblemSettings {
-                horizon: self.horizon,
-                time_step: self.time_step,
-                time_budget: self.time_budget,
-                tube_radius: self.tube_radius,
-            })?;
-        Ok(Box::new(planner))
     }
 }
 

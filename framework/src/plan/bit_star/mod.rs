@@ -11,4 +11,4 @@ mod search;
 mod steer;
 mod tree;
 
-pub use planner::{BitStarPlanner, BitStarSettings, BitStarSpec};
+pub use planner::{BitStarPlanner, BitStarSettings};

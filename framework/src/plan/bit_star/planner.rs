@@ -19,7 +19,6 @@ use crate::plan::problem::{
     Plan, PlanStats, PlanStatus, Planner, PlannerWork, PlanningProblem, ProblemSettings,
 };
 use crate::plan::verify::{VerifySettings, verify};
-use crate::spec::PlannerSpec;
 use crate::trajectory::Trajectory;
 
 /// BIT*'s options.
@@ -309,42 +308,4 @@ fn graph_of(tree: &Tree, [ix, iy]: [usize; 2]) -> SearchGraph {
         }
     }
     g
-}
-
-/// `[planner] type = "bit_star"`: the problem settings and BIT*'s options.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BitStarSpec {
-    /// Knot spacing of the steered edges (s).
-    pub time_step: f64,
-    /// Wall-clock budget (s, default 30).
-    #[serde(default = "default_budget")]
-    pub time_budget: f64,
-    /// Tube radius until a certificate gives one (m, default 0.25).
-    #[serde(default = "crate::plan::altro::default_tube")]
-    pub tube_radius: f64,
-    /// BIT*'s options.
-    #[serde(default)]
-    pub search: BitStarSettings,
-}
-
-fn default_budget() -> f64 {
-    30.0
-}
-
-#[typetag::serde(name = "bit_star")]
-impl PlannerSpec for BitStarSpec {
-    fn build(&self) -> Result<Box<dyn Planner>> {
-        let planner = BitStarPlanner::new(self.search.clone())
-            .map_err(|e| crate::plan::altro::prefix("search", e))?
-            .with_problem_settings(ProblemSettings {
-                // BIT* has no fixed horizon (each edge has its own duration); the field is
-                // filled with the budget so that the settings validate, and is not used.
-                horizon: self.time_budget.max(self.time_step),
-                time_step: self.time_step,
-                time_budget: self.time_budget,
-                tube_radius: self.tube_radius,
-            })?;
-        Ok(Box::new(planner))
-    }
 }

@@ -12,20 +12,18 @@ use std::sync::Arc;
 
 use serde_json::{Value, json};
 
-use super::certificate::TubeCertificate;
-use super::conditions::LawParameters;
-use super::constants::TubeConstants;
-use super::design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
-use super::directions::TubeDirections;
-use super::experiment::{HBounds, MetricSuprema, constants_fn, gp_bounds, tube_set};
-use super::plan_bounds::PlanBounds;
-use super::provenance::Method;
+use super::Experiment;
+use super::learn::{FrozenHyperparameters, HyperparameterRecord, LearnedBatch};
 use crate::ccm::Metric;
+use crate::certify::{
+    HBounds, LawParameters, LawRequest, MetricSuprema, PlanBounds, TubeCertificate, TubeDirections,
+    TubeRequest, TubeSolution, constants_fn, constants_with_provenance, design, gp_bounds,
+    recertify, sampled_constants, sampled_labels, tube_set,
+};
 use crate::error::{Error, Result};
-use crate::gp::{FrozenHyperparameters, HyperparameterRecord, LearnedBatch};
+use crate::l1::AdaptationLaw;
 use crate::learned::LearnedModel;
-use crate::plan::{PlanningProblem, TubeProfile};
-use crate::spec::{AdaptationLaw, Experiment};
+use crate::plan::TubeProfile;
 
 /// The certificates of one experiment.
 #[derive(Debug, Clone)]
@@ -92,58 +90,6 @@ impl ExperimentCertificates {
     }
 }
 
-/// Every constant as `{"value", "method", "rigorous"}` (`reference_rate` is `null` when the
-/// general form of `Δ_ẋ` is used).
-pub fn constants_with_provenance(c: &TubeConstants) -> Value {
-    let Value::Object(map) = serde_json::to_value(c).unwrap_or(Value::Null) else {
-        return Value::Null;
-    };
-    let mut out = serde_json::Map::new();
-    for (name, value) in map {
-        if name == "provenance" || value.is_null() {
-            continue;
-        }
-        let m = c.provenance.get(&name);
-        out.insert(
-            name,
-            json!({ "value": value, "method": m.as_str(), "rigorous": m.rigorous() }),
-        );
-    }
-    Value::Object(out)
-}
-
-/// [`sampled_constants`] as `"name (method)"` labels, as files and terminals show them.
-pub fn sampled_labels(c: &TubeCertificate) -> Vec<String> {
-    sampled_constants(c)
-        .iter()
-        .map(|(n, m)| format!("{n} ({})", m.as_str()))
-        .collect()
-}
-
-/// One line on the rigour of certificates: "certificate: rigorous", or what is sampled
-/// (each label once, sorted).
-pub fn rigour_line<'a>(certificates: impl IntoIterator<Item = &'a TubeCertificate>) -> String {
-    let mut sampled: Vec<String> = certificates.into_iter().flat_map(sampled_labels).collect();
-    sampled.sort();
-    sampled.dedup();
-    if sampled.is_empty() {
-        "certificate: rigorous".into()
-    } else {
-        format!("certificate: not rigorous; sampled: {}", sampled.join(", "))
-    }
-}
-
-/// The constants of a certificate that are not proven bounds, with their methods.
-pub fn sampled_constants(c: &TubeCertificate) -> Vec<(String, Method)> {
-    let mut out = c.solution.constants.provenance.not_rigorous();
-    if let Some(d) = &c.directions
-        && d.method == super::DirectionMethod::SampledGrid
-    {
-        out.push(("directions".into(), Method::Sampled));
-    }
-    out
-}
-
 fn entry(
     mode: &str,
     data_size: usize,
@@ -206,7 +152,7 @@ pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result
     let Some(settings) = planner.problem_settings().cloned() else {
         return Ok(PlanBounds::input(box_norm));
     };
-    let problem = PlanningProblem::for_experiment(
+    let problem = Experiment::planning_problem(
         experiment,
         model,
         TubeProfile::Constant(settings.tube_radius),
@@ -261,7 +207,7 @@ pub fn certify_experiment(
             .unwrap_or_default()
             .as_bytes(),
     );
-    let set = tube_set(experiment)?;
+    let set = tube_set(experiment.system.as_ref(), &experiment.world)?;
     let r0 = experiment.monte_carlo.initial_error.norm();
     let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
     let law = match controller.law {

@@ -12,12 +12,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::data::Dataset;
-use super::fit::{FitSettings, fit_hyperparameters};
-use super::multi::{MultiOutputGp, select_rows};
+use super::Experiment;
 use crate::error::{Error, Result};
+use crate::gp::{
+    Dataset, FitSettings, LearningSettings, MultiOutputGp, fit_hyperparameters, select_rows,
+};
 use crate::kernel::Kernel;
-use crate::spec::{Experiment, LearningSettings};
 
 /// The largest batch the experiment asks for (the size of the one seeded draw).
 fn pool_size(experiment: &Experiment, n: usize) -> usize {

@@ -1,4 +1,5 @@
-//! The error of a world file: where (file, line, column), which field, what was expected.
+//! The error of an input file (a world file, a metric file): where (file, line, column), which
+//! field, what was expected.
 
 use std::fmt;
 use std::path::PathBuf;
