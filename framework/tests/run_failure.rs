@@ -49,13 +49,13 @@ fn a_diverging_run_names_its_mode_run_and_time() {
         calls: AtomicUsize::new(0),
         after: 50_000,
     }));
+    experiment.monte_carlo.runs = 3;
+    experiment.monte_carlo.modes = vec![cl1::experiment::Mode::Cl1];
     let options = RunOptions {
-        runs: Some(3),
-        modes: Some(vec![cl1::experiment::Mode::Cl1]),
         jobs: Some(1),
         ..RunOptions::default()
     };
-    let err = run_experiment(&mut experiment, &options, &Silent).unwrap_err();
+    let err = run_experiment(&experiment, &options, &Silent).unwrap_err();
     let message = err.to_string();
     match &err {
         Error::InRun {

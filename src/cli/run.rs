@@ -18,7 +18,7 @@ use cl1::experiment::{
     write_outputs,
 };
 use cl1::report::write_dir_atomically;
-use cl1::spec::Experiment;
+use cl1::spec::{Command, Experiment};
 use cl1::{Error, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -221,6 +221,35 @@ fn verdict(r: &cl1::experiment::ExperimentResults) -> String {
     parts.join(". ")
 }
 
+/// The command line's `--seed`, `--runs` and `--modes` applied to the world file's
+/// experiment, refused beyond its limits (naming the flag) before any work is spent.
+fn apply_overrides(experiment: &mut Experiment, args: &RunArgs) -> Result<()> {
+    experiment.require(Command::Run)?;
+    if let Some(s) = args.seed {
+        experiment.seed = s;
+    }
+    if let Some(r) = args.runs {
+        if r == 0 {
+            return Err(Error::setting("--runs", "expected at least one run"));
+        }
+        experiment.monte_carlo.runs = r;
+    }
+    if let Some(m) = args.modes.as_deref().map(parse_modes).transpose()? {
+        if m.is_empty() {
+            return Err(Error::setting("--modes", "expected at least one mode"));
+        }
+        experiment.monte_carlo.modes = m;
+    }
+    if let Some((field, reason)) = experiment.work_estimate().first_excess(&experiment.limits) {
+        let name = match field {
+            "experiment.runs" if args.runs.is_some() => "--runs",
+            other => other,
+        };
+        return Err(Error::setting(name, reason));
+    }
+    Ok(())
+}
+
 /// Runs `cl1 run`.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let start = Instant::now();
@@ -228,12 +257,11 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if args.jobs == Some(0) {
         return Err(Error::setting("--jobs", "expected at least one thread"));
     }
+    apply_overrides(&mut experiment, args)?;
     let options = RunOptions {
-        runs: args.runs,
-        seed: args.seed,
         jobs: args.jobs,
-        modes: args.modes.as_deref().map(parse_modes).transpose()?,
         traces: args.traces.unwrap_or_default(),
+        ..RunOptions::default()
     };
     let out = args
         .out
@@ -244,7 +272,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         current: Mutex::new(None),
     };
     let progress: &dyn Progress = if quiet { &Silent } else { &bars };
-    let outcome = run_experiment(&mut experiment, &options, progress)?;
+    let outcome = run_experiment(&experiment, &options, progress)?;
     let write_start = Instant::now();
     write_dir_atomically(&out, |dir| write_outputs(dir, &experiment, &outcome))?;
     let write_time = write_start.elapsed().as_secs_f64();
@@ -262,6 +290,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             "\n{}",
             cl1::certify::rigour_line(outcome.certificates.all())
         );
+        if !outcome.convergence.converged() {
+            println!("{}", outcome.convergence.describe());
+        }
         println!(
             "\n{}: {} in {:.2} s ({}); wrote {}",
             experiment.name,

@@ -22,7 +22,6 @@ mod schema;
 mod summary;
 mod trust;
 mod validate;
-mod work;
 
 pub use crate::spec_error::SpecError;
 pub use builtin::builtin_components;
@@ -44,4 +43,3 @@ pub use schema::{
     PluginEntry, WorldFile, WorldSection,
 };
 pub use trust::AdmittedEntry;
-pub use work::WorkEstimate;

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use serde_json::{Value, json};
 
 use super::Experiment;
-use super::learn::{FrozenHyperparameters, HyperparameterRecord, LearnedBatch};
+use super::batches::{FrozenHyperparameters, HyperparameterRecord, LearnedBatch};
 use crate::ccm::Metric;
 use crate::certify::{
     HBounds, LawParameters, LawRequest, MetricSuprema, PlanBounds, TubeCertificate, TubeDirections,

@@ -1,7 +1,7 @@
 //! The work and memory a checked experiment will take, estimated before any of it is spent,
 //! and refused beyond [`crate::limits`].
 
-use super::experiment::Experiment;
+use super::Experiment;
 use crate::limits::{self, Limits, num};
 use crate::plan::{PlannerWork, ProblemSettings};
 
