@@ -1,0 +1,188 @@
+//! `[world]`: the bounds, the obstacles, the start (inside the state bounds, the world and
+//! clear of every obstacle by the vehicle's radius) and the goal.
+
+use nalgebra::{DVector, Point2};
+
+use super::Context;
+use super::ranges::Range;
+use crate::error::Result;
+use crate::limits::{self, Limits, num};
+use crate::plan::GoalRegion;
+use crate::spec::WorldSection;
+use crate::system::ControlAffineSystem;
+use crate::world::World;
+
+/// The checked world, start and goal.
+pub(super) struct CheckedWorld {
+    pub world: World,
+    pub start: DVector<f64>,
+    pub goal: GoalRegion,
+    /// The diagonal of the world's bounds (m): the ceiling of every radius in the file.
+    pub diagonal: f64,
+}
+
+/// Checks `[world]` against the system and the limits.
+pub(super) fn check_world(
+    ctx: &Context<'_>,
+    w: &WorldSection,
+    system: &dyn ControlAffineSystem,
+    lim: &Limits,
+) -> Result<CheckedWorld> {
+    if w.obstacles.len() > lim.max_obstacles {
+        return Err(ctx.err(
+            "world.obstacles",
+            format!(
+                "expected at most {} obstacles, got {} ({})",
+                lim.max_obstacles,
+                w.obstacles.len(),
+                Limits::raise_hint("max_obstacles")
+            ),
+        ));
+    }
+    for (corner, v) in [("min", w.bounds.min), ("max", w.bounds.max)] {
+        if let Some(x) = v.iter().find(|x| !super::within_magnitude(**x)) {
+            return Err(ctx.err(
+                &format!("world.bounds.{corner}"),
+                format!(
+                    "expected coordinates of magnitude ≤ {} m, got {}",
+                    num(limits::MAX_MAGNITUDE),
+                    num(*x)
+                ),
+            ));
+        }
+    }
+    let world = World::new(w.bounds, w.obstacles.clone()).map_err(|e| ctx.within("world", e))?;
+    let start = check_start(ctx, system, &world, &w.start)?;
+    let goal = check_goal(ctx, &world, &w.goal.position, w.goal.radius)?;
+    let (lo, hi) = (world.bounds().min, world.bounds().max);
+    let diagonal = (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+    Ok(CheckedWorld {
+        world,
+        start,
+        goal,
+        diagonal,
+    })
+}
+
+fn fmt_point(p: &Point2<f64>) -> String {
+    format!("({}, {})", p.x, p.y)
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn check_start(
+    ctx: &Context<'_>,
+    system: &dyn ControlAffineSystem,
+    world: &World,
+    start: &[f64],
+) -> Result<DVector<f64>> {
+    let n = system.state_dim();
+    let names = system.state_names();
+    if start.len() != n {
+        return Err(ctx.err(
+            "world.start",
+            format!(
+                "expected {n} values ({}) for `{}`, got {}",
+                names.join(", "),
+                system.name(),
+                start.len()
+            ),
+        ));
+    }
+    if !finite(start) {
+        return Err(ctx.err(
+            "world.start",
+            format!("expected finite values, got {start:?}"),
+        ));
+    }
+    let x = DVector::from_column_slice(start);
+    let bounds = system.state_bounds();
+    if let Some(i) = bounds.first_violation(&x) {
+        return Err(ctx.err(
+            "world.start",
+            format!(
+                "{} = {} is outside the state bounds [{}, {}] of `{}`",
+                names[i],
+                x[i],
+                bounds.lower[i],
+                bounds.upper[i],
+                system.name()
+            ),
+        ));
+    }
+    let p = system.position(&x);
+    let r = system.vehicle_radius();
+    if !world.bounds().contains(&p, r) {
+        return Err(ctx.err(
+            "world.start",
+            format!(
+                "the start position {} is outside world.bounds {:?}–{:?}",
+                fmt_point(&p),
+                world.bounds().min,
+                world.bounds().max
+            ),
+        ));
+    }
+    if let Some(near) = world.nearest_obstacle(&p)
+        && near.clearance < r
+    {
+        let o = &world.obstacles()[near.obstacle];
+        let what = if near.clearance < 0.0 {
+            "inside"
+        } else {
+            "within the vehicle radius of"
+        };
+        return Err(ctx.err(
+            "world.start",
+            format!(
+                "the start position {} is {what} obstacle {} (a {}; clearance {:.3}, vehicle radius {r})",
+                fmt_point(&p),
+                near.obstacle,
+                o.kind(),
+                near.clearance
+            ),
+        ));
+    }
+    Ok(x)
+}
+
+fn check_goal(
+    ctx: &Context<'_>,
+    world: &World,
+    position: &[f64],
+    radius: f64,
+) -> Result<GoalRegion> {
+    if position.len() != 2 || !finite(position) {
+        return Err(ctx.err(
+            "world.goal.position",
+            format!("expected a finite planar position [x, y], got {position:?}"),
+        ));
+    }
+    Range::Positive("radius (m)")
+        .check(radius)
+        .map_err(|m| ctx.err("world.goal.radius", m))?;
+    let p = Point2::new(position[0], position[1]);
+    if !world.bounds().contains(&p, 0.0) {
+        return Err(ctx.err(
+            "world.goal.position",
+            format!(
+                "the goal {} is outside world.bounds {:?}–{:?}",
+                fmt_point(&p),
+                world.bounds().min,
+                world.bounds().max
+            ),
+        ));
+    }
+    if world.clearance(&p) < 0.0 {
+        return Err(ctx.err(
+            "world.goal.position",
+            format!("the goal {} is inside an obstacle", fmt_point(&p)),
+        ));
+    }
+    Ok(GoalRegion {
+        position: p,
+        radius,
+    })
+}
