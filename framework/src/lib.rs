@@ -20,6 +20,7 @@ pub mod certify;
 pub mod error;
 pub mod experiment;
 pub mod gp;
+pub mod input_matrix;
 pub mod interrupt;
 pub mod io;
 pub mod kernel;

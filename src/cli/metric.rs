@@ -205,6 +205,9 @@ fn print_verification(report: &cl1::ccm::Verification) {
 /// `cl1 metric synth`.
 pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
     let system = system_by_name(&opts.system)?;
+    if let Some(note) = cl1::input_matrix::finite_difference_note(&*system) {
+        println!("note: {note}");
+    }
     let mut p = SynthesisPreset::for_system(&*system)?;
     println!("defaults: {}", p.describe(&*system));
     if let Some(b) = &opts.basis {
@@ -334,6 +337,9 @@ pub fn verify_file(
     let (metric, file) = Metric::load(path)?;
     let system = system_by_name(metric.system_name())
         .map_err(|e| Error::bad_file(path, format!("field `system`: {e}")))?;
+    if let Some(note) = cl1::input_matrix::finite_difference_note(&*system) {
+        println!("note: {note}");
+    }
     if system.state_dim() != metric.state_dim() {
         return Err(Error::bad_file(
             path,

@@ -18,6 +18,8 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 mod buffer;
+pub mod cart_pole;
+pub mod cart_pole_friction;
 mod checks;
 pub mod dubins_car;
 pub mod planar_quadrotor;
@@ -26,6 +28,8 @@ pub mod quadratic_drag;
 mod registry;
 pub mod speed_polynomial;
 
+pub use cart_pole::{CartPole, CartPoleParams};
+pub use cart_pole_friction::{CartPoleFriction, CartPoleFrictionParams};
 pub use dubins_car::{DubinsCar, DubinsCarParams};
 pub use planar_quadrotor::{PlanarQuadrotor, PlanarQuadrotorParams};
 pub use pvtol_drag_offset::{PvtolDragOffset, PvtolDragOffsetParams};

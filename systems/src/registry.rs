@@ -7,7 +7,7 @@ use cl1::spec::{SystemSpec, UncertaintySpec};
 use cl1::{ControlAffineSystem, Error, Result, Uncertainty};
 
 use crate::{
-    DubinsCar, DubinsCarParams, PlanarQuadrotor, PlanarQuadrotorParams, PvtolDragOffset,
+    CartPole, CartPoleFriction, CartPoleFrictionParams, CartPoleParams, DubinsCar, DubinsCarParams, PlanarQuadrotor, PlanarQuadrotorParams, PvtolDragOffset,
     PvtolDragOffsetParams, QuadraticDrag, QuadraticDragParams, SpeedPolynomial,
     SpeedPolynomialParams,
 };
@@ -23,6 +23,13 @@ impl SystemSpec for DubinsCarParams {
 impl SystemSpec for PlanarQuadrotorParams {
     fn build(&self) -> Result<Arc<dyn ControlAffineSystem>> {
         Ok(Arc::new(PlanarQuadrotor::new(self.clone())?))
+    }
+}
+
+#[typetag::serde(name = "cart_pole")]
+impl SystemSpec for CartPoleParams {
+    fn build(&self) -> Result<Arc<dyn ControlAffineSystem>> {
+        Ok(Arc::new(CartPole::new(self.clone())?))
     }
 }
 
@@ -65,13 +72,23 @@ impl UncertaintySpec for PvtolDragOffsetParams {
     }
 }
 
+#[typetag::serde(name = "cart_pole_friction")]
+impl UncertaintySpec for CartPoleFrictionParams {
+    fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
+        require(system, "cart_pole_friction", "cart_pole")?;
+        Ok(Arc::new(CartPoleFriction::new(self.clone())?))
+    }
+}
+
 /// Referenced by the `cl1` binary so the linker keeps this crate's registrations (typetag
 /// collects them at start-up from every linked object that holds one). Returns the names
 /// registered here.
-pub fn link() -> [&'static str; 5] {
+pub fn link() -> [&'static str; 7] {
     [
         "dubins_car",
         "planar_quadrotor",
+        "cart_pole",
+        "cart_pole_friction",
         "quadratic_drag",
         "speed_polynomial",
         "pvtol_drag_offset",

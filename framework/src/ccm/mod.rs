@@ -9,7 +9,7 @@
 //! | `metric_bounds.rs` | §4.2 | rigorous `w̲`, `w̄`, `sup W_ii`, `sup λ_max(PWPᵀ)`, `sup λ_max(bᵀMb)` (branch and bound) |
 //! | `metric.rs`, `metric_file.rs` | §4.2 | `W`, `∂W/∂x`, `M = W⁻¹`, bounds, JSON |
 //! | `analytic.rs` | §4.4 | the car's closed-form CCM (test oracle) |
-//! | `synthesis.rs`, `sampling.rs`, `search.rs` | §4.3 | sampled-state SDP, grids, outer search on `λ` |
+//! | `synthesis.rs`, `synthesis_layout.rs`, `sdp_form.rs`, `sampling.rs`, `search.rs` | §4.3, §4.9 | sampled-state SDP (variables and C2 by how `B` varies, Clarabel rows), grids, outer search on `λ` |
 //! | `preset.rs` | §4.3, §7 | default basis/box/settings per system, world-file metrics |
 //! | `verify.rs` | §4.3 | worst C1 margin, eigenvalue bounds, Killing residual |
 //! | `chebyshev.rs`, `geodesic.rs`, `geodesic_energy.rs`, `geodesic_bfgs.rs` | §4.6 | nodes, weights, energy, budgeted BFGS geodesic solver |
@@ -37,8 +37,10 @@ mod metric_file;
 mod preset;
 mod rigorous_c1;
 mod sampling;
+mod sdp_form;
 mod search;
 mod synthesis;
+mod synthesis_layout;
 mod verify;
 
 pub use analytic::analytic_car_metric;

@@ -15,16 +15,18 @@
 //! cap otherwise invites: with a cap the SDP inflates `w̲` to ~40 and a fixed `ε` is lost
 //! between the samples). With the usual `w̲ ≈ 1` the two coincide.
 //!
-//! **Killing condition by parametrisation (C2).** The input matrix must be constant. Each
-//! `W_k` is written in the orthonormal frame `Q = [B⊥ B̃]` (`B̃` spans range `B`) as
-//! `W_k = Q Y_k Qᵀ`; for a basis function that depends on a coordinate `B` actuates, the
-//! block `B⊥ᵀ W_k B⊥ = (Y_k)_{⊥⊥}` is not a variable (it is zero), so `W⊥ = B⊥ᵀ W B⊥` does
-//! not depend on the actuated coordinates and C2 holds exactly (theory.md §4.2).
+//! **Killing condition (C2).** How it is imposed depends on how `B` varies over the samples
+//! (`synthesis_layout.rs`). With a constant `B`, or a constant annihilator `B⊥` (the range
+//! of `B(x)` does not move, as for the cart-pole's `B(θ)`), each `W_k` is written in the
+//! orthonormal frame `Q = [B⊥ B̃]` as `W_k = Q Y_k Qᵀ`; for a basis function that depends on a
+//! coordinate `B` moves, the block `B⊥ᵀ W_k B⊥ = (Y_k)_{⊥⊥}` is not a variable (it is zero),
+//! so `W⊥` does not depend on those coordinates and C2 holds exactly (theory.md §4.2). With a
+//! varying `B⊥(x)`, every `W_k` is free and C2,
+//! `B⊥ᵀ(∂_{b_j}W − (∂b_j/∂x)W − W(∂b_j/∂x)ᵀ)B⊥ = 0`, is one matrix equality (Clarabel's
+//! zero cone) per sample and input column, with C1 using `B⊥(x_s)`: it then holds at the
+//! samples only (theory.md §4.9).
 //!
-//! **Clarabel form.** `min qᵀx` s.t. `s = b − A x ∈ K`; every matrix inequality
-//! `G₀ + Σ_v x_v G_v ⪰ 0` of order `p` is one `PSDTriangleConeT(p)` with rows
-//! `b = svec(G₀)`, `A_{:,v} = −svec(G_v)`, where `svec` stacks the upper triangle column by
-//! column with off-diagonal entries times `√2` (theory.md §4.3).
+//! **Clarabel form.** See `sdp_form.rs` (theory.md §4.3).
 //!
 //! After solving, the bounds stored in the metric are *measured* on a grid four times denser
 //! than the samples (inflated by 0.5 %): sampled LMIs certify nothing between samples, and
@@ -34,16 +36,16 @@
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::basis::Basis;
 use super::metric::Metric;
 use super::sampling::Grid;
+use super::sdp_form::{SdpForm, svec_index};
 use super::search::eigen_extremes;
+use super::synthesis_layout::{InputFrame, Layout};
 use crate::error::{Error, Result};
 use crate::numerics::Bounds;
 use crate::system::ControlAffineSystem;
@@ -126,6 +128,13 @@ pub struct Synthesis {
     pub iterations: u32,
     /// Wall-clock seconds (build + solve).
     pub seconds: f64,
+    /// How the Killing condition C2 was imposed: `parametrised_constant_b`,
+    /// `parametrised_constant_annihilator` (exact, theory.md §4.2) or `sampled_equalities`
+    /// (at the samples only, theory.md §4.9).
+    pub killing: &'static str,
+    /// Whether `∂f/∂x` and `∂B/∂x` were the system's analytic ones or central differences
+    /// (no [`crate::AnalyticJacobians`]).
+    pub jacobians: &'static str,
 }
 
 impl Synthesis {
@@ -145,47 +154,12 @@ impl Synthesis {
             "seconds": self.seconds,
             "sdp_w_lower": self.sdp_bounds.0,
             "sdp_w_upper": self.sdp_bounds.1,
+            "killing": self.killing,
+            "jacobians": self.jacobians,
         })
     }
 }
 
-/// `svec` index of entry `(r, c)`, `r ≤ c`, of a symmetric matrix (upper triangle, column by
-/// column).
-fn svec_index(r: usize, c: usize) -> usize {
-    c * (c + 1) / 2 + r
-}
-
-/// Appends `sign · svec(g)` as column `col` from row `row0` on.
-fn push_svec(g: &DMatrix<f64>, sign: f64, row0: usize, col: usize, t: &mut Triplets) {
-    let p = g.nrows();
-    for c in 0..p {
-        for r in 0..=c {
-            let v = if r == c {
-                g[(r, c)]
-            } else {
-                std::f64::consts::SQRT_2 * g[(r, c)]
-            };
-            if v.abs() > 1e-14 {
-                t.push(row0 + svec_index(r, c), col, sign * v);
-            }
-        }
-    }
-}
-
-#[derive(Default)]
-struct Triplets {
-    rows: Vec<usize>,
-    cols: Vec<usize>,
-    vals: Vec<f64>,
-}
-
-impl Triplets {
-    fn push(&mut self, r: usize, c: usize, v: f64) {
-        self.rows.push(r);
-        self.cols.push(c);
-        self.vals.push(v);
-    }
-}
 
 /// Solves the SDP for `system` over `domain` with the given basis and settings.
 pub fn synthesize(
@@ -195,6 +169,79 @@ pub fn synthesize(
     settings: &SynthesisSettings,
 ) -> Result<Synthesis> {
     let start = Instant::now();
+    validate(system, basis, domain, settings)?;
+    let n = system.state_dim();
+    let coords = basis.coordinates();
+    let grid = Grid::new(domain, &settings.points)?;
+    let bound_points: Vec<usize> = (0..n)
+        .map(|i| {
+            if coords.contains(&i) {
+                settings.points[i]
+            } else {
+                1
+            }
+        })
+        .collect();
+    let bound_grid = Grid::new(domain, &bound_points)?;
+    let layout = Layout::new(system, basis, &grid);
+    let mut eval = BasisEval::new(basis);
+    let mut form = SdpForm::default();
+    add_scale_rows(&mut form, &layout, settings);
+    add_c1(&mut form, system, &layout, &mut eval, &grid, settings);
+    if layout.frame == InputFrame::Varying {
+        add_killing(&mut form, system, &layout, &mut eval, &grid);
+    }
+    add_bounds(&mut form, &layout, &mut eval, &bound_grid);
+    let sol = solve(form, &layout, settings)?;
+    let status = match sol.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => SynthesisStatus::Solved,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            SynthesisStatus::Infeasible
+        }
+        _ => SynthesisStatus::Failed,
+    };
+    let sdp_bounds = (sol.x[layout.w_lo()], sol.x[layout.w_up()]);
+    let metric = if status == SynthesisStatus::Solved {
+        Some(remeasured_metric(
+            system,
+            basis,
+            domain,
+            settings.lambda,
+            &layout,
+            &sol.x,
+            &bound_points,
+            sdp_bounds,
+        )?)
+    } else {
+        None
+    };
+    Ok(Synthesis {
+        status,
+        solver_status: format!("{:?}", sol.status),
+        metric,
+        settings: settings.clone(),
+        sdp_bounds,
+        samples: grid.len(),
+        variables: layout.variables(),
+        iterations: sol.iterations,
+        seconds: start.elapsed().as_secs_f64(),
+        killing: layout.killing_method(),
+        jacobians: if system.analytic_jacobians().is_some() {
+            "analytic"
+        } else {
+            "central_differences"
+        },
+    })
+}
+
+/// The range checks of [`synthesize`], in one place: the box's dimension, `λ, ε > 0`, a cap
+/// `≥ 1`, basis coordinates inside the state, `m < n`.
+fn validate(
+    system: &dyn ControlAffineSystem,
+    basis: &Basis,
+    domain: &Bounds,
+    settings: &SynthesisSettings,
+) -> Result<()> {
     let (n, m) = (system.state_dim(), system.input_dim());
     if domain.dim() != n {
         return Err(Error::Dimension {
@@ -220,206 +267,238 @@ pub fn synthesize(
             format!("need a cap ≥ 1, got {c}"),
         ));
     }
-    let coords = basis.coordinates();
-    if let Some(&i) = coords.iter().find(|&&i| i >= n) {
+    if let Some(&i) = basis.coordinates().iter().find(|&&i| i >= n) {
         return Err(Error::setting(
             "basis",
             format!("coordinate {i} out of range for state dimension {n}"),
         ));
     }
-    let grid = Grid::new(domain, &settings.points)?;
-    let bound_points: Vec<usize> = (0..n)
-        .map(|i| {
-            if coords.contains(&i) {
-                settings.points[i]
-            } else {
-                1
-            }
-        })
-        .collect();
-    let bound_grid = Grid::new(domain, &bound_points)?;
+    if m >= n {
+        return Err(Error::setting(
+            "system",
+            format!(
+                "`{}` has m = {m} ≥ n = {n} inputs: C1 has no unactuated direction to impose",
+                system.name()
+            ),
+        ));
+    }
+    Ok(())
+}
 
-    // Constant B, its annihilator and the frame Q = [B⊥ B̃].
-    let mut x = DVector::zeros(n);
-    grid.state(0, &mut x);
-    let mut b0 = DMatrix::zeros(n, m);
-    system.b(&x, &mut b0);
-    let mut b = DMatrix::zeros(n, m);
-    for s in 0..grid.len() {
-        grid.state(s, &mut x);
-        system.b(&x, &mut b);
-        if (&b - &b0).amax() > 1e-12 * (1.0 + b0.amax()) {
-            return Err(Error::setting(
-                "system",
-                format!(
-                    "SDP synthesis needs a constant input matrix B; `{}` has a state-dependent one",
-                    system.name()
-                ),
-            ));
+/// `φ_k(x)` and `∂φ_k/∂z_j` of the basis at a state, with their buffers.
+struct BasisEval<'a> {
+    basis: &'a Basis,
+    coords: Vec<usize>,
+    exps: Vec<u32>,
+    powers: Vec<f64>,
+    z: Vec<f64>,
+    /// `φ_k`.
+    phi: Vec<f64>,
+    /// `∂φ_k/∂z_j` at `k·np + j` (`z` the basis coordinates).
+    dphi: Vec<f64>,
+}
+
+impl<'a> BasisEval<'a> {
+    fn new(basis: &'a Basis) -> Self {
+        let coords = basis.coordinates();
+        let np = coords.len();
+        Self {
+            basis,
+            exps: basis.exponents(),
+            powers: vec![0.0; basis.scratch_len()],
+            z: vec![0.0; np],
+            phi: vec![0.0; basis.len()],
+            dphi: vec![0.0; basis.len() * np.max(1)],
+            coords,
         }
     }
-    let mut b_perp = DMatrix::zeros(n, n - m);
-    system.b_perp(&x, &mut b_perp);
-    let b_range = b0.clone().qr().q();
-    let p = n - m;
-    let mut q_frame = DMatrix::zeros(n, n);
-    q_frame.view_mut((0, 0), (n, p)).copy_from(&b_perp);
-    q_frame
-        .view_mut((0, p), (n, m))
-        .copy_from(&b_range.columns(0, m));
 
-    // Killed blocks: functions that depend on an actuated coordinate.
-    let actuated: Vec<bool> = (0..n).map(|i| b0.row(i).amax() > 1e-14).collect();
-    let kb = basis.len();
-    let killed: Vec<bool> = (0..kb)
-        .map(|k| {
-            coords
-                .iter()
-                .enumerate()
-                .any(|(j, &i)| actuated[i] && basis.depends_on(k, j))
-        })
-        .collect();
-
-    // Symmetric unit matrices in the Q frame and the variable list.
-    let mut pairs = Vec::new();
-    for c in 0..n {
-        for r in 0..=c {
-            pairs.push((r, c));
+    fn at(&mut self, x: &DVector<f64>) {
+        for (j, &i) in self.coords.iter().enumerate() {
+            self.z[j] = x[i];
         }
+        self.basis.eval(
+            &self.z,
+            &self.exps,
+            &mut self.powers,
+            &mut self.phi,
+            &mut self.dphi,
+        );
     }
-    let unit: Vec<DMatrix<f64>> = pairs
-        .iter()
-        .map(|&(r, c)| {
-            let mut e = DMatrix::zeros(n, n);
-            e[(r, c)] = 1.0;
-            e[(c, r)] = 1.0;
-            &q_frame * e * q_frame.transpose()
-        })
-        .collect();
-    let mut vars: Vec<(usize, usize)> = Vec::new(); // (function k, pair index)
-    for k in 0..kb {
-        for (pi, &(r, c)) in pairs.iter().enumerate() {
-            if killed[k] && r < p && c < p {
-                continue;
-            }
-            vars.push((k, pi));
-        }
+
+    /// `∂_v φ_k = Σ_j v_{coords[j]} ∂φ_k/∂z_j`, the derivative along the vector field `v`.
+    fn along(&self, k: usize, v: impl Fn(usize) -> f64) -> f64 {
+        let np = self.coords.len();
+        (0..np)
+            .map(|j| v(self.coords[j]) * self.dphi[k * np + j])
+            .sum()
     }
-    let nv = vars.len() + 2;
-    let (w_lo, w_up) = (vars.len(), vars.len() + 1);
+}
 
-    let exps = basis.exponents();
-    let mut powers = vec![0.0; basis.scratch_len()];
-    let mut phi = vec![0.0; kb];
-    let np = coords.len();
-    let mut dphi = vec![0.0; kb * np.max(1)];
-    let mut z = vec![0.0; np];
-    let mut eval_basis = |x: &DVector<f64>, phi: &mut [f64], dphi: &mut [f64]| {
-        for (j, &i) in coords.iter().enumerate() {
-            z[j] = x[i];
-        }
-        basis.eval(&z, &exps, &mut powers, phi, dphi);
-    };
-
-    let mut t = Triplets::default();
-    let mut bvec = Vec::new();
-    let mut cones = Vec::new();
+/// `w̲ ≥ 1` and, with a cap `c`, `c·w̲ − w̄ ≥ 0` (nonnegative rows).
+fn add_scale_rows(form: &mut SdpForm, layout: &Layout, settings: &SynthesisSettings) {
     // w̲ ≥ 1  ⇔  s = −1 − (−w̲) ≥ 0.
-    t.push(0, w_lo, -1.0);
-    bvec.push(-1.0);
-    let mut rows_nonneg = 1;
+    form.push(0, layout.w_lo(), -1.0);
+    let mut b = vec![-1.0];
     if let Some(cap) = settings.condition_cap {
-        // c·w̲ − w̄ ≥ 0.
-        t.push(1, w_lo, -cap);
-        t.push(1, w_up, 1.0);
-        bvec.push(0.0);
-        rows_nonneg += 1;
+        form.push(1, layout.w_lo(), -cap);
+        form.push(1, layout.w_up(), 1.0);
+        b.push(0.0);
     }
-    cones.push(SupportedConeT::NonnegativeConeT(rows_nonneg));
-    let mut row = rows_nonneg;
+    form.close_nonnegative(&b);
+}
 
-    // C1 at every sample.
-    let tri_p = p * (p + 1) / 2;
-    let mut f = DVector::zeros(n);
-    let mut a = DMatrix::zeros(n, n);
+/// C1 at every sample: `−B⊥ᵀ(−∂_f W + AW + WAᵀ + 2λW)B⊥ − ε w̲ I ⪰ 0`, with `B⊥ = B⊥(x_s)`.
+fn add_c1(
+    form: &mut SdpForm,
+    system: &dyn ControlAffineSystem,
+    layout: &Layout,
+    eval: &mut BasisEval,
+    grid: &Grid,
+    settings: &SynthesisSettings,
+) {
+    let n = system.state_dim();
+    let p = layout.p;
+    let (mut x, mut f, mut a) = (DVector::zeros(n), DVector::zeros(n), DMatrix::zeros(n, n));
     let lambda = settings.lambda;
-    let contrib: Vec<DMatrix<f64>> = unit
-        .iter()
-        .map(|s| b_perp.transpose() * s * &b_perp)
-        .collect();
+    let mut b_perp = layout.b_perp_at(system, &x);
+    let mut contrib = projected(&layout.unit, &b_perp);
     for s in 0..grid.len() {
         grid.state(s, &mut x);
-        eval_basis(&x, &mut phi, &mut dphi);
+        if layout.frame == InputFrame::Varying {
+            b_perp = layout.b_perp_at(system, &x);
+            contrib = projected(&layout.unit, &b_perp);
+        }
+        eval.at(&x);
         system.f(&x, &mut f);
         system.df_dx(&x, &mut a);
-        let lie: Vec<f64> = (0..kb)
-            .map(|k| (0..np).map(|j| f[coords[j]] * dphi[k * np + j]).sum())
-            .collect();
-        let sym: Vec<DMatrix<f64>> = unit
+        let lie: Vec<f64> = (0..eval.phi.len()).map(|k| eval.along(k, |i| f[i])).collect();
+        let sym: Vec<DMatrix<f64>> = layout
+            .unit
             .iter()
-            .map(|s| {
-                let h = b_perp.transpose() * &a * s * &b_perp;
+            .map(|u| {
+                let h = b_perp.transpose() * &a * u * &b_perp;
                 &h + h.transpose()
             })
             .collect();
-        for (v, &(k, pi)) in vars.iter().enumerate() {
-            if phi[k] == 0.0 && lie[k] == 0.0 {
+        let row = form.row();
+        for (v, &(k, pi)) in layout.vars.iter().enumerate() {
+            if eval.phi[k] == 0.0 && lie[k] == 0.0 {
                 continue;
             }
-            let g = phi[k] * (&sym[pi] + 2.0 * lambda * &contrib[pi]) - lie[k] * &contrib[pi];
-            push_svec(&g, 1.0, row, v, &mut t);
+            let g =
+                eval.phi[k] * (&sym[pi] + 2.0 * lambda * &contrib[pi]) - lie[k] * &contrib[pi];
+            form.push_svec(&g, 1.0, row, v);
         }
-        bvec.extend(std::iter::repeat_n(0.0, tri_p));
         // Margin ε·w̲ (scale-invariant): s = −Σ x_v G_v − ε w̲ I, so A_{:,w̲} = +ε svec(I).
         for i in 0..p {
-            t.push(row + svec_index(i, i), w_lo, settings.epsilon);
+            form.push(row + svec_index(i, i), layout.w_lo(), settings.epsilon);
         }
-        cones.push(SupportedConeT::PSDTriangleConeT(p));
-        row += tri_p;
+        form.close_psd(p);
     }
+}
 
-    // Bounds at every sample of the coordinates W depends on.
-    let tri_n = n * (n + 1) / 2;
+/// `B⊥ᵀ U B⊥` for every unit matrix `U`.
+fn projected(unit: &[DMatrix<f64>], b_perp: &DMatrix<f64>) -> Vec<DMatrix<f64>> {
+    unit.iter()
+        .map(|u| b_perp.transpose() * u * b_perp)
+        .collect()
+}
+
+/// C2 at every sample, for every input column `j` (theory.md §4.9):
+/// `B⊥ᵀ(∂_{b_j}W − (∂b_j/∂x)W − W(∂b_j/∂x)ᵀ)B⊥ = 0`, with `B⊥ = B⊥(x_s)`.
+fn add_killing(
+    form: &mut SdpForm,
+    system: &dyn ControlAffineSystem,
+    layout: &Layout,
+    eval: &mut BasisEval,
+    grid: &Grid,
+) {
+    let (n, m) = (system.state_dim(), system.input_dim());
+    let p = layout.p;
+    let (mut x, mut b, mut db) = (DVector::zeros(n), DMatrix::zeros(n, m), DMatrix::zeros(n, m));
+    for s in 0..grid.len() {
+        grid.state(s, &mut x);
+        eval.at(&x);
+        system.b(&x, &mut b);
+        let b_perp = layout.b_perp_at(system, &x);
+        let jac = input_column_jacobians(system, &x, &mut db);
+        for (j, d) in jac.iter().enumerate() {
+            let row = form.row();
+            for (v, &(k, pi)) in layout.vars.iter().enumerate() {
+                let along = eval.along(k, |i| b[(i, j)]);
+                let du = d * &layout.unit[pi];
+                let g = along * &layout.unit[pi] - eval.phi[k] * (&du + du.transpose());
+                form.push_svec(&(b_perp.transpose() * g * &b_perp), 1.0, row, v);
+            }
+            form.close_zero(p * (p + 1) / 2);
+        }
+    }
+}
+
+/// `∂b_j/∂x` (`n × n`, column i is `∂b_j/∂x_i`) for every input column `j`.
+pub(super) fn input_column_jacobians(
+    system: &dyn ControlAffineSystem,
+    x: &DVector<f64>,
+    db: &mut DMatrix<f64>,
+) -> Vec<DMatrix<f64>> {
+    let (n, m) = (system.state_dim(), system.input_dim());
+    let mut out = vec![DMatrix::zeros(n, n); m];
+    for i in 0..n {
+        system.db_dx(x, i, db);
+        for (j, d) in out.iter_mut().enumerate() {
+            d.set_column(i, &db.column(j));
+        }
+    }
+    out
+}
+
+/// `W(x_s) − w̲ I ⪰ 0` and `w̄ I − W(x_s) ⪰ 0` at every sample of the coordinates `W`
+/// depends on.
+fn add_bounds(form: &mut SdpForm, layout: &Layout, eval: &mut BasisEval, grid: &Grid) {
+    let n = layout.unit.first().map_or(0, |u| u.nrows());
     let identity = DMatrix::<f64>::identity(n, n);
-    for s in 0..bound_grid.len() {
-        bound_grid.state(s, &mut x);
-        eval_basis(&x, &mut phi, &mut dphi);
-        // W − w̲ I ⪰ 0: s = Σ φ_k S_v − w̲ I.
-        for (v, &(k, pi)) in vars.iter().enumerate() {
-            if phi[k] != 0.0 {
-                push_svec(&(phi[k] * &unit[pi]), -1.0, row, v, &mut t);
+    let mut x = DVector::zeros(n);
+    for s in 0..grid.len() {
+        grid.state(s, &mut x);
+        eval.at(&x);
+        for sign in [-1.0, 1.0] {
+            // sign −1: s = Σ φ_k S_v − w̲ I; sign +1: s = w̄ I − Σ φ_k S_v.
+            let row = form.row();
+            for (v, &(k, pi)) in layout.vars.iter().enumerate() {
+                if eval.phi[k] != 0.0 {
+                    form.push_svec(&(eval.phi[k] * &layout.unit[pi]), sign, row, v);
+                }
             }
+            let col = if sign < 0.0 {
+                layout.w_lo()
+            } else {
+                layout.w_up()
+            };
+            form.push_svec(&identity, -sign, row, col);
+            form.close_psd(n);
         }
-        push_svec(&identity, 1.0, row, w_lo, &mut t);
-        bvec.extend(std::iter::repeat_n(0.0, tri_n));
-        cones.push(SupportedConeT::PSDTriangleConeT(n));
-        row += tri_n;
-        // w̄ I − W ⪰ 0.
-        for (v, &(k, pi)) in vars.iter().enumerate() {
-            if phi[k] != 0.0 {
-                push_svec(&(phi[k] * &unit[pi]), 1.0, row, v, &mut t);
-            }
-        }
-        push_svec(&identity, -1.0, row, w_up, &mut t);
-        bvec.extend(std::iter::repeat_n(0.0, tri_n));
-        cones.push(SupportedConeT::PSDTriangleConeT(n));
-        row += tri_n;
     }
-    debug_assert_eq!(bvec.len(), row);
+}
 
-    let a_mat = CscMatrix::new_from_triplets(row, nv, t.rows, t.cols, t.vals);
+/// Runs Clarabel on the assembled form: objective `w̄ + ½η Σ_k ‖W_k‖_F²`.
+fn solve(
+    form: SdpForm,
+    layout: &Layout,
+    settings: &SynthesisSettings,
+) -> Result<clarabel::solver::DefaultSolution<f64>> {
+    let nv = layout.variables();
+    let (a_mat, bvec, cones) = form.finish(nv);
     let reg = settings.regularization.max(0.0);
     let p_mat = if reg > 0.0 {
-        let d: Vec<usize> = (0..vars.len()).collect();
+        let d: Vec<usize> = (0..layout.vars.len()).collect();
         // Off-diagonal unit entries count twice in the Frobenius norm (Q is orthonormal).
-        let vals: Vec<f64> = vars
+        let vals: Vec<f64> = layout
+            .vars
             .iter()
             .map(|&(_, pi)| {
-                if pairs[pi].0 == pairs[pi].1 {
-                    reg
-                } else {
-                    2.0 * reg
-                }
+                let (r, c) = layout.pairs[pi];
+                if r == c { reg } else { 2.0 * reg }
             })
             .collect();
         CscMatrix::new_from_triplets(nv, nv, d.clone(), d, vals)
@@ -427,7 +506,7 @@ pub fn synthesize(
         CscMatrix::zeros((nv, nv))
     };
     let mut q = vec![0.0; nv];
-    q[w_up] = 1.0;
+    q[layout.w_up()] = 1.0;
     let solver_settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(settings.max_iterations)
@@ -438,56 +517,51 @@ pub fn synthesize(
     let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &bvec, &cones, solver_settings)
         .map_err(|e| Error::setting("synthesis", format!("the SDP could not be set up: {e:?}")))?;
     solver.solve();
-    let sol = &solver.solution;
-    let status = match sol.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => SynthesisStatus::Solved,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            SynthesisStatus::Infeasible
-        }
-        _ => SynthesisStatus::Failed,
-    };
-    let sdp_bounds = (sol.x[w_lo], sol.x[w_up]);
-    let mut metric = None;
-    if status == SynthesisStatus::Solved {
-        let mut coefficients = vec![DMatrix::zeros(n, n); kb];
-        for (v, &(k, pi)) in vars.iter().enumerate() {
-            coefficients[k] += sol.x[v] * &unit[pi];
-        }
-        for w in &mut coefficients {
-            let sym = 0.5 * (&*w + w.transpose());
-            *w = sym;
-        }
-        let draft = Metric::new(
-            system.name(),
-            basis.clone(),
-            coefficients,
-            lambda,
-            (1.0, 1.0),
-            domain.clone(),
-        )?;
-        let dense: Vec<usize> = bound_points
-            .iter()
-            .map(|&k| if k > 1 { 4 * (k - 1) + 1 } else { 1 })
-            .collect();
-        let (lo, hi) = eigen_extremes(&draft, &Grid::new(domain, &dense)?);
-        metric = Some(if lo > 0.0 {
-            draft.with_w_bounds(lo / 1.005, hi * 1.005)?
-        } else {
-            draft.with_w_bounds(
-                sdp_bounds.0.max(1e-12),
-                sdp_bounds.1.max(sdp_bounds.0.max(1e-12)),
-            )?
-        });
+    Ok(solver.solution)
+}
+
+/// The metric of the solution, its bounds measured on a grid four times denser than the
+/// bound samples and inflated by 0.5 % (the SDP's own bounds if that measurement is not
+/// positive).
+#[allow(clippy::too_many_arguments)]
+fn remeasured_metric(
+    system: &dyn ControlAffineSystem,
+    basis: &Basis,
+    domain: &Bounds,
+    lambda: f64,
+    layout: &Layout,
+    x: &[f64],
+    bound_points: &[usize],
+    sdp_bounds: (f64, f64),
+) -> Result<Metric> {
+    let n = system.state_dim();
+    let mut coefficients = vec![DMatrix::zeros(n, n); basis.len()];
+    for (v, &(k, pi)) in layout.vars.iter().enumerate() {
+        coefficients[k] += x[v] * &layout.unit[pi];
     }
-    Ok(Synthesis {
-        status,
-        solver_status: format!("{:?}", sol.status),
-        metric,
-        settings: settings.clone(),
-        sdp_bounds,
-        samples: grid.len(),
-        variables: nv,
-        iterations: sol.iterations,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    for w in &mut coefficients {
+        let sym = 0.5 * (&*w + w.transpose());
+        *w = sym;
+    }
+    let draft = Metric::new(
+        system.name(),
+        basis.clone(),
+        coefficients,
+        lambda,
+        (1.0, 1.0),
+        domain.clone(),
+    )?;
+    let dense: Vec<usize> = bound_points
+        .iter()
+        .map(|&k| if k > 1 { 4 * (k - 1) + 1 } else { 1 })
+        .collect();
+    let (lo, hi) = eigen_extremes(&draft, &Grid::new(domain, &dense)?);
+    if lo > 0.0 {
+        draft.with_w_bounds(lo / 1.005, hi * 1.005)
+    } else {
+        draft.with_w_bounds(
+            sdp_bounds.0.max(1e-12),
+            sdp_bounds.1.max(sdp_bounds.0.max(1e-12)),
+        )
+    }
 }

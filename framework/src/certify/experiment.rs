@@ -248,6 +248,11 @@ pub struct ModelSuprema {
     pub input_b_dir_norm: f64,
     /// `L_I = sup ‖∂f̄_I/∂x‖` (central differences).
     pub input_drift_lipschitz: f64,
+    /// `Δ_Ḃ† = sup ‖Eᵀ ∂_{f̄} B†‖` for a state-dependent `B` (theory.md §6.7), 0 for a
+    /// constant one.
+    pub b_pinv_rate: f64,
+    /// Whether `B` is constant, and on what evidence.
+    pub constancy: crate::input_matrix::Constancy,
 }
 
 /// The metric- and model-derived suprema over `set` by `samples` seeded samples, each then
@@ -268,26 +273,7 @@ pub fn sampled_model_constants(
     seed: u64,
 ) -> Result<ModelSuprema> {
     let system = model.system();
-    if !system
-        .analytic_jacobians()
-        .is_some_and(|j| j.input_matrix_is_constant())
-    {
-        let why = if system.analytic_jacobians().is_none() {
-            "the system offers no analytic Jacobians: if B does not depend on x, implement \
-             ControlAffineSystem::analytic_jacobians returning Some(self) and \
-             AnalyticJacobians::input_matrix_is_constant returning true (docs/writing_plugins.md)"
-        } else {
-            "its AnalyticJacobians::input_matrix_is_constant returns false (a state-dependent B \
-             is not certified yet)"
-        };
-        return Err(Error::setting(
-            "system",
-            format!(
-                "certification of `{}` needs a constant input matrix B (Δ_Ḃ† = 0): {why}",
-                system.name()
-            ),
-        ));
-    }
+    let constancy = crate::input_matrix::input_matrix_constancy(system.as_ref(), set);
     let (n, m) = (system.state_dim(), system.input_dim());
     if let Some(&i) = inputs.iter().find(|&&i| i >= n) {
         return Err(Error::Dimension {
@@ -306,6 +292,7 @@ pub fn sampled_model_constants(
         });
     }
     let mut eval = ModelEval::new(metric, model, inputs, directions);
+    eval.state_dependent_b = !constancy.is_constant();
     let mut rng = StdRng::seed_from_u64(seed);
     let mut best = [0.0f64; QUANTITIES];
     let mut argmax: Vec<DVector<f64>> = vec![DVector::zeros(n); QUANTITIES];
@@ -321,7 +308,7 @@ pub fn sampled_model_constants(
         }
     }
     // Local ascent on the quantities that vary with the state.
-    for k in [THETA_B, DRIFT, INPUT_DRIFT, LIPSCHITZ] {
+    for k in [THETA_B, DRIFT, INPUT_DRIFT, LIPSCHITZ, B_PINV_RATE] {
         best[k] = best[k].max(compass_ascent(set, &argmax[k], |x| {
             eval.at(x).map(|v| v[k]).unwrap_or(0.0)
         }));
@@ -335,10 +322,12 @@ pub fn sampled_model_constants(
         input_b_norm: best[INPUT_B],
         input_b_dir_norm: best[INPUT_B_DIR],
         input_drift_lipschitz: best[LIPSCHITZ],
+        b_pinv_rate: best[B_PINV_RATE],
+        constancy,
     })
 }
 
-const QUANTITIES: usize = 8;
+const QUANTITIES: usize = 9;
 const THETA_B: usize = 0;
 const B_PINV: usize = 1;
 const B_NORM: usize = 2;
@@ -347,8 +336,9 @@ const INPUT_DRIFT: usize = 4;
 const INPUT_B: usize = 5;
 const INPUT_B_DIR: usize = 6;
 const LIPSCHITZ: usize = 7;
+const B_PINV_RATE: usize = 8;
 
-/// The eight quantities of [`ModelSuprema`] at one state, with their buffers.
+/// The nine quantities of [`ModelSuprema`] at one state, with their buffers.
 struct ModelEval<'a> {
     metric: &'a Metric,
     model: &'a LearnedModel,
@@ -363,6 +353,9 @@ struct ModelEval<'a> {
     bw: DMatrix<f64>,
     nuw: DVector<f64>,
     rate: DVector<f64>,
+    /// Whether to evaluate `Δ_Ḃ†` (and check that `B` depends on no coordinate it actuates).
+    state_dependent_b: bool,
+    db: DMatrix<f64>,
 }
 
 impl<'a> ModelEval<'a> {
@@ -387,6 +380,8 @@ impl<'a> ModelEval<'a> {
             bw: DMatrix::zeros(n, m),
             nuw: DVector::zeros(m),
             rate: DVector::zeros(n),
+            state_dependent_b: false,
+            db: DMatrix::zeros(n, m),
         }
     }
 
@@ -442,7 +437,41 @@ impl<'a> ModelEval<'a> {
             });
             v[LIPSCHITZ] = self.jac.singular_values().max();
         }
+        if self.state_dependent_b {
+            v[B_PINV_RATE] = self.pinv_rate(x)?;
+        }
         Ok(v)
+    }
+}
+
+impl ModelEval<'_> {
+    /// `‖Eᵀ ∂_{f̄} B†(x)‖`, the pseudo-inverse's rate when `B` depends only on coordinates
+    /// it does not actuate (theory.md §6.7); otherwise an error naming the coordinate.
+    fn pinv_rate(&mut self, x: &DVector<f64>) -> Result<f64> {
+        let system = self.model.system();
+        let tol = 1e-9 * (1.0 + self.b_full.amax());
+        if let Some(k) = super::pinv_rate::actuated_dependencies(system.as_ref(), x, tol).first() {
+            return Err(Error::setting(
+                "system",
+                format!(
+                    "`{}`: B depends on x_{k}, which B also actuates; Δ_Ḃ† is derived only \
+                     for a B that depends on unactuated coordinates (theory.md §6.7), so \
+                     this system cannot be certified",
+                    system.name()
+                ),
+            ));
+        }
+        let d = super::pinv_rate::pinv_derivative_along(
+            system.as_ref(),
+            x,
+            &self.fbar,
+            &mut self.db,
+        );
+        let d = match self.directions {
+            Some(e) => e.transpose() * d,
+            None => d,
+        };
+        Ok(d.singular_values().max())
     }
 }
 
@@ -603,23 +632,25 @@ pub fn constants_fn<'a>(
     let mut s = sampled_model_constants(metric, model, set, inputs, directions, 2000, seed)?;
     let mut p = Provenance::default();
     let system = model.system();
-    let constant_b = system
-        .analytic_jacobians()
-        .is_some_and(|j| j.input_matrix_is_constant());
-    let b_method = if constant_b {
+    // Declared constant: one evaluation is exact; constant on samples, or state-dependent:
+    // the sampled maxima (theory.md §1.6, §6.7).
+    let constant_b = s.constancy.is_constant();
+    let b_method = if s.constancy.is_declared() {
         Method::Analytic
     } else {
         Method::Sampled
     };
-    for name in [
-        "b_pinv",
-        "b_norm",
-        "input_b_norm",
-        "input_b_dir_norm",
-        "b_pinv_rate",
-    ] {
+    for name in ["b_pinv", "b_norm", "input_b_norm", "input_b_dir_norm"] {
         p.set(name, b_method);
     }
+    p.set(
+        "b_pinv_rate",
+        if constant_b {
+            b_method
+        } else {
+            Method::SampledLocalAscent
+        },
+    );
     // Sampled, then refined by local ascent (see `sampled_model_constants`).
     for name in [
         "theta_b",
@@ -641,7 +672,7 @@ pub fn constants_fn<'a>(
         (h.mean_sup, h.mean_jacobian_sup)
     };
     if suprema == Suprema::Rigorous
-        && constant_b
+        && s.constancy.is_declared()
         && let Some(d) = drift_suprema(system.as_ref(), set, inputs)?
     {
         // A search that ran out of cells still returns an upper bound (looser).
@@ -679,10 +710,13 @@ pub fn constants_fn<'a>(
     p.set("u_feedback", Method::Sampled);
     // Δ_{ẋ_d} at the knots, widened to the whole plan interval by interval when rigorous:
     // max_k (r_k + L_I·s_k/2) ([`PlanBounds::rate_bound`]).
+    // The plan-rate form of Δ_ẋ needs a constant B (theory.md §6.2); without, only the
+    // general form is used.
+    let plan_rate = plan.input_rate.filter(|_| constant_b);
     let reference_rate = match (
         suprema,
-        plan.input_rate,
-        plan.rate_bound(s.input_drift_lipschitz),
+        plan_rate,
+        plan.rate_bound(s.input_drift_lipschitz).filter(|_| constant_b),
     ) {
         (Suprema::Rigorous, Some(_), Some(bound)) => {
             p.derive(
@@ -733,7 +767,7 @@ pub fn constants_fn<'a>(
             lambda: metric.lambda(),
             theta_b: s.theta_b,
             b_pinv: s.b_pinv,
-            b_pinv_rate: 0.0,
+            b_pinv_rate: s.b_pinv_rate,
             b_norm: s.b_norm,
             drift_norm: s.drift_norm,
             input_drift_norm: s.input_drift_norm,

@@ -9,6 +9,7 @@ mod design;
 mod directions;
 mod experiment;
 mod model_bounds;
+mod pinv_rate;
 mod pipeline;
 mod plan_bounds;
 mod provenance;
@@ -26,6 +27,7 @@ pub use experiment::{
     sampled_model_constants, tube_set,
 };
 pub use model_bounds::{DriftSuprema, drift_suprema};
+pub use pinv_rate::{actuated_dependencies, pinv_derivative_along};
 pub use pipeline::{
     ExperimentCertificates, certify_experiment, constants_with_provenance, plan_input_bound,
     rigour_line, sampled_constants, sampled_labels,

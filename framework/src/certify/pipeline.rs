@@ -275,6 +275,21 @@ pub fn certify_experiment(
             a_s: controller.a_s,
         },
     };
+    // ē_Ts of the piecewise-constant law is derived for a constant B (theory.md §5.3).
+    if matches!(law, LawRequest::PiecewiseConstant { .. })
+        && !crate::input_matrix::input_matrix_constancy(experiment.system.as_ref(), &set)
+            .is_constant()
+    {
+        return Err(Error::setting(
+            "controller.l1.law",
+            format!(
+                "`{}` has a state-dependent input matrix B, and the piecewise-constant law's \
+                 error bound ē_Ts is derived for a constant B only (theory.md §5.3): use \
+                 law = \"projection\" (its Δ_Ḃ† is derived for B(x), theory.md §6.7)",
+                experiment.system.name()
+            ),
+        ));
+    }
     let times = uub_times(experiment);
     let prior_bound = learning.prior_bound.map(|p| (p.value, p.jacobian));
     let directions = learning.directions.as_ref();
