@@ -144,7 +144,9 @@ fn conditions_by_finite_differences(
     let mut perp = DMatrix::zeros(n, n - 1);
     system.b_perp(x, &mut perp);
     let big_f = -along(&f(x)) + &a * &w + &w * a.transpose() + 2.0 * metric.lambda() * &w;
-    let c1 = (perp.transpose() * big_f * &perp).symmetric_eigenvalues().max();
+    let c1 = (perp.transpose() * big_f * &perp)
+        .symmetric_eigenvalues()
+        .max();
     let kill = perp.transpose() * (along(&b(x)) - &db * &w - &w * db.transpose()) * &perp;
     (c1, kill.norm())
 }
@@ -167,13 +169,25 @@ fn conditions_with_a_turning_annihilator_match_finite_differences() {
         let report = verify(&sys, &metric, &at_one_state(&metric)).unwrap();
         let x = DVector::from_vec(report.worst_c1_state.clone());
         let (c1, kill) = conditions_by_finite_differences(&sys, &metric, &x);
-        assert!((report.worst_c1 - c1).abs() < 1e-6, "{} vs {c1}", report.worst_c1);
+        assert!(
+            (report.worst_c1 - c1).abs() < 1e-6,
+            "{} vs {c1}",
+            report.worst_c1
+        );
         assert!((report.killing_residual - kill).abs() < 1e-6);
         if delta == 0.0 {
             // J W_z Jᵀ satisfies C2 exactly, in the closed form and by differences alike.
-            assert!(report.killing_residual < 1e-12, "{}", report.killing_residual);
+            assert!(
+                report.killing_residual < 1e-12,
+                "{}",
+                report.killing_residual
+            );
         } else {
-            assert!(report.killing_residual > 0.05, "{}", report.killing_residual);
+            assert!(
+                report.killing_residual > 0.05,
+                "{}",
+                report.killing_residual
+            );
         }
     }
 }
@@ -195,16 +209,29 @@ fn synthesis_with_a_turning_annihilator_imposes_killing_at_the_samples() {
         regularization: 0.0,
     };
     let result = synthesize(&sys, &basis, &domain, &settings).unwrap();
-    assert_eq!(result.status, SynthesisStatus::Solved, "{}", result.solver_status);
+    assert_eq!(
+        result.status,
+        SynthesisStatus::Solved,
+        "{}",
+        result.solver_status
+    );
     assert_eq!(result.killing, "sampled_equalities");
     assert_eq!(result.jacobians, "central_differences");
     let metric = result.metric.unwrap();
     // Held-out states: a grid 4× denser than the samples and 500 random ones.
-    let report = verify(&sys, &metric, &VerifySettings::denser_than(&settings.points, 4, 500))
-        .unwrap();
+    let report = verify(
+        &sys,
+        &metric,
+        &VerifySettings::denser_than(&settings.points, 4, 500),
+    )
+    .unwrap();
     assert!(report.passed, "{:?}", report.failures);
     assert!(report.worst_c1 < 0.0);
-    assert!(report.killing_residual < 1e-7, "{}", report.killing_residual);
+    assert!(
+        report.killing_residual < 1e-7,
+        "{}",
+        report.killing_residual
+    );
 }
 
 #[test]
@@ -223,7 +250,11 @@ fn cart_pole_metric_from_its_preset_verifies_at_held_out_states() {
     .unwrap();
     assert!(report.passed, "{:?}", report.failures);
     // The SDP asked for −ε w̲ at the samples; C1 is affine in ω and W is quadratic in θ.
-    assert!(report.worst_c1 <= -0.9 * preset.settings.epsilon, "{}", report.worst_c1);
+    assert!(
+        report.worst_c1 <= -0.9 * preset.settings.epsilon,
+        "{}",
+        report.worst_c1
+    );
     assert!(report.killing_residual < 1e-12);
     // And against differences of W at the worst state (B(θ) enters through ∂b₁/∂θ).
     let x = DVector::from_vec(report.worst_c1_state.clone());
@@ -247,7 +278,10 @@ fn pseudo_inverse_rate_matches_finite_differences() {
         out
     };
     let numeric = (pinv(&(&x + h * &f)) - pinv(&(&x - h * &f))) / (2.0 * h);
-    assert!((&analytic - &numeric).amax() < 1e-6, "{analytic} vs {numeric}");
+    assert!(
+        (&analytic - &numeric).amax() < 1e-6,
+        "{analytic} vs {numeric}"
+    );
     assert!(analytic.amax() > 0.1, "the rate is not trivially zero here");
 }
 
@@ -290,7 +324,10 @@ fn a_system_without_analytic_jacobians_gets_the_same_constants() {
     assert!(close(with.b_pinv, without.b_pinv));
     assert!(close(with.b_norm, without.b_norm));
     assert!(close(with.drift_norm, without.drift_norm));
-    assert!(close(with.input_drift_lipschitz, without.input_drift_lipschitz));
+    assert!(close(
+        with.input_drift_lipschitz,
+        without.input_drift_lipschitz
+    ));
     assert_eq!(with.b_pinv_rate, 0.0);
     assert_eq!(without.b_pinv_rate, 0.0);
     assert_eq!(with.constancy, Constancy::Declared);
@@ -330,10 +367,20 @@ fn a_b_that_depends_on_a_coordinate_it_actuates_is_refused_by_name() {
     }
     let wz = DMatrix::from_row_slice(2, 2, &[1.0, -2.0, -2.0, 5.0]);
     let set = Bounds::from_slices(&[-1.0, -1.0], &[1.0, 1.0]).unwrap();
-    let metric = Metric::new("self_actuated", Basis::Constant, vec![wz], 1.0, (0.1, 10.0), set.clone())
-        .unwrap();
+    let metric = Metric::new(
+        "self_actuated",
+        Basis::Constant,
+        vec![wz],
+        1.0,
+        (0.1, 10.0),
+        set.clone(),
+    )
+    .unwrap();
     let model = LearnedModel::nominal(Arc::new(SelfActuated));
     let err = sampled_model_constants(&metric, &model, &set, &[1], None, 50, 1).unwrap_err();
     let text = err.to_string();
-    assert!(text.contains("x_1") && text.contains("theory.md §6.7"), "{text}");
+    assert!(
+        text.contains("x_1") && text.contains("theory.md §6.7"),
+        "{text}"
+    );
 }

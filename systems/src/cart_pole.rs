@@ -268,8 +268,11 @@ mod tests {
     fn pseudo_inverse_and_annihilator_of_the_state_dependent_b() {
         let sys = CartPole::default();
         for x in states() {
-            let (mut b, mut pinv, mut perp) =
-                (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), DMatrix::zeros(0, 0));
+            let (mut b, mut pinv, mut perp) = (
+                DMatrix::zeros(0, 0),
+                DMatrix::zeros(0, 0),
+                DMatrix::zeros(0, 0),
+            );
             sys.b(&x, &mut b);
             sys.b_pinv(&x, &mut pinv);
             sys.b_perp(&x, &mut perp);
@@ -285,7 +288,11 @@ mod tests {
         let (mut b0, mut b1) = (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0));
         sys.b(&DVector::from_vec(vec![0.0, 0.0, 0.0, 0.0]), &mut b0);
         sys.b(&DVector::from_vec(vec![0.0, 0.5, 0.0, 0.0]), &mut b1);
-        assert_relative_eq!((b0 - b1)[(3, 0)], (0.5f64.cos() - 1.0) / 0.5, epsilon = 1e-15);
+        assert_relative_eq!(
+            (b0 - b1)[(3, 0)],
+            (0.5f64.cos() - 1.0) / 0.5,
+            epsilon = 1e-15
+        );
         assert!(!sys.analytic_jacobians().unwrap().input_matrix_is_constant());
     }
 

@@ -108,7 +108,11 @@ mod tests {
     fn jacobian_matches_central_differences_and_values_are_linear_friction() {
         let h = CartPoleFriction::default();
         let x = DVector::from_vec(vec![0.4, -0.3, 1.5, -2.0]);
-        let (mut a, mut fd, mut v) = (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), DVector::zeros(0));
+        let (mut a, mut fd, mut v) = (
+            DMatrix::zeros(0, 0),
+            DMatrix::zeros(0, 0),
+            DVector::zeros(0),
+        );
         h.dh_dx(&x, &mut a);
         central_jacobian(2, &x, &mut fd, |x, y| h.h(x, y));
         assert_relative_eq!(a, fd, epsilon = 1e-9);

@@ -7,9 +7,9 @@ use cl1::spec::{SystemSpec, UncertaintySpec};
 use cl1::{ControlAffineSystem, Error, Result, Uncertainty};
 
 use crate::{
-    CartPole, CartPoleFriction, CartPoleFrictionParams, CartPoleParams, DubinsCar, DubinsCarParams, PlanarQuadrotor, PlanarQuadrotorParams, PvtolDragOffset,
-    PvtolDragOffsetParams, QuadraticDrag, QuadraticDragParams, SpeedPolynomial,
-    SpeedPolynomialParams,
+    CartPole, CartPoleFriction, CartPoleFrictionParams, CartPoleParams, DubinsCar, DubinsCarParams,
+    PlanarQuadrotor, PlanarQuadrotorParams, PvtolDragOffset, PvtolDragOffsetParams, QuadraticDrag,
+    QuadraticDragParams, SpeedPolynomial, SpeedPolynomialParams,
 };
 
 #[typetag::serde(name = "dubins_car")]

@@ -78,13 +78,8 @@ impl SdpForm {
         self,
         variables: usize,
     ) -> (CscMatrix<f64>, Vec<f64>, Vec<SupportedConeT<f64>>) {
-        let a = CscMatrix::new_from_triplets(
-            self.b.len(),
-            variables,
-            self.rows,
-            self.cols,
-            self.vals,
-        );
+        let a =
+            CscMatrix::new_from_triplets(self.b.len(), variables, self.rows, self.cols, self.vals);
         (a, self.b, self.cones)
     }
 }

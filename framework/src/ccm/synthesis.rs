@@ -160,7 +160,6 @@ impl Synthesis {
     }
 }
 
-
 /// Solves the SDP for `system` over `domain` with the given basis and settings.
 pub fn synthesize(
     system: &dyn ControlAffineSystem,
@@ -372,7 +371,9 @@ fn add_c1(
         eval.at(&x);
         system.f(&x, &mut f);
         system.df_dx(&x, &mut a);
-        let lie: Vec<f64> = (0..eval.phi.len()).map(|k| eval.along(k, |i| f[i])).collect();
+        let lie: Vec<f64> = (0..eval.phi.len())
+            .map(|k| eval.along(k, |i| f[i]))
+            .collect();
         let sym: Vec<DMatrix<f64>> = layout
             .unit
             .iter()
@@ -386,8 +387,7 @@ fn add_c1(
             if eval.phi[k] == 0.0 && lie[k] == 0.0 {
                 continue;
             }
-            let g =
-                eval.phi[k] * (&sym[pi] + 2.0 * lambda * &contrib[pi]) - lie[k] * &contrib[pi];
+            let g = eval.phi[k] * (&sym[pi] + 2.0 * lambda * &contrib[pi]) - lie[k] * &contrib[pi];
             form.push_svec(&g, 1.0, row, v);
         }
         // Margin ε·w̲ (scale-invariant): s = −Σ x_v G_v − ε w̲ I, so A_{:,w̲} = +ε svec(I).
@@ -416,7 +416,11 @@ fn add_killing(
 ) {
     let (n, m) = (system.state_dim(), system.input_dim());
     let p = layout.p;
-    let (mut x, mut b, mut db) = (DVector::zeros(n), DMatrix::zeros(n, m), DMatrix::zeros(n, m));
+    let (mut x, mut b, mut db) = (
+        DVector::zeros(n),
+        DMatrix::zeros(n, m),
+        DMatrix::zeros(n, m),
+    );
     for s in 0..grid.len() {
         grid.state(s, &mut x);
         eval.at(&x);

@@ -78,7 +78,8 @@ impl Layout {
                         .any(|(j, &i)| moved[i] && basis.depends_on(k, j))
             })
             .collect();
-        let pairs: Vec<(usize, usize)> = (0..n).flat_map(|c| (0..=c).map(move |r| (r, c))).collect();
+        let pairs: Vec<(usize, usize)> =
+            (0..n).flat_map(|c| (0..=c).map(move |r| (r, c))).collect();
         let unit = pairs
             .iter()
             .map(|&(r, c)| {
@@ -131,7 +132,10 @@ impl Layout {
 }
 
 /// The frame, `Q`, and the coordinates `B` moves (a non-zero row at some sample).
-fn classify(system: &dyn ControlAffineSystem, grid: &Grid) -> (InputFrame, DMatrix<f64>, Vec<bool>) {
+fn classify(
+    system: &dyn ControlAffineSystem,
+    grid: &Grid,
+) -> (InputFrame, DMatrix<f64>, Vec<bool>) {
     let (n, m) = (system.state_dim(), system.input_dim());
     let mut x = DVector::zeros(n);
     grid.state(0, &mut x);

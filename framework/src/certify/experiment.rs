@@ -461,12 +461,8 @@ impl ModelEval<'_> {
                 ),
             ));
         }
-        let d = super::pinv_rate::pinv_derivative_along(
-            system.as_ref(),
-            x,
-            &self.fbar,
-            &mut self.db,
-        );
+        let d =
+            super::pinv_rate::pinv_derivative_along(system.as_ref(), x, &self.fbar, &mut self.db);
         let d = match self.directions {
             Some(e) => e.transpose() * d,
             None => d,
@@ -716,7 +712,8 @@ pub fn constants_fn<'a>(
     let reference_rate = match (
         suprema,
         plan_rate,
-        plan.rate_bound(s.input_drift_lipschitz).filter(|_| constant_b),
+        plan.rate_bound(s.input_drift_lipschitz)
+            .filter(|_| constant_b),
     ) {
         (Suprema::Rigorous, Some(_), Some(bound)) => {
             p.derive(
