@@ -9,6 +9,7 @@ mod design;
 mod directions;
 mod experiment;
 mod model_bounds;
+mod pinv_rate;
 mod plan_bounds;
 mod provenance;
 mod rigour;
@@ -27,6 +28,7 @@ pub use experiment::{
     sampled_model_constants, tube_set,
 };
 pub use model_bounds::{DriftSuprema, drift_suprema};
+pub use pinv_rate::{actuated_dependencies, pinv_derivative_along};
 pub use plan_bounds::{PlanBounds, RATE_GRID};
 pub use provenance::{Method, Provenance};
 pub use rigour::{constants_with_provenance, rigour_line, sampled_constants, sampled_labels};
