@@ -5,11 +5,13 @@ mod certify;
 mod check;
 mod learn;
 mod learn_report;
+mod merge;
 mod metric;
 mod plan;
 mod plugins;
 mod render;
 mod run;
+mod shard;
 pub mod signals;
 mod trust;
 
@@ -88,6 +90,19 @@ enum Command {
         /// Output directory (written to a temporary directory, then renamed into place).
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Merge the shards of a split Monte Carlo (`cl1 run --shard K/N`) into the outputs a
+    /// single `cl1 run` of the same runs writes.
+    Merge {
+        /// The shards' output directories (each holding partial.json and plan.json).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The world file (default: the path the shards recorded).
+        #[arg(long)]
+        world: Option<PathBuf>,
+        /// Output directory (default out/<world name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Plugin libraries: what is built in and what a library (`--plugin PATH`) provides.
     Plugins {
@@ -198,6 +213,7 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
     };
     match command {
         Command::Run(args) => run::run(&args),
+        Command::Merge { dirs, world, out } => merge::run(&dirs, world.as_deref(), out),
         Command::Plugins {
             command: PluginsCommand::List,
         } => plugins::list(&libraries),

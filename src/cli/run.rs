@@ -56,11 +56,33 @@ pub struct RunArgs {
     /// Print results.json to stdout (implies no progress bars and no table).
     #[arg(long)]
     pub json: bool,
+    /// Learn, certify and plan only, and write the plan file (plan.json) that shards read;
+    /// nothing is tracked.
+    #[arg(long, value_name = "PLAN_JSON", conflicts_with_all = ["shard", "plan"])]
+    pub write_plan: Option<PathBuf>,
+    /// Track only the runs of shard K of N (run k when k mod N = K − 1; seeds depend on the
+    /// run index only) and write DIR/partial.json and DIR/plan.json for `cl1 merge`.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<cl1::experiment::Shard>,
+    /// The plan file to track (from --write-plan): the certify and plan stages are not
+    /// recomputed, so every shard tracks the same plans. Without it a shard certifies and
+    /// plans itself (deterministically; `cl1 merge` checks that all shards agree).
+    #[arg(long, value_name = "PLAN_JSON", requires = "shard")]
+    pub plan: Option<PathBuf>,
 }
 
 /// indicatif bars, one per stage, on stderr.
-struct Bars {
+pub(super) struct Bars {
     current: Mutex<Option<ProgressBar>>,
+}
+
+impl Bars {
+    /// No bar yet.
+    pub(super) fn new() -> Self {
+        Self {
+            current: Mutex::new(None),
+        }
+    }
 }
 
 impl Progress for Bars {
@@ -110,7 +132,7 @@ fn parse_modes(names: &[String]) -> Result<Vec<Mode>> {
         .collect()
 }
 
-fn load(world: Option<&Path>) -> Result<Experiment> {
+pub(super) fn load(world: Option<&Path>) -> Result<Experiment> {
     match world {
         Some(p) => super::trust::load_world(p),
         None => Experiment::parse(FOREST, Path::new("worlds/dubins_forest.toml (embedded)")),
@@ -223,7 +245,7 @@ fn verdict(r: &cl1::experiment::ExperimentResults) -> String {
 
 /// The command line's `--seed`, `--runs` and `--modes` applied to the world file's
 /// experiment, refused beyond its limits (naming the flag) before any work is spent.
-fn apply_overrides(experiment: &mut Experiment, args: &RunArgs) -> Result<()> {
+pub(super) fn apply_overrides(experiment: &mut Experiment, args: &RunArgs) -> Result<()> {
     experiment.require(Command::Run)?;
     if let Some(s) = args.seed {
         experiment.seed = s;
@@ -258,6 +280,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         return Err(Error::setting("--jobs", "expected at least one thread"));
     }
     apply_overrides(&mut experiment, args)?;
+    if args.write_plan.is_some() || args.shard.is_some() {
+        return super::shard::run(&experiment, args);
+    }
     let options = RunOptions {
         jobs: args.jobs,
         traces: args.traces.unwrap_or_default(),

@@ -26,7 +26,7 @@ use crate::learned::LearnedModel;
 use crate::plan::TubeProfile;
 
 /// The certificates of one experiment.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ExperimentCertificates {
     /// `r₀ = ‖initial-error half-widths‖ ≥ ‖x_d(0) − x₀‖`.
     pub initial_error: f64,

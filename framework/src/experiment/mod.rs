@@ -31,6 +31,7 @@ mod monte_carlo;
 mod outputs;
 mod results;
 mod settings;
+mod shard;
 mod stages;
 mod traces;
 mod violation_rate;
@@ -54,6 +55,9 @@ pub use results::{
     ExperimentResults, GpBoundSummary, ModeResult, ModeSummary, PlanSummary, RunResult, WorldInfo,
 };
 pub use settings::{InitialErrorDraw, MonteCarlo, SimulationSettings};
+pub use shard::{
+    PARTIAL_FORMAT, PLAN_FORMAT, PartialRuns, PlanFile, PlannedEntry, Shard, ShardRun, merge,
+};
 pub use stages::{
     Certified, Convergence, ConvergenceRule, Learned, Planned, PlannedMode, Tracked, certify,
     certify_and_plan, learn, plan, report, track,
@@ -77,6 +81,8 @@ pub struct RunOptions {
     pub traces: TraceSelection,
     /// When the certify ⇄ plan iteration stops.
     pub convergence: ConvergenceRule,
+    /// Track only this shard's runs (`None`: every run).
+    pub shard: Option<Shard>,
 }
 
 /// Progress reporting of the long stages (the command line draws bars).

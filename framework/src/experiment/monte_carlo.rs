@@ -76,7 +76,7 @@ pub struct Tracker {
 }
 
 /// What a run recorded, sampled at the control rate.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunTrace {
     /// Times.
     pub times: Vec<f64>,

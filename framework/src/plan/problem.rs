@@ -294,7 +294,7 @@ pub struct PlanStats {
 }
 
 /// A planner's result: a status, the reference trajectory and statistics.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
     /// How the planner finished.
     pub status: PlanStatus,

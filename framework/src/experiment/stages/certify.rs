@@ -1,13 +1,15 @@
 //! Stage 2, certify: the prior design and every batch's certificate (theory.md §6.4) for the
 //! bounds on the plans' `‖u_d‖` and `‖ẋ_d‖` that the certificate assumes.
 
+use serde::{Deserialize, Serialize};
+
 use super::super::{Experiment, ExperimentCertificates, certify_experiment};
 use super::Learned;
 use crate::certify::PlanBounds;
 use crate::error::Result;
 
 /// The certificates of an experiment and the plan bounds they assume.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Certified {
     /// The certificates: the nominal tube, the prior, every batch.
     pub certificates: ExperimentCertificates,

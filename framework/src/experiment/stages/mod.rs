@@ -25,6 +25,7 @@ pub use certify::{Certified, certify};
 pub use learn::{Learned, learn};
 pub use plan::{Convergence, ConvergenceRule, Planned, PlannedMode, certify_and_plan, plan};
 pub use report::report;
+pub(crate) use track::mode_runs;
 pub use track::{Tracked, track};
 
 use super::StageTime;

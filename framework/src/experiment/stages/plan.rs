@@ -10,6 +10,8 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use serde::{Deserialize, Serialize};
+
 use super::super::{Experiment, Mode, ModeTube, Progress, StageTime, plan_input_bound};
 use super::{Certified, Learned, certify};
 use crate::certify::PlanBounds;
@@ -38,7 +40,8 @@ impl Default for ConvergenceRule {
 }
 
 /// How the iteration ended.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
 pub enum Convergence {
     /// Every certified plan stays within the bounds its certificate assumed.
     Converged {

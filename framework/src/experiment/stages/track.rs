@@ -25,7 +25,8 @@ pub struct Tracked {
     pub traces: Vec<Vec<(usize, RunTrace)>>,
 }
 
-/// Tracks every solved plan `experiment.monte_carlo.runs` times.
+/// Tracks every solved plan `experiment.monte_carlo.runs` times (only the runs of
+/// [`RunOptions::shard`] when one is given).
 pub fn track(
     experiment: &Experiment,
     learned: &Learned,
@@ -41,6 +42,7 @@ pub fn track(
         .enumerate()
         .filter(|(_, m)| m.plan.status.is_solved())
         .flat_map(|(i, _)| (0..runs).map(move |k| (i, k)))
+        .filter(|&(_, k)| options.shard.is_none_or(|s| s.owns(k)))
         .collect();
     progress.begin("tracking", jobs.len() as u64);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -103,7 +105,7 @@ fn run_one(
 /// The tracker of every planned mode. A certified plan may still need more than its
 /// certificate assumed after the last round: then the certificate does not cover it, and
 /// [`ModeRun::within_assumed_bounds`] says so.
-fn mode_runs(
+pub(crate) fn mode_runs(
     experiment: &Experiment,
     learned: &Learned,
     planned: &Planned,

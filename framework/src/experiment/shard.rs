@@ -1,0 +1,445 @@
+//! Monte Carlo beyond one machine: the runs split into shards, the certify and plan stages
+//! computed once and shipped to every shard, and the shards' runs merged into exactly what a
+//! single run writes.
+//!
+//! * A [`Shard`] `K/N` owns the run indices `k` with `k mod N = K − 1`. A run's seed depends
+//!   on its index only ([`super::run_seed`]), so a run is the same in every split.
+//! * [`PlanFile`] (`plan.json`) holds the certify ⇄ plan stage's result — the certificates,
+//!   the assumed plan bounds, the convergence and every mode's tubes and plan — with the
+//!   world file's hash. A shard reads it instead of certifying and planning, so every shard
+//!   tracks the same plans. The learn stage is recomputed where it is needed (it is a
+//!   deterministic function of the world file; its GP models are not shipped).
+//! * [`PartialRuns`] (`partial.json`) holds one shard's runs and kept traces.
+//! * [`merge`] checks that the partials are one complete split of the same world and plan
+//!   and assembles the [`super::ExperimentOutcome`] a single run gives, so its outputs are
+//!   byte-identical (floats survive JSON exactly: serde_json's `float_roundtrip`).
+
+use std::fmt;
+use std::str::FromStr;
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use super::stages::{Certified, Convergence, Learned, Planned, PlannedMode, Tracked};
+use super::{Experiment, ExperimentOutcome, Mode, ModeTube, RunResult, RunTrace, report};
+use crate::error::{Error, Result};
+use crate::learned::LearnedModel;
+use crate::plan::Plan;
+
+/// The format tag of `plan.json`.
+pub const PLAN_FORMAT: &str = "cl1-plan-1";
+/// The format tag of `partial.json`.
+pub const PARTIAL_FORMAT: &str = "cl1-partial-1";
+
+/// Shard `index` (1-based) of `count`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// `K`, in `1..=count`.
+    pub index: usize,
+    /// `N ≥ 1`.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Shard `index` of `count`, checked.
+    pub fn new(index: usize, count: usize) -> Result<Self> {
+        if count == 0 || index == 0 || index > count {
+            return Err(Error::setting(
+                "--shard",
+                format!("expected K/N with 1 ≤ K ≤ N, got {index}/{count}"),
+            ));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Whether run `k` (0-based) belongs to this shard.
+    pub fn owns(&self, k: usize) -> bool {
+        k % self.count == self.index - 1
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = || Error::setting("--shard", format!("expected K/N (e.g. 2/8), got `{s}`"));
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let k = k.trim().parse().map_err(|_| bad())?;
+        let n = n.trim().parse().map_err(|_| bad())?;
+        Shard::new(k, n)
+    }
+}
+
+/// One mode entry of [`PlanFile`]: everything of a [`PlannedMode`] but its model, which is
+/// rebuilt from the learn stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannedEntry {
+    /// The mode.
+    pub mode: Mode,
+    /// GP data points.
+    pub data_size: usize,
+    /// The tube the mode is monitored against.
+    pub tube: ModeTube,
+    /// The tube the plan was made with.
+    pub plan_tube: ModeTube,
+    /// The plan.
+    pub plan: Plan,
+}
+
+/// `plan.json`: the certify ⇄ plan stage of one world file and seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanFile {
+    /// [`PLAN_FORMAT`].
+    pub format: String,
+    /// The experiment's name.
+    pub world: String,
+    /// SHA-256 of the world file.
+    pub world_hash: String,
+    /// The master seed it was planned with.
+    pub seed: u64,
+    /// The mode list it was planned for.
+    pub modes: Vec<Mode>,
+    /// The certificates and the plan bounds they assume.
+    pub certified: Certified,
+    /// How the iteration ended.
+    pub convergence: Convergence,
+    /// Every mode entry.
+    pub entries: Vec<PlannedEntry>,
+}
+
+impl PlanFile {
+    /// The plan file of `planned`.
+    pub fn of(experiment: &Experiment, planned: &Planned) -> Self {
+        Self {
+            format: PLAN_FORMAT.into(),
+            world: experiment.name.clone(),
+            world_hash: experiment.file_hash.clone(),
+            seed: experiment.seed,
+            modes: experiment.monte_carlo.modes.clone(),
+            certified: planned.certified.clone(),
+            convergence: planned.convergence.clone(),
+            entries: planned
+                .modes
+                .iter()
+                .map(|p| PlannedEntry {
+                    mode: p.mode,
+                    data_size: p.data_size,
+                    tube: p.tube.clone(),
+                    plan_tube: p.plan_tube.clone(),
+                    plan: p.plan.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The file's JSON text.
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string(self).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+
+    /// Reads a plan file's text (`name` names it in messages).
+    pub fn from_json(text: &str, name: &str) -> Result<Self> {
+        let file: Self = serde_json::from_str(text)
+            .map_err(|e| Error::setting(name, format!("not a cl1 plan file: {e}")))?;
+        if file.format != PLAN_FORMAT {
+            return Err(Error::setting(
+                name,
+                format!("expected format `{PLAN_FORMAT}`, got `{}`", file.format),
+            ));
+        }
+        Ok(file)
+    }
+
+    /// The planned stage for `experiment`, its models rebuilt from `learned`; refused when
+    /// the plan was made for another world file, seed or mode list.
+    pub fn into_planned(self, experiment: &Experiment, learned: &Learned) -> Result<Planned> {
+        let mismatch = |what: &str, plan: String, now: String| {
+            Error::setting(
+                "--plan",
+                format!("the plan was made for {what} {plan}, this run has {now}"),
+            )
+        };
+        if self.world_hash != experiment.file_hash {
+            return Err(mismatch(
+                "a world file with sha256",
+                short(&self.world_hash),
+                short(&experiment.file_hash),
+            ));
+        }
+        if self.seed != experiment.seed {
+            return Err(mismatch(
+                "seed",
+                self.seed.to_string(),
+                experiment.seed.to_string(),
+            ));
+        }
+        if self.modes != experiment.monte_carlo.modes {
+            return Err(mismatch(
+                "modes",
+                format!("{:?}", self.modes),
+                format!("{:?}", experiment.monte_carlo.modes),
+            ));
+        }
+        let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
+        let modes = self
+            .entries
+            .into_iter()
+            .map(|e| {
+                let model = match e.mode {
+                    Mode::Cl1Gp => {
+                        let b = learned.batch(e.data_size).ok_or_else(|| {
+                            Error::setting(
+                                "--plan",
+                                format!(
+                                    "the plan has a batch N = {} this world does not learn",
+                                    e.data_size
+                                ),
+                            )
+                        })?;
+                        LearnedModel::with_mean(Arc::clone(&experiment.system), b.gp.clone())
+                    }
+                    _ => nominal.clone(),
+                };
+                Ok(PlannedMode {
+                    mode: e.mode,
+                    data_size: e.data_size,
+                    model,
+                    tube: e.tube,
+                    plan_tube: e.plan_tube,
+                    plan: e.plan,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Planned {
+            certified: self.certified,
+            modes,
+            convergence: self.convergence,
+        })
+    }
+}
+
+fn short(hash: &str) -> String {
+    hash.chars().take(16).collect()
+}
+
+/// One run of a shard: its mode entry, its result and its trace if kept.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardRun {
+    /// The mode entry's index in the plan.
+    pub entry: usize,
+    /// The result.
+    pub result: RunResult,
+    /// The trace, when the trace selection keeps it.
+    pub trace: Option<RunTrace>,
+}
+
+/// `partial.json`: the runs of one shard.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartialRuns {
+    /// [`PARTIAL_FORMAT`].
+    pub format: String,
+    /// SHA-256 of the world file.
+    pub world_hash: String,
+    /// SHA-256 of the plan file's JSON text.
+    pub plan_hash: String,
+    /// The shard.
+    pub shard: Shard,
+    /// Runs per mode of the whole split.
+    pub runs_per_mode: usize,
+    /// The world file the shard ran (for `cl1 merge` to reopen; `None`: the embedded one).
+    #[serde(default)]
+    pub world_file: Option<std::path::PathBuf>,
+    /// The shard's runs, by mode entry and run index.
+    pub runs: Vec<ShardRun>,
+}
+
+impl PartialRuns {
+    /// The partial of `shard` from what it tracked.
+    pub fn of(experiment: &Experiment, plan: &PlanFile, shard: Shard, tracked: &Tracked) -> Self {
+        let mut runs = Vec::new();
+        for (entry, (results, traces)) in tracked.runs.iter().zip(&tracked.traces).enumerate() {
+            for r in results {
+                let trace = traces
+                    .iter()
+                    .find(|(k, _)| *k == r.index)
+                    .map(|(_, t)| t.clone());
+                runs.push(ShardRun {
+                    entry,
+                    result: r.clone(),
+                    trace,
+                });
+            }
+        }
+        Self {
+            format: PARTIAL_FORMAT.into(),
+            world_hash: experiment.file_hash.clone(),
+            plan_hash: crate::io::sha256_hex(plan.to_json().as_bytes()),
+            shard,
+            runs_per_mode: experiment.monte_carlo.runs,
+            world_file: None,
+            runs,
+        }
+    }
+
+    /// The file's JSON text.
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string(self).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+
+    /// Reads a partial's text (`name` names it in messages).
+    pub fn from_json(text: &str, name: &str) -> Result<Self> {
+        let p: Self = serde_json::from_str(text)
+            .map_err(|e| Error::setting(name, format!("not a cl1 partial result: {e}")))?;
+        if p.format != PARTIAL_FORMAT {
+            return Err(Error::setting(
+                name,
+                format!("expected format `{PARTIAL_FORMAT}`, got `{}`", p.format),
+            ));
+        }
+        Ok(p)
+    }
+}
+
+/// The runs per mode of a complete split: every shard `1..=N` exactly once, all of the same
+/// world, plan and run count.
+fn check_split(
+    experiment: &Experiment,
+    plan: &PlanFile,
+    partials: &[PartialRuns],
+) -> Result<usize> {
+    let plan_hash = crate::io::sha256_hex(plan.to_json().as_bytes());
+    let first = partials
+        .first()
+        .ok_or_else(|| Error::setting("merge", "expected at least one partial result"))?;
+    let (count, runs) = (first.shard.count, first.runs_per_mode);
+    let mut seen = vec![false; count];
+    for p in partials {
+        let what = format!("shard {}", p.shard);
+        if p.world_hash != experiment.file_hash || p.plan_hash != plan_hash {
+            return Err(Error::setting(
+                "merge",
+                format!("{what} was run on another world file or plan"),
+            ));
+        }
+        if p.shard.count != count || p.runs_per_mode != runs {
+            return Err(Error::setting(
+                "merge",
+                format!(
+                    "{what} of {} runs does not belong to the split into {count} shards of {runs} runs",
+                    p.runs_per_mode
+                ),
+            ));
+        }
+        if std::mem::replace(&mut seen[p.shard.index - 1], true) {
+            return Err(Error::setting("merge", format!("{what} is given twice")));
+        }
+    }
+    if let Some(k) = seen.iter().position(|s| !s) {
+        return Err(Error::setting(
+            "merge",
+            format!("shard {}/{count} is missing", k + 1),
+        ));
+    }
+    Ok(runs)
+}
+
+/// Merges the partials of one complete split into the outcome a single run of `experiment`
+/// with `plan` gives: every shard `1..=N` exactly once, the same world, plan and run count,
+/// and every run of every solved mode present once.
+pub fn merge(
+    experiment: &Experiment,
+    learned: Learned,
+    plan: PlanFile,
+    partials: Vec<PartialRuns>,
+) -> Result<ExperimentOutcome> {
+    let runs = check_split(experiment, &plan, &partials)?;
+    let planned = plan.into_planned(experiment, &learned)?;
+    let entries = planned.modes.len();
+    let mut per_mode: Vec<Vec<RunResult>> = vec![Vec::new(); entries];
+    let mut traces: Vec<Vec<(usize, RunTrace)>> = vec![Vec::new(); entries];
+    for run in partials.into_iter().flat_map(|p| p.runs) {
+        if run.entry >= entries {
+            return Err(Error::setting(
+                "merge",
+                format!("a run names mode entry {} of {entries}", run.entry),
+            ));
+        }
+        if let Some(t) = run.trace {
+            traces[run.entry].push((run.result.index, t));
+        }
+        per_mode[run.entry].push(run.result);
+    }
+    for (i, (results, kept)) in per_mode.iter_mut().zip(&mut traces).enumerate() {
+        results.sort_by_key(|r| r.index);
+        kept.sort_by_key(|(k, _)| *k);
+        let solved = planned.modes[i].plan.status.is_solved();
+        let expected = if solved { runs } else { 0 };
+        let complete =
+            results.len() == expected && results.iter().enumerate().all(|(k, r)| r.index == k);
+        if !complete {
+            return Err(Error::setting(
+                "merge",
+                format!(
+                    "mode entry {} has {} runs, expected runs 0..{expected} once each",
+                    planned.modes[i].mode.as_str(),
+                    results.len()
+                ),
+            ));
+        }
+    }
+    let modes = super::stages::mode_runs(experiment, &learned, &planned)?;
+    let tracked = Tracked {
+        modes,
+        runs: per_mode,
+        traces,
+    };
+    let results = report(experiment, &planned, &tracked);
+    Ok(ExperimentOutcome {
+        results,
+        modes: tracked.modes,
+        traces: tracked.traces,
+        certificates: planned.certified.certificates,
+        metric: learned.metric,
+        timings: Vec::new(),
+        convergence: planned.convergence,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_run_belongs_to_exactly_one_shard() {
+        for n in 1..6 {
+            for k in 0..40 {
+                let owners = (1..=n)
+                    .filter(|&i| Shard::new(i, n).unwrap().owns(k))
+                    .count();
+                assert_eq!(owners, 1, "run {k} of {n} shards");
+            }
+        }
+    }
+
+    #[test]
+    fn shards_are_written_k_slash_n() {
+        assert_eq!("2/8".parse::<Shard>().unwrap(), Shard::new(2, 8).unwrap());
+        assert_eq!(Shard::new(3, 4).unwrap().to_string(), "3/4");
+        for bad in ["0/4", "5/4", "1/0", "3", "a/b", "1/2/3"] {
+            let e = bad.parse::<Shard>().unwrap_err();
+            assert!(
+                e.is_bad_input() && e.to_string().contains("--shard"),
+                "{bad}: {e}"
+            );
+        }
+    }
+}
