@@ -3,7 +3,16 @@
 //! Rust types cross the library boundary with the Rust layout — there is no stable Rust ABI)
 //! and a fingerprint of this crate's sources (`FRAMEWORK_VERSION` = version + fingerprint:
 //! a plugin built against other sources of the same version — a stale build, a modified
-//! checkout — may disagree on any layout and is refused rather than loaded).
+//! checkout — may disagree on any layout and is refused rather than loaded), and the versions
+//! of the crates whose types cross the boundary (`DEPENDENCY_VERSIONS`: nalgebra).
+//!
+//! A dependency's version is taken from this crate's own manifest, where it must be an
+//! *exact* requirement (`version = "=0.35.0"`). Cargo passes a build script no resolved
+//! versions of its dependencies (only of `links` crates), and `Cargo.lock` belongs to
+//! whichever workspace is building (a plugin's own, outside this one): reading a lock file
+//! would guess which one. An exact requirement cannot resolve to anything else in any
+//! workspace, so the version written here is the one this build of cl1 compiles against
+//! (`[patch]`, which can substitute other sources of the same version, is the exception).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -88,8 +97,65 @@ fn check_openblas() {
     }
 }
 
+/// Crates whose types cross the plugin boundary (`DVector`, `DMatrix`, `Point2` in the
+/// extension traits' signatures). serde and typetag do not: factories take their parameters
+/// as JSON text and the host never deserialises a plugin type.
+const BOUNDARY_CRATES: [&str; 1] = ["nalgebra"];
+
+/// The exact version `name` is required at in `[dependencies]` of `manifest` (a line
+/// `name = { version = "=X", … }` or `name = "=X"`); a build error otherwise, because the
+/// plugin guard would state a version cargo does not guarantee.
+fn pinned_version(manifest: &str, name: &str) -> String {
+    let mut in_dependencies = false;
+    for line in manifest.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            in_dependencies = line == "[dependencies]";
+            continue;
+        }
+        if !in_dependencies {
+            continue;
+        }
+        let Some(rest) = line.strip_prefix(name) else {
+            continue;
+        };
+        let Some(value) = rest.trim_start().strip_prefix('=') else {
+            continue;
+        };
+        let value = value.trim();
+        let requirement = if let Some(table) = value.strip_prefix('{') {
+            table.split(',').find_map(|kv| {
+                let (k, v) = kv.split_once('=')?;
+                (k.trim() == "version").then(|| v.trim().trim_matches('"').to_string())
+            })
+        } else {
+            Some(value.trim_matches('"').to_string())
+        };
+        if let Some(version) = requirement.as_deref().and_then(|r| r.strip_prefix('=')) {
+            return version.trim().to_string();
+        }
+        panic!(
+            "framework/Cargo.toml: `{name}` must be required at an exact version \
+             (`version = \"=X.Y.Z\"`): its types cross the plugin boundary and the plugin \
+             declaration states that version; got {requirement:?}"
+        );
+    }
+    panic!("framework/Cargo.toml: no `{name} = …` line in [dependencies]");
+}
+
 fn main() {
     check_openblas();
+    let manifest_dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("set by cargo"));
+    let manifest = std::fs::read_to_string(manifest_dir.join("Cargo.toml"))
+        .expect("the framework's manifest is readable");
+    let dependencies: Vec<String> = BOUNDARY_CRATES
+        .iter()
+        .map(|name| format!("{name} {}", pinned_version(&manifest, name)))
+        .collect();
+    println!(
+        "cargo:rustc-env=CL1_DEPENDENCY_VERSIONS={}",
+        dependencies.join(", ")
+    );
     let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".to_string());
     let version = Command::new(&rustc)
         .arg("--version")

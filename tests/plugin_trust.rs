@@ -154,7 +154,10 @@ fn check_validates_the_rest_of_an_untrusted_world_and_opens_none_of_it() {
         "{text}"
     );
     assert!(
-        text.contains("declares plugin cl1_fixture_marker, ABI 1,"),
+        text.contains(&format!(
+            "declares plugin cl1_fixture_marker, ABI {},",
+            cl1::plugin::ABI_VERSION
+        )),
         "{text}"
     );
     for line in [
@@ -538,6 +541,7 @@ fn the_declaration_read_from_the_file_is_the_one_the_loader_reads() {
                 declared.abi_version,
                 declared.framework_version.as_str(),
                 declared.rustc_version.as_str(),
+                declared.dependency_versions.as_deref(),
                 file.sha256.as_str(),
                 file.path.as_path(),
             ),
@@ -546,6 +550,7 @@ fn the_declaration_read_from_the_file_is_the_one_the_loader_reads() {
                 info.abi_version,
                 info.framework_version.as_str(),
                 info.rustc_version.as_str(),
+                Some(info.dependency_versions.as_str()),
                 info.sha256.as_str(),
                 info.path.as_path(),
             )
@@ -567,5 +572,20 @@ fn the_declaration_read_from_the_file_is_the_one_the_loader_reads() {
             .contains("would be refused by this cl1: plugin ABI version"),
         "{}",
         file.declaration_line()
+    );
+    // So is the wrong-nalgebra fixture, naming the crate and both versions.
+    let file = LibraryFile::read(&plugin_support::wrong_deps()).unwrap();
+    assert_eq!(
+        file.incompatibility(),
+        Some(PluginFailure::DependencyMismatch {
+            dependency: "nalgebra".into(),
+            plugin: "0.34.1".into(),
+            host: "0.35.0".into(),
+        })
+    );
+    let line = file.declaration_line().to_string();
+    assert!(
+        line.contains("nalgebra 0.34.1") && line.contains("host uses nalgebra 0.35.0"),
+        "{line}"
     );
 }

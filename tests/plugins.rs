@@ -324,6 +324,58 @@ fn a_wrong_abi_library_is_refused_and_its_registration_never_runs() {
     assert!(!marker.exists(), "the wrong-ABI registration ran");
 }
 
+#[test]
+fn a_library_built_against_another_nalgebra_is_refused_naming_both_versions() {
+    // The host's declaration states the nalgebra it is built against: the exact pin of
+    // framework/Cargo.toml, which is also what Cargo.lock resolved.
+    let lock = std::fs::read_to_string(plugin_support::repo_root().join("Cargo.lock")).unwrap();
+    assert!(
+        lock.contains("name = \"nalgebra\"\nversion = \"0.35.0\""),
+        "the lock's nalgebra is not 0.35.0"
+    );
+    assert_eq!(
+        plugin::DEPENDENCY_VERSIONS.trim_end_matches('\0'),
+        "nalgebra 0.35.0"
+    );
+    // A real library (export_plugin!) declares the same versions as the host.
+    let lib = plugin::load(&plugin_support::pendulum()).unwrap();
+    assert_eq!(lib.info().dependency_versions, "nalgebra 0.35.0");
+
+    let path = plugin_support::wrong_deps();
+    match plugin::load(&path) {
+        Err(Error::Plugin {
+            failure:
+                PluginFailure::DependencyMismatch {
+                    dependency,
+                    plugin,
+                    host,
+                },
+            ..
+        }) => {
+            assert_eq!(
+                (dependency.as_str(), plugin.as_str(), host.as_str()),
+                ("nalgebra", "0.34.1", "0.35.0")
+            );
+        }
+        other => panic!("expected a nalgebra mismatch, got {other:?}"),
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let marker = dir.path().join("registered");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cl1"))
+        .args(["plugins", "list", "--plugin", path.to_str().unwrap()])
+        .env("CL1_FIXTURE_MARKER", &marker)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(
+        err.contains("plugin built against nalgebra 0.34.1, host uses nalgebra 0.35.0"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    assert!(!marker.exists(), "the wrong-nalgebra registration ran");
+}
+
 /// The ABI version the wrong-ABI fixture declares (`ABI_VERSION + 1000`).
 fn cl1_fixture_abi() -> u32 {
     ABI_VERSION + 1000

@@ -36,6 +36,14 @@ pub mod system;
 pub mod trajectory;
 pub mod world;
 
+/// nalgebra, at the exact version cl1 is built against (its types cross the plugin
+/// boundary; [`plugin::DEPENDENCY_VERSIONS`]): a plugin writes `cl1::nalgebra::DVector`
+/// and needs no nalgebra dependency of its own.
+pub use nalgebra;
+/// serde, for a plugin's parameter structs (`#[derive(cl1::serde::Deserialize)]` with
+/// `#[serde(crate = "cl1::serde")]`; [`plugin::parse_params`] reads them).
+pub use serde;
+
 pub use ccm::{CcmController, CcmLaw, GeodesicSolver, Metric};
 pub use error::{Error, Result};
 pub use kernel::{Kernel, KernelLipschitz, SquaredExponential};

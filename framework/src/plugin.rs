@@ -45,8 +45,9 @@
 //!   validates the rest of the world file;
 //! * [`error`]: the typed failures ([`PluginFailure`]), all bad input (exit status 2).
 //!
-//! Rules (docs/writing_plugins.md): the host checks the ABI version, the
-//! framework version and the compiler version before calling anything; factories take their
+//! Rules (docs/writing_plugins.md): the host checks the ABI version, the versions of the
+//! crates whose types cross the boundary (nalgebra), the framework version and the compiler
+//! version before calling anything; factories take their
 //! parameters as a JSON string and parse them themselves; libraries are never unloaded, so
 //! every object, vtable and function pointer a plugin made stays valid; there is no
 //! `#[global_allocator]` in the host or a plugin (both use the system allocator; the one test
@@ -70,8 +71,8 @@ pub mod trust;
 
 pub use component::PluginComponent;
 pub use declaration::{
-    ABI_VERSION, DECLARATION_SYMBOL, FRAMEWORK_VERSION, PluginDeclaration, RUSTC_VERSION,
-    run_registration,
+    ABI_VERSION, DECLARATION_SYMBOL, DEPENDENCY_VERSIONS, FRAMEWORK_VERSION, PluginDeclaration,
+    RUSTC_VERSION, parse_dependency_versions, run_registration,
 };
 pub use error::PluginFailure;
 pub use loader::{LibraryInfo, resolve_library_path};

@@ -21,12 +21,13 @@ pub fn list(libraries: &[Arc<LoadedPlugin>]) -> Result<ExitCode> {
     for lib in libraries {
         let info = lib.info();
         println!(
-            "library {}: plugin {}, ABI {}, cl1 {}, {}, sha256 {}, loaded in {:.1} ms",
+            "library {}: plugin {}, ABI {}, cl1 {}, {}, {}, sha256 {}, loaded in {:.1} ms",
             info.path.display(),
             info.name,
             info.abi_version,
             info.framework_version,
             info.rustc_version,
+            info.dependency_versions,
             info.sha256,
             info.load_time.as_secs_f64() * 1e3
         );

@@ -71,6 +71,11 @@ pub fn wrong_abi() -> PathBuf {
     library("cl1-fixture-wrong-abi", "cl1_fixture_wrong_abi")
 }
 
+/// The fixture that declares another nalgebra version than the host's.
+pub fn wrong_deps() -> PathBuf {
+    library("cl1-fixture-wrong-deps", "cl1_fixture_wrong_deps")
+}
+
 /// The fixture whose registration panics.
 pub fn panicking() -> PathBuf {
     library("cl1-fixture-panic", "cl1_fixture_panic")

@@ -7,7 +7,9 @@
 //! [`Registrar`], a factory signature, or an extension trait ([`crate::ControlAffineSystem`],
 //! [`crate::Uncertainty`], [`crate::Kernel`], [`crate::Planner`], [`crate::Filter`]). The
 //! framework and compiler versions are checked as well, because Rust layouts are only equal
-//! for the same compiler and the same source.
+//! for the same compiler and the same source, and so are the versions of the other crates
+//! whose types cross the boundary ([`DEPENDENCY_VERSIONS`]: nalgebra's `DVector`, `DMatrix`,
+//! `Point2`).
 
 use std::ffi::c_char;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -16,7 +18,8 @@ use super::error::PluginFailure;
 use super::registrar::Registrar;
 
 /// The plugin ABI version of this framework (bumped on any change of a boundary type).
-pub const ABI_VERSION: u32 = 1;
+/// 2: the declaration carries [`DEPENDENCY_VERSIONS`] (after `register`).
+pub const ABI_VERSION: u32 = 2;
 
 /// The framework's version (`CARGO_PKG_VERSION` of `cl1`) and the fingerprint of the sources
 /// it was built from (`build.rs`), `0.1.0+src.<16 hex digits>`, NUL-terminated: a plugin
@@ -31,6 +34,14 @@ pub const FRAMEWORK_VERSION: &str = concat!(
 /// `rustc --version` of the compiler that built the framework (captured by `build.rs`),
 /// NUL-terminated.
 pub const RUSTC_VERSION: &str = concat!(env!("CL1_RUSTC_VERSION"), "\0");
+
+/// The versions of the crates whose types cross the plugin boundary, as this build of `cl1`
+/// compiled against them: `name version` pairs joined by `, ` (`nalgebra 0.35.0`),
+/// NUL-terminated. `build.rs` reads them from the exact requirements (`=X.Y.Z`) of the
+/// framework's manifest, which no workspace can resolve to another version; the constant is
+/// compiled into the plugin's own copy of `cl1`, so a library declares what *it* was built
+/// against.
+pub const DEPENDENCY_VERSIONS: &str = concat!(env!("CL1_DEPENDENCY_VERSIONS"), "\0");
 
 /// The name of the exported declaration symbol.
 pub const DECLARATION_SYMBOL: &str = "CL1_PLUGIN_DECLARATION";
@@ -52,18 +63,56 @@ pub struct PluginDeclaration {
     /// Fills the registrar; returns `false` when registration failed (the reason is in the
     /// registrar). Called only after every version matched.
     pub register: extern "C" fn(&mut Registrar) -> bool,
+    /// [`DEPENDENCY_VERSIONS`] of that framework (a NUL-terminated string; since ABI 2, so it
+    /// is read only once the ABI version matched).
+    pub dependency_versions: *const c_char,
 }
 
 // SAFETY: the declaration is immutable static data; its pointers point to `'static`
 // NUL-terminated string literals of the library, which is never unloaded.
 unsafe impl Sync for PluginDeclaration {}
 
+/// The `(crate, version)` pairs of a [`DEPENDENCY_VERSIONS`]-shaped string.
+pub fn parse_dependency_versions(text: &str) -> Vec<(&str, &str)> {
+    text.split(',')
+        .filter_map(|pair| {
+            let pair = pair.trim();
+            (!pair.is_empty()).then(|| pair.split_once(' ').unwrap_or((pair, "")))
+        })
+        .map(|(name, version)| (name.trim(), version.trim()))
+        .collect()
+}
+
+/// The first crate of the host's [`DEPENDENCY_VERSIONS`] that `declared` (the library's)
+/// gives another version of, or omits.
+fn dependency_mismatch(declared: &str) -> Option<PluginFailure> {
+    let plugin = parse_dependency_versions(declared);
+    parse_dependency_versions(DEPENDENCY_VERSIONS.trim_end_matches('\0'))
+        .into_iter()
+        .find_map(|(name, host)| {
+            let theirs = plugin
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, v)| *v)
+                .unwrap_or("(not declared)");
+            (theirs != host).then(|| PluginFailure::DependencyMismatch {
+                dependency: name.to_string(),
+                plugin: theirs.to_string(),
+                host: host.to_string(),
+            })
+        })
+}
+
 /// Why a library declaring these versions would be refused by this host: another ABI
-/// version, another `cl1` (version or sources) or another compiler; `None` if it matches.
+/// version, another version of a crate whose types cross the boundary, another `cl1`
+/// (version or sources) or another compiler; `None` if it matches. `dependency_versions`
+/// is the library's [`DEPENDENCY_VERSIONS`] (`None` only when its ABI version is not this
+/// one's, which is refused first).
 pub fn version_mismatch(
     abi_version: u32,
     framework_version: &str,
     rustc_version: &str,
+    dependency_versions: Option<&str>,
 ) -> Option<PluginFailure> {
     let host_framework = FRAMEWORK_VERSION.trim_end_matches('\0');
     let host_rustc = RUSTC_VERSION.trim_end_matches('\0');
@@ -72,6 +121,10 @@ pub fn version_mismatch(
             plugin: abi_version,
             host: ABI_VERSION,
         })
+    } else if let Some(mismatch) = dependency_mismatch(dependency_versions.unwrap_or("")) {
+        // Before the framework check: another nalgebra pin also changes the framework's
+        // fingerprint (the manifest is in it), and this message names the crate.
+        Some(mismatch)
     } else if framework_version != host_framework {
         Some(PluginFailure::FrameworkMismatch {
             plugin: framework_version.to_string(),
@@ -114,7 +167,7 @@ pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 
 /// Exports a plugin: `export_plugin!("my_plugin", register)` with
 /// `fn register(r: &mut cl1::plugin::Registrar)` writes the [`PluginDeclaration`] symbol with
-/// this framework's ABI, framework and compiler versions, and wraps `register` in
+/// this framework's ABI, framework, compiler and dependency versions, and wraps `register` in
 /// `catch_unwind` (a panic becomes a registration error; the host goes on).
 ///
 /// Use it once per library, in a crate with `crate-type = ["cdylib", "rlib"]`. The symbol is
@@ -137,6 +190,7 @@ macro_rules! export_plugin {
                 rustc_version: $crate::plugin::RUSTC_VERSION.as_ptr().cast(),
                 name: concat!($name, "\0").as_ptr().cast(),
                 register: __cl1_plugin_register,
+                dependency_versions: $crate::plugin::DEPENDENCY_VERSIONS.as_ptr().cast(),
             };
     };
 }

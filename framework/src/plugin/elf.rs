@@ -6,7 +6,9 @@
 //! The declaration is the `#[repr(C)]` static `CL1_PLUGIN_DECLARATION`: a `u32` ABI version
 //! at offset 0, then three pointers to NUL-terminated strings (framework version, compiler
 //! version, name) at offsets 8, 16 and 24, then the registration function (never read
-//! here). The reader
+//! here) at 32 and, since ABI version 2, a pointer to the dependency versions at 40 (read
+//! only when the ABI version is this host's: in other ABI versions that word may be
+//! anything). The reader
 //!
 //! 1. finds the symbol in the dynamic symbol table (`SHT_DYNSYM` and its string table);
 //! 2. maps its virtual address to a file offset through the `PT_LOAD` program headers;
@@ -38,6 +40,9 @@ pub struct StaticDeclaration {
     pub rustc_version: String,
     /// The plugin's own name.
     pub name: String,
+    /// The versions of the crates whose types cross the boundary (`nalgebra 0.35.0`); read
+    /// only when `abi_version` is this host's (`None` otherwise).
+    pub dependency_versions: Option<String>,
 }
 
 /// Why the declaration could not be read from the file.
@@ -72,6 +77,8 @@ const SECTION_SIZE: usize = 64;
 const SEGMENT_SIZE: usize = 56;
 /// Size of the declaration's fields before `register`.
 const DECLARATION_PREFIX: u64 = 32;
+/// Offset of the dependency versions' pointer (after `register`; ABI version 2 on).
+const DEPENDENCIES_FIELD: u64 = 40;
 
 /// Bounds-checked little-endian reads.
 struct Bytes<'a>(&'a [u8]);
@@ -341,11 +348,17 @@ pub fn read_declaration(data: &[u8]) -> Result<StaticDeclaration, ElfError> {
             .and_then(|target| elf.string_at(target))
             .ok_or(ElfError::Unresolved(what))
     };
+    let dependency_versions = if abi_version == super::declaration::ABI_VERSION {
+        Some(string(DEPENDENCIES_FIELD, "dependency versions")?)
+    } else {
+        None
+    };
     Ok(StaticDeclaration {
         abi_version,
         framework_version: string(8, "framework version")?,
         rustc_version: string(16, "compiler version")?,
         name: string(24, "name")?,
+        dependency_versions,
     })
 }
 
@@ -362,7 +375,7 @@ mod tests {
     /// address 0x1000, a dynamic symbol table holding the declaration and, with
     /// `relocated`, the three string pointers as `R_X86_64_RELATIVE` relocations (the words
     /// in the file zero, as lld writes them); without, the pointers in the file.
-    fn synthetic(abi: u32, strings: [&str; 3], relocated: bool) -> Vec<u8> {
+    fn synthetic(abi: u32, strings: [&str; 4], relocated: bool) -> Vec<u8> {
         const BASE: u64 = 0x1000;
         let mut data = vec![0u8; 64 + 56];
         let mut text = Vec::new();
@@ -379,22 +392,24 @@ mod tests {
         let decl = data.len();
         data.extend_from_slice(&abi.to_le_bytes());
         data.extend_from_slice(&[0; 4]);
-        for &p in &string_at {
+        for (k, &p) in string_at.iter().enumerate() {
+            if k == 3 {
+                data.extend_from_slice(&[0; 8]); // `register`, at 32
+            }
             data.extend_from_slice(&(if relocated { 0 } else { p }).to_le_bytes());
         }
-        data.extend_from_slice(&[0; 8]);
         let dynsym = data.len();
         data.extend_from_slice(&[0; 24]);
         let mut sym = [0u8; 24];
         put(&mut sym, 0, &1u32.to_le_bytes());
         put(&mut sym, 6, &7u16.to_le_bytes());
         put(&mut sym, 8, &(BASE + decl as u64).to_le_bytes());
-        put(&mut sym, 16, &40u64.to_le_bytes());
+        put(&mut sym, 16, &48u64.to_le_bytes());
         data.extend_from_slice(&sym);
         let rela = data.len();
         if relocated {
-            for (k, &p) in string_at.iter().enumerate() {
-                data.extend_from_slice(&(BASE + decl as u64 + 8 * (k as u64 + 1)).to_le_bytes());
+            for (&p, field) in string_at.iter().zip([8u64, 16, 24, DEPENDENCIES_FIELD]) {
+                data.extend_from_slice(&(BASE + decl as u64 + field).to_le_bytes());
                 data.extend_from_slice(&8u64.to_le_bytes());
                 data.extend_from_slice(&p.to_le_bytes());
             }
@@ -434,7 +449,14 @@ mod tests {
         data
     }
 
-    const STRINGS: [&str; 3] = ["0.1.0+src.0123456789abcdef", "rustc 1.95.0", "demo"];
+    const STRINGS: [&str; 4] = [
+        "0.1.0+src.0123456789abcdef",
+        "rustc 1.95.0",
+        "demo",
+        "nalgebra 0.35.0",
+    ];
+
+    const ABI: u32 = super::super::declaration::ABI_VERSION;
 
     fn expected(abi: u32) -> StaticDeclaration {
         StaticDeclaration {
@@ -442,41 +464,49 @@ mod tests {
             framework_version: STRINGS[0].into(),
             rustc_version: STRINGS[1].into(),
             name: STRINGS[2].into(),
+            dependency_versions: (abi == ABI).then(|| STRINGS[3].into()),
         }
     }
 
     #[test]
     fn the_declaration_is_read_through_its_relocations() {
-        assert_eq!(
-            read_declaration(&synthetic(7, STRINGS, true)),
-            Ok(expected(7))
-        );
+        for abi in [ABI, 7] {
+            assert_eq!(
+                read_declaration(&synthetic(abi, STRINGS, true)),
+                Ok(expected(abi))
+            );
+        }
     }
 
     #[test]
     fn without_relocations_the_words_in_the_file_are_the_addresses() {
-        assert_eq!(
-            read_declaration(&synthetic(1, STRINGS, false)),
-            Ok(expected(1))
-        );
+        for abi in [ABI, 1] {
+            assert_eq!(
+                read_declaration(&synthetic(abi, STRINGS, false)),
+                Ok(expected(abi))
+            );
+        }
     }
 
     #[test]
     fn a_missing_symbol_or_a_dangling_pointer_is_an_error() {
-        let mut data = synthetic(1, STRINGS, true);
+        let mut data = synthetic(ABI, STRINGS, true);
         let at = data
             .windows(4)
             .position(|w| w == b"CL1_")
             .expect("the symbol name");
         data[at] = b'X';
         assert_eq!(read_declaration(&data), Err(ElfError::NoDeclaration));
-        // The name's relocation points past the end of the file.
-        let mut data = synthetic(1, STRINGS, true);
-        let shoff = u64::from_le_bytes(data[40..48].try_into().unwrap()) as usize;
-        let rela = u64::from_le_bytes(data[shoff + 3 * 64 + 24..][..8].try_into().unwrap());
-        let last_addend = rela as usize + 2 * 24 + 16;
-        put(&mut data, last_addend, &u64::MAX.to_le_bytes());
-        assert_eq!(read_declaration(&data), Err(ElfError::Unresolved("name")));
+        // The name's (the third) and the dependency versions' (the fourth) relocations point
+        // past the end of the file.
+        for (k, what) in [(2, "name"), (3, "dependency versions")] {
+            let mut data = synthetic(ABI, STRINGS, true);
+            let shoff = u64::from_le_bytes(data[40..48].try_into().unwrap()) as usize;
+            let rela = u64::from_le_bytes(data[shoff + 3 * 64 + 24..][..8].try_into().unwrap());
+            let addend = rela as usize + k * 24 + 16;
+            put(&mut data, addend, &u64::MAX.to_le_bytes());
+            assert_eq!(read_declaration(&data), Err(ElfError::Unresolved(what)));
+        }
     }
 
     #[test]
@@ -506,7 +536,7 @@ mod tests {
 
     #[test]
     fn every_truncation_is_an_error_not_a_panic() {
-        let data = synthetic(1, STRINGS, true);
+        let data = synthetic(ABI, STRINGS, true);
         for cut in 0..data.len() {
             assert!(read_declaration(&data[..cut]).is_err(), "cut at {cut}");
         }
@@ -521,7 +551,7 @@ mod tests {
             edits in proptest::collection::vec((any::<u16>(), any::<u8>()), 1..16),
             relocated in any::<bool>(),
         ) {
-            let mut data = synthetic(1, STRINGS, relocated);
+            let mut data = synthetic(ABI, STRINGS, relocated);
             let len = data.len();
             for (at, value) in edits {
                 data[usize::from(at) % len] = value;

@@ -47,6 +47,19 @@ pub enum PluginFailure {
         /// The host's ABI version.
         host: u32,
     },
+    /// The library was built against another version of a crate whose types cross the
+    /// boundary (nalgebra).
+    #[error(
+        "plugin built against {dependency} {plugin}, host uses {dependency} {host} (its types cross the plugin boundary); rebuild the plugin in the host's workspace; not registered"
+    )]
+    DependencyMismatch {
+        /// The crate.
+        dependency: String,
+        /// The library's version of it.
+        plugin: String,
+        /// The host's version of it.
+        host: String,
+    },
     /// The library was built against another version of the `cl1` crate.
     #[error(
         "plugin built against cl1 {plugin}, host is cl1 {host} (other sources); rebuild the plugin against this cl1; not registered"

@@ -42,10 +42,15 @@ impl LibraryFile {
     }
 
     /// Why this host would refuse the library once it is trusted and opened (another ABI,
-    /// `cl1` or compiler), if its declaration could be read and says so.
+    /// dependency version, `cl1` or compiler), if its declaration could be read and says so.
     pub fn incompatibility(&self) -> Option<PluginFailure> {
         let d = self.declaration.as_ref().ok()?;
-        version_mismatch(d.abi_version, &d.framework_version, &d.rustc_version)
+        version_mismatch(
+            d.abi_version,
+            &d.framework_version,
+            &d.rustc_version,
+            d.dependency_versions.as_deref(),
+        )
     }
 
     /// The declaration as one line, with what this host makes of it.
@@ -54,7 +59,7 @@ impl LibraryFile {
     }
 }
 
-/// [`LibraryFile::declaration_line`]: `plugin NAME, ABI N, cl1 V, RUSTC (read from the file
+/// [`LibraryFile::declaration_line`]: `plugin NAME, ABI N, cl1 V, RUSTC, DEPS (read from the file
 /// without running it): matches this cl1`, or why it cannot be read.
 pub struct DeclarationLine<'a>(&'a LibraryFile);
 
@@ -64,8 +69,14 @@ impl fmt::Display for DeclarationLine<'_> {
             Ok(d) => {
                 write!(
                     f,
-                    "plugin {}, ABI {}, cl1 {}, {} (read from the file without running it): ",
-                    d.name, d.abi_version, d.framework_version, d.rustc_version
+                    "plugin {}, ABI {}, cl1 {}, {}, {} (read from the file without running it): ",
+                    d.name,
+                    d.abi_version,
+                    d.framework_version,
+                    d.rustc_version,
+                    d.dependency_versions
+                        .as_deref()
+                        .unwrap_or("no dependency versions")
                 )?;
                 match self.0.incompatibility() {
                     None => write!(f, "matches this cl1"),

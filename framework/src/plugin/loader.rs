@@ -4,7 +4,7 @@
 //! Order matters: the file is read once and its bytes hashed (and refused on a pin mismatch)
 //! *before* the dynamic loader opens anything; on Linux the loader then opens a sealed
 //! in-memory copy of those very bytes (`sealed.rs`), so what runs is what was hashed.
-//! The declaration's ABI, framework and compiler versions are compared before anything of
+//! The declaration's ABI, dependency, framework and compiler versions are compared before anything of
 //! the library is called; only then does its registration run. Opening a library runs its
 //! ELF initialisers, which is why a library a world file names is opened only when trusted
 //! ([`super::trust`]; [`super::elf`] reads the declaration from the file without opening
@@ -35,6 +35,9 @@ pub struct LibraryInfo {
     pub framework_version: String,
     /// The compiler that built it.
     pub rustc_version: String,
+    /// The versions of the crates whose types cross the boundary it was built against
+    /// (`nalgebra 0.35.0`).
+    pub dependency_versions: String,
     /// Wall time of hashing, opening, checking and registering.
     pub load_time: Duration,
 }
@@ -175,18 +178,23 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
             host: ABI_VERSION,
         }));
     }
-    // SAFETY: with a matching ABI version the three pointers are NUL-terminated static
+    // SAFETY: with a matching ABI version the four pointers are NUL-terminated static
     // strings of the library (export_plugin! writes them from string literals).
-    let (framework_version, rustc_version, name) = unsafe {
+    let (framework_version, rustc_version, name, dependency_versions) = unsafe {
         (
             declared_string(declaration.framework_version, "framework version").map_err(fail)?,
             declared_string(declaration.rustc_version, "compiler version").map_err(fail)?,
             declared_string(declaration.name, "name").map_err(fail)?,
+            declared_string(declaration.dependency_versions, "dependency versions")
+                .map_err(fail)?,
         )
     };
-    if let Some(mismatch) =
-        version_mismatch(declaration.abi_version, &framework_version, &rustc_version)
-    {
+    if let Some(mismatch) = version_mismatch(
+        declaration.abi_version,
+        &framework_version,
+        &rustc_version,
+        Some(&dependency_versions),
+    ) {
         return Err(fail(mismatch));
     }
 
@@ -211,6 +219,7 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
         abi_version: declaration.abi_version,
         framework_version,
         rustc_version,
+        dependency_versions,
         load_time: started.elapsed(),
     };
     Ok((info, registrar))

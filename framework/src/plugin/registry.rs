@@ -63,6 +63,9 @@ impl LoadedPlugin {
             rustc_version: super::declaration::RUSTC_VERSION
                 .trim_end_matches('\0')
                 .to_string(),
+            dependency_versions: super::declaration::DEPENDENCY_VERSIONS
+                .trim_end_matches('\0')
+                .to_string(),
             load_time: started.elapsed(),
         };
         Ok(Arc::new(LoadedPlugin { info, registrar }))

@@ -3,7 +3,10 @@
 //! by `CL1_FIXTURE_MARKER` (the tests check that the file never appears).
 #![warn(missing_docs)]
 
-use cl1::plugin::{ABI_VERSION, FRAMEWORK_VERSION, PluginDeclaration, RUSTC_VERSION, Registrar};
+use cl1::plugin::{
+    ABI_VERSION, DEPENDENCY_VERSIONS, FRAMEWORK_VERSION, PluginDeclaration, RUSTC_VERSION,
+    Registrar,
+};
 
 /// The ABI version this fixture declares: never the host's.
 pub const WRONG_ABI_VERSION: u32 = ABI_VERSION + 1000;
@@ -29,4 +32,5 @@ pub static CL1_PLUGIN_DECLARATION: PluginDeclaration = PluginDeclaration {
     rustc_version: RUSTC_VERSION.as_ptr().cast(),
     name: c"cl1_fixture_wrong_abi".as_ptr(),
     register: register_c,
+    dependency_versions: DEPENDENCY_VERSIONS.as_ptr().cast(),
 };
