@@ -3,6 +3,10 @@
 //! filter bandwidth `ω` and `[certificate]` targets, which fixes the law's `T_s`/`Γ`, then
 //! re-certified with those fixed for every GP batch of `[learning]` (mode `cl1_gp`). Writes
 //! `DIR/certificate.json` and prints a table of every constant.
+//!
+//! `cl1 certify WORLD --design [--rates …] [--omega-ts …]`: searches the control rate, the
+//! filter bandwidth and the targets for the smallest certified prior ρ
+//! (`cl1::certify::search_design`), says what limits it and prints the world-file lines.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -11,6 +15,7 @@ use std::sync::Arc;
 use cl1::ccm::metric_for_world;
 use cl1::certify::{
     DirectionMethod, Method, TubeCertificate, certify_experiment, plan_input_bound, rigour_line,
+    search_design, space_for, with_prior_constants,
 };
 use cl1::gp::{FrozenHyperparameters, LearnedBatch};
 use cl1::report::write_file_atomically;
@@ -127,16 +132,8 @@ pub fn print(label: &str, c: &TubeCertificate) {
     println!("  {}", rigour_line([c]));
 }
 
-/// Runs `cl1 certify`.
-pub fn run(
-    world: &Path,
-    out: Option<PathBuf>,
-    epsilon: Option<f64>,
-    rho_a: Option<f64>,
-    suprema: Option<&str>,
-) -> Result<ExitCode> {
-    let mut experiment = super::trust::load_world(world)?;
-    experiment.require(cl1::spec::Command::Certify)?;
+/// The world's `--suprema` override.
+fn apply_suprema(experiment: &mut cl1::spec::Experiment, suprema: Option<&str>) -> Result<()> {
     match suprema {
         None => {}
         Some("rigorous") => experiment.certificate.suprema = Suprema::Rigorous,
@@ -148,6 +145,131 @@ pub fn run(
             ));
         }
     }
+    Ok(())
+}
+
+/// Runs `cl1 certify --design`: the search of `cl1::certify::search_design` on the world's
+/// prior-only constants, a table of every candidate, what limits the best and its
+/// world-file lines. Exit 0 with a feasible candidate, 2 without (bad settings).
+pub fn design(
+    world: &Path,
+    suprema: Option<&str>,
+    rates: Vec<f64>,
+    omega_ts: Vec<f64>,
+) -> Result<ExitCode> {
+    let mut experiment = super::trust::load_world(world)?;
+    experiment.require(cl1::spec::Command::Certify)?;
+    apply_suprema(&mut experiment, suprema)?;
+    // The world's own setting is always a candidate, so the best is never worse than it.
+    let (mut rates, mut omega_ts) = (rates, omega_ts);
+    if let Some(c) = &experiment.controller {
+        let k = c.filter.bandwidth() * c.control_period;
+        if !rates
+            .iter()
+            .any(|r| (r - c.rate_hz).abs() <= 1e-9 * c.rate_hz)
+        {
+            rates.push(c.rate_hz);
+            rates.sort_by(f64::total_cmp);
+        }
+        if !omega_ts.iter().any(|w| (w - k).abs() <= 1e-9 * k) {
+            omega_ts.push(k);
+            omega_ts.sort_by(f64::total_cmp);
+        }
+    }
+    let space = space_for(&experiment, rates, omega_ts)?;
+    let source = experiment
+        .metric
+        .as_ref()
+        .ok_or_else(|| Error::setting("metric", "certification needs a [metric] section"))?;
+    let (metric, _) = metric_for_world(experiment.system.as_ref(), source)?;
+    let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
+    let plan = plan_input_bound(&experiment, &nominal)?;
+    let frozen = FrozenHyperparameters::for_experiment(&experiment)?;
+    let r0 = experiment.monte_carlo.initial_error.norm();
+    let started = std::time::Instant::now();
+    let search = with_prior_constants(&experiment, &metric, &frozen, plan, |constants| {
+        search_design(&space, r0, constants)
+    })??;
+    println!(
+        "{}: prior-only design search, piecewise-constant law (a_s = {}), r₀ = {r0:.4} m, {} candidates in {:.1} s",
+        experiment.name,
+        space.a_s,
+        search.candidates.len(),
+        started.elapsed().as_secs_f64()
+    );
+    println!(
+        "{:>9} {:>8} {:>11} {:>11} {:>10} {:>10} {:>10}  outcome",
+        "rate (Hz)", "ωT_s", "ω (rad/s)", "plant_step", "ρ (m)", "ζ_ω", "ζ_Ts"
+    );
+    for (i, c) in search.candidates.iter().enumerate() {
+        let mark = if search.best == Some(i) {
+            "  <- best"
+        } else {
+            ""
+        };
+        match &c.outcome {
+            Ok(f) => println!(
+                "{:>9} {:>8.3} {:>11.1} {:>11.3e} {:>10.4} {:>10.4} {:>10.4}  feasible{mark}",
+                c.rate_hz,
+                c.omega * c.sample_period,
+                c.omega,
+                c.plant_step,
+                f.prior.rho,
+                f.prior.zeta_omega,
+                f.prior.zeta_adaptation
+            ),
+            Err(why) => println!(
+                "{:>9} {:>8.3} {:>11.1} {:>11.3e} {:>10} {:>10} {:>10}  infeasible: {why}",
+                c.rate_hz,
+                c.omega * c.sample_period,
+                c.omega,
+                c.plant_step,
+                "—",
+                "—",
+                "—"
+            ),
+        }
+    }
+    println!(
+        "
+what limits ρ:"
+    );
+    for line in search.limits(&space) {
+        println!("  {line}");
+    }
+    let Some(lines) = search.world_lines() else {
+        return Err(Error::Infeasible {
+            what: "design search".into(),
+            details: format!(
+                "{}: no candidate of --rates and --omega-ts is feasible (see the table above)",
+                world.display()
+            ),
+        });
+    };
+    let (_, best) = search.best().expect("world lines imply a best candidate");
+    println!(
+        "
+smallest certified prior ρ = {:.4} m (mode cl1; the design's target ρ = {:.4} m). \
+         Set these keys in {} (the filter's `type` and other keys unchanged):\n",
+        best.prior.rho,
+        best.design.rho,
+        world.display()
+    );
+    print!("{lines}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `cl1 certify`.
+pub fn run(
+    world: &Path,
+    out: Option<PathBuf>,
+    epsilon: Option<f64>,
+    rho_a: Option<f64>,
+    suprema: Option<&str>,
+) -> Result<ExitCode> {
+    let mut experiment = super::trust::load_world(world)?;
+    experiment.require(cl1::spec::Command::Certify)?;
+    apply_suprema(&mut experiment, suprema)?;
     for (name, v) in [("--epsilon", epsilon), ("--rho-a", rho_a)] {
         if let Some(v) = v
             && !(v.is_finite() && v > 0.0)

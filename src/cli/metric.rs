@@ -224,6 +224,39 @@ pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
         condition_cap: opts.condition_cap,
         ..p.settings.clone()
     };
+    // The preset chosen and what the synthesis below actually uses (after the options).
+    let overridden: Vec<&str> = [
+        ("--basis", opts.basis.is_some()),
+        ("--box", opts.domain.is_some()),
+        ("--samples", opts.samples.is_some()),
+        ("--lambda", opts.lambda.is_some()),
+        ("--search-lambda", opts.search.is_some()),
+        ("--epsilon", opts.epsilon.is_some()),
+        ("--condition-cap", opts.condition_cap.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(name, set)| set.then_some(name))
+    .collect();
+    let sides: Vec<String> = (0..domain.dim())
+        .map(|i| format!("{}:{}", domain.lower[i], domain.upper[i]))
+        .collect();
+    println!(
+        "preset: {}; synthesising with basis {:?}, box [{}], λ = {}, ε = {}, condition cap {}, grid points per coordinate {:?}{}",
+        p.describe(&*system),
+        basis,
+        sides.join(", "),
+        settings.lambda,
+        settings.epsilon,
+        settings
+            .condition_cap
+            .map_or_else(|| "none".to_string(), |c| c.to_string()),
+        settings.points,
+        if overridden.is_empty() {
+            String::new()
+        } else {
+            format!(" (overridden: {})", overridden.join(", "))
+        }
+    );
     let result = match (&opts.search, opts.lambda) {
         (Some(range), None) => {
             let (lo, hi) = range

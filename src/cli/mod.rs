@@ -7,6 +7,7 @@ mod learn;
 mod learn_report;
 mod metric;
 mod plan;
+mod plugin_new;
 mod plugins;
 mod render;
 mod run;
@@ -61,6 +62,22 @@ enum Command {
         /// How suprema are taken, `rigorous` or `sampled`; overrides `[certificate].suprema`.
         #[arg(long)]
         suprema: Option<String>,
+        /// Search the control rate, the filter bandwidth and the targets ε, ρ_a for the
+        /// smallest certified prior ρ, say what limits it and print the world-file lines
+        /// (writes nothing).
+        #[arg(long)]
+        design: bool,
+        /// With --design: the control rates (Hz) to try (the world's is always added).
+        #[arg(long, value_delimiter = ',', default_value = "250,500,1000,2000")]
+        rates: Vec<f64>,
+        /// With --design: the products ω·T_s of filter bandwidth and control period to try
+        /// (the world's is always added).
+        #[arg(
+            long = "omega-ts",
+            value_delimiter = ',',
+            default_value = "0.05,0.1,0.2,0.3"
+        )]
+        omega_ts: Vec<f64>,
     },
     /// Validate a world file and summarise it (system, dimensions, obstacles, modes).
     Check {
@@ -89,7 +106,8 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Plugin libraries: what is built in and what a library (`--plugin PATH`) provides.
+    /// Plugin libraries: what is built in and what a library (`--plugin PATH`) provides,
+    /// pinning a world's libraries, scaffolding a new plugin crate.
     Plugins {
         #[command(subcommand)]
         command: PluginsCommand,
@@ -111,6 +129,15 @@ enum Command {
 enum PluginsCommand {
     /// The built-in components and, per `--plugin` library, its versions and components.
     List,
+    /// Scaffold a plugin crate (a double integrator with analytic Jacobians and their tests,
+    /// its drag truth, an example world) and add it to the workspace's members.
+    New {
+        /// The package name (a crate name: ASCII letters, digits, `_`, `-`).
+        name: String,
+        /// Its directory (default plugins/NAME under the workspace root).
+        #[arg(long)]
+        path: Option<PathBuf>,
+    },
     /// Show each library a world file's `[[plugins]]` names (path, size, the declaration
     /// read from the file without running it) and its sha256; `--write` pins them into the
     /// file, changing nothing else in it.
@@ -204,6 +231,9 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
         Command::Plugins {
             command: PluginsCommand::Pin { world, write },
         } => plugins::pin(&world, write),
+        Command::Plugins {
+            command: PluginsCommand::New { name, path },
+        } => plugin_new::run(&name, path.as_deref()),
         Command::Bench { json } => bench::run(json),
         Command::Certify {
             world,
@@ -211,7 +241,16 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
             epsilon,
             rho_a,
             suprema,
-        } => certify::run(&world, out, epsilon, rho_a, suprema.as_deref()),
+            design,
+            rates,
+            omega_ts,
+        } => {
+            if design {
+                certify::design(&world, suprema.as_deref(), rates, omega_ts)
+            } else {
+                certify::run(&world, out, epsilon, rho_a, suprema.as_deref())
+            }
+        }
         Command::Check { world } => check::run(&world),
         Command::Learn(args) => learn::run(&args),
         Command::Render { world, out } => render::run(&world, &out),

@@ -90,7 +90,8 @@ pub fn derive(c: &TubeConstants, law: &LawParameters) -> Result<Derived> {
                 return Err(Error::setting(
                     "sample_period",
                     format!(
-                        "T_s = {ts} s is too long for the piecewise-constant law: 2‖B†‖‖B‖T_sΔ_∂h̃‖B_I E‖ = {lin:.3} ≥ 1"
+                        "T_s = {ts} s is too long for the piecewise-constant law: 2‖B†‖‖B‖T_sΔ_∂h̃‖B_I E‖ = {lin:.3} ≥ 1; raise `controller.rate_hz` above {:.4} Hz (keep `simulation.plant_step` a divisor of 1/rate_hz)",
+                        lin / ts
                     ),
                 ));
             }

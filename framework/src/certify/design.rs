@@ -159,7 +159,7 @@ pub fn design(
         return Err(Error::Infeasible {
             what: "filter bandwidth".into(),
             details: format!(
-                "ω = {omega:.4} rad/s gives ζ_ω = {z_omega:.4e} > ε = {:.4e} (λ = {:.4}, Δ_h̃ = {:.4e}, Δ_ḣ̃ = {:.4e}, Δ_ΘB = {:.4e}); the smallest admissible ω is {:.4}",
+                "ω = {omega:.4} rad/s gives ζ_ω = {z_omega:.4e} > ε = {:.4e} (λ = {:.4}, Δ_h̃ = {:.4e}, Δ_ḣ̃ = {:.4e}, Δ_ΘB = {:.4e}); the smallest admissible ω is {:.4}: raise `controller.l1.filter.bandwidth` to at least that, or raise `certificate.epsilon` (`cl1 certify --design` searches both)",
                 request.epsilon,
                 c.lambda,
                 c.h_tilde,
@@ -182,7 +182,7 @@ pub fn design(
                 return Err(Error::Infeasible {
                     what: "adaptation rate".into(),
                     details: format!(
-                        "Γ = {rate:.4e} < the smallest admissible Γ = {min_rate:.4e} for ρ_a = {:.4e} at ω = {omega:.4}",
+                        "Γ = {rate:.4e} < the smallest admissible Γ = {min_rate:.4e} for ρ_a = {:.4e} at ω = {omega:.4}: raise `controller.l1.adaptation_rate` to at least that (or leave it out: the design then takes 1.1 × the smallest), or raise `certificate.rho_a`",
                         request.rho_a
                     ),
                 });
@@ -198,12 +198,30 @@ pub fn design(
     let d = derive(&c, &law)?;
     let z_adapt = zeta_adaptation(&c, &d, &law, omega);
     if z_adapt > request.rho_a {
-        return Err(Error::Infeasible {
-            what: "adaptation (sample period)".into(),
-            details: format!(
-                "ζ_Ts = {z_adapt:.4e} > ρ_a = {:.4e} at ω = {omega:.4} ({law:?}); shorten T_s or increase ρ_a",
+        let details = match law {
+            LawParameters::PiecewiseConstant { sample_period, .. } => {
+                // What a larger ω could still do: ζ_Ts at an unbounded bandwidth.
+                let floor = zeta_adaptation(&c, &d, &law, f64::INFINITY);
+                let by_bandwidth = if floor < request.rho_a {
+                    format!(
+                        ", or raise `controller.l1.filter.bandwidth` (at this rate ζ_Ts falls to {floor:.4e} as ω grows)"
+                    )
+                } else {
+                    format!("; no bandwidth helps at this rate (ζ_Ts ≥ {floor:.4e} for every ω)")
+                };
+                format!(
+                    "ζ_Ts = {z_adapt:.4e} > ρ_a = {:.4e} at ω = {omega:.4} rad/s, T_s = {sample_period} s: raise `controller.rate_hz` (and keep `simulation.plant_step` a divisor of the control period 1/rate_hz) or raise `certificate.rho_a`{by_bandwidth}; `cl1 certify --design` searches these",
+                    request.rho_a
+                )
+            }
+            LawParameters::Projection { rate, .. } => format!(
+                "ζ_Γ = {z_adapt:.4e} > ρ_a = {:.4e} at ω = {omega:.4} rad/s, Γ = {rate:.4e}: raise `controller.l1.adaptation_rate` or `certificate.rho_a`",
                 request.rho_a
             ),
+        };
+        return Err(Error::Infeasible {
+            what: "adaptation (sample period)".into(),
+            details,
         });
     }
     let rho_r = c.condition_factor() * request.initial_error + request.epsilon;
@@ -245,7 +263,7 @@ pub fn recertify(
             return Err(Error::Infeasible {
                 what: "tube".into(),
                 details: format!(
-                    "ω = {omega:.4} ≤ λ = {:.4}: the filter condition cannot hold",
+                    "ω = {omega:.4} ≤ λ = {:.4}: the filter condition cannot hold; raise `controller.l1.filter.bandwidth` above λ",
                     c.lambda
                 ),
             });
@@ -256,7 +274,7 @@ pub fn recertify(
             return Err(Error::Infeasible {
                 what: "tube".into(),
                 details: format!(
-                    "the fixed point ρ exceeds the cap {rho_cap:.4} (ρ_r = {rho_r:.4e}, ρ_a = {rho_a:.4e}, Δ_h̃ = {:.4e}) with ω = {omega:.4} fixed",
+                    "the fixed point ρ exceeds the cap {rho_cap:.4} (ρ_r = {rho_r:.4e}, ρ_a = {rho_a:.4e}, Δ_h̃ = {:.4e}) with ω = {omega:.4} fixed: the uncertainty bound grows faster than the tube; raise `controller.l1.filter.bandwidth` or `controller.rate_hz`, or lower `learning.prior_bound` (`cl1 certify --design` searches the first two)",
                     c.h_tilde
                 ),
             });

@@ -6,6 +6,7 @@ mod certificate;
 mod conditions;
 mod constants;
 mod design;
+mod design_search;
 mod directions;
 mod experiment;
 mod model_bounds;
@@ -20,6 +21,10 @@ pub use conditions::{
 };
 pub use constants::TubeConstants;
 pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
+pub use design_search::{
+    Candidate, DesignSearch, DesignSpace, Feasible, TARGET_MARGINS, certify_candidate,
+    plant_step_for, round_up, search_design, space_for, with_prior_constants,
+};
 pub use directions::{DirectionMethod, TubeDirections};
 pub use experiment::{
     BoundSource, HBounds, MetricSuprema, ModelSuprema, constants_fn, gp_bounds,
