@@ -410,7 +410,7 @@ mod tests {
 
     #[test]
     fn rounding_up_never_lowers_and_keeps_four_digits() {
-        for x in [0.123456, 1.0, 9.99991, 1e-5 * 3.14159265, 123456.0] {
+        for x in [0.123456, 1.0, 9.99991, 3.456_789e-5, 123456.0] {
             let r = round_up(x);
             assert!(r >= x, "{r} < {x}");
             assert!((r - x) / x < 1e-3, "{r} vs {x}");
