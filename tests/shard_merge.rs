@@ -56,7 +56,11 @@ fn merged_shards_are_byte_identical_to_one_run_for_several_splits() {
     ok(&[&base[..], &["--out", s(&single)]].concat());
     let want = tree(&single);
     assert!(want.contains_key("results.json") && want.contains_key("runs.csv"));
-    assert!(want.keys().any(|k| k.ends_with(".png")), "figures: {:?}", want.keys());
+    assert!(
+        want.keys().any(|k| k.ends_with(".png")),
+        "figures: {:?}",
+        want.keys()
+    );
 
     let plan = t.join("plan.json");
     ok(&[&base[..], &["--write-plan", s(&plan)]].concat());
@@ -116,7 +120,16 @@ fn an_incomplete_repeated_or_foreign_split_is_refused_and_nothing_is_written() {
     let shard = |k: &str, d: &Path, seed: &str| {
         ok(&[
             &base[..],
-            &["--seed", seed, "--shard", k, "--plan", s(&plan), "--out", s(d)],
+            &[
+                "--seed",
+                seed,
+                "--shard",
+                k,
+                "--plan",
+                s(&plan),
+                "--out",
+                s(d),
+            ],
         ]
         .concat())
     };
@@ -125,7 +138,16 @@ fn an_incomplete_repeated_or_foreign_split_is_refused_and_nothing_is_written() {
     // A plan made for another seed is refused by the shard itself.
     let wrong = cl1(&[
         &base[..],
-        &["--seed", "2", "--shard", "1/2", "--plan", s(&plan), "--out", s(&other)],
+        &[
+            "--seed",
+            "2",
+            "--shard",
+            "1/2",
+            "--plan",
+            s(&plan),
+            "--out",
+            s(&other),
+        ],
     ]
     .concat());
     assert_eq!(wrong.status.code(), Some(2));

@@ -24,6 +24,7 @@ mod batches;
 mod certificates;
 mod comparison_figure;
 mod definition;
+mod design_search;
 mod figures;
 mod mode;
 mod mode_tube;
@@ -45,6 +46,10 @@ pub use batches::{
 };
 pub use certificates::{ExperimentCertificates, certify_experiment, plan_input_bound};
 pub use definition::Experiment;
+pub use design_search::{
+    Candidate, DesignSearch, DesignSpace, Feasible, TARGET_MARGINS, certify_candidate,
+    plant_step_for, round_up, search_design, space_for, with_prior_constants,
+};
 pub use mode::Mode;
 pub use mode_tube::ModeTube;
 pub use monte_carlo::{
