@@ -1,5 +1,6 @@
 //! `cl1 run [WORLD] [--out DIR] [--runs N] [--seed S] [--jobs J] [--modes ..] [--quiet]
-//! [--json]`: the paper's experiments end to end (learn → certify → plan → track → report).
+//! [--json] [--write-plan PLAN | --shard K/N [--plan PLAN]]`: the paper's experiments end to end
+//! (learn → certify → plan → track → report); the sharded forms are in `shard.rs`.
 //! Without WORLD it runs the embedded copy of `worlds/dubins_forest.toml`.
 //!
 //! Outputs go to DIR (default `out/<world name>/`), written into a temporary directory and
