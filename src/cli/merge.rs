@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use cl1::experiment::{PartialRuns, Silent, learn, merge, write_outputs};
+use cl1::experiment::{PartialRuns, merge_shards, write_outputs};
 use cl1::report::write_dir_atomically;
 use cl1::{Error, Result};
 
@@ -48,11 +48,7 @@ pub fn run(dirs: &[PathBuf], world: Option<&Path>, out: Option<PathBuf>) -> Resu
         .map(Path::to_path_buf)
         .or_else(|| partials[0].world_file.clone());
     let mut experiment = super::run::load(world.as_deref())?;
-    experiment.seed = plan.seed;
-    experiment.monte_carlo.modes = plan.modes.clone();
-    experiment.monte_carlo.runs = partials[0].runs_per_mode;
-    let learned = learn(&experiment, &Silent, &mut Vec::new())?;
-    let outcome = merge(&experiment, learned, plan, partials)?;
+    let outcome = merge_shards(&mut experiment, plan, partials)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));
     write_dir_atomically(&out, |dir| write_outputs(dir, &experiment, &outcome))?;
     println!(

@@ -2,14 +2,14 @@
 //! --out DIR`: the Monte Carlo split over machines. The first certifies and plans once and
 //! writes the plan file; each shard learns (deterministically), reads the plan file (or
 //! certifies and plans itself), tracks only its runs and writes `DIR/partial.json` and
-//! `DIR/plan.json`; `cl1 merge` assembles the shards into the outputs of a single run.
+//! `DIR/plan.json`; `cl1 merge` assembles the shards into the outputs of a single run
+//! (`cl1::experiment::{prepare_plan, run_shard, merge_shards}`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use cl1::experiment::{
-    ConvergenceRule, Experiment, PartialRuns, PlanFile, Progress, RunOptions, Silent,
-    certify_and_plan, learn, track,
+    Experiment, PlanFile, Progress, RunOptions, Silent, prepare_plan, run_shard,
 };
 use cl1::report::{write_dir_atomically, write_file_atomically};
 use cl1::{Error, Result};
@@ -29,24 +29,15 @@ pub fn run(experiment: &Experiment, args: &RunArgs) -> Result<ExitCode> {
     } else {
         &bars
     };
-    let mut timings = Vec::new();
-    let learned = learn(experiment, progress, &mut timings)?;
     if let Some(path) = &args.write_plan {
-        let planned = certify_and_plan(
-            experiment,
-            &learned,
-            ConvergenceRule::default(),
-            progress,
-            &mut timings,
-        )?;
-        let plan = PlanFile::of(experiment, &planned);
+        let plan = prepare_plan(experiment, progress)?;
         write_file_atomically(path, plan.to_json().as_bytes())?;
         if !args.quiet {
             println!(
                 "{}: certified and planned {} mode entries ({}); wrote {}",
                 experiment.name,
                 plan.entries.len(),
-                planned.convergence.describe(),
+                plan.convergence.describe(),
                 path.display()
             );
         }
@@ -55,36 +46,18 @@ pub fn run(experiment: &Experiment, args: &RunArgs) -> Result<ExitCode> {
     let shard = args
         .shard
         .ok_or_else(|| Error::setting("--shard", "expected K/N"))?;
-    let plan = match &args.plan {
-        Some(path) => read_plan(path)?,
-        None => PlanFile::of(
-            experiment,
-            &certify_and_plan(
-                experiment,
-                &learned,
-                ConvergenceRule::default(),
-                progress,
-                &mut timings,
-            )?,
-        ),
-    };
-    let planned = plan.clone().into_planned(experiment, &learned)?;
+    let plan = args.plan.as_deref().map(read_plan).transpose()?;
     let options = RunOptions {
         jobs: args.jobs,
         traces: args.traces.unwrap_or_default(),
         shard: Some(shard),
         ..RunOptions::default()
     };
-    let tracked = track(
-        experiment,
-        &learned,
-        &planned,
-        &options,
-        progress,
-        &mut timings,
-    )?;
-    let mut partial = PartialRuns::of(experiment, &plan, shard, &tracked);
-    partial.world_file = world_file(args.world.as_deref());
+    let (plan, mut partial) = run_shard(experiment, plan, &options, progress)?;
+    partial.world_file = args
+        .world
+        .as_deref()
+        .map(|p| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()));
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("out").join(format!(
             "{}_shard_{}_of_{}",
@@ -110,10 +83,4 @@ pub fn run(experiment: &Experiment, args: &RunArgs) -> Result<ExitCode> {
 pub fn read_plan(path: &Path) -> Result<PlanFile> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     PlanFile::from_json(&text, &path.display().to_string())
-}
-
-/// The world file as `cl1 merge` should reopen it (absolute when it can be resolved;
-/// `None` for the embedded forest).
-fn world_file(world: Option<&Path>) -> Option<PathBuf> {
-    world.map(|p| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()))
 }

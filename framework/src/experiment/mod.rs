@@ -62,6 +62,7 @@ pub use results::{
 pub use settings::{InitialErrorDraw, MonteCarlo, SimulationSettings};
 pub use shard::{
     PARTIAL_FORMAT, PLAN_FORMAT, PartialRuns, PlanFile, PlannedEntry, Shard, ShardRun, merge,
+    merge_shards, prepare_plan, run_shard,
 };
 pub use stages::{
     Certified, Convergence, ConvergenceRule, Learned, Planned, PlannedMode, Tracked, certify,

@@ -21,7 +21,10 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use super::stages::{Certified, Convergence, Learned, Planned, PlannedMode, Tracked};
-use super::{Experiment, ExperimentOutcome, Mode, ModeTube, RunResult, RunTrace, report};
+use super::{
+    ConvergenceRule, Experiment, ExperimentOutcome, Mode, ModeTube, Progress, RunOptions,
+    RunResult, RunTrace, Silent, certify_and_plan, learn, report, track,
+};
 use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
 use crate::plan::Plan;
@@ -307,6 +310,78 @@ impl PartialRuns {
         }
         Ok(p)
     }
+}
+
+/// Learns, certifies and plans `experiment` once: the plan file its shards track.
+pub fn prepare_plan(experiment: &Experiment, progress: &dyn Progress) -> Result<PlanFile> {
+    let mut timings = Vec::new();
+    let learned = learn(experiment, progress, &mut timings)?;
+    let planned = certify_and_plan(
+        experiment,
+        &learned,
+        ConvergenceRule::default(),
+        progress,
+        &mut timings,
+    )?;
+    Ok(PlanFile::of(experiment, &planned))
+}
+
+/// Runs one shard of `experiment`: learns, takes `plan` (or certifies and plans itself when
+/// `None`), tracks the runs of `options.shard` and returns the plan it tracked with the
+/// shard's runs.
+pub fn run_shard(
+    experiment: &Experiment,
+    plan: Option<PlanFile>,
+    options: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<(PlanFile, PartialRuns)> {
+    let shard = options
+        .shard
+        .ok_or_else(|| Error::setting("shard", "expected a shard K/N to run"))?;
+    let mut timings = Vec::new();
+    let learned = learn(experiment, progress, &mut timings)?;
+    let plan = match plan {
+        Some(p) => p,
+        None => {
+            let planned = certify_and_plan(
+                experiment,
+                &learned,
+                options.convergence,
+                progress,
+                &mut timings,
+            )?;
+            PlanFile::of(experiment, &planned)
+        }
+    };
+    let planned = plan.clone().into_planned(experiment, &learned)?;
+    let tracked = track(
+        experiment,
+        &learned,
+        &planned,
+        options,
+        progress,
+        &mut timings,
+    )?;
+    let partial = PartialRuns::of(experiment, &plan, shard, &tracked);
+    Ok((plan, partial))
+}
+
+/// Merges `partials` of `experiment` tracked with `plan`: relearns (deterministically) and
+/// [`merge`]s. `experiment`'s seed, modes and runs are taken from the plan and partials.
+pub fn merge_shards(
+    experiment: &mut Experiment,
+    plan: PlanFile,
+    partials: Vec<PartialRuns>,
+) -> Result<ExperimentOutcome> {
+    let runs = partials
+        .first()
+        .ok_or_else(|| Error::setting("merge", "expected at least one partial result"))?
+        .runs_per_mode;
+    experiment.seed = plan.seed;
+    experiment.monte_carlo.modes = plan.modes.clone();
+    experiment.monte_carlo.runs = runs;
+    let learned = learn(experiment, &Silent, &mut Vec::new())?;
+    merge(experiment, learned, plan, partials)
 }
 
 /// The runs per mode of a complete split: every shard `1..=N` exactly once, all of the same
