@@ -33,7 +33,7 @@ pub fn run(dirs: &[PathBuf], world: Option<&Path>, out: Option<PathBuf>) -> Resu
         .collect::<Result<Vec<_>>>()?;
     let plan = read_plan(&dirs[0].join(PLAN))?;
     for d in &dirs[1..] {
-        if read_plan(&d.join(PLAN))? != plan {
+        if read_plan(&d.join(PLAN))?.digest() != plan.digest() {
             return Err(Error::setting(
                 "merge",
                 format!(

@@ -147,6 +147,16 @@ impl PlanFile {
         s
     }
 
+    /// SHA-256 of the plan's content without the planners' wall-clock solve times: two plan
+    /// files with the same digest make every run the same.
+    pub fn digest(&self) -> String {
+        let mut timeless = self.clone();
+        for e in &mut timeless.entries {
+            e.plan.stats.solve_time = 0.0;
+        }
+        crate::io::sha256_hex(timeless.to_json().as_bytes())
+    }
+
     /// Reads a plan file's text (`name` names it in messages).
     pub fn from_json(text: &str, name: &str) -> Result<Self> {
         let file: Self = serde_json::from_str(text)
@@ -250,7 +260,7 @@ pub struct PartialRuns {
     pub format: String,
     /// SHA-256 of the world file.
     pub world_hash: String,
-    /// SHA-256 of the plan file's JSON text.
+    /// The tracked plan's [`PlanFile::digest`].
     pub plan_hash: String,
     /// The shard.
     pub shard: Shard,
@@ -283,7 +293,7 @@ impl PartialRuns {
         Self {
             format: PARTIAL_FORMAT.into(),
             world_hash: experiment.file_hash.clone(),
-            plan_hash: crate::io::sha256_hex(plan.to_json().as_bytes()),
+            plan_hash: plan.digest(),
             shard,
             runs_per_mode: experiment.monte_carlo.runs,
             world_file: None,
@@ -391,7 +401,7 @@ fn check_split(
     plan: &PlanFile,
     partials: &[PartialRuns],
 ) -> Result<usize> {
-    let plan_hash = crate::io::sha256_hex(plan.to_json().as_bytes());
+    let plan_hash = plan.digest();
     let first = partials
         .first()
         .ok_or_else(|| Error::setting("merge", "expected at least one partial result"))?;
