@@ -212,14 +212,29 @@ pub fn run_experiment(
         progress,
         &mut timings,
     )?;
-    let results = report(experiment, &planned, &tracked);
-    Ok(ExperimentOutcome {
-        results,
-        modes: tracked.modes,
-        traces: tracked.traces,
-        certificates: planned.certified.certificates,
-        metric: learned.metric,
-        timings,
-        convergence: planned.convergence,
-    })
+    Ok(ExperimentOutcome::assemble(
+        experiment, learned, planned, tracked, timings,
+    ))
+}
+
+impl ExperimentOutcome {
+    /// The outcome of the stages: [`report`]'s results with what they were made from.
+    pub fn assemble(
+        experiment: &Experiment,
+        learned: Learned,
+        planned: Planned,
+        tracked: Tracked,
+        timings: Vec<StageTime>,
+    ) -> Self {
+        let results = report(experiment, &planned, &tracked);
+        Self {
+            results,
+            modes: tracked.modes,
+            traces: tracked.traces,
+            certificates: planned.certified.certificates,
+            metric: learned.metric,
+            timings,
+            convergence: planned.convergence,
+        }
+    }
 }

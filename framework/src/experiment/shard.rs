@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use super::stages::{Certified, Convergence, Learned, Planned, PlannedMode, Tracked};
 use super::{
     ConvergenceRule, Experiment, ExperimentOutcome, Mode, ModeTube, Progress, RunOptions,
-    RunResult, RunTrace, Silent, certify_and_plan, learn, report, track,
+    RunResult, RunTrace, Silent, certify_and_plan, learn, track,
 };
 use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
@@ -487,16 +487,13 @@ pub fn merge(
         runs: per_mode,
         traces,
     };
-    let results = report(experiment, &planned, &tracked);
-    Ok(ExperimentOutcome {
-        results,
-        modes: tracked.modes,
-        traces: tracked.traces,
-        certificates: planned.certified.certificates,
-        metric: learned.metric,
-        timings: Vec::new(),
-        convergence: planned.convergence,
-    })
+    Ok(ExperimentOutcome::assemble(
+        experiment,
+        learned,
+        planned,
+        tracked,
+        Vec::new(),
+    ))
 }
 
 #[cfg(test)]
