@@ -6,15 +6,11 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
 
-use cl1::ccm::metric_for_world;
-use cl1::certify::Suprema;
 use cl1::certify::{DirectionMethod, Method, TubeCertificate, rigour_line};
-use cl1::experiment::{FrozenHyperparameters, LearnedBatch, certify_experiment, plan_input_bound};
+use cl1::experiment::{CertifyOverrides, certificate_json, certify_world};
 use cl1::report::write_file_atomically;
-use cl1::{Error, LearnedModel, Result};
-use serde_json::json;
+use cl1::{Error, Result};
 
 fn row(name: &str, v: f64, method: Option<Method>) {
     match method {
@@ -135,53 +131,13 @@ pub fn run(
 ) -> Result<ExitCode> {
     let mut experiment = super::trust::load_world(world)?;
     experiment.require(cl1::spec::Command::Certify)?;
-    match suprema {
-        None => {}
-        Some("rigorous") => experiment.certificate.suprema = Suprema::Rigorous,
-        Some("sampled") => experiment.certificate.suprema = Suprema::Sampled,
-        Some(other) => {
-            return Err(Error::setting(
-                "--suprema",
-                format!("expected `rigorous` or `sampled`, got `{other}`"),
-            ));
-        }
+    CertifyOverrides {
+        epsilon,
+        rho_a,
+        suprema: suprema.map(str::to_string),
     }
-    for (name, v) in [("--epsilon", epsilon), ("--rho-a", rho_a)] {
-        if let Some(v) = v
-            && !(v.is_finite() && v > 0.0)
-        {
-            return Err(Error::setting(
-                name,
-                format!("expected a positive radius (m), got {v}"),
-            ));
-        }
-    }
-    if let Some(e) = epsilon {
-        experiment.certificate.epsilon = e;
-    }
-    if let Some(r) = rho_a {
-        experiment.certificate.rho_a = r;
-    }
-    let source = experiment
-        .metric
-        .as_ref()
-        .ok_or_else(|| Error::setting("metric", "certification needs a [metric] section"))?;
-    let learning = experiment
-        .learning
-        .as_ref()
-        .ok_or_else(|| Error::setting("learning", "certification needs a [learning] section"))?;
-    let (metric, _) = metric_for_world(experiment.system.as_ref(), source)?;
-    let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
-    let u_d = plan_input_bound(&experiment, &nominal)?;
-    // The hyperparameters are settled before any batch (given, or fitted on their own data).
-    let frozen = FrozenHyperparameters::for_experiment(&experiment)?;
-    let batches = learning
-        .batches
-        .iter()
-        .filter(|&&n| n > 0)
-        .map(|&n| LearnedBatch::learn(&experiment, &frozen, n))
-        .collect::<Result<Vec<_>>>()?;
-    let certs = certify_experiment(&experiment, &metric, &frozen, &batches, u_d)?;
+    .apply(&mut experiment, ["--epsilon", "--rho-a", "--suprema"])?;
+    let certs = certify_world(&experiment)?;
     let h = certs.hyperparameters.clone();
     println!(
         "hyperparameters: {}{}",
@@ -231,16 +187,7 @@ pub fn run(
         );
     }
     println!("{}", rigour_line(certs.all()));
-    let doc = json!({
-        "world": { "name": experiment.name, "file_hash": experiment.file_hash },
-        "version": env!("CARGO_PKG_VERSION"),
-        "initial_error": certs.initial_error,
-        "nominal_rho": certs.nominal_rho,
-        "nominal_rho_position": certs.nominal_rho_position,
-        "design": certs.design_entry(),
-        "hyperparameters": certs.hyperparameters,
-        "certificates": certs.entries(),
-    });
+    let doc = certificate_json(&experiment, &certs);
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let path = dir.join("certificate.json");

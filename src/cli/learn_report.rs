@@ -18,21 +18,6 @@ pub fn finite(v: f64, what: impl FnOnce() -> String, at: impl FnOnce() -> String
     }
 }
 
-/// The first `null` in `value` (serde_json writes NaN and ±∞ as `null`), as a path.
-fn first_null(value: &Value, path: &str) -> Option<String> {
-    match value {
-        Value::Null => Some(path.to_string()),
-        Value::Array(items) => items
-            .iter()
-            .enumerate()
-            .find_map(|(i, v)| first_null(v, &format!("{path}[{i}]"))),
-        Value::Object(map) => map
-            .iter()
-            .find_map(|(k, v)| first_null(v, &format!("{path}.{k}"))),
-        _ => None,
-    }
-}
-
 /// Every output's likelihood and hyperparameters, and every fitted start's, are finite.
 pub fn check_outputs(outputs: &[GpOutput], reports: &[Option<FitReport>]) -> Result<()> {
     for (i, o) in outputs.iter().enumerate() {
@@ -60,24 +45,9 @@ pub fn check_outputs(outputs: &[GpOutput], reports: &[Option<FitReport>]) -> Res
     Ok(())
 }
 
-/// Every number of the bound report is finite.
+/// Every number of the bound report is finite ([`BoundReport::check_finite`]).
 pub fn check_bound(report: &BoundReport) -> Result<()> {
-    let at = || {
-        format!(
-            "over the box {:?}..{:?}",
-            report.box_lower, report.box_upper
-        )
-    };
-    finite(report.value, || "the bound Δ_(h−ν)".into(), at)?;
-    finite(report.gradient, || "the bound Δ_∂(h−ν)".into(), at)?;
-    finite(report.tau, || "the grid constant τ".into(), at)?;
-    if let Some(path) = first_null(&bound_json(report), "bound") {
-        return Err(Error::NonFinite {
-            what: format!("`{path}` = NaN or ±∞"),
-            at: at(),
-        });
-    }
-    Ok(())
+    report.check_finite()
 }
 
 /// The hyperparameters `θ = (log σ_f, log ℓ.., [log σ])` as named values.
@@ -172,22 +142,7 @@ pub fn print_fit(report: &FitReport) {
     }
 }
 
-/// B.json.
+/// B.json ([`BoundReport::to_json`]).
 pub fn bound_json(r: &BoundReport) -> Value {
-    json!({
-        "method": r.method,
-        "rigorous": r.rigorous,
-        "delta": r.delta,
-        "tau": r.tau,
-        "box": { "lower": r.box_lower, "upper": r.box_upper },
-        "value": r.value,
-        "gradient": r.gradient,
-        "outputs": r.outputs.iter().map(|o| json!({
-            "value": o.value,
-            "gradient": o.gradient,
-            "sup_std": o.std,
-            "sup_gradient_std": o.entry_std,
-            "constants": o.constants,
-        })).collect::<Vec<_>>(),
-    })
+    r.to_json()
 }

@@ -7,12 +7,12 @@
 use std::fmt::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
-use std::sync::Arc;
 
-use cl1::plan::{Plan, PlanningProblem, TubeProfile};
+use cl1::Error;
+use cl1::experiment::{WorldPlan, plan_world};
+use cl1::plan::Plan;
 use cl1::report::{WorldFigure, write_dir_atomically};
 use cl1::spec::Experiment;
-use cl1::{Error, LearnedModel};
 
 /// Plans and writes the outputs.
 pub fn run(
@@ -23,46 +23,35 @@ pub fn run(
 ) -> cl1::Result<ExitCode> {
     let experiment = super::trust::load_world(world)?;
     experiment.require(cl1::spec::Command::Plan)?;
-    let planner = experiment.planner.as_ref().ok_or_else(|| {
-        Error::setting(
-            "planner",
-            format!("{} has no [planner] section to plan with", world.display()),
-        )
-    })?;
-    let settings = planner.problem_settings().cloned().unwrap_or_default();
-    let rho = rho.unwrap_or(settings.tube_radius);
-    if !(rho.is_finite() && rho >= 0.0) {
-        return Err(Error::setting(
-            "--rho",
-            format!("expected a radius ≥ 0 (m), got {rho}"),
-        ));
-    }
-    let model = match data_size {
-        // The learned mean of N samples of the world's truth (theory.md §1.2: plan with f + Bν).
-        Some(n) if n > 0 => {
-            let gp = cl1::experiment::learn_for_experiment(&experiment, n)?;
-            LearnedModel::with_mean(Arc::clone(&experiment.system), Arc::new(gp))
-        }
-        _ => LearnedModel::nominal(Arc::clone(&experiment.system)),
-    };
-    let problem = cl1::experiment::Experiment::planning_problem(
-        &experiment,
-        &model,
-        TubeProfile::Constant(rho),
-        &settings,
-    )?;
-    let plan = planner.plan(&problem)?;
+    let WorldPlan {
+        plan,
+        planner,
+        rho,
+        vehicle_radius,
+        summary,
+    } = plan_world(&experiment, rho, data_size, "--rho")?;
     write_dir_atomically(out, |dir| {
         write_csv(&dir.join("plan.csv"), &experiment, &plan)?;
-        let json = summary(data_size, &experiment, planner.name(), rho, &problem, &plan);
-        let text = serde_json::to_string_pretty(&json).expect("a JSON value serialises");
+        let text = serde_json::to_string_pretty(&summary).expect("a JSON value serialises");
         std::fs::write(dir.join("plan.json"), text + "\n").map_err(|e| Error::io(dir, e))?;
-        figure(&dir.join("plan.svg"), &experiment, rho, &problem, &plan)?;
-        figure(&dir.join("plan.png"), &experiment, rho, &problem, &plan)
+        figure(
+            &dir.join("plan.svg"),
+            &experiment,
+            rho,
+            vehicle_radius,
+            &plan,
+        )?;
+        figure(
+            &dir.join("plan.png"),
+            &experiment,
+            rho,
+            vehicle_radius,
+            &plan,
+        )
     })?;
     println!(
         "{}: {} in {:.3} s, cost {:.4}, duration {:.2} s; wrote {}",
-        planner.name(),
+        planner,
         plan.status.as_str(),
         plan.stats.solve_time,
         plan.stats.cost,
@@ -100,47 +89,11 @@ fn write_csv(path: &Path, experiment: &Experiment, plan: &Plan) -> cl1::Result<(
     std::fs::write(path, s).map_err(|e| Error::io(path, e))
 }
 
-fn summary(
-    data_size: Option<usize>,
-    experiment: &Experiment,
-    planner: &str,
-    rho: f64,
-    problem: &PlanningProblem<'_>,
-    plan: &Plan,
-) -> serde_json::Value {
-    let position = experiment.system.position_coordinates();
-    let v = plan.verification.as_ref();
-    serde_json::json!({
-        "world": experiment.name,
-        "planner": planner,
-        "status": plan.status,
-        "cost": finite(plan.stats.cost),
-        "duration": plan.trajectory.duration(),
-        "path_length": plan.trajectory.path_length(position),
-        "min_clearance_minus_rho": v.map(|v| finite(v.min_clearance_minus_rho)),
-        "iterations": plan.stats.iterations,
-        "time": plan.stats.solve_time,
-        "rho": rho,
-        "data_size": data_size.unwrap_or(0),
-        "vehicle_radius": problem.vehicle_radius,
-        "constraint_violation": finite(plan.stats.constraint_violation),
-        "max_dynamics_defect": v.map(|v| v.max_defect),
-        "verification_failures": v.map(|v| v.failures.clone()).unwrap_or_default(),
-        "detail": plan.detail,
-        "knots": plan.trajectory.len(),
-    })
-}
-
-/// `None` (JSON null) for a non-finite number.
-fn finite(x: f64) -> Option<f64> {
-    x.is_finite().then_some(x)
-}
-
 fn figure(
     path: &Path,
     experiment: &Experiment,
     rho: f64,
-    problem: &PlanningProblem<'_>,
+    vehicle_radius: f64,
     plan: &Plan,
 ) -> cl1::Result<()> {
     let system = &experiment.system;
@@ -160,7 +113,7 @@ fn figure(
         experiment.goal,
         title,
     )
-    .inflated_obstacles(rho + problem.vehicle_radius)
+    .inflated_obstacles(rho + vehicle_radius)
     .planned_path(&points, "planned path");
     if let Some(g) = &plan.graph {
         fig = fig.search_graph(g);

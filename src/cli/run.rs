@@ -12,10 +12,9 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use cl1::experiment::Mode;
 use cl1::experiment::{
-    ExperimentOutcome, Progress, RunOptions, Silent, TraceSelection, results_json, run_experiment,
-    write_outputs,
+    ExperimentOutcome, OverrideNames, Progress, RunOptions, RunOverrides, Silent, TraceSelection,
+    results_json, run_experiment, write_outputs,
 };
 use cl1::report::write_dir_atomically;
 use cl1::spec::{Command, Experiment};
@@ -90,24 +89,6 @@ impl Progress for Bars {
 fn parse_traces(name: &str) -> std::result::Result<TraceSelection, String> {
     TraceSelection::from_name(name)
         .ok_or_else(|| format!("expected none, failed, sample or all, got `{name}`"))
-}
-
-fn parse_modes(names: &[String]) -> Result<Vec<Mode>> {
-    names
-        .iter()
-        .map(|n| {
-            Mode::from_name(n.trim()).ok_or_else(|| {
-                Error::setting(
-                    "--modes",
-                    format!(
-                        "unknown mode `{}`; expected one of {}",
-                        n.trim(),
-                        Mode::ALL.map(|m| m.as_str()).join(", ")
-                    ),
-                )
-            })
-        })
-        .collect()
 }
 
 fn load(world: Option<&Path>) -> Result<Experiment> {
@@ -225,29 +206,12 @@ fn verdict(r: &cl1::experiment::ExperimentResults) -> String {
 /// experiment, refused beyond its limits (naming the flag) before any work is spent.
 fn apply_overrides(experiment: &mut Experiment, args: &RunArgs) -> Result<()> {
     experiment.require(Command::Run)?;
-    if let Some(s) = args.seed {
-        experiment.seed = s;
+    RunOverrides {
+        seed: args.seed,
+        runs: args.runs,
+        modes: args.modes.clone(),
     }
-    if let Some(r) = args.runs {
-        if r == 0 {
-            return Err(Error::setting("--runs", "expected at least one run"));
-        }
-        experiment.monte_carlo.runs = r;
-    }
-    if let Some(m) = args.modes.as_deref().map(parse_modes).transpose()? {
-        if m.is_empty() {
-            return Err(Error::setting("--modes", "expected at least one mode"));
-        }
-        experiment.monte_carlo.modes = m;
-    }
-    if let Some((field, reason)) = experiment.work_estimate().first_excess(&experiment.limits) {
-        let name = match field {
-            "experiment.runs" if args.runs.is_some() => "--runs",
-            other => other,
-        };
-        return Err(Error::setting(name, reason));
-    }
-    Ok(())
+    .apply(experiment, OverrideNames::CLI)
 }
 
 /// Runs `cl1 run`.

@@ -21,6 +21,7 @@
 //! results are collected in order, so the outcome does not depend on the number of threads.
 
 mod batches;
+mod certificate_report;
 mod certificates;
 mod comparison_figure;
 mod definition;
@@ -29,12 +30,14 @@ mod mode;
 mod mode_tube;
 mod monte_carlo;
 mod outputs;
+mod overrides;
 mod results;
 mod settings;
 mod stages;
 mod traces;
 mod violation_rate;
 mod work;
+mod world_plan;
 
 use std::sync::Arc;
 
@@ -42,6 +45,7 @@ pub use batches::{
     FrozenHyperparameters, HyperparameterRecord, LearnedBatch, OutputHyperparameters,
     default_fit_seed, experiment_dataset, learn_for_experiment,
 };
+pub use certificate_report::{CertifyOverrides, certificate_json, certify_world};
 pub use certificates::{ExperimentCertificates, certify_experiment, plan_input_bound};
 pub use definition::Experiment;
 pub use mode::Mode;
@@ -50,6 +54,7 @@ pub use monte_carlo::{
     DecayingBound, L1Design, RunTrace, Tracker, initial_state, run_seed, simulate_run,
 };
 pub use outputs::{CSV_RATE_HZ, results_json, write_outputs};
+pub use overrides::{OverrideNames, RunOverrides, parse_modes};
 pub use results::{
     ExperimentResults, GpBoundSummary, ModeResult, ModeSummary, PlanSummary, RunResult, WorldInfo,
 };
@@ -61,6 +66,7 @@ pub use stages::{
 pub use traces::{TRACE_SAMPLE, TraceSelection};
 pub use violation_rate::clopper_pearson_upper;
 pub use work::WorkEstimate;
+pub use world_plan::{WorldPlan, plan_world};
 
 use crate::ccm::Metric;
 use crate::certify::TubeCertificate;

@@ -3,6 +3,7 @@
 //! fitting, online updates and the uniform error bounds of Theorem 3.
 
 mod bound_constants;
+mod bound_report;
 mod data;
 mod fit;
 mod fit_box;
