@@ -22,6 +22,13 @@ use crate::errors::{IntoPyResult, bad_argument};
 /// A Gaussian process regressor: one GP per output column, each with its own
 /// hyperparameters (fitted by maximising the log marginal likelihood, as `cl1 learn --fit`),
 /// and Theorem 3's uniform error bound over a box (`cl1 learn --bound`).
+///
+/// `GaussianProcess(kernel="squared_exponential", signal_std=1.0, lengthscales=None,
+/// noise_std=0.01)`: a GP with the named kernel (`squared_exponential`, `k(x, x') = σ_f² exp(−½ Σ_i
+/// (x_i − x'_i)²/ℓ_i²)`, or a kernel of a loaded plugin, e.g. `matern52`), signal std
+/// `σ_f`, lengthscales `ℓ` (one, or one per input; default 1) and noise std `σ` (the
+/// observation noise, added to the Gram matrix's diagonal as `σ²`). With
+/// `fit(optimize=True)` these are the optimiser's starting point.
 #[pyclass(module = "cl1", frozen)]
 pub struct GaussianProcess {
     kernel: String,
@@ -97,14 +104,6 @@ fn inputs(x: &PyArrayLike2<'_, f64, AllowTypeChange>, d: Option<usize>) -> PyRes
 
 #[pymethods]
 impl GaussianProcess {
-    /// GaussianProcess(kernel="squared_exponential", signal_std=1.0, lengthscales=None, noise_std=0.01)
-    /// --
-    ///
-    /// A GP with the named kernel (`squared_exponential`, `k(x, x') = σ_f² exp(−½ Σ_i
-    /// (x_i − x'_i)²/ℓ_i²)`, or a kernel of a loaded plugin, e.g. `matern52`), signal std
-    /// `σ_f`, lengthscales `ℓ` (one, or one per input; default 1) and noise std `σ` (the
-    /// observation noise, added to the Gram matrix's diagonal as `σ²`). With
-    /// `fit(optimize=True)` these are the optimiser's starting point.
     #[new]
     #[pyo3(signature = (kernel = "squared_exponential".to_string(), signal_std = 1.0, lengthscales = None, noise_std = 0.01))]
     fn new(
@@ -135,9 +134,6 @@ impl GaussianProcess {
         })
     }
 
-    /// fit(X, y, optimize=True, restarts=3, seed=0)
-    /// --
-    ///
     /// Conditions the GP on `X` (N × d) and `y` (N,) or (N, m): one GP per column of `y`.
     /// With `optimize`, each output's hyperparameters (σ_f, ℓ and σ) maximise the log
     /// marginal likelihood by L-BFGS from `restarts` starts (the data-driven one, the given
@@ -232,9 +228,6 @@ impl GaussianProcess {
         Ok(slf)
     }
 
-    /// predict(X, return_std=False, return_grad=False)
-    /// --
-    ///
     /// The posterior at the rows of `X` (M × d): the mean, or `(mean, std)`, or
     /// `(mean, std, grad)` with `return_grad` (std is then computed too). `mean` and `std`
     /// are (M,) for a 1-D `y`, else (M, m); `std` is the latent function's (without the
@@ -304,9 +297,6 @@ impl GaussianProcess {
         })
     }
 
-    /// uniform_bound(box, delta=0.01, lipschitz=None, method="grid", points=None, seed=0)
-    /// --
-    ///
     /// Theorem 3's uniform error bound over `box` (one `(lo, hi)` pair per GP input, e.g.
     /// an array of shape (d, 2)) holding with probability ≥ 1 − `delta`, as
     /// `cl1 learn --bound --box .. --delta ..` computes it: `method` is `grid` (rigorous;

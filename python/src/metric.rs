@@ -53,9 +53,6 @@ fn system_of(
 
 #[pymethods]
 impl Metric {
-    /// Metric.synthesize(system, lambda_=None, epsilon=None, samples=None, condition_cap=None)
-    /// --
-    ///
     /// Synthesises a metric by the SDP (`cl1 metric synth --system NAME`). `system` is a
     /// registered system's name (a built-in, or one of a loaded plugin), synthesised with
     /// its preset basis and box and the given contraction rate `lambda_`, C1 margin
@@ -151,9 +148,6 @@ impl Metric {
         }
     }
 
-    /// Metric.load(path)
-    /// --
-    ///
     /// Reads a metric file (`cl1 metric synth --out`, `worlds/metrics/*.json`). A
     /// malformed file, or one naming an unknown system, raises `cl1.BadInput`.
     #[staticmethod]
@@ -172,18 +166,12 @@ impl Metric {
         })
     }
 
-    /// save(path)
-    /// --
-    ///
     /// Writes the metric file (atomically), with its synthesis record.
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         py.detach(|| self.metric.save(&path, self.synthesis.clone()))
             .py()
     }
 
-    /// eval(states)
-    /// --
-    ///
     /// `W(x)` and `∂W/∂x` at the rows of `states` (M × n): returns `(W, dW)` with `W` of
     /// shape (M, n, n) and `dW` of shape (M, n, n, n), `dW[s, k] = ∂W/∂x_k` at state `s`
     /// (the columns `W_r_c` and `dW_r_c_dx_k` of `cl1 metric eval`). A single state (n,)
@@ -256,9 +244,6 @@ impl Metric {
         }
     }
 
-    /// verify(samples=None, random=2000, time_budget=600.0)
-    /// --
-    ///
     /// Verifies the metric (`cl1 metric verify`): the CCM conditions on a grid of `samples`
     /// points per bounded coordinate (default: 4× denser than the synthesis, else 21) plus
     /// `random` random states, and the stored bounds of `W` by branch and bound, within

@@ -68,9 +68,6 @@ fn describe<'py>(
     Ok(d)
 }
 
-/// load(path)
-/// --
-///
 /// Loads the plugin library at `path` (the `lib` prefix and the extension may be left out,
 /// as with `cl1 --plugin PATH`) and trusts it: its systems and kernels become usable by name
 /// (`cl1.Metric.synthesize("pendulum")`, `cl1.GaussianProcess(kernel="matern52")`), and a
@@ -92,9 +89,6 @@ pub fn load_plugin<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, P
     describe(py, &plugin)
 }
 
-/// loaded()
-/// --
-///
 /// Every plugin library loaded in this process (by `cl1.plugins.load` or by a world file),
 /// as the dicts `load` returns.
 #[pyfunction]

@@ -92,9 +92,6 @@ fn parse_traces(traces: Option<&str>) -> PyResult<TraceSelection> {
 
 #[pymethods]
 impl World {
-    /// World.load(path, trust_plugins=False)
-    /// --
-    ///
     /// Reads and validates the world file at `path` (as `cl1 check`/`cl1 run` do). Its
     /// `[[plugins]]` libraries are opened only when pinned with a matching `sha256`, loaded
     /// with `cl1.plugins.load`, or with `trust_plugins=True` (the command line's
@@ -113,9 +110,6 @@ impl World {
         })
     }
 
-    /// World.from_toml(text, path="<string>", trust_plugins=False)
-    /// --
-    ///
     /// Validates world-file text. `path` names it in messages and anchors the relative
     /// paths inside it (metric files, plugin libraries); plugin trust as in `World.load`.
     #[staticmethod]
@@ -153,9 +147,6 @@ impl World {
         self.lock().seed
     }
 
-    /// check()
-    /// --
-    ///
     /// What `cl1 check` reports of the file, as a dict: `name`, `description`, `file`,
     /// `file_hash`, `system` (name, dimensions, state and input names, vehicle radius),
     /// `truth`, `world` (bounds, obstacles by kind), `start`, `goal`, `sections` (which of
@@ -167,9 +158,6 @@ impl World {
         summary_dict(py, &e)
     }
 
-    /// run(runs=None, seed=None, modes=None, jobs=None, traces=None)
-    /// --
-    ///
     /// Runs the experiment end to end (learn → certify → plan → track → report) as
     /// `cl1 run --runs RUNS --seed SEED --modes MODES --jobs JOBS`, writing nothing, and
     /// returns its `Results`. `runs`, `seed`, `modes` (names: ccm, ccm_own_plan, cl1, cl1_gp)
@@ -217,9 +205,6 @@ impl World {
         })
     }
 
-    /// certify(epsilon=None, rho_a=None, suprema=None)
-    /// --
-    ///
     /// The certificates of the world (`cl1 certify`): the prior-only design (mode `cl1`) and
     /// every GP batch (mode `cl1_gp`), as the dict of the `certificate.json` that command
     /// writes. `epsilon`, `rho_a` (m) and `suprema` (`rigorous` or `sampled`) replace the
@@ -246,9 +231,6 @@ impl World {
         json_value(py, &doc)
     }
 
-    /// plan(rho=None, data_size=None)
-    /// --
-    ///
     /// Plans with the world's `[planner]` (`cl1 plan`): a constant tube of radius `rho`
     /// (default: the planner's `tube_radius`), on the nominal model, or with `data_size=N`
     /// on the GP mean of N samples of the truth. Returns a dict: `status`, `solved`, `times`
@@ -387,9 +369,6 @@ fn summary_dict<'py>(py: Python<'py>, e: &Experiment) -> PyResult<Bound<'py, PyD
     Ok(d)
 }
 
-/// check(path, trust_plugins=False)
-/// --
-///
 /// `cl1 check PATH` as a dict. With every plugin library trusted (see `World.load`), the
 /// dict of `World.check()` (its `valid` is True). Otherwise the file is validated without
 /// its untrusted libraries, which are never opened: `valid` is False, `name`, `file`,
@@ -441,18 +420,12 @@ pub struct Results {
 
 #[pymethods]
 impl Results {
-    /// to_dict()
-    /// --
-    ///
     /// `results.json` as a dict: exactly the content `cl1 run` writes for the same world,
     /// seed, runs and modes.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         json_text(py, &self.json)
     }
 
-    /// to_json()
-    /// --
-    ///
     /// `results.json` as text, byte for byte what `cl1 run` writes.
     fn to_json(&self) -> String {
         self.json.clone()
@@ -465,9 +438,6 @@ impl Results {
         self.outcome.results.certified_runs_safe
     }
 
-    /// runs()
-    /// --
-    ///
     /// One dict per run of every mode, in the order of `results.json`: `mode` (the label,
     /// e.g. `cl1_gp_n50`), `mode_name`, `data_size`, `rho`, `certified`, then every field
     /// of the run (`index`, `seed`, `x0`, `reached_goal`, `collided`, `max_error`,
@@ -490,9 +460,6 @@ impl Results {
         Ok(list)
     }
 
-    /// modes()
-    /// --
-    ///
     /// One dict per mode: `mode` (label), `rho`, `rho_position`, `certified`, then the
     /// fields of its summary (`runs`, `reached_goal`, `collisions`, `max_error_over_rho`,
     /// …) and its plan's `plan_status` and `plan_cost`: the table `cl1 run` prints.
@@ -518,9 +485,6 @@ impl Results {
         Ok(list)
     }
 
-    /// plans()
-    /// --
-    ///
     /// Per mode label, its plan: `status`, `times` (K,), `states` (K, n), `inputs` (K, m),
     /// `positions` (K, 2).
     fn plans<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -539,9 +503,6 @@ impl Results {
         Ok(d)
     }
 
-    /// traces()
-    /// --
-    ///
     /// The kept traces (`run(traces=...)`), one dict each: `mode` (label), `index` (the
     /// run), `times` (K,), `states` (K, n), `inputs` (K, m), `errors` (K,) `‖x − x_d‖`,
     /// `bound` (K,) and `energy` (K,).

@@ -70,7 +70,8 @@ def test_plans_and_traces_are_arrays_of_the_run(forest, forest_results):
     for t in traces:
         run = next(r for r in forest_results.runs() if r["mode"] == t["mode"] and r["index"] == t["index"])
         assert t["states"].shape == (len(t["times"]), n)
-        np.testing.assert_array_equal(t["states"][0], run["x0"])
+        # The trace starts at x0 (its heading wrapped to (−π, π], which may move the last bit).
+        np.testing.assert_allclose(t["states"][0], run["x0"], rtol=1e-14, atol=1e-15)
         assert t["errors"].max() == pytest.approx(run["max_error"], rel=1e-12)
 
 
