@@ -45,7 +45,7 @@ impl Saved {
             seed: e.seed,
             runs: e.monte_carlo.runs,
             modes: e.monte_carlo.modes.clone(),
-            certificate: e.certificate.clone(),
+            certificate: e.certificate,
         }
     }
     fn restore(self, e: &mut Experiment) {
