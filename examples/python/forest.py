@@ -7,6 +7,7 @@
 Writes forest_tracks.png next to where it is run (when matplotlib is installed).
 """
 
+import math
 import pathlib
 import sys
 import time
@@ -50,16 +51,36 @@ except ImportError:
 plans = results.plans()
 traces = results.traces()
 labels = [m["mode"] for m in results.modes()]
-fig, axes = plt.subplots(len(labels), 1, figsize=(9, 2.6 * len(labels)), sharex=True)
-for ax, label in zip(axes, labels):
-    for t in (t for t in traces if t["mode"] == label):
-        ax.plot(t["positions"][:, 0], t["positions"][:, 1], lw=0.8, alpha=0.7)
+bounds_min, bounds_max = report["world"]["bounds_min"], report["world"]["bounds_max"]
+goal = report["goal"]
+fig, ax = plt.subplots(figsize=(11, 5))
+for colour, label in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"], labels):
     p = plans[label]["positions"]
-    ax.plot(p[:, 0], p[:, 1], "k--", lw=1.2, label=f"plan ({plans[label]['status']})")
-    ax.set_title(label)
-    ax.set_aspect("equal")
-    ax.legend(loc="upper left", fontsize=7)
-axes[-1].set_xlabel("x [m]")
+    ax.plot(p[:, 0], p[:, 1], "--", color=colour, lw=1.4, label=f"{label}: plan ({plans[label]['status']})")
+    for t in (t for t in traces if t["mode"] == label):
+        ax.plot(t["positions"][:, 0], t["positions"][:, 1], color=colour, lw=0.7, alpha=0.6)
+for shape in report["world"]["shapes"]:  # each obstacle as the world file writes it
+    kind = shape["shape"]
+    if kind == "circle":
+        ax.add_patch(plt.Circle(shape["center"], shape["radius"], color="0.5"))
+    elif kind == "box":
+        (cx, cy), (hx, hy), angle = shape["center"], shape["half_extents"], shape.get("angle", 0.0)
+        corners = [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+        c, s = math.cos(angle), math.sin(angle)
+        ax.add_patch(plt.Polygon([(cx + c * x - s * y, cy + s * x + c * y) for x, y in corners], color="0.5"))
+    elif kind == "polygon":
+        ax.add_patch(plt.Polygon(shape["vertices"], color="0.5"))
+    elif kind == "wall":
+        xs, ys = zip(*shape["points"])
+        ax.plot(xs, ys, color="0.5", lw=3)
+ax.add_patch(plt.Circle(goal["position"], goal["radius"], color="green", alpha=0.3, label="goal"))
+ax.set_xlim(bounds_min[0], bounds_max[0])
+ax.set_ylim(bounds_min[1], bounds_max[1])
+ax.set_aspect("equal")
+ax.set_xlabel("x [m]")
+ax.set_ylabel("y [m]")
+ax.set_title(f"{world.name}: plans (dashed) and tracked runs, {runs} per mode, seed {seed}")
+ax.legend(loc="lower left", fontsize=7)
 fig.tight_layout()
 fig.savefig("forest_tracks.png", dpi=120)
 print("wrote forest_tracks.png")

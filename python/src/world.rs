@@ -149,7 +149,8 @@ impl World {
 
     /// What `cl1 check` reports of the file, as a dict: `name`, `description`, `file`,
     /// `file_hash`, `system` (name, dimensions, state and input names, vehicle radius),
-    /// `truth`, `world` (bounds, obstacles by kind), `start`, `goal`, `sections` (which of
+    /// `truth`, `world` (bounds, obstacles by kind, `shapes`: each obstacle as the world file
+    /// writes it), `start`, `goal`, `sections` (which of
     /// metric, learning, controller, planner, truth are present), `metric`, `modes`, `runs`,
     /// `seed`, `commands` (those the file can feed), `missing` (per other command, the
     /// sections it lacks), and `summary` (the text `cl1 check` prints).
@@ -321,6 +322,11 @@ fn summary_dict<'py>(py: Python<'py>, e: &Experiment) -> PyResult<Bound<'py, PyD
     }
     w.set_item("obstacles", e.world.obstacles().len())?;
     w.set_item("obstacle_kinds", kinds)?;
+    let shapes = PyList::empty(py);
+    for o in e.world.obstacles() {
+        shapes.append(serialized(py, o)?)?;
+    }
+    w.set_item("shapes", shapes)?;
     d.set_item("world", w)?;
     d.set_item("start", e.start.as_slice().to_vec())?;
     let g = PyDict::new(py);

@@ -4,6 +4,7 @@ mapping."""
 
 import csv
 import json
+import threading
 import time
 
 import numpy as np
@@ -126,6 +127,12 @@ def test_check_reports_what_cl1_check_prints(cli, repo, monkeypatch):
         "planner": True,
     }
     assert cl1.check(FOREST) == report
+    tomllib = pytest.importorskip("tomllib")  # Python ≥ 3.11
+    with open(FOREST, "rb") as f:
+        written = tomllib.load(f)["world"]["obstacles"]
+    assert len(report["world"]["shapes"]) == report["world"]["obstacles"] == len(written)
+    for shape, obstacle in zip(report["world"]["shapes"], written):
+        assert {k: v for k, v in shape.items() if k in obstacle} == obstacle
 
 
 def test_a_bad_world_file_is_bad_input_naming_file_and_line(cli, repo, tmp_path):
@@ -161,3 +168,27 @@ def test_bad_arguments_are_bad_input_before_any_work(forest):
         forest.certify(suprema="guess")
     with pytest.raises(cl1.BadInput, match="experiment.runs|`runs`"):
         forest.run(runs=10**9)
+
+
+def test_the_gil_is_released_while_running(forest):
+    """While a run works in a thread, this thread keeps running Python (it could not if the
+    run held the GIL: it would get no tick between the run's start and its end)."""
+    done = threading.Event()
+
+    def work():
+        try:
+            forest.run(runs=1, modes=["cl1"])
+        finally:
+            done.set()
+
+    worker = threading.Thread(target=work)
+    start = time.perf_counter()
+    worker.start()
+    ticks = 0
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    worker.join()
+    elapsed = time.perf_counter() - start
+    assert elapsed > 0.2, "the run is too short to tell"
+    assert ticks > 0.1 * elapsed / 0.001
