@@ -21,6 +21,7 @@
 //! results are collected in order, so the outcome does not depend on the number of threads.
 
 mod batches;
+mod certificate_report;
 mod certificates;
 mod comparison_figure;
 mod definition;
@@ -30,6 +31,7 @@ mod mode;
 mod mode_tube;
 mod monte_carlo;
 mod outputs;
+mod overrides;
 mod results;
 mod settings;
 mod shard;
@@ -37,6 +39,7 @@ mod stages;
 mod traces;
 mod violation_rate;
 mod work;
+mod world_plan;
 
 use std::sync::Arc;
 
@@ -44,6 +47,7 @@ pub use batches::{
     FrozenHyperparameters, HyperparameterRecord, LearnedBatch, OutputHyperparameters,
     default_fit_seed, experiment_dataset, learn_for_experiment,
 };
+pub use certificate_report::{CertifyOverrides, certificate_json, certify_world};
 pub use certificates::{ExperimentCertificates, certify_experiment, plan_input_bound};
 pub use definition::Experiment;
 pub use design_search::{
@@ -56,6 +60,7 @@ pub use monte_carlo::{
     DecayingBound, L1Design, RunTrace, Tracker, initial_state, run_seed, simulate_run,
 };
 pub use outputs::{CSV_RATE_HZ, results_json, write_outputs};
+pub use overrides::{OverrideNames, RunOverrides, parse_modes};
 pub use results::{
     ExperimentResults, GpBoundSummary, ModeResult, ModeSummary, PlanSummary, RunResult, WorldInfo,
 };
@@ -71,6 +76,7 @@ pub use stages::{
 pub use traces::{TRACE_SAMPLE, TraceSelection};
 pub use violation_rate::clopper_pearson_upper;
 pub use work::WorkEstimate;
+pub use world_plan::{WorldPlan, plan_world};
 
 use crate::ccm::Metric;
 use crate::certify::TubeCertificate;
