@@ -10,6 +10,7 @@ here gives the same ``results.json`` content as ``cl1 run`` with the same seed a
   Theorem 3's ``uniform_bound``;
 * :class:`Metric` — contraction metrics: ``synthesize``, ``load``, ``eval``, ``verify``;
 * :mod:`cl1.plugins` — plugin libraries loaded by path (explicit trust);
+* :mod:`cl1.distributed` — a Monte Carlo split into shards on Ray (or locally) and merged;
 * :func:`check` — ``cl1 check`` on a path, also for files whose plugins are not trusted.
 
 Errors raise :class:`BadInput` (a ``ValueError``) for what the command line exits 2 on,
@@ -26,7 +27,7 @@ from ._cl1 import (
     __version__,
     check,
 )
-from . import plugins
+from . import distributed, plugins
 
 __all__ = [
     "BadInput",
@@ -37,5 +38,6 @@ __all__ = [
     "World",
     "__version__",
     "check",
+    "distributed",
     "plugins",
 ]

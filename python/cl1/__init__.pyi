@@ -6,6 +6,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, overload
 import numpy as np
 import numpy.typing as npt
 
+from . import distributed as distributed
 from . import plugins as plugins
 
 __version__: str
@@ -48,6 +49,26 @@ class World:
         traces: Optional[str] = None,
     ) -> "Results":
         """`cl1 run --runs RUNS --seed SEED --modes MODES --jobs JOBS` without writing files."""
+    def write_plan(
+        self,
+        runs: Optional[int] = None,
+        seed: Optional[int] = None,
+        modes: Optional[Sequence[str]] = None,
+    ) -> str:
+        """Certify and plan once (`cl1 run --write-plan`): the plan.json text shards track."""
+    def run_shard(
+        self,
+        shard: Tuple[int, int],
+        plan: Optional[str] = None,
+        runs: Optional[int] = None,
+        seed: Optional[int] = None,
+        modes: Optional[Sequence[str]] = None,
+        jobs: Optional[int] = None,
+        traces: Optional[str] = None,
+    ) -> Tuple[str, str]:
+        """Shard (k, n) of a split (`cl1 run --shard K/N`): (plan, partial) JSON texts."""
+    def merge(self, plan: str, partials: Sequence[str]) -> Results:
+        """The shards of one split merged (`cl1 merge`): the Results of a single run."""
     def certify(
         self,
         epsilon: Optional[float] = None,
@@ -60,7 +81,7 @@ class World:
         (K, 2), state_names, input_names, rho, planner, summary (plan.json)."""
 
 class Results:
-    """What `World.run` returns."""
+    """What `World.run` and `World.merge` return."""
 
     @property
     def certified_runs_safe(self) -> bool: ...

@@ -7,9 +7,9 @@ use std::sync::Mutex;
 
 use cl1::ccm::MetricSource;
 use cl1::experiment::{
-    CertifyOverrides, Experiment, ExperimentOutcome, OverrideNames, RunOptions, RunOverrides,
-    Silent, TraceSelection, certificate_json, certify_world, plan_world, results_json,
-    run_experiment,
+    CertifyOverrides, Experiment, ExperimentOutcome, OverrideNames, PartialRuns, PlanFile,
+    RunOptions, RunOverrides, Shard, Silent, TraceSelection, certificate_json, certify_world,
+    merge_shards, plan_world, prepare_plan, results_json, run_experiment, run_shard,
 };
 use cl1::spec::{Command, WorldCheck};
 use cl1::system::ControlAffineSystem;
@@ -89,6 +89,12 @@ fn parse_traces(traces: Option<&str>) -> PyResult<TraceSelection> {
         }),
     }
 }
+
+/// The names the Python arguments have in override messages.
+const PY_NAMES: OverrideNames = OverrideNames {
+    runs: "runs",
+    modes: "modes",
+};
 
 #[pymethods]
 impl World {
@@ -188,14 +194,92 @@ impl World {
         let overrides = RunOverrides { seed, runs, modes };
         let (outcome, system) = self.with_experiment(py, |e| {
             e.require(Command::Run)?;
-            overrides.apply(
-                e,
-                OverrideNames {
-                    runs: "runs",
-                    modes: "modes",
-                },
-            )?;
+            overrides.apply(e, PY_NAMES)?;
             let outcome = run_experiment(e, &options, &Silent)?;
+            Ok((outcome, Arc::clone(&e.system)))
+        })?;
+        Ok(Results {
+            json: results_json(&outcome),
+            state_names: system.state_names(),
+            outcome,
+            system,
+        })
+    }
+
+    /// Learns, certifies and plans once (`cl1 run --write-plan`) and returns the plan file's
+    /// JSON text (`plan.json`), which every shard of a split tracks. `runs`, `seed` and
+    /// `modes` replace the world file's for this call, as in `run`. The GIL is released.
+    #[pyo3(signature = (runs = None, seed = None, modes = None))]
+    fn write_plan(
+        &self,
+        py: Python<'_>,
+        runs: Option<usize>,
+        seed: Option<u64>,
+        modes: Option<Vec<String>>,
+    ) -> PyResult<String> {
+        let overrides = RunOverrides { seed, runs, modes };
+        self.with_experiment(py, |e| {
+            e.require(Command::Run)?;
+            overrides.apply(e, PY_NAMES)?;
+            Ok(prepare_plan(e, &Silent)?.to_json())
+        })
+    }
+
+    /// Runs shard `(k, n)` of a split Monte Carlo (`cl1 run --shard K/N`): the runs `i` with
+    /// `i mod n = k − 1`, tracking `plan` (the text `write_plan` returned; `None`: this shard
+    /// certifies and plans itself). Returns `(plan, partial)`, the JSON texts of the plan it
+    /// tracked and of its runs, for `merge`. The GIL is released while it runs.
+    #[pyo3(signature = (shard, plan = None, runs = None, seed = None, modes = None, jobs = None, traces = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run_shard(
+        &self,
+        py: Python<'_>,
+        shard: (usize, usize),
+        plan: Option<String>,
+        runs: Option<usize>,
+        seed: Option<u64>,
+        modes: Option<Vec<String>>,
+        jobs: Option<usize>,
+        traces: Option<&str>,
+    ) -> PyResult<(String, String)> {
+        if jobs == Some(0) {
+            return Err(bad_argument("jobs", "expected at least one thread"));
+        }
+        let shard = Shard::new(shard.0, shard.1).py()?;
+        let plan = plan
+            .map(|t| PlanFile::from_json(&t, "plan"))
+            .transpose()
+            .py()?;
+        let options = RunOptions {
+            jobs,
+            traces: parse_traces(traces)?,
+            shard: Some(shard),
+            ..RunOptions::default()
+        };
+        let overrides = RunOverrides { seed, runs, modes };
+        self.with_experiment(py, |e| {
+            e.require(Command::Run)?;
+            overrides.apply(e, PY_NAMES)?;
+            let (plan, partial) = run_shard(e, plan, &options, &Silent)?;
+            Ok((plan.to_json(), partial.to_json()))
+        })
+    }
+
+    /// Merges the shards of one split (`cl1 merge`): `plan` is the plan text every shard
+    /// tracked, `partials` their partial texts (any order). Returns the `Results` a single
+    /// `run` of the same runs and seed gives — the same `results.json`, byte for byte. A split
+    /// with a shard missing or given twice, or of another world or plan, raises
+    /// `cl1.BadInput`. The GIL is released while it runs.
+    fn merge(&self, py: Python<'_>, plan: String, partials: Vec<String>) -> PyResult<Results> {
+        let plan = PlanFile::from_json(&plan, "plan").py()?;
+        let partials = partials
+            .iter()
+            .enumerate()
+            .map(|(i, t)| PartialRuns::from_json(t, &format!("partials[{i}]")))
+            .collect::<cl1::Result<Vec<_>>>()
+            .py()?;
+        let (outcome, system) = self.with_experiment(py, |e| {
+            let outcome = merge_shards(e, plan, partials)?;
             Ok((outcome, Arc::clone(&e.system)))
         })?;
         Ok(Results {
