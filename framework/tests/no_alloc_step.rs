@@ -65,6 +65,8 @@ unsafe impl GlobalAlloc for CountingAllocator {
     }
 }
 
+// The counting allocator forwards every call to `System`, and this test binary opens no plugin
+// library, so host and plugins never disagree on the allocator (framework/src/plugin.rs).
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
 
