@@ -47,13 +47,25 @@ def cli():
 
 @pytest.fixture(scope="session")
 def plugin_library():
-    """The path of a plugin library in target/release (lib prefix and extension left out, as
-    world files write it), failing when it was not built."""
+    """The path of a plugin library (lib prefix and extension left out, as world files write
+    it): target/release/, where `cargo build --workspace --release` puts it and the shipped
+    world files name it; built there with `cargo build --release -p <package>` when missing
+    (`cargo test` alone leaves the workspace's cdylibs in target/release/deps/ only)."""
 
     def find(name: str) -> pathlib.Path:
-        path = RELEASE / f"lib{name}.so"
-        if not path.is_file():
-            pytest.fail(f"{path} is missing: build it with `cargo build --release -p {name.replace('_', '-')}`")
-        return path
+        file = f"lib{name}.so"
+        if (RELEASE / file).is_file():
+            return RELEASE / file
+        package = name.replace("_", "-")
+        done = subprocess.run(
+            [os.environ.get("CARGO", "cargo"), "build", "--release", "--locked", "-p", package],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=1800,
+        )
+        if done.returncode != 0 or not (RELEASE / file).is_file():
+            pytest.fail(f"`cargo build --release -p {package}` did not build {RELEASE / file}:\n{done.stderr}")
+        return RELEASE / file
 
     return find
