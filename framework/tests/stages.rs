@@ -2,8 +2,8 @@
 //! `run_experiment` gives, and each hands the next what it promises.
 
 use cl1::experiment::{
-    ConvergenceRule, Experiment, Mode, RunOptions, Silent, TraceSelection, certify,
-    certify_and_plan, learn, report, results_json, run_experiment, track,
+    ConvergenceRule, Experiment, Learned, Mode, Planned, RunOptions, Silent, TraceSelection,
+    certify, certify_and_plan, learn, report, results_json, run_experiment, track,
 };
 
 fn forest(runs: usize) -> Experiment {
@@ -12,6 +12,14 @@ fn forest(runs: usize) -> Experiment {
     let mut e = Experiment::load(path).unwrap();
     e.monte_carlo.runs = runs;
     e
+}
+
+/// The learn stage, then the certify⇄plan iteration under `rule`.
+fn learn_and_plan(experiment: &Experiment, rule: ConvergenceRule) -> (Learned, Planned) {
+    let mut timings = Vec::new();
+    let learned = learn(experiment, &Silent, &mut timings).unwrap();
+    let planned = certify_and_plan(experiment, &learned, rule, &Silent, &mut timings).unwrap();
+    (learned, planned)
 }
 
 #[test]
@@ -72,16 +80,7 @@ fn a_certificate_for_larger_assumed_plan_bounds_is_no_smaller() {
     // the tube (the constants Δ_{u_d}, Δ_ẋ grow with it).
     let mut experiment = forest(1);
     experiment.monte_carlo.modes = vec![Mode::Cl1];
-    let mut timings = Vec::new();
-    let learned = learn(&experiment, &Silent, &mut timings).unwrap();
-    let planned = certify_and_plan(
-        &experiment,
-        &learned,
-        ConvergenceRule::default(),
-        &Silent,
-        &mut timings,
-    )
-    .unwrap();
+    let (learned, planned) = learn_and_plan(&experiment, ConvergenceRule::default());
     let assumed = planned.certified.assumed;
     let more = certify(&experiment, &learned, assumed.scaled(1.5)).unwrap();
     let (rho, rho_more) = (
@@ -102,13 +101,12 @@ fn a_round_limit_of_one_is_reported_when_the_plans_need_more() {
     // each mode's `within_assumed_bounds`.
     let mut experiment = forest(1);
     experiment.monte_carlo.modes = vec![Mode::Cl1];
-    let mut timings = Vec::new();
-    let learned = learn(&experiment, &Silent, &mut timings).unwrap();
     let rule = ConvergenceRule {
         max_rounds: 1,
         growth: 1.1,
     };
-    let planned = certify_and_plan(&experiment, &learned, rule, &Silent, &mut timings).unwrap();
+    let (learned, planned) = learn_and_plan(&experiment, rule);
+    let mut timings = Vec::new();
     let options = RunOptions {
         traces: TraceSelection::None,
         ..RunOptions::default()

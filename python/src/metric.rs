@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use cl1::Error;
 use cl1::ccm::{SynthesisPreset, SynthesisStatus, VerifySettings, metric_for_world, verify};
-use cl1::spec::system_by_name;
+use cl1::spec::{system_by_name, system_of_metric};
 use cl1::system::ControlAffineSystem;
 use nalgebra::DVector;
 use numpy::ndarray::{Array3, Array4};
@@ -28,27 +28,6 @@ pub struct Metric {
     system: Arc<dyn ControlAffineSystem>,
     /// The synthesis record (`metric.json`'s `synthesis`), when known.
     synthesis: Option<serde_json::Value>,
-}
-
-/// The system a metric file names, checked against the metric's dimension.
-fn system_of(
-    metric: &cl1::Metric,
-    path: &std::path::Path,
-) -> cl1::Result<Arc<dyn ControlAffineSystem>> {
-    let system = system_by_name(metric.system_name())
-        .map_err(|e| Error::bad_file(path, format!("field `system`: {e}")))?;
-    if system.state_dim() != metric.state_dim() {
-        return Err(Error::bad_file(
-            path,
-            format!(
-                "state_dim {} but `{}` has {} states",
-                metric.state_dim(),
-                system.name(),
-                system.state_dim()
-            ),
-        ));
-    }
-    Ok(system)
 }
 
 #[pymethods]
@@ -155,7 +134,7 @@ impl Metric {
         let (metric, file, system) = py
             .detach(|| {
                 let (metric, file) = cl1::Metric::load(&path)?;
-                let system = system_of(&metric, &path)?;
+                let system = system_of_metric(&metric, &path)?;
                 Ok((metric, file, system))
             })
             .py()?;
@@ -271,19 +250,9 @@ impl Metric {
                 ),
             ));
         }
-        let n = self.metric.state_dim();
-        let recorded: Option<Vec<usize>> = self
-            .synthesis
-            .as_ref()
-            .and_then(|s| s.get("points"))
-            .and_then(|p| serde_json::from_value(p.clone()).ok())
-            .filter(|p: &Vec<usize>| p.len() == n);
-        let settings = match (samples, recorded) {
-            (Some(k), _) => VerifySettings::uniform(&self.metric, k, random),
-            (None, Some(points)) => VerifySettings::denser_than(&points, 4, random),
-            (None, None) => VerifySettings::uniform(&self.metric, 21, random),
-        }
-        .with_time_budget(time_budget);
+        let settings =
+            VerifySettings::for_metric(&self.metric, self.synthesis.as_ref(), samples, random)
+                .with_time_budget(time_budget);
         let grid: f64 = settings.points.iter().map(|&p| p as f64).product();
         if !cl1::limits::within(grid, MAX_VERIFY_POINTS) {
             return Err(bad_argument(

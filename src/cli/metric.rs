@@ -15,7 +15,7 @@ use cl1::ccm::{
 };
 use cl1::numerics::Bounds;
 use cl1::report::write_file_atomically;
-use cl1::spec::system_by_name;
+use cl1::spec::{system_by_name, system_of_metric};
 use cl1::{Error, Result};
 use nalgebra::DVector;
 
@@ -368,34 +368,12 @@ pub fn verify_file(
         ));
     }
     let (metric, file) = Metric::load(path)?;
-    let system = system_by_name(metric.system_name())
-        .map_err(|e| Error::bad_file(path, format!("field `system`: {e}")))?;
+    let system = system_of_metric(&metric, path)?;
     if let Some(note) = cl1::input_matrix::finite_difference_note(&*system) {
         println!("note: {note}");
     }
-    if system.state_dim() != metric.state_dim() {
-        return Err(Error::bad_file(
-            path,
-            format!(
-                "state_dim {} but `{}` has {} states",
-                metric.state_dim(),
-                system.name(),
-                system.state_dim()
-            ),
-        ));
-    }
-    let recorded: Option<Vec<usize>> = file
-        .synthesis
-        .as_ref()
-        .and_then(|s| s.get("points"))
-        .and_then(|p| serde_json::from_value(p.clone()).ok())
-        .filter(|p: &Vec<usize>| p.len() == metric.state_dim());
-    let settings = match (samples, recorded) {
-        (Some(n), _) => VerifySettings::uniform(&metric, n, random),
-        (None, Some(points)) => VerifySettings::denser_than(&points, 4, random),
-        (None, None) => VerifySettings::uniform(&metric, 21, random),
-    }
-    .with_time_budget(time_budget);
+    let settings = VerifySettings::for_metric(&metric, file.synthesis.as_ref(), samples, random)
+        .with_time_budget(time_budget);
     let grid: f64 = settings.points.iter().map(|&p| p as f64).product();
     if !cl1::limits::within(grid, MAX_VERIFY_POINTS) {
         return Err(Error::setting(

@@ -366,6 +366,40 @@ mod tests {
         dphi
     }
 
+    /// Central differences of the gradient at `z` against the Hessian bounds `hess` of a cell
+    /// holding `z`.
+    fn check_hessian_bounds(basis: &Basis, z: &[f64], exps: &[u32], hess: &[f64]) {
+        let (p, k) = (z.len(), basis.len());
+        for l in 0..p {
+            let step = 1e-6 * (1.0 + z[l].abs());
+            let (mut up, mut down) = (z.to_vec(), z.to_vec());
+            up[l] += step;
+            down[l] -= step;
+            let (gu, gd) = (gradient(basis, &up, exps), gradient(basis, &down, exps));
+            for q in 0..k {
+                for j in 0..p {
+                    let fd = (gu[q * p + j] - gd[q * p + j]) / (2.0 * step);
+                    let bound = hess[(q * p + j) * p + l];
+                    assert!(
+                        fd.abs() <= bound * (1.0 + 1e-4) + 1e-6,
+                        "{basis:?} ∂²φ_{q}/∂z_{j}∂z_{l} ≈ {fd} above {bound} at {z:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The gradient at `z` within the gradient bounds `grad` of a cell holding `z`.
+    fn check_gradient_bounds(basis: &Basis, z: &[f64], exps: &[u32], grad: &[f64]) {
+        for (q, g) in gradient(basis, z, exps).iter().enumerate() {
+            assert!(
+                g.abs() <= grad[q],
+                "{basis:?} ∂φ entry {q}: {g} above its bound {} at {z:?}",
+                grad[q]
+            );
+        }
+    }
+
     /// On random cells the deviation and remainder bounds are at least the largest values seen
     /// on dense samples of the cell (and the deviation bound not wildly above it).
     fn check(basis: &Basis, ranges: &[(f64, f64)], seed: u64) {
@@ -408,32 +442,9 @@ mod tests {
                 }
                 values(basis, &z, &exps, &mut phi);
                 if s < 100 {
-                    // Central differences of the gradient against the Hessian bounds.
-                    for l in 0..p {
-                        let step = 1e-6 * (1.0 + z[l].abs());
-                        let (mut up, mut down) = (z.clone(), z.clone());
-                        up[l] += step;
-                        down[l] -= step;
-                        let (gu, gd) = (gradient(basis, &up, &exps), gradient(basis, &down, &exps));
-                        for q in 0..k {
-                            for j in 0..p {
-                                let fd = (gu[q * p + j] - gd[q * p + j]) / (2.0 * step);
-                                let bound = hess[(q * p + j) * p + l];
-                                assert!(
-                                    fd.abs() <= bound * (1.0 + 1e-4) + 1e-6,
-                                    "{basis:?} ∂²φ_{q}/∂z_{j}∂z_{l} ≈ {fd} above {bound} at {z:?}"
-                                );
-                            }
-                        }
-                    }
+                    check_hessian_bounds(basis, &z, &exps, &hess);
                 }
-                for (q, g) in gradient(basis, &z, &exps).iter().enumerate() {
-                    assert!(
-                        g.abs() <= grad[q],
-                        "{basis:?} ∂φ entry {q}: {g} above its bound {} on {centre:?} ± {half:?}",
-                        grad[q]
-                    );
-                }
+                check_gradient_bounds(basis, &z, &exps, &grad);
                 for q in 0..k {
                     seen[q] = seen[q].max((phi[q] - phi_c[q]).abs());
                     let linear: f64 = (0..p).map(|j| grad_c[q * p + j] * (z[j] - centre[j])).sum();

@@ -245,21 +245,10 @@ pub fn killing_gain(
     }
     let basis = metric.basis();
     let exponents = basis.exponents();
-    let domain_w = metric.domain();
     let p = coords.len();
-    let (mut lower, mut upper) = (vec![0.0; p], vec![0.0; p]);
-    for (j, &i) in coords.iter().enumerate() {
-        let (mut lo, mut hi) = (set.lower[i], set.upper[i]);
-        if !basis.is_periodic(j) {
-            lo = lo.max(domain_w.lower[i]);
-            hi = hi.min(domain_w.upper[i]);
-        }
-        if !(lo <= hi && lo.is_finite() && hi.is_finite()) {
-            return Ok(None);
-        }
-        (lower[j], upper[j]) = (lo, hi);
-    }
-    let domain = Bounds::from_slices(&lower, &upper)?;
+    let Some(domain) = killing_domain(metric, set)? else {
+        return Ok(None);
+    };
     let norms: Vec<f64> = metric
         .coefficients()
         .iter()
@@ -290,22 +279,7 @@ pub fn killing_gain(
             y.view_mut((j * m, 0), (m, n))
                 .copy_from(&(&b_pinv * d * &keep));
             basis.hessian_bounds(centre, half, &exponents, &mut hess);
-            let spread: f64 = norms
-                .iter()
-                .enumerate()
-                .map(|(k, wk)| {
-                    let along: f64 = coords
-                        .iter()
-                        .enumerate()
-                        .filter(|&(_, &i)| b[(i, j)] != 0.0)
-                        .map(|(l, &i)| {
-                            let h: f64 = (0..p).map(|q| hess[(k * p + l) * p + q] * half[q]).sum();
-                            b[(i, j)].abs() * h
-                        })
-                        .sum();
-                    if along == 0.0 { 0.0 } else { along * wk }
-                })
-                .sum();
+            let spread = column_spread(&norms, &coords, &b, j, &hess, half);
             d_spread_sq += spread * spread;
         }
         let delta_y = b_pinv_norm * d_spread_sq.sqrt();
@@ -326,6 +300,57 @@ pub fn killing_gain(
         (value.sqrt(), (value + spread + margin).sqrt())
     })?;
     Ok(Some((r.upper, r.cells)))
+}
+
+/// The search box of [`killing_gain`]: the metric's coordinates in `set`, clipped to the
+/// metric's box in every non-periodic one; `None` when a coordinate has no finite range.
+fn killing_domain(metric: &Metric, set: &Bounds) -> Result<Option<Bounds>> {
+    let coords = metric.coordinates();
+    let domain_w = metric.domain();
+    let p = coords.len();
+    let (mut lower, mut upper) = (vec![0.0; p], vec![0.0; p]);
+    for (j, &i) in coords.iter().enumerate() {
+        let (mut lo, mut hi) = (set.lower[i], set.upper[i]);
+        if !metric.basis().is_periodic(j) {
+            lo = lo.max(domain_w.lower[i]);
+            hi = hi.min(domain_w.upper[i]);
+        }
+        if !(lo <= hi && lo.is_finite() && hi.is_finite()) {
+            return Ok(None);
+        }
+        (lower[j], upper[j]) = (lo, hi);
+    }
+    Ok(Some(Bounds::from_slices(&lower, &upper)?))
+}
+
+/// `Σ_k Σ_l |B_{i_l j}| (Σ_q H_klq h_q) ‖W_k‖ ≥ ‖D_j(x) − D_j(c)‖` on the cell of
+/// half-widths `half`, from the basis' second-derivative bounds `hess` (`H_klq` at
+/// `(k·p + l)·p + q`).
+fn column_spread(
+    norms: &[f64],
+    coords: &[usize],
+    b: &DMatrix<f64>,
+    j: usize,
+    hess: &[f64],
+    half: &[f64],
+) -> f64 {
+    let p = coords.len();
+    norms
+        .iter()
+        .enumerate()
+        .map(|(k, wk)| {
+            let along: f64 = coords
+                .iter()
+                .enumerate()
+                .filter(|&(_, &i)| b[(i, j)] != 0.0)
+                .map(|(l, &i)| {
+                    let h: f64 = (0..p).map(|q| hess[(k * p + l) * p + q] * half[q]).sum();
+                    b[(i, j)].abs() * h
+                })
+                .sum();
+            if along == 0.0 { 0.0 } else { along * wk }
+        })
+        .sum()
 }
 
 /// The rigorous feedback constants of `metric` for `system` on `set`; `None` when the system

@@ -169,63 +169,75 @@ impl CcmLaw {
             };
         }
         let m = k.len();
-        let a = self.last_a;
-        let mut rows = Vec::new();
-        let mut cols = Vec::new();
-        let mut vals = Vec::new();
-        let mut rhs = Vec::new();
-        if a > 0.0 {
-            for j in 0..m {
-                rows.push(0);
-                cols.push(j);
-                vals.push(self.bvec[j]);
-            }
-            rhs.push(-a);
-        }
-        for j in 0..m {
-            if bounds.upper[j].is_finite() {
-                rows.push(rhs.len());
-                cols.push(j);
-                vals.push(1.0);
-                rhs.push(bounds.upper[j] - u_d[j]);
-            }
-            if bounds.lower[j].is_finite() {
-                rows.push(rhs.len());
-                cols.push(j);
-                vals.push(-1.0);
-                rhs.push(u_d[j] - bounds.lower[j]);
-            }
-        }
-        let a_mat = CscMatrix::new_from_triplets(rhs.len(), m, rows, cols, vals);
-        let p =
-            CscMatrix::new_from_triplets(m, m, (0..m).collect(), (0..m).collect(), vec![2.0; m]);
-        let q = vec![0.0; m];
-        let cones = [SupportedConeT::NonnegativeConeT(rhs.len())];
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .build()
-            .expect("static settings");
-        let status = match DefaultSolver::new(&p, &q, &a_mat, &rhs, &cones, settings) {
-            Ok(mut solver) => {
-                solver.solve();
-                match solver.solution.status {
-                    SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                        k.copy_from_slice(&solver.solution.x);
-                        QpStatus::Solved
-                    }
-                    SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                        QpStatus::Infeasible
-                    }
-                    _ => QpStatus::Failed,
-                }
-            }
-            Err(_) => QpStatus::Failed,
-        };
+        let status = solve_bounded_qp(&self.bvec, self.last_a, u_d, bounds, k);
         if status != QpStatus::Solved {
             for j in 0..m {
                 k[j] = (u_d[j] + k[j]).clamp(bounds.lower[j], bounds.upper[j]) - u_d[j];
             }
         }
         status
+    }
+}
+
+/// `min ‖k‖²` s.t. `bᵀk ≤ −a` (when `a > 0`) and `u_min − u_d ≤ k ≤ u_max − u_d` (finite
+/// bounds only), by Clarabel; `k` holds the minimiser when solved and is left unchanged
+/// otherwise.
+fn solve_bounded_qp(
+    bvec: &DVector<f64>,
+    a: f64,
+    u_d: &DVector<f64>,
+    bounds: &Bounds,
+    k: &mut DVector<f64>,
+) -> QpStatus {
+    let m = k.len();
+    let mut rows = Vec::new();
+    let mut cols = Vec::new();
+    let mut vals = Vec::new();
+    let mut rhs = Vec::new();
+    if a > 0.0 {
+        for j in 0..m {
+            rows.push(0);
+            cols.push(j);
+            vals.push(bvec[j]);
+        }
+        rhs.push(-a);
+    }
+    for j in 0..m {
+        if bounds.upper[j].is_finite() {
+            rows.push(rhs.len());
+            cols.push(j);
+            vals.push(1.0);
+            rhs.push(bounds.upper[j] - u_d[j]);
+        }
+        if bounds.lower[j].is_finite() {
+            rows.push(rhs.len());
+            cols.push(j);
+            vals.push(-1.0);
+            rhs.push(u_d[j] - bounds.lower[j]);
+        }
+    }
+    let a_mat = CscMatrix::new_from_triplets(rhs.len(), m, rows, cols, vals);
+    let p = CscMatrix::new_from_triplets(m, m, (0..m).collect(), (0..m).collect(), vec![2.0; m]);
+    let q = vec![0.0; m];
+    let cones = [SupportedConeT::NonnegativeConeT(rhs.len())];
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .build()
+        .expect("static settings");
+    match DefaultSolver::new(&p, &q, &a_mat, &rhs, &cones, settings) {
+        Ok(mut solver) => {
+            solver.solve();
+            match solver.solution.status {
+                SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                    k.copy_from_slice(&solver.solution.x);
+                    QpStatus::Solved
+                }
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    QpStatus::Infeasible
+                }
+                _ => QpStatus::Failed,
+            }
+        }
+        Err(_) => QpStatus::Failed,
     }
 }

@@ -395,6 +395,89 @@ fn search_domain(metric: &Metric) -> Result<Bounds> {
     Bounds::from_slices(&lo, &hi)
 }
 
+/// The buffers of one cell: the point `x` (the cell's centre in the metric's coordinates,
+/// zeros elsewhere), `W(c)`, `D_j`, `φ(c)`, `∂φ(c)`, the deviation and remainder bounds, and
+/// the coefficient norms.
+struct CellBuffers {
+    exponents: Vec<u32>,
+    norms: Vec<f64>,
+    w: DMatrix<f64>,
+    grads: Vec<DMatrix<f64>>,
+    x: Vec<f64>,
+    phi: Vec<f64>,
+    dphi: Vec<f64>,
+    powers: Vec<f64>,
+    dev: Vec<f64>,
+    rem: Vec<f64>,
+}
+
+impl CellBuffers {
+    fn new(metric: &Metric) -> Self {
+        let n = metric.state_dim();
+        let basis = &metric.basis;
+        let p = metric.coordinates().len();
+        let k = basis.len();
+        Self {
+            exponents: basis.exponents(),
+            norms: coefficient_norms(metric),
+            w: DMatrix::zeros(n, n),
+            grads: vec![DMatrix::zeros(n, n); p],
+            x: vec![0.0; n],
+            phi: vec![0.0; k],
+            dphi: vec![0.0; k * p.max(1)],
+            powers: vec![0.0; basis.scratch_len()],
+            dev: vec![0.0; k],
+            rem: vec![0.0; k],
+        }
+    }
+
+    /// W(c) = Σ φ_k(c) W_k and D_j = Σ_k ∂_jφ_k(c) W_k at `z` (the metric's coordinates),
+    /// without clamping: every cell lies in the box (a periodic coordinate is never clamped).
+    fn load(&mut self, metric: &Metric, z: &[f64]) {
+        let p = z.len();
+        for (j, &i) in metric.coordinates().iter().enumerate() {
+            self.x[i] = z[j];
+        }
+        metric.basis.eval(
+            z,
+            &self.exponents,
+            &mut self.powers,
+            &mut self.phi,
+            &mut self.dphi,
+        );
+        self.w.fill(0.0);
+        for g in self.grads.iter_mut() {
+            g.fill(0.0);
+        }
+        for (q, wk) in metric.coefficients.iter().enumerate() {
+            if self.phi[q] != 0.0 {
+                add_scaled(&mut self.w, self.phi[q], wk);
+            }
+            for (j, g) in self.grads.iter_mut().enumerate() {
+                let d = self.dphi[q * p + j];
+                if d != 0.0 {
+                    add_scaled(g, d, wk);
+                }
+            }
+        }
+    }
+
+    /// The cell of half-widths `half` around the loaded centre.
+    fn view<'a>(&'a self, half: &'a [f64]) -> CellView<'a> {
+        CellView {
+            x: &self.x,
+            half,
+            w: &self.w,
+            grads: &self.grads,
+            phi: &self.phi,
+            dphi: &self.dphi,
+            dev: &self.dev,
+            rem: &self.rem,
+            norms: &self.norms,
+        }
+    }
+}
+
 /// Runs the search of `cell` (returning `(f(c), U)`), or one evaluation for a constant metric;
 /// `negate` marks a search of `−f` whose result is an infimum of `f`.
 fn search(
@@ -403,133 +486,25 @@ fn search(
     negate: bool,
     mut cell: impl FnMut(&CellView<'_>) -> (f64, f64),
 ) -> Result<RigorousBound> {
-    let n = metric.state_dim();
-    let basis = &metric.basis;
-    let coords = metric.coordinates().to_vec();
-    let p = coords.len();
-    let exponents = basis.exponents();
-    let norms = coefficient_norms(metric);
-    let k = basis.len();
-    let mut w = DMatrix::zeros(n, n);
-    let mut grads = vec![DMatrix::zeros(n, n); p];
-    let mut x = vec![0.0; n];
-    let mut phi = vec![0.0; k];
-    let mut dphi = vec![0.0; k * p.max(1)];
-    let mut powers = vec![0.0; basis.scratch_len()];
-    let mut dev = vec![0.0; k];
-    let mut rem = vec![0.0; k];
     let sign = if negate { -1.0 } else { 1.0 };
-
-    // W(c) = Σ φ_k(c) W_k and D_j = Σ_k ∂_jφ_k(c) W_k, without clamping: every cell lies in
-    // the box (a periodic coordinate is never clamped).
-    fn load(
-        metric: &Metric,
-        z: &[f64],
-        exponents: &[u32],
-        powers: &mut [f64],
-        (phi, dphi): (&mut [f64], &mut [f64]),
-        w: &mut DMatrix<f64>,
-        grads: &mut [DMatrix<f64>],
-    ) {
-        let p = z.len();
-        metric.basis.eval(z, exponents, powers, phi, dphi);
-        w.fill(0.0);
-        for g in grads.iter_mut() {
-            g.fill(0.0);
-        }
-        for (q, wk) in metric.coefficients.iter().enumerate() {
-            if phi[q] != 0.0 {
-                add_scaled(w, phi[q], wk);
-            }
-            for (j, g) in grads.iter_mut().enumerate() {
-                let d = dphi[q * p + j];
-                if d != 0.0 {
-                    add_scaled(g, d, wk);
-                }
-            }
-        }
-    }
-
+    let mut buffers = CellBuffers::new(metric);
     if metric.is_constant() {
-        // Constant φ: one evaluation, zero deviation, exact.
-        let z: Vec<f64> = coords
-            .iter()
-            .map(|&i| {
-                let (a, b) = (metric.domain.lower[i], metric.domain.upper[i]);
-                let mid = if a.is_finite() && b.is_finite() {
-                    0.5 * (a + b)
-                } else if a.is_finite() {
-                    a
-                } else if b.is_finite() {
-                    b
-                } else {
-                    0.0
-                };
-                x[i] = mid;
-                mid
-            })
-            .collect();
-        load(
-            metric,
-            &z,
-            &exponents,
-            &mut powers,
-            (&mut phi, &mut dphi),
-            &mut w,
-            &mut grads,
-        );
-        let half = vec![0.0; p];
-        let view = CellView {
-            x: &x,
-            half: &half,
-            w: &w,
-            grads: &grads,
-            phi: &phi,
-            dphi: &dphi,
-            dev: &dev,
-            rem: &rem,
-            norms: &norms,
-        };
-        let (v, _) = cell(&view);
-        return Ok(RigorousBound {
-            value: sign * v,
-            attained: sign * v,
-            at: x,
-            cells: 1,
-            converged: true,
-        });
+        return Ok(constant_metric_bound(metric, &mut buffers, sign, cell));
     }
-
+    let coords = metric.coordinates();
     let domain = search_domain(metric)?;
     let r = maximize(&domain, settings, |centre, half| {
-        for (j, &i) in coords.iter().enumerate() {
-            x[i] = centre[j];
-        }
-        load(
-            metric,
-            centre,
-            &exponents,
-            &mut powers,
-            (&mut phi, &mut dphi),
-            &mut w,
-            &mut grads,
-        );
-        basis.deviation_bounds(centre, half, &exponents, &mut dev);
-        basis.remainder_bounds(centre, half, &exponents, &mut rem);
-        let view = CellView {
-            x: &x,
-            half,
-            w: &w,
-            grads: &grads,
-            phi: &phi,
-            dphi: &dphi,
-            dev: &dev,
-            rem: &rem,
-            norms: &norms,
-        };
-        cell(&view)
+        buffers.load(metric, centre);
+        let exponents = &buffers.exponents;
+        metric
+            .basis
+            .deviation_bounds(centre, half, exponents, &mut buffers.dev);
+        metric
+            .basis
+            .remainder_bounds(centre, half, exponents, &mut buffers.rem);
+        cell(&buffers.view(half))
     })?;
-    let mut at = vec![0.0; n];
+    let mut at = vec![0.0; metric.state_dim()];
     for (j, &i) in coords.iter().enumerate() {
         at[i] = r.argmax[j];
     }
@@ -540,4 +515,40 @@ fn search(
         cells: r.cells,
         converged: r.converged,
     })
+}
+
+/// A constant metric (constant `φ`): one evaluation at the box's midpoint (a finite end, or 0,
+/// in an unbounded coordinate), zero deviation, exact.
+fn constant_metric_bound(
+    metric: &Metric,
+    buffers: &mut CellBuffers,
+    sign: f64,
+    mut cell: impl FnMut(&CellView<'_>) -> (f64, f64),
+) -> RigorousBound {
+    let z: Vec<f64> = metric
+        .coordinates()
+        .iter()
+        .map(|&i| {
+            let (a, b) = (metric.domain.lower[i], metric.domain.upper[i]);
+            if a.is_finite() && b.is_finite() {
+                0.5 * (a + b)
+            } else if a.is_finite() {
+                a
+            } else if b.is_finite() {
+                b
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    buffers.load(metric, &z);
+    let half = vec![0.0; z.len()];
+    let (v, _) = cell(&buffers.view(&half));
+    RigorousBound {
+        value: sign * v,
+        attained: sign * v,
+        at: buffers.x.clone(),
+        cells: 1,
+        converged: true,
+    }
 }

@@ -136,85 +136,8 @@ impl Metric {
     /// `(0, MAX_LAMBDA]`, `w` and `α` bounds in `[1/MAX_METRIC_BOUND, MAX_METRIC_BOUND]` and
     /// ordered, finite coefficients.
     pub fn from_file(file: &MetricFile) -> Result<Self> {
-        if file.format != METRIC_FORMAT {
-            return Err(Error::setting(
-                "format",
-                format!("expected \"{METRIC_FORMAT}\", got \"{}\"", file.format),
-            ));
-        }
-        // A contraction rate or a metric bound outside these ranges is no metric anyone
-        // synthesised: its checks would overflow or pass vacuously.
-        let num = crate::limits::num;
-        if !(file.lambda.is_finite() && file.lambda > 0.0 && file.lambda <= MAX_LAMBDA) {
-            return Err(Error::setting(
-                "lambda",
-                format!(
-                    "expected a contraction rate in (0, {}], got {}",
-                    num(MAX_LAMBDA),
-                    num(file.lambda)
-                ),
-            ));
-        }
-        for (name, v) in [
-            ("w_lower", file.w_lower),
-            ("w_upper", file.w_upper),
-            ("alpha_lower", file.alpha_lower),
-            ("alpha_upper", file.alpha_upper),
-        ] {
-            if !(v.is_finite() && (1.0 / MAX_METRIC_BOUND..=MAX_METRIC_BOUND).contains(&v)) {
-                return Err(Error::setting(
-                    name,
-                    format!(
-                        "expected a bound in [{}, {}], got {}",
-                        num(1.0 / MAX_METRIC_BOUND),
-                        num(MAX_METRIC_BOUND),
-                        num(v)
-                    ),
-                ));
-            }
-        }
-        if file.w_lower > file.w_upper || file.alpha_lower > file.alpha_upper {
-            return Err(Error::setting(
-                "w_lower/w_upper",
-                format!(
-                    "expected w_lower ≤ w_upper and alpha_lower ≤ alpha_upper, got w = [{}, {}], α = [{}, {}]",
-                    num(file.w_lower),
-                    num(file.w_upper),
-                    num(file.alpha_lower),
-                    num(file.alpha_upper)
-                ),
-            ));
-        }
-        if let Some(k) = file.coefficients.iter().position(|rows| {
-            rows.iter()
-                .flatten()
-                .any(|v| !v.is_finite() || v.abs() > crate::limits::MAX_MAGNITUDE)
-        }) {
-            return Err(Error::setting(
-                "coefficients",
-                format!(
-                    "coefficient {k} has an entry that is not finite or exceeds {} in magnitude",
-                    num(crate::limits::MAX_MAGNITUDE)
-                ),
-            ));
-        }
-        let n = file.state_dim;
-        if file.domain.lower.len() != n || file.domain.upper.len() != n {
-            return Err(Error::setting(
-                "box",
-                format!("lower and upper must have state_dim = {n} entries"),
-            ));
-        }
-        let mut coefficients = Vec::with_capacity(file.coefficients.len());
-        for (k, rows) in file.coefficients.iter().enumerate() {
-            if rows.len() != n || rows.iter().any(|r| r.len() != n) {
-                return Err(Error::setting(
-                    "coefficients",
-                    format!("coefficient {k} must be {n}×{n}"),
-                ));
-            }
-            coefficients.push(DMatrix::from_fn(n, n, |r, c| rows[r][c]));
-        }
+        check_scalars(file)?;
+        let coefficients = coefficient_matrices(file)?;
         let consistent = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
         if !consistent(file.alpha_lower * file.w_upper, 1.0)
             || !consistent(file.alpha_upper * file.w_lower, 1.0)
@@ -259,4 +182,95 @@ impl Metric {
         let metric = Metric::from_file(&file).map_err(|e| Error::bad_file(path, e.to_string()))?;
         Ok((metric, file))
     }
+}
+
+/// The format, `lambda` in `(0, MAX_LAMBDA]`, and the `w` and `α` bounds in
+/// `[1/MAX_METRIC_BOUND, MAX_METRIC_BOUND]` and ordered. A contraction rate or a metric bound
+/// outside these ranges is no metric anyone synthesised: its checks would overflow or pass
+/// vacuously.
+fn check_scalars(file: &MetricFile) -> Result<()> {
+    if file.format != METRIC_FORMAT {
+        return Err(Error::setting(
+            "format",
+            format!("expected \"{METRIC_FORMAT}\", got \"{}\"", file.format),
+        ));
+    }
+    let num = crate::limits::num;
+    if !(file.lambda.is_finite() && file.lambda > 0.0 && file.lambda <= MAX_LAMBDA) {
+        return Err(Error::setting(
+            "lambda",
+            format!(
+                "expected a contraction rate in (0, {}], got {}",
+                num(MAX_LAMBDA),
+                num(file.lambda)
+            ),
+        ));
+    }
+    for (name, v) in [
+        ("w_lower", file.w_lower),
+        ("w_upper", file.w_upper),
+        ("alpha_lower", file.alpha_lower),
+        ("alpha_upper", file.alpha_upper),
+    ] {
+        if !(v.is_finite() && (1.0 / MAX_METRIC_BOUND..=MAX_METRIC_BOUND).contains(&v)) {
+            return Err(Error::setting(
+                name,
+                format!(
+                    "expected a bound in [{}, {}], got {}",
+                    num(1.0 / MAX_METRIC_BOUND),
+                    num(MAX_METRIC_BOUND),
+                    num(v)
+                ),
+            ));
+        }
+    }
+    if file.w_lower > file.w_upper || file.alpha_lower > file.alpha_upper {
+        return Err(Error::setting(
+            "w_lower/w_upper",
+            format!(
+                "expected w_lower ≤ w_upper and alpha_lower ≤ alpha_upper, got w = [{}, {}], α = [{}, {}]",
+                num(file.w_lower),
+                num(file.w_upper),
+                num(file.alpha_lower),
+                num(file.alpha_upper)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The coefficients `W_k` as `n × n` matrices, each entry finite and within
+/// `MAX_MAGNITUDE`, with a box of `n` entries.
+fn coefficient_matrices(file: &MetricFile) -> Result<Vec<DMatrix<f64>>> {
+    if let Some(k) = file.coefficients.iter().position(|rows| {
+        rows.iter()
+            .flatten()
+            .any(|v| !v.is_finite() || v.abs() > crate::limits::MAX_MAGNITUDE)
+    }) {
+        return Err(Error::setting(
+            "coefficients",
+            format!(
+                "coefficient {k} has an entry that is not finite or exceeds {} in magnitude",
+                crate::limits::num(crate::limits::MAX_MAGNITUDE)
+            ),
+        ));
+    }
+    let n = file.state_dim;
+    if file.domain.lower.len() != n || file.domain.upper.len() != n {
+        return Err(Error::setting(
+            "box",
+            format!("lower and upper must have state_dim = {n} entries"),
+        ));
+    }
+    let mut coefficients = Vec::with_capacity(file.coefficients.len());
+    for (k, rows) in file.coefficients.iter().enumerate() {
+        if rows.len() != n || rows.iter().any(|r| r.len() != n) {
+            return Err(Error::setting(
+                "coefficients",
+                format!("coefficient {k} must be {n}×{n}"),
+            ));
+        }
+        coefficients.push(DMatrix::from_fn(n, n, |r, c| rows[r][c]));
+    }
+    Ok(coefficients)
 }

@@ -83,42 +83,14 @@ pub(super) fn sup_contraction(
     settings: &SearchSettings,
 ) -> Result<Option<RigorousC1>> {
     let n = system.state_dim();
-    let (Some(drift), Some(jac)) = (system.drift_bounds(), system.analytic_jacobians()) else {
+    let Some(drift) = system.drift_bounds() else {
         return Ok(None);
     };
-    if !jac.input_matrix_is_constant() || !set.is_compact() || metric.state_dim() != n {
+    let Some(coords) = search_coordinates(metric, system, set) else {
         return Ok(None);
-    }
+    };
     let metric_coords = metric.coordinates().to_vec();
-    // The cell bounds assume W unclamped: every non-periodic coordinate of W must stay inside
-    // the metric's box on the set.
-    let domain_w = metric.domain();
-    for (j, &i) in metric_coords.iter().enumerate() {
-        let inside = set.lower[i] >= domain_w.lower[i] && set.upper[i] <= domain_w.upper[i];
-        if !(inside || metric.basis().is_periodic(j)) {
-            return Ok(None);
-        }
-    }
-    // ∂_f W ≡ 0 needs f_i ≡ 0 on the set for every coordinate W depends on.
-    let mut range = vec![crate::numerics::Interval::point(0.0); n];
-    drift.drift_range(set, &mut range);
-    if metric_coords
-        .iter()
-        .any(|&i| range[i].lo != 0.0 || range[i].hi != 0.0)
-    {
-        return Ok(None);
-    }
     let (mut lo, mut hi) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
-    if !drift.drift_jacobian_range(set, &mut lo, &mut hi) {
-        return Ok(None);
-    }
-    let mut coords: Vec<usize> = metric_coords.clone();
-    for &i in drift.drift_coordinates() {
-        if !coords.contains(&i) {
-            coords.push(i);
-        }
-    }
-    coords.sort_unstable();
     let basis = metric.basis();
     let exponents = basis.exponents();
     let norms: Vec<f64> = metric
@@ -163,31 +135,11 @@ pub(super) fn sup_contraction(
         metric.eval(x.as_slice(), &mut ws, &mut w, None);
         system.df_dx(&x, &mut a);
         let f = &a * &w + &w * a.transpose() + &w * (2.0 * lambda);
-        // Weyl: both targets move by at most ‖F(x) − F(c)‖ (B⊥ orthonormal, BBᵀ constant).
-        let (value, size) = match target {
-            Target::Kernel => (
-                (b_perp.transpose() * &f * &b_perp)
-                    .symmetric_eigen()
-                    .eigenvalues
-                    .max(),
-                f.norm(),
-            ),
-            Target::Multiplier(rho) => (
-                (&f - &bbt * rho).symmetric_eigen().eigenvalues.max(),
-                f.norm() + rho * bbt.norm(),
-            ),
-        };
+        let (value, size) = target.eval(&f, &b_perp, &bbt);
         basis.deviation_bounds(&zc, &zh, &exponents, &mut dev);
         let dw_dev: f64 = dev.iter().zip(&norms).map(|(d, w)| d * w).sum();
         drift.drift_jacobian_range(&cell, &mut lo, &mut hi);
-        let da = (0..n)
-            .flat_map(|i| (0..n).map(move |j| (i, j)))
-            .map(|(i, j)| {
-                let c = a[(i, j)];
-                (hi[(i, j)] - c).abs().max((c - lo[(i, j)]).abs()).powi(2)
-            })
-            .sum::<f64>()
-            .sqrt();
+        let da = enclosure_radius(&a, &lo, &hi);
         let (w_norm, a_norm) = (w.norm(), a.norm());
         let spread = 2.0 * (da * (w_norm + dw_dev) + a_norm * dw_dev) + 2.0 * lambda * dw_dev;
         let margin = super::ROUNDING_MARGIN * (size + spread);
@@ -199,4 +151,83 @@ pub(super) fn sup_contraction(
         cells: r.cells,
         converged: r.converged,
     }))
+}
+
+/// The coordinates the search runs over (the metric's and the drift's, sorted) when the
+/// system and set are in the class of the module docs: drift bounds with a Jacobian
+/// enclosure, analytic Jacobians declaring `B` constant, a compact set inside the metric's
+/// box in every non-periodic coordinate of `W` (the cell bounds assume `W` unclamped), and
+/// `f_i ≡ 0` on the set for every coordinate `W` depends on (`∂_f W ≡ 0`). `None` otherwise.
+fn search_coordinates(
+    metric: &Metric,
+    system: &dyn ControlAffineSystem,
+    set: &Bounds,
+) -> Option<Vec<usize>> {
+    let n = system.state_dim();
+    let (drift, jac) = (system.drift_bounds()?, system.analytic_jacobians()?);
+    if !jac.input_matrix_is_constant() || !set.is_compact() || metric.state_dim() != n {
+        return None;
+    }
+    let metric_coords = metric.coordinates();
+    let domain_w = metric.domain();
+    for (j, &i) in metric_coords.iter().enumerate() {
+        let inside = set.lower[i] >= domain_w.lower[i] && set.upper[i] <= domain_w.upper[i];
+        if !(inside || metric.basis().is_periodic(j)) {
+            return None;
+        }
+    }
+    let mut range = vec![crate::numerics::Interval::point(0.0); n];
+    drift.drift_range(set, &mut range);
+    if metric_coords
+        .iter()
+        .any(|&i| range[i].lo != 0.0 || range[i].hi != 0.0)
+    {
+        return None;
+    }
+    let (mut lo, mut hi) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    if !drift.drift_jacobian_range(set, &mut lo, &mut hi) {
+        return None;
+    }
+    let mut coords: Vec<usize> = metric_coords.to_vec();
+    for &i in drift.drift_coordinates() {
+        if !coords.contains(&i) {
+            coords.push(i);
+        }
+    }
+    coords.sort_unstable();
+    Some(coords)
+}
+
+impl Target {
+    /// `(λ_max(target(F)), s)` with `s` bounding how far the target's largest eigenvalue can
+    /// move when `F` does (Weyl: by at most `‖F(x) − F(c)‖`, `B⊥` orthonormal, `BBᵀ`
+    /// constant); `s` scales the rounding margin.
+    fn eval(self, f: &DMatrix<f64>, b_perp: &DMatrix<f64>, bbt: &DMatrix<f64>) -> (f64, f64) {
+        match self {
+            Target::Kernel => (
+                (b_perp.transpose() * f * b_perp)
+                    .symmetric_eigen()
+                    .eigenvalues
+                    .max(),
+                f.norm(),
+            ),
+            Target::Multiplier(rho) => (
+                (f - bbt * rho).symmetric_eigen().eigenvalues.max(),
+                f.norm() + rho * bbt.norm(),
+            ),
+        }
+    }
+}
+
+/// `Δ_A`: the Frobenius norm of the largest deviation of the enclosure `[lo, hi]` from `a`.
+fn enclosure_radius(a: &DMatrix<f64>, lo: &DMatrix<f64>, hi: &DMatrix<f64>) -> f64 {
+    let n = a.nrows();
+    (0..n)
+        .flat_map(|i| (0..a.ncols()).map(move |j| (i, j)))
+        .map(|(i, j)| {
+            let c = a[(i, j)];
+            (hi[(i, j)] - c).abs().max((c - lo[(i, j)]).abs()).powi(2)
+        })
+        .sum::<f64>()
+        .sqrt()
 }

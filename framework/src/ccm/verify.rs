@@ -24,9 +24,10 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::dense::add_scaled;
-use super::metric::Metric;
+use super::metric::{Metric, MetricWorkspace};
 use super::metric_bounds::{RigorousBound, w_lower_bound_with, w_upper_bound_with};
 use super::sampling::Grid;
+use crate::Bounds;
 use crate::error::{Error, Result};
 use crate::numerics::branch_and_bound::SearchSettings;
 use crate::system::ControlAffineSystem;
@@ -72,6 +73,26 @@ impl VerifySettings {
             random_states,
             seed: 0,
             time_budget: None,
+        }
+    }
+
+    /// The grid of `cl1 metric verify`: `samples` per bounded coordinate when given; else 4
+    /// times denser than the synthesis grid the metric file records (`synthesis.points`, one
+    /// entry per state); else 21 per bounded coordinate.
+    pub fn for_metric(
+        metric: &Metric,
+        synthesis: Option<&serde_json::Value>,
+        samples: Option<usize>,
+        random_states: usize,
+    ) -> Self {
+        let recorded: Option<Vec<usize>> = synthesis
+            .and_then(|s| s.get("points"))
+            .and_then(|p| serde_json::from_value(p.clone()).ok())
+            .filter(|p: &Vec<usize>| p.len() == metric.state_dim());
+        match (samples, recorded) {
+            (Some(n), _) => Self::uniform(metric, n, random_states),
+            (None, Some(points)) => Self::denser_than(&points, 4, random_states),
+            (None, None) => Self::uniform(metric, 21, random_states),
         }
     }
 
@@ -229,7 +250,7 @@ pub fn verify(
     metric: &Metric,
     settings: &VerifySettings,
 ) -> Result<Verification> {
-    let (n, m) = (system.state_dim(), system.input_dim());
+    let n = system.state_dim();
     if metric.state_dim() != n {
         return Err(Error::Dimension {
             what: format!("metric for `{}`", system.name()),
@@ -237,7 +258,29 @@ pub fn verify(
             got: metric.state_dim(),
         });
     }
-    let domain = metric.domain();
+    let states = verification_states(metric.domain(), settings)?;
+    let deadline = deadline(settings.time_budget)?;
+    let mut out = Verification::unchecked(states.len(), metric.w_bounds());
+    let mut conditions = PointwiseConditions::new(system, metric);
+    let mut checked = 0;
+    for x in &states {
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            break;
+        }
+        checked += 1;
+        conditions.record(x, &mut out);
+    }
+    out.states = checked;
+    judge_samples(&mut out, settings, states.len());
+    judge_rigorously(&mut out, metric);
+    out.passed = out.failures.is_empty();
+    Ok(out)
+}
+
+/// The grid of `settings.points` on `domain`, then `settings.random_states` uniform states
+/// (seeded; an unbounded coordinate drawn in `±10` and clamped to its bounds).
+fn verification_states(domain: &Bounds, settings: &VerifySettings) -> Result<Vec<DVector<f64>>> {
+    let n = domain.dim();
     let grid = Grid::new(domain, &settings.points)?;
     let mut states = grid.states();
     let mut rng = StdRng::seed_from_u64(settings.seed);
@@ -255,68 +298,101 @@ pub fn verify(
             }
         }));
     }
-    let coords = metric.coordinates().to_vec();
-    let mut ws = metric.workspace();
-    let mut w = DMatrix::zeros(n, n);
-    let mut dw = vec![DMatrix::zeros(n, n); coords.len()];
-    let (mut f, mut a, mut b) = (
-        DVector::zeros(n),
-        DMatrix::zeros(n, n),
-        DMatrix::zeros(n, m),
-    );
-    let mut b_perp = DMatrix::zeros(n, n - m);
-    let mut db = DMatrix::zeros(n, m);
-    let mut out = Verification {
-        states: states.len(),
-        worst_c1: f64::NEG_INFINITY,
-        worst_c1_state: vec![],
-        w_min: f64::INFINITY,
-        w_min_state: vec![],
-        w_max: f64::NEG_INFINITY,
-        w_max_state: vec![],
-        killing_residual: 0.0,
-        killing_state: vec![],
-        stored_bounds: metric.w_bounds(),
-        conditions_passed: false,
-        rigorous: None,
-        notes: vec![],
-        passed: false,
-        failures: vec![],
+    Ok(states)
+}
+
+/// The instant a time budget of `seconds` from now ends (`None`: no budget).
+fn deadline(seconds: Option<f64>) -> Result<Option<std::time::Instant>> {
+    let Some(t) = seconds else {
+        return Ok(None);
     };
-    let lambda = metric.lambda();
-    let deadline = match settings.time_budget {
-        None => None,
-        Some(t) => Some(
-            std::time::Instant::now()
-                + std::time::Duration::try_from_secs_f64(t).map_err(|_| {
-                    Error::setting(
-                        "time_budget",
-                        format!(
-                            "expected a finite number of seconds ≥ 0, got {}",
-                            crate::limits::num(t)
-                        ),
-                    )
-                })?,
-        ),
-    };
-    let mut checked = 0;
-    for x in &states {
-        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
-            break;
+    let budget = std::time::Duration::try_from_secs_f64(t).map_err(|_| {
+        Error::setting(
+            "time_budget",
+            format!(
+                "expected a finite number of seconds ≥ 0, got {}",
+                crate::limits::num(t)
+            ),
+        )
+    })?;
+    Ok(Some(std::time::Instant::now() + budget))
+}
+
+impl Verification {
+    /// Nothing checked yet: worst values at their neutral elements, no verdict.
+    fn unchecked(states: usize, stored_bounds: (f64, f64)) -> Self {
+        Self {
+            states,
+            worst_c1: f64::NEG_INFINITY,
+            worst_c1_state: vec![],
+            w_min: f64::INFINITY,
+            w_min_state: vec![],
+            w_max: f64::NEG_INFINITY,
+            w_max_state: vec![],
+            killing_residual: 0.0,
+            killing_state: vec![],
+            stored_bounds,
+            conditions_passed: false,
+            rigorous: None,
+            notes: vec![],
+            passed: false,
+            failures: vec![],
         }
-        checked += 1;
-        metric.eval(x.as_slice(), &mut ws, &mut w, Some(&mut dw));
-        system.f(x, &mut f);
-        system.df_dx(x, &mut a);
-        system.b(x, &mut b);
-        system.b_perp(x, &mut b_perp);
+    }
+}
+
+/// The buffers of the pointwise conditions (the module docs' C1 margin, eigenvalues of `W`
+/// and Killing residual) at one state.
+struct PointwiseConditions<'a> {
+    system: &'a dyn ControlAffineSystem,
+    metric: &'a Metric,
+    coords: Vec<usize>,
+    ws: MetricWorkspace,
+    w: DMatrix<f64>,
+    dw: Vec<DMatrix<f64>>,
+    f: DVector<f64>,
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    b_perp: DMatrix<f64>,
+    db: DMatrix<f64>,
+}
+
+impl<'a> PointwiseConditions<'a> {
+    fn new(system: &'a dyn ControlAffineSystem, metric: &'a Metric) -> Self {
+        let (n, m) = (system.state_dim(), system.input_dim());
+        let coords = metric.coordinates().to_vec();
+        Self {
+            system,
+            metric,
+            dw: vec![DMatrix::zeros(n, n); coords.len()],
+            coords,
+            ws: metric.workspace(),
+            w: DMatrix::zeros(n, n),
+            f: DVector::zeros(n),
+            a: DMatrix::zeros(n, n),
+            b: DMatrix::zeros(n, m),
+            b_perp: DMatrix::zeros(n, n - m),
+            db: DMatrix::zeros(n, m),
+        }
+    }
+
+    /// Evaluates the conditions at `x` and keeps each worst value in `out` with its state.
+    fn record(&mut self, x: &DVector<f64>, out: &mut Verification) {
+        let system = self.system;
+        let n = system.state_dim();
+        self.metric
+            .eval(x.as_slice(), &mut self.ws, &mut self.w, Some(&mut self.dw));
+        system.f(x, &mut self.f);
+        system.df_dx(x, &mut self.a);
+        system.b(x, &mut self.b);
+        system.b_perp(x, &mut self.b_perp);
         let mut lie = DMatrix::zeros(n, n);
-        for (j, &i) in coords.iter().enumerate() {
-            add_scaled(&mut lie, f[i], &dw[j]);
+        for (j, &i) in self.coords.iter().enumerate() {
+            add_scaled(&mut lie, self.f[i], &self.dw[j]);
         }
-        let aw = &a * &w;
-        let big_f = -lie + &aw + aw.transpose() + 2.0 * lambda * &w;
-        let c1 = (b_perp.transpose() * big_f * &b_perp)
+        let aw = &self.a * &self.w;
+        let big_f = -lie + &aw + aw.transpose() + 2.0 * self.metric.lambda() * &self.w;
+        let c1 = (self.b_perp.transpose() * big_f * &self.b_perp)
             .symmetric_eigenvalues()
             .max();
         let here = || x.iter().copied().collect::<Vec<_>>();
@@ -324,7 +400,7 @@ pub fn verify(
             out.worst_c1 = c1;
             out.worst_c1_state = here();
         }
-        let eig = w.clone().symmetric_eigenvalues();
+        let eig = self.w.clone().symmetric_eigenvalues();
         if eig.min() < out.w_min {
             out.w_min = eig.min();
             out.w_min_state = here();
@@ -333,35 +409,50 @@ pub fn verify(
             out.w_max = eig.max();
             out.w_max_state = here();
         }
-        // Killing residual for each input column j.
-        let mut dbj = vec![DMatrix::zeros(n, n); m];
-        for i in 0..n {
-            system.db_dx(x, i, &mut db);
-            for (j, d) in dbj.iter_mut().enumerate() {
-                d.set_column(i, &db.column(j));
-            }
-        }
-        for (j, dbj) in dbj.iter().enumerate() {
-            let mut along = DMatrix::zeros(n, n);
-            for (jj, &i) in coords.iter().enumerate() {
-                add_scaled(&mut along, b[(i, j)], &dw[jj]);
-            }
-            let dw_b = dbj * &w;
-            let k = b_perp.transpose() * (along - &dw_b - dw_b.transpose()) * &b_perp;
-            let r = k.norm();
-            if r > out.killing_residual {
-                out.killing_residual = r;
-                out.killing_state = here();
-            }
+        let killing = self.killing_residual(x);
+        if killing > out.killing_residual {
+            out.killing_residual = killing;
+            out.killing_state = here();
         }
     }
-    let (lo, hi) = metric.w_bounds();
-    out.states = checked;
-    if checked < states.len() {
+
+    /// `max_j ‖B⊥ᵀ(∂_{b_j}W − (∂b_j/∂x)W − W(∂b_j/∂x)ᵀ)B⊥‖` at `x` (after [`Self::record`]
+    /// filled `W`, `∂W` and `B⊥` there).
+    fn killing_residual(&mut self, x: &DVector<f64>) -> f64 {
+        let (n, m) = (self.system.state_dim(), self.system.input_dim());
+        let mut dbj = vec![DMatrix::zeros(n, n); m];
+        for i in 0..n {
+            self.system.db_dx(x, i, &mut self.db);
+            for (j, d) in dbj.iter_mut().enumerate() {
+                d.set_column(i, &self.db.column(j));
+            }
+        }
+        let mut worst = 0.0_f64;
+        for (j, dbj) in dbj.iter().enumerate() {
+            let mut along = DMatrix::zeros(n, n);
+            for (jj, &i) in self.coords.iter().enumerate() {
+                add_scaled(&mut along, self.b[(i, j)], &self.dw[jj]);
+            }
+            let dw_b = dbj * &self.w;
+            let k = self.b_perp.transpose() * (along - &dw_b - dw_b.transpose()) * &self.b_perp;
+            let r = k.norm();
+            if r > worst {
+                worst = r;
+            }
+        }
+        worst
+    }
+}
+
+/// The sampled verdict: the time budget, C1, the stored eigenvalue bounds and the Killing
+/// residual, one failure line each (`total`: the states there were to check).
+fn judge_samples(out: &mut Verification, settings: &VerifySettings, total: usize) {
+    let (lo, hi) = out.stored_bounds;
+    let checked = out.states;
+    if checked < total {
         out.failures.push(format!(
-            "time budget of {} s spent after {checked} of {} states: not verified",
+            "time budget of {} s spent after {checked} of {total} states: not verified",
             crate::limits::num(settings.time_budget.unwrap_or(0.0)),
-            states.len()
         ));
     }
     if !(out.worst_c1 < 0.0) {
@@ -371,7 +462,7 @@ pub fn verify(
         ));
     }
     let killing_ok = out.killing_residual <= 1e-9 * (1.0 + hi);
-    out.conditions_passed = out.worst_c1 < 0.0 && killing_ok && checked == states.len();
+    out.conditions_passed = out.worst_c1 < 0.0 && killing_ok && checked == total;
     if !(out.w_min >= lo * (1.0 - 1e-9)) {
         out.failures.push(format!(
             "λ_min(W) = {:.6e} < w_lower = {lo:.6e} at {:?}",
@@ -390,38 +481,44 @@ pub fn verify(
             out.killing_residual, out.killing_state
         ));
     }
-    match rigorous_w_check(metric) {
-        Ok(check) => {
-            if check.lower_status == BoundStatus::Violated {
-                out.failures.push(format!(
-                    "rigorous search: λ_min(W) = {:.6e} < w_lower = {lo:.6e}",
-                    check.found_min
-                ));
-            }
-            if check.upper_status == BoundStatus::Violated {
-                out.failures.push(format!(
-                    "rigorous search: λ_max(W) = {:.6e} > w_upper = {hi:.6e}",
-                    check.found_max
-                ));
-            }
-            if check.lower_status == BoundStatus::NotProven {
-                out.notes.push(format!(
-                    "stored w_lower = {lo:.6e} is not rigorous: the rigorous lower bound is \
-                     {:.6e} (λ_min found down to {:.6e})",
-                    check.w_lower, check.found_min
-                ));
-            }
-            if check.upper_status == BoundStatus::NotProven {
-                out.notes.push(format!(
-                    "stored w_upper = {hi:.6e} is not rigorous: the rigorous upper bound is \
-                     {:.6e} (λ_max found up to {:.6e})",
-                    check.w_upper, check.found_max
-                ));
-            }
-            out.rigorous = Some(check);
+}
+
+/// The rigorous verdict on the stored `(w̲, w̄)` ([`rigorous_w_check`]): a violated bound is a
+/// failure, a bound not proven a note.
+fn judge_rigorously(out: &mut Verification, metric: &Metric) {
+    let (lo, hi) = out.stored_bounds;
+    let check = match rigorous_w_check(metric) {
+        Ok(check) => check,
+        Err(e) => {
+            out.notes.push(format!("no rigorous bounds of W: {e}"));
+            return;
         }
-        Err(e) => out.notes.push(format!("no rigorous bounds of W: {e}")),
+    };
+    if check.lower_status == BoundStatus::Violated {
+        out.failures.push(format!(
+            "rigorous search: λ_min(W) = {:.6e} < w_lower = {lo:.6e}",
+            check.found_min
+        ));
     }
-    out.passed = out.failures.is_empty();
-    Ok(out)
+    if check.upper_status == BoundStatus::Violated {
+        out.failures.push(format!(
+            "rigorous search: λ_max(W) = {:.6e} > w_upper = {hi:.6e}",
+            check.found_max
+        ));
+    }
+    if check.lower_status == BoundStatus::NotProven {
+        out.notes.push(format!(
+            "stored w_lower = {lo:.6e} is not rigorous: the rigorous lower bound is \
+             {:.6e} (λ_min found down to {:.6e})",
+            check.w_lower, check.found_min
+        ));
+    }
+    if check.upper_status == BoundStatus::NotProven {
+        out.notes.push(format!(
+            "stored w_upper = {hi:.6e} is not rigorous: the rigorous upper bound is \
+             {:.6e} (λ_max found up to {:.6e})",
+            check.w_upper, check.found_max
+        ));
+    }
+    out.rigorous = Some(check);
 }

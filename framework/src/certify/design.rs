@@ -114,6 +114,37 @@ pub fn design(
             ),
         ));
     }
+    let (c, iterations) = tube_fixed_point(request, constants_at)?;
+    let law = requested_law(request)?;
+    let d = derive(&c, &law)?;
+    let (omega, z_omega) = bandwidth(request, &c, &d)?;
+    let law = adaptation_rate(request, law, &c, omega)?;
+    let d = derive(&c, &law)?;
+    let z_adapt = adaptation_error(request, &c, &d, &law, omega)?;
+    let rho_r = c.condition_factor() * request.initial_error + request.epsilon;
+    Ok(TubeSolution {
+        rho: rho_r + request.rho_a,
+        rho_r,
+        rho_a: request.rho_a,
+        epsilon: request.epsilon,
+        initial_error: request.initial_error,
+        omega,
+        law,
+        zeta_omega: z_omega,
+        zeta_adaptation: z_adapt,
+        derived: d,
+        constants: c,
+        iterations,
+    })
+}
+
+/// The constants at the tube's own radius: `ρ ← factor(c(ρ))·‖e₀‖ + ε + ρ_a` from
+/// `ρ = ε + ρ_a + ‖e₀‖` until it settles (at most 51 evaluations); returns the constants
+/// and how many evaluations it took.
+fn tube_fixed_point(
+    request: &TubeRequest,
+    constants_at: &mut dyn FnMut(f64) -> Result<TubeConstants>,
+) -> Result<(TubeConstants, usize)> {
     let margin = request.epsilon + request.rho_a;
     let mut rho = margin + request.initial_error;
     let mut c = constants_at(rho)?;
@@ -129,7 +160,13 @@ pub fn design(
         c.validate()?;
         iterations += 1;
     }
-    let law = match request.law {
+    Ok((c, iterations))
+}
+
+/// The law as requested, checked (a projection law without a rate gets a placeholder rate
+/// of 1 until [`adaptation_rate`] designs it).
+fn requested_law(request: &TubeRequest) -> Result<LawParameters> {
+    Ok(match request.law {
         LawRequest::Projection {
             rate,
             epsilon_theta,
@@ -148,13 +185,17 @@ pub fn design(
             positive("sample_period", sample_period)?;
             LawParameters::PiecewiseConstant { sample_period, a_s }
         }
-    };
-    let d = derive(&c, &law)?;
+    })
+}
+
+/// The filter bandwidth (requested, or 1.001 × the smallest with `ζ_ω ≤ ε`) and its `ζ_ω`;
+/// infeasible when `ζ_ω > ε`.
+fn bandwidth(request: &TubeRequest, c: &TubeConstants, d: &Derived) -> Result<(f64, f64)> {
     let omega = match request.bandwidth {
         Some(w) => w,
-        None => 1.001 * minimal_bandwidth(&c, &d, request.epsilon),
+        None => 1.001 * minimal_bandwidth(c, d, request.epsilon),
     };
-    let z_omega = zeta_omega(&c, &d, omega);
+    let z_omega = zeta_omega(c, d, omega);
     if z_omega > request.epsilon {
         return Err(Error::Infeasible {
             what: "filter bandwidth".into(),
@@ -165,79 +206,85 @@ pub fn design(
                 c.h_tilde,
                 d.h_tilde_rate,
                 c.theta_b,
-                minimal_bandwidth(&c, &d, request.epsilon)
+                minimal_bandwidth(c, d, request.epsilon)
             ),
         });
     }
-    let law = match (request.law, law) {
-        (
-            LawRequest::Projection { rate, .. },
-            LawParameters::Projection {
-                epsilon_theta, a_s, ..
-            },
-        ) => {
-            let min_rate = minimal_rate(&c, &law, omega, request.rho_a)?;
-            let rate = rate.unwrap_or(1.1 * min_rate);
-            if rate < min_rate {
-                return Err(Error::Infeasible {
-                    what: "adaptation rate".into(),
-                    details: format!(
-                        "Γ = {rate:.4e} < the smallest admissible Γ = {min_rate:.4e} for ρ_a = {:.4e} at ω = {omega:.4}: raise `controller.l1.adaptation_rate` to at least that (or leave it out: the design then takes 1.1 × the smallest), or raise `certificate.rho_a`",
-                        request.rho_a
-                    ),
-                });
-            }
-            LawParameters::Projection {
-                rate,
-                epsilon_theta,
-                a_s,
-            }
-        }
-        (_, l) => l,
+    Ok((omega, z_omega))
+}
+
+/// A projection law's `Γ`: requested (at least the smallest admissible for `ρ_a` at `ω`), or
+/// 1.1 × the smallest; the piecewise-constant law unchanged.
+fn adaptation_rate(
+    request: &TubeRequest,
+    law: LawParameters,
+    c: &TubeConstants,
+    omega: f64,
+) -> Result<LawParameters> {
+    let (
+        LawRequest::Projection { rate, .. },
+        LawParameters::Projection {
+            epsilon_theta, a_s, ..
+        },
+    ) = (request.law, law)
+    else {
+        return Ok(law);
     };
-    let d = derive(&c, &law)?;
-    let z_adapt = zeta_adaptation(&c, &d, &law, omega);
-    if z_adapt > request.rho_a {
-        let details = match law {
-            LawParameters::PiecewiseConstant { sample_period, .. } => {
-                // What a larger ω could still do: ζ_Ts at an unbounded bandwidth.
-                let floor = zeta_adaptation(&c, &d, &law, f64::INFINITY);
-                let by_bandwidth = if floor < request.rho_a {
-                    format!(
-                        ", or raise `controller.l1.filter.bandwidth` (at this rate ζ_Ts falls to {floor:.4e} as ω grows)"
-                    )
-                } else {
-                    format!("; no bandwidth helps at this rate (ζ_Ts ≥ {floor:.4e} for every ω)")
-                };
-                format!(
-                    "ζ_Ts = {z_adapt:.4e} > ρ_a = {:.4e} at ω = {omega:.4} rad/s, T_s = {sample_period} s: raise `controller.rate_hz` (and keep `simulation.plant_step` a divisor of the control period 1/rate_hz) or raise `certificate.rho_a`{by_bandwidth}; `cl1 certify --design` searches these",
-                    request.rho_a
-                )
-            }
-            LawParameters::Projection { rate, .. } => format!(
-                "ζ_Γ = {z_adapt:.4e} > ρ_a = {:.4e} at ω = {omega:.4} rad/s, Γ = {rate:.4e}: raise `controller.l1.adaptation_rate` or `certificate.rho_a`",
+    let min_rate = minimal_rate(c, &law, omega, request.rho_a)?;
+    let rate = rate.unwrap_or(1.1 * min_rate);
+    if rate < min_rate {
+        return Err(Error::Infeasible {
+            what: "adaptation rate".into(),
+            details: format!(
+                "Γ = {rate:.4e} < the smallest admissible Γ = {min_rate:.4e} for ρ_a = {:.4e} at ω = {omega:.4}: raise `controller.l1.adaptation_rate` to at least that (or leave it out: the design then takes 1.1 × the smallest), or raise `certificate.rho_a`",
                 request.rho_a
             ),
-        };
-        return Err(Error::Infeasible {
-            what: "adaptation (sample period)".into(),
-            details,
         });
     }
-    let rho_r = c.condition_factor() * request.initial_error + request.epsilon;
-    Ok(TubeSolution {
-        rho: rho_r + request.rho_a,
-        rho_r,
-        rho_a: request.rho_a,
-        epsilon: request.epsilon,
-        initial_error: request.initial_error,
-        omega,
-        law,
-        zeta_omega: z_omega,
-        zeta_adaptation: z_adapt,
-        derived: d,
-        constants: c,
-        iterations,
+    Ok(LawParameters::Projection {
+        rate,
+        epsilon_theta,
+        a_s,
+    })
+}
+
+/// `ζ_Γ` or `ζ_Ts` of the law at `ω`; infeasible when above `ρ_a`, naming the settings that
+/// move it.
+fn adaptation_error(
+    request: &TubeRequest,
+    c: &TubeConstants,
+    d: &Derived,
+    law: &LawParameters,
+    omega: f64,
+) -> Result<f64> {
+    let z_adapt = zeta_adaptation(c, d, law, omega);
+    if z_adapt <= request.rho_a {
+        return Ok(z_adapt);
+    }
+    let details = match *law {
+        LawParameters::PiecewiseConstant { sample_period, .. } => {
+            // What a larger ω could still do: ζ_Ts at an unbounded bandwidth.
+            let floor = zeta_adaptation(c, d, law, f64::INFINITY);
+            let by_bandwidth = if floor < request.rho_a {
+                format!(
+                    ", or raise `controller.l1.filter.bandwidth` (at this rate ζ_Ts falls to {floor:.4e} as ω grows)"
+                )
+            } else {
+                format!("; no bandwidth helps at this rate (ζ_Ts ≥ {floor:.4e} for every ω)")
+            };
+            format!(
+                "ζ_Ts = {z_adapt:.4e} > ρ_a = {:.4e} at ω = {omega:.4} rad/s, T_s = {sample_period} s: raise `controller.rate_hz` (and keep `simulation.plant_step` a divisor of the control period 1/rate_hz) or raise `certificate.rho_a`{by_bandwidth}; `cl1 certify --design` searches these",
+                request.rho_a
+            )
+        }
+        LawParameters::Projection { rate, .. } => format!(
+            "ζ_Γ = {z_adapt:.4e} > ρ_a = {:.4e} at ω = {omega:.4} rad/s, Γ = {rate:.4e}: raise `controller.l1.adaptation_rate` or `certificate.rho_a`",
+            request.rho_a
+        ),
+    };
+    Err(Error::Infeasible {
+        what: "adaptation (sample period)".into(),
+        details,
     })
 }
 

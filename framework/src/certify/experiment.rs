@@ -625,29 +625,11 @@ pub fn constants_fn<'a>(
     suprema: Suprema,
     proven: MetricSuprema,
     seed: u64,
-) -> Result<impl FnMut(f64) -> Result<TubeConstants> + 'a> {
+) -> Result<impl FnMut(f64) -> Result<TubeConstants> + use<'a>> {
     let mut s = sampled_model_constants(metric, model, set, inputs, directions, 2000, seed)?;
     let mut p = Provenance::default();
-    let system = model.system();
-    // Declared constant: one evaluation is exact; constant on samples, or state-dependent:
-    // the sampled maxima (theory.md §1.6, §6.7).
     let constant_b = s.constancy.is_constant();
-    let b_method = if s.constancy.is_declared() {
-        Method::Analytic
-    } else {
-        Method::Sampled
-    };
-    for name in ["b_pinv", "b_norm", "input_b_norm", "input_b_dir_norm"] {
-        p.set(name, b_method);
-    }
-    p.set(
-        "b_pinv_rate",
-        if constant_b {
-            b_method
-        } else {
-            Method::SampledLocalAscent
-        },
-    );
+    input_matrix_provenance(&mut p, &s);
     // Sampled, then refined by local ascent (see `sampled_model_constants`).
     for name in [
         "theta_b",
@@ -658,99 +640,28 @@ pub fn constants_fn<'a>(
         p.set(name, Method::SampledLocalAscent);
     }
     // The mean's suprema: exact zeros for the nominal model.
-    let mean_method = if model.mean().is_none() {
-        Method::Analytic
-    } else {
-        h.mean_method
-    };
-    let (mean_sup, mean_jac_sup) = if model.mean().is_none() {
-        (0.0, 0.0)
-    } else {
-        (h.mean_sup, h.mean_jacobian_sup)
-    };
-    if suprema == Suprema::Rigorous
-        && s.constancy.is_declared()
-        && let Some(d) = drift_suprema(system.as_ref(), set, inputs)?
-    {
-        // A search that ran out of cells still returns an upper bound (looser).
-        let bound = Method::BranchAndBound;
-        s.drift_norm = d.drift_norm + s.b_norm * mean_sup;
-        s.input_drift_norm = d.input_drift_norm + s.input_b_dir_norm * mean_sup;
-        s.input_drift_lipschitz = d.input_drift_jacobian + s.input_b_dir_norm * mean_jac_sup;
-        for name in ["drift_norm", "input_drift_norm", "input_drift_lipschitz"] {
-            p.derive(name, &[bound, mean_method]);
+    let mean = if model.mean().is_none() {
+        MeanBounds {
+            value: 0.0,
+            jacobian: 0.0,
+            method: Method::Analytic,
         }
+    } else {
+        MeanBounds {
+            value: h.mean_sup,
+            jacobian: h.mean_jacobian_sup,
+            method: h.mean_method,
+        }
+    };
+    if suprema == Suprema::Rigorous && s.constancy.is_declared() {
+        bound_drift_rigorously(&mut s, &mut p, model, set, inputs, &mean)?;
     }
-    let alpha = if proven.alpha_proven {
-        Method::BranchAndBound
-    } else {
-        Method::Sampled
-    };
-    p.set("alpha_lower", alpha);
-    p.set("alpha_upper", alpha);
-    if let Some(theta_b) = proven.theta_b {
-        s.theta_b = theta_b;
-        p.set("theta_b", Method::BranchAndBound);
-    }
-    p.set(
-        "lambda",
-        if proven.lambda_proven {
-            Method::BranchAndBound
-        } else {
-            Method::SampledVerification
-        },
-    );
-    p.set("h_tilde", h.method(h.value_source));
-    p.set("h_tilde_jacobian", h.method(h.jacobian_source));
-    p.set("u_d", Method::Plan);
-    p.set("rho", Method::Given);
-    p.set("u_feedback", Method::Sampled);
-    // Δ_{ẋ_d} at the knots, widened to the whole plan interval by interval when rigorous:
-    // max_k (r_k + L_I·s_k/2) ([`PlanBounds::rate_bound`]).
-    // The plan-rate form of Δ_ẋ needs a constant B (theory.md §6.2); without, only the
-    // general form is used.
-    let plan_rate = plan.input_rate.filter(|_| constant_b);
-    let reference_rate = match (
-        suprema,
-        plan_rate,
-        plan.rate_bound(s.input_drift_lipschitz)
-            .filter(|_| constant_b),
-    ) {
-        (Suprema::Rigorous, Some(_), Some(bound)) => {
-            p.derive(
-                "reference_rate",
-                &[Method::Plan, p.get("input_drift_lipschitz")],
-            );
-            Some(bound)
-        }
-        (_, Some(r), _) => {
-            p.set("reference_rate", Method::PlanKnots);
-            Some(r)
-        }
-        (_, None, _) => None,
-    };
-    // §4.8: ‖k‖ ≤ gain·D with D = √E the Riemannian distance, and inside the tube
-    // D ≤ D̄ = √α̲ ρ (every term of §6.3 bounds D; ρ = D̄/√α̲). The gain max ‖k‖/√E is sampled
-    // once at unit radius (pairs within ±1 per coordinate) with a 10 % margin, so
-    // Δ_{u_fb}(ρ) = gain·√α̲·ρ is monotone in ρ and the fixed point of `recertify` is well
-    // defined.
-    //
-    // With rigorous suprema and a metric whose contraction is proven (constant `B`, Killing
-    // condition exact), the bound of [`crate::ccm::FeedbackGain`] replaces the sample: the
-    // differential feedback it integrates meets the contraction condition pointwise, so
-    // the law's minimum-norm `k` is no larger (theory.md §4.8, "Feedback bound, proven"). The
-    // bound also rests on α̲ and ᾱ (c_ν, √α̲ρ and κ's metric units), so it is rigorous only
-    // when they are.
+    let alpha = metric_provenance(&mut p, &mut s, &proven);
+    given_provenance(&mut p, h);
+    let reference_rate = reference_rate(&mut p, suprema, &plan, &s, constant_b);
+    let gain = feedback_gain(&mut p, metric, model, set, &proven, &mean, alpha, seed);
     let rigorous_gain = proven.feedback;
-    let gain = if rigorous_gain.is_some() {
-        p.derive(
-            "u_feedback",
-            &[Method::BranchAndBound, mean_method, Method::Plan, alpha],
-        );
-        0.0
-    } else {
-        1.1 * sampled_feedback_bound(metric, model, set, 1.0, 300, seed)
-    };
+    let (mean_sup, mean_jac_sup) = (mean.value, mean.jacobian);
     let distance_per_rho = metric.alpha_lower().sqrt();
     let (h_value, h_jacobian) = (h.value, h.jacobian);
     let input_norm = plan.input_norm;
@@ -781,4 +692,161 @@ pub fn constants_fn<'a>(
             provenance: p.clone(),
         })
     })
+}
+
+/// `sup ‖μ‖` and `sup ‖∂μ/∂x‖` of the model's mean over the tube set, and how they were
+/// obtained (exact zeros for the nominal model).
+struct MeanBounds {
+    value: f64,
+    jacobian: f64,
+    method: Method,
+}
+
+/// The provenance of the input-matrix constants: a declared constant `B` makes one
+/// evaluation exact; constant on samples, or state-dependent: the sampled maxima (theory.md
+/// §1.6, §6.7); `Δ_Ḃ†` of a state-dependent `B` is refined by local ascent.
+fn input_matrix_provenance(p: &mut Provenance, s: &ModelSuprema) {
+    let b_method = if s.constancy.is_declared() {
+        Method::Analytic
+    } else {
+        Method::Sampled
+    };
+    for name in ["b_pinv", "b_norm", "input_b_norm", "input_b_dir_norm"] {
+        p.set(name, b_method);
+    }
+    p.set(
+        "b_pinv_rate",
+        if s.constancy.is_constant() {
+            b_method
+        } else {
+            Method::SampledLocalAscent
+        },
+    );
+}
+
+/// With [`crate::DriftBounds`]: `sup ‖f̄‖`, `sup ‖f̄_I‖` and `L_I` by branch and bound plus
+/// the mean's suprema, `f̄ = f + Bμ` (a search that ran out of cells still returns an upper
+/// bound, looser). Without, the sampled values stay.
+fn bound_drift_rigorously(
+    s: &mut ModelSuprema,
+    p: &mut Provenance,
+    model: &LearnedModel,
+    set: &Bounds,
+    inputs: &[usize],
+    mean: &MeanBounds,
+) -> Result<()> {
+    let Some(d) = drift_suprema(model.system().as_ref(), set, inputs)? else {
+        return Ok(());
+    };
+    s.drift_norm = d.drift_norm + s.b_norm * mean.value;
+    s.input_drift_norm = d.input_drift_norm + s.input_b_dir_norm * mean.value;
+    s.input_drift_lipschitz = d.input_drift_jacobian + s.input_b_dir_norm * mean.jacobian;
+    for name in ["drift_norm", "input_drift_norm", "input_drift_lipschitz"] {
+        p.derive(name, &[Method::BranchAndBound, mean.method]);
+    }
+    Ok(())
+}
+
+/// The metric's constants: `α̲, ᾱ` proven or sampled, `Θ_B` proven where the search ran,
+/// `λ` proven or verified on samples. Returns the method of `α̲, ᾱ`.
+fn metric_provenance(p: &mut Provenance, s: &mut ModelSuprema, proven: &MetricSuprema) -> Method {
+    let alpha = if proven.alpha_proven {
+        Method::BranchAndBound
+    } else {
+        Method::Sampled
+    };
+    p.set("alpha_lower", alpha);
+    p.set("alpha_upper", alpha);
+    if let Some(theta_b) = proven.theta_b {
+        s.theta_b = theta_b;
+        p.set("theta_b", Method::BranchAndBound);
+    }
+    p.set(
+        "lambda",
+        if proven.lambda_proven {
+            Method::BranchAndBound
+        } else {
+            Method::SampledVerification
+        },
+    );
+    alpha
+}
+
+/// `Δ_{ẋ_d}` at the knots, widened to the whole plan interval by interval when rigorous:
+/// `max_k (r_k + L_I·s_k/2)` ([`PlanBounds::rate_bound`]). The plan-rate form of `Δ_ẋ`
+/// needs a constant `B` (theory.md §6.2); without, only the general form is used (`None`).
+fn reference_rate(
+    p: &mut Provenance,
+    suprema: Suprema,
+    plan: &PlanBounds,
+    s: &ModelSuprema,
+    constant_b: bool,
+) -> Option<f64> {
+    let plan_rate = plan.input_rate.filter(|_| constant_b);
+    match (
+        suprema,
+        plan_rate,
+        plan.rate_bound(s.input_drift_lipschitz)
+            .filter(|_| constant_b),
+    ) {
+        (Suprema::Rigorous, Some(_), Some(bound)) => {
+            p.derive(
+                "reference_rate",
+                &[Method::Plan, p.get("input_drift_lipschitz")],
+            );
+            Some(bound)
+        }
+        (_, Some(r), _) => {
+            p.set("reference_rate", Method::PlanKnots);
+            Some(r)
+        }
+        (_, None, _) => None,
+    }
+}
+
+/// The provenance of the constants that are given rather than bounded: the GP's `h̃` and
+/// `h̃'` (as [`HBounds`] obtained them), the plan's `u_d`, the design's `ρ`, and the sampled
+/// feedback bound until [`feedback_gain`] proves it.
+fn given_provenance(p: &mut Provenance, h: &HBounds) {
+    p.set("h_tilde", h.method(h.value_source));
+    p.set("h_tilde_jacobian", h.method(h.jacobian_source));
+    p.set("u_d", Method::Plan);
+    p.set("rho", Method::Given);
+    p.set("u_feedback", Method::Sampled);
+}
+
+/// The sampled gain of `Δ_{u_fb}(ρ)` (0 when the proven bound replaces it).
+///
+/// §4.8: ‖k‖ ≤ gain·D with D = √E the Riemannian distance, and inside the tube
+/// D ≤ D̄ = √α̲ ρ (every term of §6.3 bounds D; ρ = D̄/√α̲). The gain max ‖k‖/√E is sampled
+/// once at unit radius (pairs within ±1 per coordinate) with a 10 % margin, so
+/// Δ_{u_fb}(ρ) = gain·√α̲·ρ is monotone in ρ and the fixed point of `recertify` is well
+/// defined.
+///
+/// With rigorous suprema and a metric whose contraction is proven (constant `B`, Killing
+/// condition exact), the bound of [`crate::ccm::FeedbackGain`] replaces the sample: the
+/// differential feedback it integrates meets the contraction condition pointwise, so
+/// the law's minimum-norm `k` is no larger (theory.md §4.8, "Feedback bound, proven"). The
+/// bound also rests on α̲ and ᾱ (c_ν, √α̲ρ and κ's metric units), so it is rigorous only
+/// when they are.
+#[allow(clippy::too_many_arguments)]
+fn feedback_gain(
+    p: &mut Provenance,
+    metric: &Metric,
+    model: &LearnedModel,
+    set: &Bounds,
+    proven: &MetricSuprema,
+    mean: &MeanBounds,
+    alpha: Method,
+    seed: u64,
+) -> f64 {
+    if proven.feedback.is_some() {
+        p.derive(
+            "u_feedback",
+            &[Method::BranchAndBound, mean.method, Method::Plan, alpha],
+        );
+        0.0
+    } else {
+        1.1 * sampled_feedback_bound(metric, model, set, 1.0, 300, seed)
+    }
 }

@@ -16,13 +16,15 @@ use super::Experiment;
 use super::batches::{FrozenHyperparameters, HyperparameterRecord, LearnedBatch};
 use crate::ccm::Metric;
 use crate::certify::{
-    HBounds, LawParameters, LawRequest, MetricSuprema, PlanBounds, TubeCertificate, TubeDirections,
-    TubeRequest, TubeSolution, constants_fn, constants_with_provenance, design, gp_bounds,
-    recertify, sampled_constants, sampled_labels, tube_set,
+    HBounds, LawParameters, LawRequest, MetricSuprema, PlanBounds, TubeCertificate, TubeConstants,
+    TubeDirections, TubeRequest, TubeSolution, constants_fn, constants_with_provenance, design,
+    gp_bounds, recertify, sampled_constants, sampled_labels, tube_set,
 };
 use crate::error::{Error, Result};
-use crate::l1::AdaptationLaw;
+use crate::gp::{LearningSettings, MultiOutputGp};
+use crate::l1::{AdaptationLaw, ControllerSettings};
 use crate::learned::LearnedModel;
+use crate::numerics::Bounds;
 use crate::plan::TubeProfile;
 
 /// The certificates of one experiment.
@@ -181,6 +183,131 @@ fn uub_times(experiment: &Experiment) -> Vec<f64> {
     (0..=100).map(|k| horizon * k as f64 / 100.0).collect()
 }
 
+/// What every certificate of one experiment shares: the `[learning]` settings, the tube set
+/// `𝕏`, the nominal model and what the metric proves on `𝕏` (computed once: the same for
+/// every mode).
+pub struct CertificationBasis<'a> {
+    experiment: &'a Experiment,
+    metric: &'a Metric,
+    learning: &'a LearningSettings,
+    set: Bounds,
+    nominal: LearnedModel,
+    proven: MetricSuprema,
+}
+
+impl<'a> CertificationBasis<'a> {
+    /// The basis of `experiment`'s certificates under `metric`; `what` names the caller in
+    /// the error of a world without `[learning]` ("certification", "the design search").
+    pub fn new(experiment: &'a Experiment, metric: &'a Metric, what: &str) -> Result<Self> {
+        let learning = experiment.learning.as_ref().ok_or_else(|| {
+            Error::setting("learning", format!("{what} needs a [learning] section"))
+        })?;
+        let set = tube_set(experiment.system.as_ref(), &experiment.world)?;
+        let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
+        let proven = MetricSuprema::of(
+            metric,
+            &nominal,
+            &set,
+            learning.directions.as_ref(),
+            experiment.certificate.suprema,
+        )?;
+        Ok(Self {
+            experiment,
+            metric,
+            learning,
+            set,
+            nominal,
+            proven,
+        })
+    }
+
+    /// The GP bounds of `gp` on the tube set, capped by `[learning.prior_bound]`.
+    pub fn gp_bounds(&self, gp: &MultiOutputGp) -> Result<HBounds> {
+        gp_bounds(
+            gp,
+            &self.set,
+            self.learning.prior_bound.map(|p| (p.value, p.jacobian)),
+            self.learning.delta,
+            self.experiment.seed,
+        )
+    }
+
+    /// The prior-only GP's bounds: no data, the `hyperparameters` frozen before the batches.
+    pub fn prior_bounds(&self, hyperparameters: &FrozenHyperparameters) -> Result<HBounds> {
+        let experiment = self.experiment;
+        let outputs = self.learning.outputs(experiment.system.input_dim());
+        let prior_gp = hyperparameters.condition(
+            experiment,
+            &crate::gp::Dataset {
+                states: nalgebra::DMatrix::zeros(experiment.system.state_dim(), 0),
+                targets: nalgebra::DMatrix::zeros(0, outputs),
+            },
+        )?;
+        self.gp_bounds(&prior_gp)
+    }
+
+    /// The constants of the tube conditions as a function of `ρ` ([`constants_fn`]) for
+    /// `model` (`None`: the nominal one, whose uncertainty depends on `[learning] inputs`),
+    /// with the GP bounds `h` and the plan bounds `plan`.
+    pub fn constants<'b>(
+        &'b self,
+        model: Option<(&'b LearnedModel, &[usize])>,
+        h: &HBounds,
+        plan: PlanBounds,
+    ) -> Result<impl FnMut(f64) -> Result<TubeConstants> + use<'a, 'b>> {
+        let (model, inputs) = model.unwrap_or((&self.nominal, &self.learning.inputs));
+        constants_fn(
+            self.metric,
+            model,
+            &self.set,
+            inputs,
+            self.learning.directions.as_ref(),
+            h,
+            plan,
+            self.experiment.certificate.suprema,
+            self.proven,
+            self.experiment.seed,
+        )
+    }
+}
+
+/// The request of the world's controller: a piecewise-constant law samples at the control
+/// period; a projection law takes the world's `Γ` (or none: designed) and `ε_θ = 0.1`.
+fn law_request(controller: &ControllerSettings) -> LawRequest {
+    match controller.law {
+        AdaptationLaw::PiecewiseConstant => LawRequest::PiecewiseConstant {
+            sample_period: controller.control_period,
+            a_s: controller.a_s,
+        },
+        AdaptationLaw::Projection => LawRequest::Projection {
+            rate: controller.adaptation_rate,
+            epsilon_theta: 0.1,
+            a_s: controller.a_s,
+        },
+    }
+}
+
+/// ē_Ts of the piecewise-constant law is derived for a constant B (theory.md §5.3): refuses
+/// that law for a system whose `B` is not constant on the tube set.
+fn check_law_for_input_matrix(experiment: &Experiment, law: &LawRequest) -> Result<()> {
+    if !matches!(law, LawRequest::PiecewiseConstant { .. }) {
+        return Ok(());
+    }
+    let set = tube_set(experiment.system.as_ref(), &experiment.world)?;
+    if crate::input_matrix::input_matrix_constancy(experiment.system.as_ref(), &set).is_constant() {
+        return Ok(());
+    }
+    Err(Error::setting(
+        "controller.l1.law",
+        format!(
+            "`{}` has a state-dependent input matrix B, and the piecewise-constant law's \
+             error bound ē_Ts is derived for a constant B only (theory.md §5.3): use \
+             law = \"projection\" (its Δ_Ḃ† is derived for B(x), theory.md §6.7)",
+            experiment.system.name()
+        ),
+    ))
+}
+
 /// Certifies the experiment for `batches` (the learned GPs, `N > 0`, conditioned with the
 /// `hyperparameters` frozen before them) under the plan bounds `plan` (`Δ_{u_d}`, `Δ_{ẋ_d}`).
 ///
@@ -195,10 +322,12 @@ pub fn certify_experiment(
     batches: &[LearnedBatch],
     plan: PlanBounds,
 ) -> Result<ExperimentCertificates> {
-    let learning = experiment
-        .learning
-        .as_ref()
-        .ok_or_else(|| Error::setting("learning", "certification needs a [learning] section"))?;
+    if experiment.learning.is_none() {
+        return Err(Error::setting(
+            "learning",
+            "certification needs a [learning] section",
+        ));
+    }
     let controller = experiment.controller.as_ref().ok_or_else(|| {
         Error::setting("controller", "certification needs a [controller] section")
     })?;
@@ -207,84 +336,27 @@ pub fn certify_experiment(
             .unwrap_or_default()
             .as_bytes(),
     );
-    let set = tube_set(experiment.system.as_ref(), &experiment.world)?;
     let r0 = experiment.monte_carlo.initial_error.norm();
-    let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
-    let law = match controller.law {
-        AdaptationLaw::PiecewiseConstant => LawRequest::PiecewiseConstant {
-            sample_period: controller.control_period,
-            a_s: controller.a_s,
-        },
-        AdaptationLaw::Projection => LawRequest::Projection {
-            rate: controller.adaptation_rate,
-            epsilon_theta: 0.1,
-            a_s: controller.a_s,
-        },
-    };
-    // ē_Ts of the piecewise-constant law is derived for a constant B (theory.md §5.3).
-    if matches!(law, LawRequest::PiecewiseConstant { .. })
-        && !crate::input_matrix::input_matrix_constancy(experiment.system.as_ref(), &set)
-            .is_constant()
-    {
-        return Err(Error::setting(
-            "controller.l1.law",
-            format!(
-                "`{}` has a state-dependent input matrix B, and the piecewise-constant law's \
-                 error bound ē_Ts is derived for a constant B only (theory.md §5.3): use \
-                 law = \"projection\" (its Δ_Ḃ† is derived for B(x), theory.md §6.7)",
-                experiment.system.name()
-            ),
-        ));
-    }
+    let law = law_request(controller);
+    check_law_for_input_matrix(experiment, &law)?;
+    let basis = CertificationBasis::new(experiment, metric, "certification")?;
     let times = uub_times(experiment);
-    let prior_bound = learning.prior_bound.map(|p| (p.value, p.jacobian));
-    let directions = learning.directions.as_ref();
     let tube_directions = TubeDirections::of(metric, experiment.system.position_coordinates());
     let m = experiment.system.input_dim();
     let finish = |sol, data_hash: String, h: HBounds| -> Result<TubeCertificate> {
-        Ok(
-            TubeCertificate::new(sol, learning.delta, &times, metric_hash.clone(), data_hash)?
-                .with_directions(&tube_directions)
-                .with_input_margins(m, directions)
-                .with_h_bounds(h),
-        )
+        Ok(TubeCertificate::new(
+            sol,
+            basis.learning.delta,
+            &times,
+            metric_hash.clone(),
+            data_hash,
+        )?
+        .with_directions(&tube_directions)
+        .with_input_margins(m, basis.learning.directions.as_ref())
+        .with_h_bounds(h))
     };
-
-    // What the metric proves (once: it is the same for every mode).
-    let proven = MetricSuprema::of(
-        metric,
-        &nominal,
-        &set,
-        directions,
-        experiment.certificate.suprema,
-    )?;
-    // The prior-only GP (no data, the frozen hyperparameters): its bound capped by the prior.
-    let prior_gp = hyperparameters.condition(
-        experiment,
-        &crate::gp::Dataset {
-            states: nalgebra::DMatrix::zeros(experiment.system.state_dim(), 0),
-            targets: nalgebra::DMatrix::zeros(0, learning.outputs(m)),
-        },
-    )?;
-    let prior_h = gp_bounds(
-        &prior_gp,
-        &set,
-        prior_bound,
-        learning.delta,
-        experiment.seed,
-    )?;
-    let mut constants = constants_fn(
-        metric,
-        &nominal,
-        &set,
-        &learning.inputs,
-        directions,
-        &prior_h,
-        plan,
-        experiment.certificate.suprema,
-        proven,
-        experiment.seed,
-    )?;
+    let prior_h = basis.prior_bounds(hyperparameters)?;
+    let mut constants = basis.constants(None, &prior_h, plan)?;
     let request = TubeRequest {
         initial_error: r0,
         epsilon: experiment.certificate.epsilon,
@@ -302,26 +374,10 @@ pub fn certify_experiment(
 
     let mut certified = Vec::new();
     for batch in batches.iter().filter(|b| b.data_size > 0) {
-        let h = gp_bounds(
-            &batch.gp,
-            &set,
-            prior_bound,
-            learning.delta,
-            experiment.seed,
-        )?;
+        let h = basis.gp_bounds(&batch.gp)?;
         let model = LearnedModel::with_mean(Arc::clone(&experiment.system), batch.gp.clone());
-        let mut constants = constants_fn(
-            metric,
-            &model,
-            &set,
-            batch.gp.input_coordinates(),
-            directions,
-            &h,
-            plan,
-            experiment.certificate.suprema,
-            proven,
-            experiment.seed,
-        )?;
+        let mut constants =
+            basis.constants(Some((&model, batch.gp.input_coordinates())), &h, plan)?;
         let sol = recertify(omega, &fixed_law, r0, cap, &mut constants)?;
         certified.push((batch.data_size, finish(sol, batch.data_hash.clone(), h)?));
     }

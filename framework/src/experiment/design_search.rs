@@ -3,7 +3,7 @@
 //! `cl1`), with the reason the smallest is not smaller.
 //!
 //! Plain inputs: the prior-only constants as a function of the tube radius (the closure
-//! [`super::constants_fn`] returns), `r₀`, the law's `a_s`, and the candidates. For the
+//! [`crate::certify::constants_fn`] returns), `r₀`, the law's `a_s`, and the candidates. For the
 //! piecewise-constant law the candidates are every control rate of a list and every bandwidth
 //! `ω = k/T_s` for the products `k = ωT_s` of a list (`T_s = 1/rate`); a candidate is
 //! certified exactly as `cl1 certify` certifies the prior ([`recertify`] with `ω` and `T_s`
@@ -19,17 +19,15 @@
 //! pole may sit from the loop's rate). [`DesignSearch::limits`] states which terms make up
 //! the best `ρ` and which setting moves each.
 
-use std::sync::Arc;
-
+use super::certificates::CertificationBasis;
 use super::{Experiment, FrozenHyperparameters};
 use crate::ccm::Metric;
 use crate::certify::{
-    LawParameters, LawRequest, MetricSuprema, PlanBounds, TubeConstants, TubeRequest, TubeSolution,
-    constants_fn, derive, design, gp_bounds, recertify, tube_set, zeta_adaptation,
+    LawParameters, LawRequest, PlanBounds, TubeConstants, TubeRequest, TubeSolution, derive,
+    design, recertify, zeta_adaptation,
 };
 use crate::error::{Error, Result};
 use crate::l1::AdaptationLaw;
-use crate::learned::LearnedModel;
 
 /// Margins tried, in order, on the targets `ε = (1 + m) ζ_ω`, `ρ_a = (1 + m) ζ_Ts`.
 pub const TARGET_MARGINS: [f64; 7] = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0];
@@ -129,46 +127,9 @@ pub fn with_prior_constants<R>(
     plan: PlanBounds,
     f: impl FnOnce(&mut dyn FnMut(f64) -> Result<TubeConstants>) -> R,
 ) -> Result<R> {
-    let learning = experiment.learning.as_ref().ok_or_else(|| {
-        Error::setting("learning", "the design search needs a [learning] section")
-    })?;
-    let set = tube_set(experiment.system.as_ref(), &experiment.world)?;
-    let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
-    let directions = learning.directions.as_ref();
-    let proven = MetricSuprema::of(
-        metric,
-        &nominal,
-        &set,
-        directions,
-        experiment.certificate.suprema,
-    )?;
-    let m = experiment.system.input_dim();
-    let prior_gp = hyperparameters.condition(
-        experiment,
-        &crate::gp::Dataset {
-            states: nalgebra::DMatrix::zeros(experiment.system.state_dim(), 0),
-            targets: nalgebra::DMatrix::zeros(0, learning.outputs(m)),
-        },
-    )?;
-    let prior_h = gp_bounds(
-        &prior_gp,
-        &set,
-        learning.prior_bound.map(|p| (p.value, p.jacobian)),
-        learning.delta,
-        experiment.seed,
-    )?;
-    let mut constants = constants_fn(
-        metric,
-        &nominal,
-        &set,
-        &learning.inputs,
-        directions,
-        &prior_h,
-        plan,
-        experiment.certificate.suprema,
-        proven,
-        experiment.seed,
-    )?;
+    let basis = CertificationBasis::new(experiment, metric, "the design search")?;
+    let prior_h = basis.prior_bounds(hyperparameters)?;
+    let mut constants = basis.constants(None, &prior_h, plan)?;
     Ok(f(&mut constants))
 }
 

@@ -48,7 +48,9 @@ pub use batches::{
     default_fit_seed, experiment_dataset, learn_for_experiment,
 };
 pub use certificate_report::{CertifyOverrides, certificate_json, certify_world};
-pub use certificates::{ExperimentCertificates, certify_experiment, plan_input_bound};
+pub use certificates::{
+    CertificationBasis, ExperimentCertificates, certify_experiment, plan_input_bound,
+};
 pub use definition::Experiment;
 pub use design_search::{
     Candidate, DesignSearch, DesignSpace, Feasible, TARGET_MARGINS, certify_candidate,

@@ -18,7 +18,7 @@ use crate::ccm::{CcmController, GeodesicSettings, Metric};
 use crate::error::Result;
 use crate::l1::{Cl1Controller, Filter, L1Augmentation, Law, StatePredictor};
 use crate::learned::LearnedModel;
-use crate::sim::{Controller, SimSettings, Simulator, TubeMonitor};
+use crate::sim::{Controller, SimRecord, SimSettings, Simulator, TubeMonitor, TubeRecord};
 use crate::trajectory::Trajectory;
 
 /// The decaying bound a run is watched against.
@@ -188,6 +188,52 @@ pub fn simulate_run(
         saturate_inputs: experiment.simulation.saturate_inputs,
     };
     let mut sim = Simulator::new(Arc::clone(system), experiment.truth.clone(), settings)?;
+    let steps = (settings_duration(tracker, experiment) / period).ceil() as usize + 2;
+    let mut controller = EnergyProbe {
+        inner: tracking_controller(experiment, metric, tracker, period)?,
+        energy: Vec::with_capacity(steps),
+    };
+    let bound = |t: f64| tracker.bound.at(t);
+    let mut monitor = TubeMonitor::new(
+        &tracker.reference,
+        tracker.tube.rho,
+        bound,
+        Some(&experiment.world),
+        system.position_coordinates(),
+        system.vehicle_radius(),
+        system.angle_coordinates(),
+    )
+    .with_directions(tracker.tube.rho_position, &tracker.tube.rho_coordinates);
+    let record = sim.run(&x0, &mut controller, &mut monitor)?;
+    let tube = monitor.into_record();
+    let result = run_result(
+        experiment,
+        tracker,
+        (k, seed, &x0),
+        &record,
+        &tube,
+        &controller,
+    );
+    let trace = RunTrace {
+        times: record.times,
+        states: record.states,
+        inputs: record.inputs,
+        errors: tube.errors,
+        bound: tube.ultimate_bound,
+        energy: controller.energy,
+    };
+    Ok((result, trace))
+}
+
+/// The mode's controller: the CCM law on the tracker's model and reference, with the L1
+/// augmentation of its design when it has one.
+fn tracking_controller(
+    experiment: &Experiment,
+    metric: &Arc<Metric>,
+    tracker: &Tracker,
+    period: f64,
+) -> Result<Cl1Controller> {
+    let system = &experiment.system;
     let ccm = CcmController::new(
         Arc::clone(metric),
         tracker.model.clone(),
@@ -210,38 +256,33 @@ pub fn simulate_run(
             })
         }
     };
-    let steps = (settings_duration(tracker, experiment) / period).ceil() as usize + 2;
-    let mut controller = EnergyProbe {
-        inner: Cl1Controller::new(
-            ccm,
-            l1,
-            tracker.model.clone(),
-            period,
-            Some(system.input_bounds()),
-        ),
-        energy: Vec::with_capacity(steps),
-    };
-    let bound = |t: f64| tracker.bound.at(t);
-    let mut monitor = TubeMonitor::new(
-        &tracker.reference,
-        tracker.tube.rho,
-        bound,
-        Some(&experiment.world),
-        system.position_coordinates(),
-        system.vehicle_radius(),
-        system.angle_coordinates(),
-    )
-    .with_directions(tracker.tube.rho_position, &tracker.tube.rho_coordinates);
-    let record = sim.run(&x0, &mut controller, &mut monitor)?;
+    Ok(Cl1Controller::new(
+        ccm,
+        l1,
+        tracker.model.clone(),
+        period,
+        Some(system.input_bounds()),
+    ))
+}
+
+/// The summary of run `k` (seed `seed`, initial state `x0`) from the simulator's record, the
+/// tube monitor's and the controller's counters.
+fn run_result(
+    experiment: &Experiment,
+    tracker: &Tracker,
+    (k, seed, x0): (usize, u64, &DVector<f64>),
+    record: &SimRecord,
+    tube: &TubeRecord,
+    controller: &EnergyProbe,
+) -> RunResult {
     let saturated_steps = controller.inner.saturated_steps();
     let geodesic = controller.inner.ccm().geodesic_stats();
-    let tube = monitor.into_record();
     let goal = experiment.goal;
-    let [px, py] = system.position_coordinates();
+    let [px, py] = experiment.system.position_coordinates();
     let reached = (0..record.states.ncols())
         .any(|j| goal.contains(&Point2::new(record.states[(px, j)], record.states[(py, j)])));
     let collided = tube.collision_time.is_some();
-    let result = RunResult {
+    RunResult {
         index: k,
         seed,
         x0: x0.iter().copied().collect(),
@@ -266,14 +307,5 @@ pub fn simulate_run(
         guarantee_void: tracker.tube.certified && saturated_steps > 0,
         geodesic_capped: geodesic.capped as usize,
         geodesic_capped_poor_quality: geodesic.capped_poor_quality as usize,
-    };
-    let trace = RunTrace {
-        times: record.times,
-        states: record.states,
-        inputs: record.inputs,
-        errors: tube.errors,
-        bound: tube.ultimate_bound,
-        energy: controller.energy,
-    };
-    Ok((result, trace))
+    }
 }

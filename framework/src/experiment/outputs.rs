@@ -67,32 +67,7 @@ fn write_run_table(
             .iter()
             .map(|v| format!("x0_{v}")),
     );
-    header.extend(
-        [
-            "reached_goal",
-            "collided",
-            "collision_time",
-            "max_error",
-            "max_error_over_rho",
-            "max_position_error_over_rho_position",
-            "max_coordinate_error_over_margin",
-            "tube_violations",
-            "position_violations",
-            "coordinate_violations",
-            "uub_violations",
-            "saturated_steps",
-            "guarantee_void",
-            "geodesic_capped",
-            "geodesic_capped_poor_quality",
-            "failed",
-            "final_error",
-            "max_energy",
-            "min_clearance",
-            "steps",
-            "traced",
-        ]
-        .map(String::from),
-    );
+    header.extend(RUN_COLUMNS.map(String::from));
     w.write_record(&header).map_err(io)?;
     for ((m, r), traces) in outcome
         .modes
@@ -110,39 +85,69 @@ fn write_run_table(
                 run.seed.to_string(),
             ];
             row.extend(run.x0.iter().map(f64::to_string));
-            let worst_coordinate = run
-                .max_coordinate_error_over_margin
-                .iter()
-                .copied()
-                .fold(0.0, f64::max);
-            row.extend([
-                run.reached_goal.to_string(),
-                run.collided.to_string(),
-                run.collision_time
-                    .map_or_else(String::new, |t| t.to_string()),
-                run.max_error.to_string(),
-                run.max_error_over_rho.to_string(),
-                run.max_position_error_over_rho_position.to_string(),
-                worst_coordinate.to_string(),
-                run.tube_violations.to_string(),
-                run.position_violations.to_string(),
-                run.coordinate_violations.to_string(),
-                run.uub_violations.to_string(),
-                run.saturated_steps.to_string(),
-                run.guarantee_void.to_string(),
-                run.geodesic_capped.to_string(),
-                run.geodesic_capped_poor_quality.to_string(),
-                run.failed().to_string(),
-                run.final_error.to_string(),
-                run.max_energy.to_string(),
-                run.min_clearance.to_string(),
-                run.steps.to_string(),
-                traced.contains(&run.index).to_string(),
-            ]);
+            row.extend(run_columns(run, traced.contains(&run.index)));
             w.write_record(&row).map_err(io)?;
         }
     }
     w.flush().map_err(|e| Error::io(path, e))
+}
+
+/// The columns of `runs.csv` after the initial state, in the order of [`run_columns`].
+const RUN_COLUMNS: [&str; 21] = [
+    "reached_goal",
+    "collided",
+    "collision_time",
+    "max_error",
+    "max_error_over_rho",
+    "max_position_error_over_rho_position",
+    "max_coordinate_error_over_margin",
+    "tube_violations",
+    "position_violations",
+    "coordinate_violations",
+    "uub_violations",
+    "saturated_steps",
+    "guarantee_void",
+    "geodesic_capped",
+    "geodesic_capped_poor_quality",
+    "failed",
+    "final_error",
+    "max_energy",
+    "min_clearance",
+    "steps",
+    "traced",
+];
+
+/// One run's values of [`RUN_COLUMNS`] (the per-coordinate margins by their maximum).
+fn run_columns(run: &super::RunResult, traced: bool) -> [String; 21] {
+    let worst_coordinate = run
+        .max_coordinate_error_over_margin
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    [
+        run.reached_goal.to_string(),
+        run.collided.to_string(),
+        run.collision_time
+            .map_or_else(String::new, |t| t.to_string()),
+        run.max_error.to_string(),
+        run.max_error_over_rho.to_string(),
+        run.max_position_error_over_rho_position.to_string(),
+        worst_coordinate.to_string(),
+        run.tube_violations.to_string(),
+        run.position_violations.to_string(),
+        run.coordinate_violations.to_string(),
+        run.uub_violations.to_string(),
+        run.saturated_steps.to_string(),
+        run.guarantee_void.to_string(),
+        run.geodesic_capped.to_string(),
+        run.geodesic_capped_poor_quality.to_string(),
+        run.failed().to_string(),
+        run.final_error.to_string(),
+        run.max_energy.to_string(),
+        run.min_clearance.to_string(),
+        run.steps.to_string(),
+        traced.to_string(),
+    ]
 }
 
 fn run_csv(

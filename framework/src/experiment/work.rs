@@ -35,15 +35,19 @@ impl WorkEstimate {
         limits::gram_megabytes(self.gram_points)
     }
 
-    /// The field and the reason of the first estimate beyond its limit in `limits`.
+    /// The field and the reason of the first estimate beyond its limit in `limits`: the
+    /// planner's, then the simulation's and the learning's.
     pub fn first_excess(&self, limits: &Limits) -> Option<(&'static str, String)> {
-        let beyond = |what: String, limit: String, key: &str| {
-            format!("{what}; the limit is {limit} ({})", Limits::raise_hint(key))
-        };
+        self.planner_excess(limits)
+            .or_else(|| self.simulation_excess(limits))
+    }
+
+    /// Knots, BIT* batches and batch size beyond their limits.
+    fn planner_excess(&self, limits: &Limits) -> Option<(&'static str, String)> {
         if !limits::within(self.knots, limits.max_knots) {
             return Some((
                 "planner.time_step",
-                beyond(
+                beyond_limit(
                     if self.batches > 0 {
                         format!("the longest steered edge has {} knots", num(self.knots))
                     } else {
@@ -57,7 +61,7 @@ impl WorkEstimate {
         if self.batches > limits.max_bit_batches {
             return Some((
                 "planner.search.max_batches",
-                beyond(
+                beyond_limit(
                     format!("{} batches", self.batches),
                     limits.max_bit_batches.to_string(),
                     "max_bit_batches",
@@ -67,13 +71,18 @@ impl WorkEstimate {
         if self.batch_size > limits.max_bit_batch_size {
             return Some((
                 "planner.search.batch_size",
-                beyond(
+                beyond_limit(
                     format!("{} samples per batch", self.batch_size),
                     limits.max_bit_batch_size.to_string(),
                     "max_bit_batch_size",
                 ),
             ));
         }
+        None
+    }
+
+    /// Plant steps per run and in all, and the largest Gram matrix, beyond their limits.
+    fn simulation_excess(&self, limits: &Limits) -> Option<(&'static str, String)> {
         if !limits::within(self.steps_per_run, limits.max_steps_per_run) {
             // Name the setting that makes the count large: a long extra time or a short step.
             let field = if self.extra_time > self.plan_duration.max(1.0) {
@@ -83,7 +92,7 @@ impl WorkEstimate {
             };
             return Some((
                 field,
-                beyond(
+                beyond_limit(
                     format!(
                         "(plan duration + extra_time) / plant_step = {} plant steps per run",
                         num(self.steps_per_run)
@@ -96,7 +105,7 @@ impl WorkEstimate {
         if !limits::within(self.total_steps, limits.max_total_steps) {
             return Some((
                 "experiment.runs",
-                beyond(
+                beyond_limit(
                     format!(
                         "{} plant steps in all (steps per run × runs × modes)",
                         num(self.total_steps)
@@ -109,7 +118,7 @@ impl WorkEstimate {
         if self.gram_points > limits.max_gram_points {
             return Some((
                 "learning.batches",
-                beyond(
+                beyond_limit(
                     format!(
                         "a data set of {} points needs a {} MB Gram matrix",
                         self.gram_points,
@@ -156,4 +165,9 @@ impl Experiment {
             obstacles: self.world.obstacles().len(),
         }
     }
+}
+
+/// "`what`; the limit is `limit` (how to raise `key`)".
+fn beyond_limit(what: String, limit: String, key: &str) -> String {
+    format!("{what}; the limit is {limit} ({})", Limits::raise_hint(key))
 }

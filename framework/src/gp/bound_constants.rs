@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use super::output::GpOutput;
 use crate::error::{Error, Result};
-use crate::kernel::DerivativeConstants;
+use crate::kernel::{DerivativeConstants, Kernel};
 use crate::numerics::Bounds;
 
 /// Settings of the uniform bound.
@@ -159,6 +159,19 @@ pub fn probabilistic_lipschitz(
         .sqrt()
 }
 
+/// The kernel's derivative constants on `domain`, which the Jacobian bound needs.
+fn derivative_constants(kernel: &dyn Kernel, domain: &Bounds) -> Result<DerivativeConstants> {
+    kernel.derivative_constants(domain).ok_or_else(|| {
+        Error::setting(
+            "kernel",
+            format!(
+                "the `{}` kernel provides no derivative constants; the Jacobian bound needs them",
+                kernel.name()
+            ),
+        )
+    })
+}
+
 /// The constants for one output `gp` on `domain` (in the GP's input coordinates), with `m`
 /// outputs sharing the failure probability.
 pub fn output_constants(
@@ -176,15 +189,7 @@ pub fn output_constants(
         ));
     }
     let kernel = gp.kernel();
-    let deriv: DerivativeConstants = kernel.derivative_constants(domain).ok_or_else(|| {
-        Error::setting(
-            "kernel",
-            format!(
-                "the `{}` kernel provides no derivative constants; the Jacobian bound needs them",
-                kernel.name()
-            ),
-        )
-    })?;
+    let deriv = derivative_constants(kernel, domain)?;
     let n = gp.len() as f64;
     let tau = settings.tau.unwrap_or(1e-10 / n.max(1.0).powi(2));
     let log_m = log_covering_number(domain, tau);
@@ -214,33 +219,14 @@ pub fn output_constants(
         ),
     };
     let gamma = (mean_lipschitz + sample_lipschitz) * tau + beta_value.sqrt() * omega_sigma;
-    let mut mean_gradient_lipschitz = Vec::with_capacity(d);
-    let mut omega_entry = Vec::with_capacity(d);
-    let mut entry_sample_lipschitz = Vec::with_capacity(d);
-    let mut gamma_entry = Vec::with_capacity(d);
-    for j in 0..d {
-        let l_dnu = lip.gradient * alpha_l1;
-        let w = (2.0
-            * tau
-            * (deriv.derivative_lipschitz[j] + n * lip.gradient * deriv.gradient_abs_max[j] * inv))
-            .sqrt();
-        let l_g = match settings.jacobian_lipschitz {
-            Some(l) => l,
-            None => {
-                let stds: Vec<f64> = (0..d)
-                    .map(|l| deriv.second_derivative_std_max[(l, j)])
-                    .collect();
-                let lips: Vec<f64> = (0..d)
-                    .map(|l| deriv.second_derivative_lipschitz[(l, j)])
-                    .collect();
-                probabilistic_lipschitz(&stds, &lips, diameter, delta_entry)
-            }
-        };
-        mean_gradient_lipschitz.push(l_dnu);
-        omega_entry.push(w);
-        entry_sample_lipschitz.push(l_g);
-        gamma_entry.push((l_dnu + l_g) * tau + beta_entry.sqrt() * w);
-    }
+    let entries = EntryConstants::of(
+        (&deriv, d),
+        (lip.gradient, alpha_l1),
+        (tau, n, inv),
+        (beta_entry, delta_entry),
+        diameter,
+        settings.jacobian_lipschitz,
+    );
     Ok(OutputBoundConstants {
         tau,
         log_covering_number: log_m,
@@ -257,13 +243,67 @@ pub fn output_constants(
         sample_lipschitz,
         sample_lipschitz_probabilistic: probabilistic,
         gamma,
-        mean_gradient_lipschitz,
-        omega_entry,
-        entry_sample_lipschitz,
-        gamma_entry,
+        mean_gradient_lipschitz: entries.mean_gradient_lipschitz,
+        omega_entry: entries.omega,
+        entry_sample_lipschitz: entries.sample_lipschitz,
+        gamma_entry: entries.gamma,
         entry_prior_std: deriv.derivative_std_max.clone(),
         prior_std: s2.sqrt(),
     })
+}
+
+/// The per-input constants of the Jacobian-entry bound `|∂_jν − ∂_jν̂| ≤ √β_e σ_j + γ_j`:
+/// for each input `j`, `L_∂ν = L_∇k ‖α‖₁`, `ω_j = √(2τ(L_∂j + N L_∇k sup|∂_jk| ‖K⁻¹‖))`,
+/// the sample-path Lipschitz constant `L_g` (given, or Thm 3.2 from the second-derivative
+/// stds and Lipschitz constants) and `γ_j = (L_∂ν + L_g)τ + √β_e ω_j`.
+struct EntryConstants {
+    mean_gradient_lipschitz: Vec<f64>,
+    omega: Vec<f64>,
+    sample_lipschitz: Vec<f64>,
+    gamma: Vec<f64>,
+}
+
+impl EntryConstants {
+    fn of(
+        (deriv, d): (&DerivativeConstants, usize),
+        (lip_gradient, alpha_l1): (f64, f64),
+        (tau, n, inv): (f64, f64, f64),
+        (beta_entry, delta_entry): (f64, f64),
+        diameter: f64,
+        jacobian_lipschitz: Option<f64>,
+    ) -> Self {
+        let mut out = Self {
+            mean_gradient_lipschitz: Vec::with_capacity(d),
+            omega: Vec::with_capacity(d),
+            sample_lipschitz: Vec::with_capacity(d),
+            gamma: Vec::with_capacity(d),
+        };
+        for j in 0..d {
+            let l_dnu = lip_gradient * alpha_l1;
+            let w = (2.0
+                * tau
+                * (deriv.derivative_lipschitz[j]
+                    + n * lip_gradient * deriv.gradient_abs_max[j] * inv))
+                .sqrt();
+            let l_g = match jacobian_lipschitz {
+                Some(l) => l,
+                None => {
+                    let stds: Vec<f64> = (0..d)
+                        .map(|l| deriv.second_derivative_std_max[(l, j)])
+                        .collect();
+                    let lips: Vec<f64> = (0..d)
+                        .map(|l| deriv.second_derivative_lipschitz[(l, j)])
+                        .collect();
+                    probabilistic_lipschitz(&stds, &lips, diameter, delta_entry)
+                }
+            };
+            out.mean_gradient_lipschitz.push(l_dnu);
+            out.omega.push(w);
+            out.sample_lipschitz.push(l_g);
+            out.gamma.push((l_dnu + l_g) * tau + beta_entry.sqrt() * w);
+        }
+        out
+    }
 }
 
 #[cfg(test)]

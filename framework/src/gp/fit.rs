@@ -24,7 +24,7 @@ use super::likelihood::log_marginal_likelihood_with_gradient;
 use super::output::GpOutput;
 use crate::error::{Error, Result};
 use crate::kernel::Kernel;
-use crate::numerics::{ProjectedLbfgsSettings, Termination, minimize_in_box};
+use crate::numerics::{BoxMinimum, ProjectedLbfgsSettings, Termination, minimize_in_box};
 
 /// Settings of a hyperparameter fit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -127,6 +127,59 @@ fn check_fit_data(
     super::output::check_shapes_and_finite(inputs, targets)
 }
 
+/// The starts in order: the data-driven one, the kernel's given hyperparameters (from two
+/// restarts on), then `restarts − 2` Latin-hypercube points of the box.
+fn fit_starts(
+    inputs: &DMatrix<f64>,
+    targets: &DVector<f64>,
+    settings: &FitSettings,
+    bounds: &FitBox,
+    given: Vec<f64>,
+) -> Vec<(StartOrigin, Vec<f64>)> {
+    let mut starts = vec![(
+        StartOrigin::Data,
+        data_start(inputs, targets, settings.fit_noise),
+    )];
+    if settings.restarts >= 2 {
+        starts.push((StartOrigin::Given, given));
+    }
+    let random = settings.restarts.saturating_sub(2);
+    starts.extend(
+        bounds
+            .latin_hypercube(random, settings.seed)
+            .into_iter()
+            .map(|t| (StartOrigin::Random, t)),
+    );
+    starts
+}
+
+impl FitStart {
+    /// The report of one start from `theta0`: the optimiser's result, or (`None`: the Gram
+    /// matrix was not positive definite there) the start itself, unevaluated.
+    fn from_search(origin: StartOrigin, theta0: Vec<f64>, found: Option<BoxMinimum>) -> Self {
+        match found {
+            Some(m) => FitStart {
+                origin,
+                initial_log_hyperparameters: theta0,
+                log_hyperparameters: m.x,
+                log_marginal_likelihood: Some(-m.cost),
+                iterations: m.iterations,
+                evaluations: m.evaluations,
+                termination: Some(m.termination),
+            },
+            None => FitStart {
+                origin,
+                log_hyperparameters: theta0.clone(),
+                initial_log_hyperparameters: theta0,
+                log_marginal_likelihood: None,
+                iterations: 0,
+                evaluations: 1,
+                termination: None,
+            },
+        }
+    }
+}
+
 /// Fits the hyperparameters of `kernel` (and of `σ` when `settings.fit_noise`) to the data by
 /// maximising the log marginal likelihood, and returns the conditioned GP with the report of
 /// every start.
@@ -151,20 +204,7 @@ pub fn fit_hyperparameters(
             got: given.len() - usize::from(settings.fit_noise),
         });
     }
-    let mut starts = vec![(
-        StartOrigin::Data,
-        data_start(inputs, targets, settings.fit_noise),
-    )];
-    if settings.restarts >= 2 {
-        starts.push((StartOrigin::Given, given));
-    }
-    let random = settings.restarts.saturating_sub(2);
-    starts.extend(
-        bounds
-            .latin_hypercube(random, settings.seed)
-            .into_iter()
-            .map(|t| (StartOrigin::Random, t)),
-    );
+    let starts = fit_starts(inputs, targets, settings, &bounds, given);
     let optimiser = ProjectedLbfgsSettings {
         max_iterations: settings.max_iterations as usize,
         log_variables: true,
@@ -177,26 +217,8 @@ pub fn fit_hyperparameters(
         .map(|(origin, theta)| {
             let theta0 = bounds.project(&theta);
             let f = |t: &[f64]| negative_lml(kernel, fixed_noise, inputs, targets, t);
-            match minimize_in_box(f, &theta0, &bounds.lower, &bounds.upper, &optimiser) {
-                Some(m) => FitStart {
-                    origin,
-                    initial_log_hyperparameters: theta0,
-                    log_hyperparameters: m.x,
-                    log_marginal_likelihood: Some(-m.cost),
-                    iterations: m.iterations,
-                    evaluations: m.evaluations,
-                    termination: Some(m.termination),
-                },
-                None => FitStart {
-                    origin,
-                    log_hyperparameters: theta0.clone(),
-                    initial_log_hyperparameters: theta0,
-                    log_marginal_likelihood: None,
-                    iterations: 0,
-                    evaluations: 1,
-                    termination: None,
-                },
-            }
+            let found = minimize_in_box(f, &theta0, &bounds.lower, &bounds.upper, &optimiser);
+            FitStart::from_search(origin, theta0, found)
         })
         .collect();
     let best = runs

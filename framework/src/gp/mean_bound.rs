@@ -161,18 +161,8 @@ pub fn mean_suprema(
         let r = cell_radius(h);
         let mut bound = v + l_norm * r;
         if vertices {
-            let mut worst = 0.0f64;
-            for k in 0..(1usize << d) {
-                shifted.copy_from_slice(&mu);
-                for j in 0..d {
-                    let step = if (k >> j) & 1 == 1 { h[j] } else { -h[j] };
-                    for (i, s) in shifted.iter_mut().enumerate() {
-                        *s += jac[(i, j)] * step;
-                    }
-                }
-                worst = worst.max(shifted.iter().map(|s| s * s).sum::<f64>());
-            }
-            bound = bound.min(worst.sqrt() + 0.5 * m_norm * r * r);
+            let worst = largest_linearised_value(&mu, &jac, h, &mut shifted);
+            bound = bound.min(worst + 0.5 * m_norm * r * r);
         }
         (v, bound)
     })?;
@@ -189,20 +179,8 @@ pub fn mean_suprema(
             for (o, hi) in gp.outputs().iter().zip(hess.iter_mut()) {
                 mean_hessian(o, c, hi, &mut one);
             }
-            let mut worst = 0.0f64;
-            for k in 0..(1usize << d) {
-                moved.copy_from(&jac);
-                for l in 0..d {
-                    let step = if (k >> l) & 1 == 1 { h[l] } else { -h[l] };
-                    for (i, hi) in hess.iter().enumerate() {
-                        for j in 0..d {
-                            moved[(i, j)] += hi[(j, l)] * step;
-                        }
-                    }
-                }
-                worst = worst.max(moved.norm_squared());
-            }
-            bound = bound.min(worst.sqrt() + 0.5 * t_norm * r * r);
+            let worst = largest_linearised_jacobian(&jac, &hess, h, &mut moved);
+            bound = bound.min(worst + 0.5 * t_norm * r * r);
         }
         (v, bound)
     })?;
@@ -214,6 +192,49 @@ pub fn mean_suprema(
         converged: value.converged && jacobian.converged,
         cells: value.cells + jacobian.cells,
     })
+}
+
+/// `max_v ‖μ(c) + J(c)(v − c)‖` over the cell's vertices `v = c ± h` (`shifted`: a buffer
+/// of `μ`'s length); the linearisation's maximum is at a vertex (convexity of the norm).
+fn largest_linearised_value(mu: &[f64], jac: &DMatrix<f64>, h: &[f64], shifted: &mut [f64]) -> f64 {
+    let d = h.len();
+    let mut worst = 0.0f64;
+    for k in 0..(1usize << d) {
+        shifted.copy_from_slice(mu);
+        for j in 0..d {
+            let step = if (k >> j) & 1 == 1 { h[j] } else { -h[j] };
+            for (i, s) in shifted.iter_mut().enumerate() {
+                *s += jac[(i, j)] * step;
+            }
+        }
+        worst = worst.max(shifted.iter().map(|s| s * s).sum::<f64>());
+    }
+    worst.sqrt()
+}
+
+/// `max_v ‖J(c) + ∇²μ(c)·(v − c)‖_F` over the cell's vertices (`hess[i]`: output `i`'s
+/// Hessian at `c`; `moved`: a buffer of `J`'s shape).
+fn largest_linearised_jacobian(
+    jac: &DMatrix<f64>,
+    hess: &[DMatrix<f64>],
+    h: &[f64],
+    moved: &mut DMatrix<f64>,
+) -> f64 {
+    let d = h.len();
+    let mut worst = 0.0f64;
+    for k in 0..(1usize << d) {
+        moved.copy_from(jac);
+        for l in 0..d {
+            let step = if (k >> l) & 1 == 1 { h[l] } else { -h[l] };
+            for (i, hi) in hess.iter().enumerate() {
+                for j in 0..d {
+                    moved[(i, j)] += hi[(j, l)] * step;
+                }
+            }
+        }
+        worst = worst.max(moved.norm_squared());
+    }
+    worst.sqrt()
 }
 
 /// `∇²μ(z) = Σ_k α_k ∇²_z k(z, x_k)` into `out` (`one`: a `d × d` buffer).

@@ -392,21 +392,8 @@ impl<'a> UniformErrorBound<'a> {
                 }
                 SupremumMethod::Prior => (c.prior_std, c.entry_prior_std.clone()),
                 SupremumMethod::Grid { points_per_axis } => {
-                    let (max_var, max_evar, radius) = self.grid_maxima(o, *points_per_axis)?;
+                    let (std, entry, radius) = self.grid_stds(o, c, *points_per_axis)?;
                     covering = Some(radius);
-                    // Modulus of σ² over τ_G: the smaller of ω(τ_G)² = ω(τ)² τ_G/τ and the
-                    // Lipschitz bound L_{σ²} τ_G (see `variance_lipschitz`).
-                    let scale = radius / c.tau;
-                    let (lv, le) = variance_lipschitz(o, c);
-                    let std = (max_var + (c.omega_sigma.powi(2) * scale).min(lv * radius))
-                        .sqrt()
-                        .min(c.prior_std);
-                    let entry = (0..d)
-                        .map(|j| {
-                            let modulus = (c.omega_entry[j].powi(2) * scale).min(le[j] * radius);
-                            (max_evar[j] + modulus).sqrt().min(c.entry_prior_std[j])
-                        })
-                        .collect();
                     (std, entry)
                 }
                 SupremumMethod::Sampled { samples, seed } => {
@@ -455,6 +442,31 @@ impl<'a> UniformErrorBound<'a> {
                 .sqrt(),
             outputs,
         })
+    }
+
+    /// Upper bounds of `sup σ_N` and each `sup σ_{N,j}` for one output from the grid's maxima
+    /// plus the modulus of `σ²` over the covering radius `τ_G`: the smaller of
+    /// `ω(τ_G)² = ω(τ)² τ_G/τ` and the Lipschitz bound `L_{σ²} τ_G` (see
+    /// `variance_lipschitz`), each capped by the prior std; returns `τ_G` too.
+    fn grid_stds(
+        &self,
+        o: &GpOutput,
+        c: &OutputBoundConstants,
+        points_per_axis: usize,
+    ) -> Result<(f64, Vec<f64>, f64)> {
+        let (max_var, max_evar, radius) = self.grid_maxima(o, points_per_axis)?;
+        let scale = radius / c.tau;
+        let (lv, le) = variance_lipschitz(o, c);
+        let std = (max_var + (c.omega_sigma.powi(2) * scale).min(lv * radius))
+            .sqrt()
+            .min(c.prior_std);
+        let entry = (0..self.domain.dim())
+            .map(|j| {
+                let modulus = (c.omega_entry[j].powi(2) * scale).min(le[j] * radius);
+                (max_evar[j] + modulus).sqrt().min(c.entry_prior_std[j])
+            })
+            .collect();
+        Ok((std, entry, radius))
     }
 
     /// Rigorous upper bounds of `sup σ_N` and each `sup σ_{N,j}` for one output by branch and

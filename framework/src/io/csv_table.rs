@@ -46,6 +46,27 @@ fn data_error(
     }
 }
 
+/// The finite number in `field` (row `line`, column `column` of the file at `path`).
+fn finite_field(path: &Path, line: usize, column: &str, field: &str) -> Result<f64> {
+    let v: f64 = field.parse().map_err(|_| {
+        data_error(
+            path,
+            Some(line),
+            Some(column.to_string()),
+            format!("expected a number, got `{field}`"),
+        )
+    })?;
+    if !v.is_finite() {
+        return Err(data_error(
+            path,
+            Some(line),
+            Some(column.to_string()),
+            format!("expected a finite number, got `{field}`"),
+        ));
+    }
+    Ok(v)
+}
+
 /// Reads a numeric CSV table with a header row.
 pub fn read_table(path: &Path) -> Result<Table> {
     let mut reader = csv::ReaderBuilder::new()
@@ -95,23 +116,7 @@ pub fn read_table(path: &Path) -> Result<Table> {
             ));
         }
         for (c, field) in record.iter().enumerate() {
-            let v: f64 = field.parse().map_err(|_| {
-                data_error(
-                    path,
-                    Some(line),
-                    Some(header[c].clone()),
-                    format!("expected a number, got `{field}`"),
-                )
-            })?;
-            if !v.is_finite() {
-                return Err(data_error(
-                    path,
-                    Some(line),
-                    Some(header[c].clone()),
-                    format!("expected a finite number, got `{field}`"),
-                ));
-            }
-            values.push(v);
+            values.push(finite_field(path, line, &header[c], field)?);
         }
         rows += 1;
     }

@@ -101,15 +101,6 @@ pub fn maximize(
         .collect();
     let mut heap = BinaryHeap::new();
     let (value, upper) = cell(&centre, &half);
-    let checked = |v: f64, u: f64| -> Result<(f64, f64)> {
-        if v.is_nan() || u.is_nan() {
-            return Err(Error::setting(
-                "branch_and_bound",
-                "a cell bound is NaN (the function or its Lipschitz constant is not finite)",
-            ));
-        }
-        Ok((v, u.max(v)))
-    };
     let (value, upper) = checked(value, upper)?;
     let (mut best, mut argmax) = (value, centre.clone());
     heap.push(Cell {
@@ -121,22 +112,14 @@ pub fn maximize(
     loop {
         let top = heap.peek().expect("the heap is never empty");
         let gap = top.upper - best;
-        if gap <= settings.abs_tol.max(settings.rel_tol * best.abs()) {
+        let converged = gap <= settings.abs_tol.max(settings.rel_tol * best.abs());
+        if converged || cells + 2 > settings.max_cells {
             return Ok(BranchAndBound {
                 upper: top.upper,
                 lower: best,
                 argmax,
                 cells,
-                converged: true,
-            });
-        }
-        if cells + 2 > settings.max_cells {
-            return Ok(BranchAndBound {
-                upper: top.upper,
-                lower: best,
-                argmax,
-                cells,
-                converged: false,
+                converged,
             });
         }
         let Cell { centre, half, .. } = heap.pop().expect("peeked");
@@ -162,6 +145,17 @@ pub fn maximize(
             });
         }
     }
+}
+
+/// A cell's `(f(c), U)` with `U` raised to at least `f(c)`; a NaN is an error.
+fn checked(v: f64, u: f64) -> Result<(f64, f64)> {
+    if v.is_nan() || u.is_nan() {
+        return Err(Error::setting(
+            "branch_and_bound",
+            "a cell bound is NaN (the function or its Lipschitz constant is not finite)",
+        ));
+    }
+    Ok((v, u.max(v)))
 }
 
 /// `sqrt(Σ h_i²)`: the radius of a cell of half-widths `h` around its centre.

@@ -193,34 +193,8 @@ where
         if iterations >= settings.max_iterations {
             break Termination::MaxIterations;
         }
-        let eps = pg.min(1e-3);
-        let free: Vec<bool> = (0..n)
-            .map(|i| {
-                let at_lower = x[i] - lower[i] <= eps && g[i] > 0.0;
-                let at_upper = upper[i] - x[i] <= eps && g[i] < 0.0;
-                !(at_lower || at_upper)
-            })
-            .collect();
-        let mut d = lbfgs_direction(&g, &free, &pairs);
-        let slope = dot_masked(&g, &d, &free);
-        let gn = dot_masked(&g, &g, &free).sqrt();
-        let dn = dot_masked(&d, &d, &free).sqrt();
-        let descent = slope < -1e-12 * gn * dn;
-        if !descent {
-            pairs.clear();
-            d = g
-                .iter()
-                .zip(&free)
-                .map(|(v, f)| if *f { -v } else { 0.0 })
-                .collect();
-        }
-        if pairs.is_empty() {
-            // First step (or after a reset): at most one unit per coordinate.
-            let largest = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if largest > 1.0 {
-                d.iter_mut().for_each(|v| *v /= largest);
-            }
-        }
+        let free = free_coordinates(&x, &g, lower, upper, pg.min(1e-3));
+        let d = search_direction(&g, &free, &mut pairs);
         let Some((xt, ct, gt)) = line_search(&mut eval, &x, cost, &g, &d, lower, upper) else {
             if pairs.is_empty() {
                 break Termination::LineSearch;
@@ -231,25 +205,9 @@ where
         iterations += 1;
         let s: Vec<f64> = xt.iter().zip(&x).map(|(a, b)| a - b).collect();
         let y: Vec<f64> = gt.iter().zip(&g).map(|(a, b)| a - b).collect();
-        let sy: f64 = s.iter().zip(&y).map(|(a, b)| a * b).sum();
-        let yy: f64 = y.iter().map(|v| v * v).sum();
-        if sy > f64::EPSILON * yy {
-            if pairs.len() == settings.memory {
-                pairs.pop_front();
-            }
-            pairs.push_back((s.clone(), y));
-        }
         let decrease = (cost - ct) / cost.abs().max(ct.abs()).max(1.0);
-        let step = s
-            .iter()
-            .map(|v| {
-                if settings.log_variables {
-                    v.exp_m1().abs()
-                } else {
-                    v.abs()
-                }
-            })
-            .fold(0.0, f64::max);
+        let step = largest_step(&s, settings.log_variables);
+        remember_pair(&mut pairs, s, y, settings.memory);
         x = xt;
         cost = ct;
         g = gt;
@@ -266,6 +224,79 @@ where
         evaluations,
         termination,
     })
+}
+
+/// The coordinates free to move: all but those within `eps` of a bound whose gradient
+/// pushes outward.
+fn free_coordinates(x: &[f64], g: &[f64], lower: &[f64], upper: &[f64], eps: f64) -> Vec<bool> {
+    (0..x.len())
+        .map(|i| {
+            let at_lower = x[i] - lower[i] <= eps && g[i] > 0.0;
+            let at_upper = upper[i] - x[i] <= eps && g[i] < 0.0;
+            !(at_lower || at_upper)
+        })
+        .collect()
+}
+
+/// The L-BFGS direction on the free coordinates, or (when it is not a descent direction) the
+/// steepest descent with the memory cleared; after a reset at most one unit per coordinate.
+fn search_direction(
+    g: &[f64],
+    free: &[bool],
+    pairs: &mut VecDeque<(Vec<f64>, Vec<f64>)>,
+) -> Vec<f64> {
+    let mut d = lbfgs_direction(g, free, pairs);
+    let slope = dot_masked(g, &d, free);
+    let gn = dot_masked(g, g, free).sqrt();
+    let dn = dot_masked(&d, &d, free).sqrt();
+    let descent = slope < -1e-12 * gn * dn;
+    if !descent {
+        pairs.clear();
+        d = g
+            .iter()
+            .zip(free)
+            .map(|(v, f)| if *f { -v } else { 0.0 })
+            .collect();
+    }
+    if pairs.is_empty() {
+        // First step (or after a reset): at most one unit per coordinate.
+        let largest = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if largest > 1.0 {
+            d.iter_mut().for_each(|v| *v /= largest);
+        }
+    }
+    d
+}
+
+/// Keeps the step `s` and gradient change `y` (at most `memory` pairs) when the curvature
+/// `sᵀy > ε yᵀy` keeps the inverse-Hessian approximation positive definite.
+fn remember_pair(
+    pairs: &mut VecDeque<(Vec<f64>, Vec<f64>)>,
+    s: Vec<f64>,
+    y: Vec<f64>,
+    memory: usize,
+) {
+    let sy: f64 = s.iter().zip(&y).map(|(a, b)| a * b).sum();
+    let yy: f64 = y.iter().map(|v| v * v).sum();
+    if sy > f64::EPSILON * yy {
+        if pairs.len() == memory {
+            pairs.pop_front();
+        }
+        pairs.push_back((s, y));
+    }
+}
+
+/// `max_i |s_i|`, or the largest relative change `max_i |e^{s_i} − 1|` of log variables.
+fn largest_step(s: &[f64], log_variables: bool) -> f64 {
+    s.iter()
+        .map(|v| {
+            if log_variables {
+                v.exp_m1().abs()
+            } else {
+                v.abs()
+            }
+        })
+        .fold(0.0, f64::max)
 }
 
 type Trial = (Vec<f64>, f64, Vec<f64>);

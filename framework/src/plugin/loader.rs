@@ -118,7 +118,36 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
             }));
         }
     }
+    let library = map_library(file, bytes).map_err(fail)?;
+    let declaration = checked_declaration(library).map_err(fail)?;
+    let versions = declared_versions(declaration).map_err(fail)?;
+    let registrar = register(file, declaration).map_err(fail)?;
+    let info = LibraryInfo {
+        path: file.to_path_buf(),
+        sha256,
+        name: versions.name,
+        abi_version: declaration.abi_version,
+        framework_version: versions.framework,
+        rustc_version: versions.rustc,
+        dependency_versions: versions.dependencies,
+        load_time: started.elapsed(),
+    };
+    Ok((info, registrar))
+}
 
+/// The reason of a `libloading` error (its source when it has one).
+fn loader_reason(e: &libloading::Error) -> String {
+    std::error::Error::source(e)
+        .map(|s| s.to_string())
+        .unwrap_or_else(|| format!("{e:?}"))
+}
+
+/// Opens the library from a sealed in-memory copy of `bytes` (on Linux; elsewhere from
+/// `file` by path, see sealed.rs) and leaks it: it is never closed.
+fn map_library(
+    file: &Path,
+    bytes: Vec<u8>,
+) -> std::result::Result<&'static libloading::Library, PluginFailure> {
     let label = file
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -126,101 +155,113 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
     let sealed = match sealed_copy(&label, &bytes) {
         Ok(copy) => Some(copy),
         Err(e) if cfg!(target_os = "linux") => {
-            return Err(fail(PluginFailure::Open {
+            return Err(PluginFailure::Open {
                 reason: format!("cannot make a sealed in-memory copy to load from: {e}"),
-            }));
+            });
         }
         // No sealed copies on this platform: the file is opened by path (see sealed.rs).
         Err(_) => None,
     };
     drop(bytes);
     let open_path = sealed.as_ref().map_or(file, |c| c.path());
-
     // SAFETY: opening a library runs its initialisers. The caller decided it is trusted (the
     // user named it, or its pin matched the bytes being opened); nothing else of it runs
-    // before the declaration is checked below. The library is leaked, never closed.
-    let library = unsafe { libloading::Library::new(open_path) }.map_err(|e| {
-        fail(PluginFailure::Open {
-            reason: std::error::Error::source(&e)
-                .map(|s| s.to_string())
-                .unwrap_or_else(|| format!("{e:?}")),
-        })
-    })?;
+    // before the declaration is checked (`checked_declaration`). The library is leaked,
+    // never closed.
+    let library =
+        unsafe { libloading::Library::new(open_path) }.map_err(|e| PluginFailure::Open {
+            reason: loader_reason(&e),
+        })?;
     if let Some(copy) = sealed {
         copy.keep();
     }
-    let library: &'static libloading::Library = Box::leak(Box::new(library));
+    Ok(Box::leak(Box::new(library)))
+}
 
+/// The library's [`PluginDeclaration`], present, non-null and of this ABI version.
+fn checked_declaration(
+    library: &'static libloading::Library,
+) -> std::result::Result<&'static PluginDeclaration, PluginFailure> {
     // SAFETY: the symbol is read as a pointer to a `PluginDeclaration`; every cl1 plugin
     // exports it with this type through `export_plugin!` (or by hand with the same
     // `#[repr(C)]` layout, whose fields before `register` never change across ABI versions).
     let symbol = unsafe { library.get::<*const PluginDeclaration>(DECLARATION_SYMBOL.as_bytes()) }
-        .map_err(|e| {
-            fail(PluginFailure::NoDeclaration {
-                symbol: DECLARATION_SYMBOL.to_string(),
-                reason: std::error::Error::source(&e)
-                    .map(|s| s.to_string())
-                    .unwrap_or_else(|| format!("{e:?}")),
-            })
+        .map_err(|e| PluginFailure::NoDeclaration {
+            symbol: DECLARATION_SYMBOL.to_string(),
+            reason: loader_reason(&e),
         })?;
     let pointer: *const PluginDeclaration = *symbol;
     if pointer.is_null() {
-        return Err(fail(PluginFailure::BadDeclaration {
+        return Err(PluginFailure::BadDeclaration {
             field: "declaration",
-        }));
+        });
     }
     // SAFETY: the symbol's address is the static declaration inside the library, which stays
-    // mapped forever (leaked above); only its C fields are read before the ABI check.
+    // mapped forever (leaked by `map_library`); only its C fields are read before the ABI
+    // check.
     let declaration: &'static PluginDeclaration = unsafe { &*pointer };
     if declaration.abi_version != ABI_VERSION {
-        return Err(fail(PluginFailure::AbiMismatch {
+        return Err(PluginFailure::AbiMismatch {
             plugin: declaration.abi_version,
             host: ABI_VERSION,
-        }));
+        });
     }
-    // SAFETY: with a matching ABI version the four pointers are NUL-terminated static
-    // strings of the library (export_plugin! writes them from string literals).
-    let (framework_version, rustc_version, name, dependency_versions) = unsafe {
-        (
-            declared_string(declaration.framework_version, "framework version").map_err(fail)?,
-            declared_string(declaration.rustc_version, "compiler version").map_err(fail)?,
-            declared_string(declaration.name, "name").map_err(fail)?,
-            declared_string(declaration.dependency_versions, "dependency versions")
-                .map_err(fail)?,
-        )
+    Ok(declaration)
+}
+
+/// The strings a declaration carries.
+struct DeclaredVersions {
+    framework: String,
+    rustc: String,
+    name: String,
+    dependencies: String,
+}
+
+/// The declaration's versions and name, refused when the framework, compiler or a crate
+/// whose types cross the boundary differs from the host's ([`version_mismatch`]).
+fn declared_versions(
+    declaration: &'static PluginDeclaration,
+) -> std::result::Result<DeclaredVersions, PluginFailure> {
+    // SAFETY: with a matching ABI version (checked by `checked_declaration`) the four
+    // pointers are NUL-terminated static strings of the library (export_plugin! writes them
+    // from string literals).
+    let versions = unsafe {
+        DeclaredVersions {
+            framework: declared_string(declaration.framework_version, "framework version")?,
+            rustc: declared_string(declaration.rustc_version, "compiler version")?,
+            name: declared_string(declaration.name, "name")?,
+            dependencies: declared_string(declaration.dependency_versions, "dependency versions")?,
+        }
     };
     if let Some(mismatch) = version_mismatch(
         declaration.abi_version,
-        &framework_version,
-        &rustc_version,
-        Some(&dependency_versions),
+        &versions.framework,
+        &versions.rustc,
+        Some(&versions.dependencies),
     ) {
-        return Err(fail(mismatch));
+        return Err(mismatch);
     }
+    Ok(versions)
+}
 
+/// Runs the declaration's registration into a fresh [`Registrar`] for `file`.
+fn register(
+    file: &Path,
+    declaration: &'static PluginDeclaration,
+) -> std::result::Result<Registrar, PluginFailure> {
     let mut registrar = Registrar::new(&file.display().to_string());
     // Same ABI, framework and compiler: `Registrar` has the same layout on both sides, and the
     // registration function catches its own panics (export_plugin!).
     let ok = (declaration.register)(&mut registrar);
     if let Some(reason) = registrar.failure() {
-        return Err(fail(PluginFailure::RegistrationFailed {
+        return Err(PluginFailure::RegistrationFailed {
             message: reason.to_string(),
-        }));
+        });
     }
     if !ok {
-        return Err(fail(PluginFailure::RegistrationFailed {
+        return Err(PluginFailure::RegistrationFailed {
             message: "the registration function reported failure".to_string(),
-        }));
+        });
     }
-    let info = LibraryInfo {
-        path: file.to_path_buf(),
-        sha256,
-        name,
-        abi_version: declaration.abi_version,
-        framework_version,
-        rustc_version,
-        dependency_versions,
-        load_time: started.elapsed(),
-    };
-    Ok((info, registrar))
+    Ok(registrar)
 }

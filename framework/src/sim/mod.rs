@@ -232,13 +232,7 @@ impl Simulator {
         loop {
             let t = step as f64 * h;
             if step.is_multiple_of(self.steps_per_control) {
-                measured.copy_from(&x);
-                if self.settings.measurement_noise_std > 0.0 {
-                    for v in measured.iter_mut() {
-                        let z: f64 = StandardNormal.sample(&mut rng);
-                        *v += self.settings.measurement_noise_std * z;
-                    }
-                }
+                self.measure(&x, &mut rng, &mut measured);
                 controller.control(t, &measured, &mut u)?;
                 if u.iter().any(|v| !v.is_finite()) {
                     return Err(Error::NonFiniteInput {
@@ -278,6 +272,18 @@ impl Simulator {
             stopped_early,
             plant_steps: step,
         })
+    }
+
+    /// The controller's measurement of `x`: `x + σ z`, `z ~ N(0, I)` from `rng` (exactly `x`
+    /// when `measurement_noise_std` is 0, drawing nothing).
+    fn measure(&self, x: &DVector<f64>, rng: &mut StdRng, measured: &mut DVector<f64>) {
+        measured.copy_from(x);
+        if self.settings.measurement_noise_std > 0.0 {
+            for v in measured.iter_mut() {
+                let z: f64 = StandardNormal.sample(rng);
+                *v += self.settings.measurement_noise_std * z;
+            }
+        }
     }
 
     /// One RK4 step of `ẋ = f(x) + B(x)(u + h(x))` with `u` held.

@@ -145,6 +145,28 @@ pub fn system_by_name(name: &str) -> Result<Arc<dyn ControlAffineSystem>> {
     }
 }
 
+/// The registered system a metric file names (`path`, for the message), checked against the
+/// metric's state dimension.
+pub fn system_of_metric(
+    metric: &crate::ccm::Metric,
+    path: &std::path::Path,
+) -> Result<Arc<dyn ControlAffineSystem>> {
+    let system = system_by_name(metric.system_name())
+        .map_err(|e| Error::bad_file(path, format!("field `system`: {e}")))?;
+    if system.state_dim() != metric.state_dim() {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "state_dim {} but `{}` has {} states",
+                metric.state_dim(),
+                system.name(),
+                system.state_dim()
+            ),
+        ));
+    }
+    Ok(system)
+}
+
 /// The registered kernel `name` on `input_dim` inputs with `params` (a JSON object, e.g.
 /// `{"signal_std": 0.5, "lengthscales": [1.0]}`): a built-in (`type = name`) or, when no
 /// built-in has the name, a kernel of a plugin library loaded from the command line

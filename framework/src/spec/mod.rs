@@ -27,7 +27,7 @@ pub use crate::spec_error::SpecError;
 pub use builtin::builtin_components;
 pub use components::{
     FilterSpec, FirstOrderSpec, KernelSpec, PlannerSpec, SquaredExponentialSpec, SystemSpec,
-    UncertaintySpec, kernel_by_name, system_by_name,
+    UncertaintySpec, kernel_by_name, system_by_name, system_of_metric,
 };
 pub use experiment::Experiment;
 pub use inspect::{EntryReport, PartialCheck, Unvalidated, WorldCheck};

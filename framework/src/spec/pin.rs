@@ -128,22 +128,27 @@ fn set_pin(table: &mut dyn TableLike, sha256: &str, inline: bool) {
     table.insert("sha256", Item::Value(value));
 }
 
-/// Reads the world file at `world`, and each library its `[[plugins]]` entries name, and
-/// computes the pinned text. Writes nothing.
-pub fn plan_pins(world: &Path) -> Result<PinPlan> {
-    let original = read_source(world)?;
-    let locator = Locator::new(&original);
-    let ctx = (world, &locator);
-    let mut doc: DocumentMut = original.parse().map_err(|e: toml_edit::TomlError| {
+/// The world file's text as an editable TOML document (a syntax error names its line).
+fn parse_document(world: &Path, original: &str) -> Result<DocumentMut> {
+    original.parse().map_err(|e: toml_edit::TomlError| {
         let mut err = SpecError::file(world, e.message().trim().to_string());
         if let Some(span) = e.span() {
-            let (line, column) = line_column(&original, span.start);
+            let (line, column) = line_column(original, span.start);
             err.line = Some(line);
             err.column = Some(column);
         }
         Error::from(err)
-    })?;
-    let (tables, inline): (Vec<&mut dyn TableLike>, bool) = match doc.get_mut("plugins") {
+    })
+}
+
+/// The `[[plugins]]` tables of `doc` (or the inline tables of `plugins = [...]`, then
+/// `true`), each editable in place.
+fn plugin_tables<'d>(
+    doc: &'d mut DocumentMut,
+    world: &Path,
+    locator: &Locator,
+) -> Result<(Vec<&'d mut dyn TableLike>, bool)> {
+    Ok(match doc.get_mut("plugins") {
         None => (Vec::new(), false),
         Some(Item::ArrayOfTables(a)) => (
             a.iter_mut().map(|t| t as &mut dyn TableLike).collect(),
@@ -157,7 +162,7 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
                     None => {
                         return Err(error_at(
                             world,
-                            &locator,
+                            locator,
                             &format!("plugins[{i}]"),
                             "expected a table with `name` and `path`",
                         ));
@@ -169,12 +174,22 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
         Some(_) => {
             return Err(error_at(
                 world,
-                &locator,
+                locator,
                 "plugins",
                 "expected [[plugins]] tables with `name` and `path`",
             ));
         }
-    };
+    })
+}
+
+/// Reads the world file at `world`, and each library its `[[plugins]]` entries name, and
+/// computes the pinned text. Writes nothing.
+pub fn plan_pins(world: &Path) -> Result<PinPlan> {
+    let original = read_source(world)?;
+    let locator = Locator::new(&original);
+    let ctx = (world, &locator);
+    let mut doc = parse_document(world, &original)?;
+    let (tables, inline) = plugin_tables(&mut doc, world, &locator)?;
     let dir = world.parent().unwrap_or(Path::new("."));
     let mut entries = Vec::with_capacity(tables.len());
     for (index, table) in tables.into_iter().enumerate() {

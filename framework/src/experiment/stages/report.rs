@@ -121,45 +121,9 @@ fn assemble(
                 &summary,
             ));
         }
-        mode_results.push(ModeResult {
-            name: m.mode.as_str().to_string(),
-            label: m.label(),
-            data_size: m.data_size,
-            plan_of: if m.mode == Mode::Ccm {
-                label(Mode::Cl1, 0)
-            } else {
-                m.label()
-            },
-            rho: m.tracker.tube.rho,
-            rho_position: m.tracker.tube.rho_position,
-            rho_coordinates: m.tracker.tube.rho_coordinates.clone(),
-            input_margins: m.tracker.tube.input_margins.clone(),
-            certified: m.certificate.is_some(),
-            within_assumed_bounds: m.within_assumed_bounds,
-            certificate_rigorous: m
-                .certificate
-                .as_ref()
-                .map(|c| sampled_constants(c).is_empty()),
-            sampled_constants: m.certificate.as_ref().map_or_else(Vec::new, sampled_labels),
-            filter_bandwidth: m.certificate.as_ref().map(|c| c.solution.omega),
-            runs,
-            summary,
-        });
+        mode_results.push(mode_result(m, runs, summary));
     }
-    let mut gp_bounds = vec![GpBoundSummary {
-        data_size: 0,
-        h_tilde: certificates.prior.solution.constants.h_tilde,
-        h_tilde_jacobian: certificates.prior.solution.constants.h_tilde_jacobian,
-        rho: certificates.prior.rho,
-        rho_position: certificates.prior.rho_position,
-    }];
-    gp_bounds.extend(certificates.batches.iter().map(|(n, c)| GpBoundSummary {
-        data_size: *n,
-        h_tilde: c.solution.constants.h_tilde,
-        h_tilde_jacobian: c.solution.constants.h_tilde_jacobian,
-        rho: c.rho,
-        rho_position: c.rho_position,
-    }));
+    let gp_bounds = gp_bound_summaries(certificates);
     ExperimentResults {
         world: WorldInfo {
             name: experiment.name.clone(),
@@ -186,4 +150,51 @@ fn assemble(
         hyperparameters: serde_json::to_value(&certificates.hyperparameters)
             .unwrap_or(serde_json::Value::Null),
     }
+}
+
+/// One mode's entry of `results.json`: its tube, certificate status and runs.
+fn mode_result(m: &ModeRun, runs: Vec<RunResult>, summary: ModeSummary) -> ModeResult {
+    ModeResult {
+        name: m.mode.as_str().to_string(),
+        label: m.label(),
+        data_size: m.data_size,
+        plan_of: if m.mode == Mode::Ccm {
+            label(Mode::Cl1, 0)
+        } else {
+            m.label()
+        },
+        rho: m.tracker.tube.rho,
+        rho_position: m.tracker.tube.rho_position,
+        rho_coordinates: m.tracker.tube.rho_coordinates.clone(),
+        input_margins: m.tracker.tube.input_margins.clone(),
+        certified: m.certificate.is_some(),
+        within_assumed_bounds: m.within_assumed_bounds,
+        certificate_rigorous: m
+            .certificate
+            .as_ref()
+            .map(|c| sampled_constants(c).is_empty()),
+        sampled_constants: m.certificate.as_ref().map_or_else(Vec::new, sampled_labels),
+        filter_bandwidth: m.certificate.as_ref().map(|c| c.solution.omega),
+        runs,
+        summary,
+    }
+}
+
+/// `h̃`, `h̃'` and the tube of the prior (`N = 0`) and of every batch.
+fn gp_bound_summaries(certificates: &ExperimentCertificates) -> Vec<GpBoundSummary> {
+    let mut gp_bounds = vec![GpBoundSummary {
+        data_size: 0,
+        h_tilde: certificates.prior.solution.constants.h_tilde,
+        h_tilde_jacobian: certificates.prior.solution.constants.h_tilde_jacobian,
+        rho: certificates.prior.rho,
+        rho_position: certificates.prior.rho_position,
+    }];
+    gp_bounds.extend(certificates.batches.iter().map(|(n, c)| GpBoundSummary {
+        data_size: *n,
+        h_tilde: c.solution.constants.h_tilde,
+        h_tilde_jacobian: c.solution.constants.h_tilde_jacobian,
+        rho: c.rho,
+        rho_position: c.rho_position,
+    }));
+    gp_bounds
 }

@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, DVector};
 use super::Context;
 use super::ranges::Range;
 use crate::error::Result;
-use crate::gp::LearningSettings;
+use crate::gp::{HyperparameterFit, LearningSettings};
 use crate::limits::{self, Limits, num};
 use crate::spec::LearningSection;
 use crate::system::ControlAffineSystem;
@@ -70,31 +70,7 @@ pub(super) fn check_learning(
         }
     }
     if let Some(fit) = &l.fit {
-        if !(10..=lim.max_gram_points).contains(&fit.size) {
-            return Err(ctx.err(
-                "learning.fit.size",
-                format!(
-                    "expected between 10 and {} fitting points, got {} (the upper limit is `[limits] max_gram_points`)",
-                    lim.max_gram_points,
-                    fit.size
-                ),
-            ));
-        }
-        if !(1..=100).contains(&fit.restarts) {
-            return Err(ctx.err(
-                "learning.fit.restarts",
-                format!("expected between 1 and 100 starts, got {}", fit.restarts),
-            ));
-        }
-        if fit.seed == Some(seed) {
-            return Err(ctx.err(
-                "learning.fit.seed",
-                format!(
-                    "the fitting data must be independent of the batches: choose a seed other than the experiment's {}",
-                    seed
-                ),
-            ));
-        }
+        check_fit(ctx, fit, lim, seed)?;
     }
     Ok(LearningSettings {
         kernel,
@@ -106,6 +82,37 @@ pub(super) fn check_learning(
         fit: l.fit,
         directions,
     })
+}
+
+/// `[learning.fit]`: a size within `[10, max_gram_points]`, 1 to 100 starts, and a seed
+/// other than the experiment's (the fitting data independent of every batch).
+fn check_fit(ctx: &Context<'_>, fit: &HyperparameterFit, lim: &Limits, seed: u64) -> Result<()> {
+    if !(10..=lim.max_gram_points).contains(&fit.size) {
+        return Err(ctx.err(
+            "learning.fit.size",
+            format!(
+                "expected between 10 and {} fitting points, got {} (the upper limit is `[limits] max_gram_points`)",
+                lim.max_gram_points,
+                fit.size
+            ),
+        ));
+    }
+    if !(1..=100).contains(&fit.restarts) {
+        return Err(ctx.err(
+            "learning.fit.restarts",
+            format!("expected between 1 and 100 starts, got {}", fit.restarts),
+        ));
+    }
+    if fit.seed == Some(seed) {
+        return Err(ctx.err(
+            "learning.fit.seed",
+            format!(
+                "the fitting data must be independent of the batches: choose a seed other than the experiment's {}",
+                seed
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The orthonormal basis `E` (`m × q`) of the given input-space directions (Gram–Schmidt),
