@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use crate::spec_error::SpecError;
+use crate::input_error::SpecError;
 
 /// Every failure the `cl1` library reports.
 #[derive(Debug, thiserror::Error)]

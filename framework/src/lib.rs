@@ -33,7 +33,7 @@ pub mod plugin;
 pub mod report;
 pub mod sim;
 pub mod spec;
-pub mod spec_error;
+pub mod input_error;
 pub mod system;
 pub mod trajectory;
 pub mod world;

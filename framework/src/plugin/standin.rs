@@ -7,7 +7,7 @@
 //! `tube_radius` is left unchecked). A stand-in *system* cannot know its plugin's model; it
 //! is built from the world file (see [`StandInShape`]) so that every check against the
 //! system passes, and `cl1 check` lists those checks as not validated. Stand-ins exist only
-//! inside [`crate::spec::Experiment::inspect`], which never returns an experiment holding
+//! inside `Experiment::inspect` (the world-file layer), which never returns an experiment holding
 //! one: none of their methods is ever used for a computation.
 
 use std::sync::Arc;

@@ -10,7 +10,7 @@ use super::{trust, validate};
 use crate::error::{Error, Result};
 pub use crate::experiment::Experiment;
 use crate::plugin::trust::PluginTrust;
-use crate::spec_error::SpecError;
+use crate::input_error::SpecError;
 
 /// Reading and checking world files.
 impl Experiment {

@@ -239,7 +239,7 @@ impl Experiment {
         if let Some(p) = unopened(file.system.plugin_component(), &plugins) {
             if file.world.start.is_empty() {
                 let pos = locator.position_of("world.start");
-                return Err(crate::spec_error::SpecError {
+                return Err(crate::input_error::SpecError {
                     file: path.to_path_buf(),
                     line: pos.map(|p| p.0),
                     column: pos.map(|p| p.1),

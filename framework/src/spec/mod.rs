@@ -23,7 +23,7 @@ mod summary;
 mod trust;
 mod validate;
 
-pub use crate::spec_error::SpecError;
+pub use crate::input_error::SpecError;
 pub use builtin::builtin_components;
 pub use components::{
     FilterSpec, FirstOrderSpec, KernelSpec, PlannerSpec, SquaredExponentialSpec, SystemSpec,

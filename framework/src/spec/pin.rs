@@ -16,7 +16,7 @@ use super::locate::{Locator, error_at, line_column};
 use crate::error::{Error, Result};
 use crate::plugin::library_file::LibraryFile;
 use crate::plugin::resolve_library_path;
-use crate::spec_error::SpecError;
+use crate::input_error::SpecError;
 
 /// One `[[plugins]]` entry and the pin it gets.
 #[derive(Debug, Clone, PartialEq)]
