@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use cl1::gp::{
-    BoundSettings, Dataset, FitReport, FitSettings, GpOutput, MultiOutputGp, SupremumMethod,
-    UniformErrorBound, default_memory_limit, fit_hyperparameters, format_bytes, gram_bytes,
-    parse_memory_size, required_bytes,
+    BoundReport, BoundSettings, Dataset, FitReport, FitSettings, GpOutput, MultiOutputGp,
+    SupremumMethod, UniformErrorBound, default_memory_limit, fit_hyperparameters, format_bytes,
+    gram_bytes, parse_memory_size, required_bytes,
 };
 use cl1::io::{Table, read_table, write_table};
 use cl1::kernel::lengthscales_for;
@@ -310,52 +310,11 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
     let kernel = initial_kernel(args, d)?;
     // Validate every bound argument before any work.
     let bound_setup = if args.bound {
-        let domain = parse_box(args.bound_box.as_deref().unwrap_or(&[]), d)?;
-        let mut settings = BoundSettings::with_delta(args.delta.unwrap_or(f64::NAN));
-        settings.lipschitz = args.lipschitz;
-        settings.validate().map_err(|e| match e {
-            Error::InvalidSetting { name, reason } => Error::setting(format!("--{name}"), reason),
-            other => other,
-        })?;
-        let method = match args.method {
-            MethodArg::Grid => SupremumMethod::Grid {
-                points_per_axis: args
-                    .points
-                    .unwrap_or_else(|| (20_000f64.powf(1.0 / d as f64).floor() as usize).max(2)),
-            },
-            MethodArg::Sampled => SupremumMethod::Sampled {
-                samples: args.points.unwrap_or(10_000),
-                seed: args.seed,
-            },
-            MethodArg::Prior => SupremumMethod::Prior,
-            MethodArg::BranchAndBound => SupremumMethod::BranchAndBound {
-                rel_tol: 0.01,
-                max_cells: args.points.unwrap_or(200_000),
-            },
-        };
-        Some((domain, settings, method))
+        Some(bound_setup(args, d)?)
     } else {
         None
     };
-    let predict_at: Option<Table> = match &args.predict {
-        Some(p) => {
-            let t = read_table(p)?;
-            if t.values.ncols() != d {
-                return Err(Error::Data {
-                    path: p.clone(),
-                    row: Some(1),
-                    column: None,
-                    message: format!(
-                        "expected {d} columns (one per GP input), got {}",
-                        t.values.ncols()
-                    ),
-                });
-            }
-            Some(t)
-        }
-        None => None,
-    };
-
+    let predict_at = prediction_inputs(args, d)?;
     let fitted = (0..m)
         .map(|i| {
             let yi = y.column(i).into_owned();
@@ -376,46 +335,9 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
     let (outputs, reports): (Vec<GpOutput>, Vec<Option<FitReport>>) = fitted.into_iter().unzip();
     let gp = MultiOutputGp::from_outputs(outputs, (0..d).collect(), d)?;
     check_outputs(gp.outputs(), &reports)?;
-    for (i, o) in gp.outputs().iter().enumerate() {
-        let th = o.kernel().log_hyperparameters();
-        println!(
-            "output {i}: {} kernel, N = {}, σ_f = {:.6}, ℓ = [{}], σ = {:.6}, log p(y) = {:.4}, jitter {:e}",
-            o.kernel().name(),
-            o.len(),
-            th[0].exp(),
-            th.iter()
-                .skip(1)
-                .map(|t| format!("{:.6}", t.exp()))
-                .collect::<Vec<_>>()
-                .join(", "),
-            o.noise_std(),
-            o.log_marginal_likelihood(),
-            o.status().jitter
-        );
-        if let Some(report) = &reports[i] {
-            print_fit(report);
-        }
-    }
+    print_outputs(&gp, &reports);
     let bound = match &bound_setup {
-        Some((domain, settings, method)) => {
-            let b = UniformErrorBound::new(&gp, domain.clone(), settings.clone())?;
-            let report = b.supremum(method)?;
-            check_bound(&report)?;
-            println!(
-                "bound ({}, {}): Δ_(h−ν) = {:.6}, Δ_∂(h−ν) = {:.6}, δ = {}, τ = {:e}",
-                report.method,
-                if report.rigorous {
-                    "rigorous"
-                } else {
-                    "not rigorous"
-                },
-                report.value,
-                report.gradient,
-                report.delta,
-                report.tau
-            );
-            Some((b, report))
-        }
+        Some((domain, settings, method)) => Some(uniform_bound(&gp, domain, settings, method)?),
         None => None,
     };
 
@@ -441,11 +363,111 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The box, the settings and the supremum method of `--bound`, checked before any work
+/// (`d` inputs; a grid of about 20 000 nodes by default).
+fn bound_setup(args: &LearnArgs, d: usize) -> Result<(Bounds, BoundSettings, SupremumMethod)> {
+    let domain = parse_box(args.bound_box.as_deref().unwrap_or(&[]), d)?;
+    let mut settings = BoundSettings::with_delta(args.delta.unwrap_or(f64::NAN));
+    settings.lipschitz = args.lipschitz;
+    settings.validate().map_err(|e| match e {
+        Error::InvalidSetting { name, reason } => Error::setting(format!("--{name}"), reason),
+        other => other,
+    })?;
+    let method = match args.method {
+        MethodArg::Grid => SupremumMethod::Grid {
+            points_per_axis: args
+                .points
+                .unwrap_or_else(|| (20_000f64.powf(1.0 / d as f64).floor() as usize).max(2)),
+        },
+        MethodArg::Sampled => SupremumMethod::Sampled {
+            samples: args.points.unwrap_or(10_000),
+            seed: args.seed,
+        },
+        MethodArg::Prior => SupremumMethod::Prior,
+        MethodArg::BranchAndBound => SupremumMethod::BranchAndBound {
+            rel_tol: 0.01,
+            max_cells: args.points.unwrap_or(200_000),
+        },
+    };
+    Ok((domain, settings, method))
+}
+
+/// The `--predict` table, with one column per GP input (`d`).
+fn prediction_inputs(args: &LearnArgs, d: usize) -> Result<Option<Table>> {
+    let Some(p) = &args.predict else {
+        return Ok(None);
+    };
+    let t = read_table(p)?;
+    if t.values.ncols() != d {
+        return Err(Error::Data {
+            path: p.clone(),
+            row: Some(1),
+            column: None,
+            message: format!(
+                "expected {d} columns (one per GP input), got {}",
+                t.values.ncols()
+            ),
+        });
+    }
+    Ok(Some(t))
+}
+
+/// One line per output: kernel, data size, hyperparameters, evidence and jitter (and the
+/// fit's report when there was one).
+fn print_outputs(gp: &MultiOutputGp, reports: &[Option<FitReport>]) {
+    for (i, o) in gp.outputs().iter().enumerate() {
+        let th = o.kernel().log_hyperparameters();
+        println!(
+            "output {i}: {} kernel, N = {}, σ_f = {:.6}, ℓ = [{}], σ = {:.6}, log p(y) = {:.4}, jitter {:e}",
+            o.kernel().name(),
+            o.len(),
+            th[0].exp(),
+            th.iter()
+                .skip(1)
+                .map(|t| format!("{:.6}", t.exp()))
+                .collect::<Vec<_>>()
+                .join(", "),
+            o.noise_std(),
+            o.log_marginal_likelihood(),
+            o.status().jitter
+        );
+        if let Some(report) = &reports[i] {
+            print_fit(report);
+        }
+    }
+}
+
+/// Theorem 3's bound of `gp` on `domain` by `method`, checked finite and printed.
+fn uniform_bound<'g>(
+    gp: &'g MultiOutputGp,
+    domain: &Bounds,
+    settings: &BoundSettings,
+    method: &SupremumMethod,
+) -> Result<(UniformErrorBound<'g>, BoundReport)> {
+    let b = UniformErrorBound::new(gp, domain.clone(), settings.clone())?;
+    let report = b.supremum(method)?;
+    check_bound(&report)?;
+    println!(
+        "bound ({}, {}): Δ_(h−ν) = {:.6}, Δ_∂(h−ν) = {:.6}, δ = {}, τ = {:e}",
+        report.method,
+        if report.rigorous {
+            "rigorous"
+        } else {
+            "not rigorous"
+        },
+        report.value,
+        report.gradient,
+        report.delta,
+        report.tau
+    );
+    Ok((b, report))
+}
+
 /// The prediction table at the rows of `t` (read from `path`): per output the mean, the
 /// std, the gradient and (with a bound) the bound; every entry checked finite.
 fn predict(
     gp: &MultiOutputGp,
-    bound: Option<&UniformErrorBound>,
+    bound: Option<&UniformErrorBound<'_>>,
     t: &Table,
     path: &Path,
 ) -> Result<(Vec<String>, DMatrix<f64>)> {

@@ -10,13 +10,13 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use cl1::ccm::{
-    Basis, Metric, SynthesisPreset, SynthesisSettings, VerifySettings, search_lambda, synthesize,
-    verify,
+    Basis, Metric, Synthesis, SynthesisPreset, SynthesisSettings, VerifySettings, search_lambda,
+    synthesize, verify,
 };
 use cl1::numerics::Bounds;
 use cl1::report::write_file_atomically;
 use cl1::spec::{system_by_name, system_of_metric};
-use cl1::{Error, Result};
+use cl1::{ControlAffineSystem, Error, Result};
 use nalgebra::DVector;
 
 /// Options of `cl1 metric synth`.
@@ -208,104 +208,20 @@ pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
     if let Some(note) = cl1::input_matrix::finite_difference_note(&*system) {
         println!("note: {note}");
     }
-    let mut p = SynthesisPreset::for_system(&*system)?;
-    println!("defaults: {}", p.describe(&*system));
-    if let Some(b) = &opts.basis {
-        let basis = parse_basis(b, &p.basis)?;
-        p = p.with_basis(basis);
-    }
-    if let Some(b) = &opts.domain {
-        p = p.with_domain(parse_box(b, system.state_dim())?);
-    }
-    if let Some(n) = opts.samples {
-        p = p.with_samples(n);
-    }
-    let (basis, domain) = (p.basis.clone(), p.domain.clone());
-    let settings = SynthesisSettings {
-        lambda: opts.lambda.unwrap_or(p.settings.lambda),
-        epsilon: opts.epsilon.unwrap_or(p.settings.epsilon),
-        condition_cap: opts.condition_cap,
-        ..p.settings.clone()
-    };
-    // The preset chosen and what the synthesis below actually uses (after the options).
-    let overridden: Vec<&str> = [
-        ("--basis", opts.basis.is_some()),
-        ("--box", opts.domain.is_some()),
-        ("--samples", opts.samples.is_some()),
-        ("--lambda", opts.lambda.is_some()),
-        ("--search-lambda", opts.search.is_some()),
-        ("--epsilon", opts.epsilon.is_some()),
-        ("--condition-cap", opts.condition_cap.is_some()),
-    ]
-    .into_iter()
-    .filter_map(|(name, set)| set.then_some(name))
-    .collect();
-    let sides: Vec<String> = (0..domain.dim())
-        .map(|i| format!("{}:{}", domain.lower[i], domain.upper[i]))
-        .collect();
-    println!(
-        "preset: {}; synthesising with basis {:?}, box [{}], λ = {}, ε = {}, condition cap {}, grid points per coordinate {:?}{}",
-        p.describe(&*system),
-        basis,
-        sides.join(", "),
-        settings.lambda,
-        settings.epsilon,
-        settings
-            .condition_cap
-            .map_or_else(|| "none".to_string(), |c| c.to_string()),
-        settings.points,
-        if overridden.is_empty() {
-            String::new()
-        } else {
-            format!(" (overridden: {})", overridden.join(", "))
-        }
-    );
+    let (p, settings) = chosen_synthesis(opts, &*system)?;
+    let (basis, domain) = (&p.basis, &p.domain);
     let result = match (&opts.search, opts.lambda) {
-        (Some(range), None) => {
-            let (lo, hi) = range
-                .split_once(':')
-                .and_then(|(a, b)| {
-                    Some((a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?))
-                })
-                .filter(|(a, b)| *a > 0.0 && b > a)
-                .ok_or_else(|| {
-                    Error::setting(
-                        "--search-lambda",
-                        format!("expected LO:HI with 0 < LO < HI, got `{range}`"),
-                    )
-                })?;
-            if settings.condition_cap.is_none() {
-                return Err(Error::setting(
-                    "--search-lambda",
-                    "needs --condition-cap (without a cap the largest λ is unbounded for the car)",
-                ));
-            }
-            let (best, trials) = search_lambda(&*system, &basis, &domain, &settings, (lo, hi), 6)?;
-            for t in &trials {
-                println!(
-                    "  λ = {:.4}: {:?}{}",
-                    t.lambda,
-                    t.status,
-                    t.condition
-                        .map(|c| format!(", condition {c:.1}"))
-                        .unwrap_or_default()
-                );
-            }
-            match best {
-                Some(b) => b,
-                None => {
-                    println!("no feasible λ in [{lo}, {hi}]; nothing written");
-                    return Ok(ExitCode::from(1));
-                }
-            }
-        }
+        (Some(range), None) => match searched(&*system, &p, &settings, range)? {
+            Some(best) => best,
+            None => return Ok(ExitCode::from(1)),
+        },
         (Some(_), Some(_)) => {
             return Err(Error::setting(
                 "--search-lambda",
                 "give either --lambda or --search-lambda",
             ));
         }
-        _ => synthesize(&*system, &basis, &domain, &settings)?,
+        _ => synthesize(&*system, basis, domain, &settings)?,
     };
     println!(
         "{}: SDP {:?} ({}) with {} samples, {} variables, {} iterations, {:.2} s",
@@ -342,6 +258,108 @@ pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
+}
+
+/// The system's preset with the options applied (basis, box, samples, λ, ε, condition cap),
+/// printed with what was overridden.
+fn chosen_synthesis(
+    opts: &SynthOptions,
+    system: &dyn ControlAffineSystem,
+) -> Result<(SynthesisPreset, SynthesisSettings)> {
+    let mut p = SynthesisPreset::for_system(system)?;
+    println!("defaults: {}", p.describe(system));
+    if let Some(b) = &opts.basis {
+        let basis = parse_basis(b, &p.basis)?;
+        p = p.with_basis(basis);
+    }
+    if let Some(b) = &opts.domain {
+        p = p.with_domain(parse_box(b, system.state_dim())?);
+    }
+    if let Some(n) = opts.samples {
+        p = p.with_samples(n);
+    }
+    let settings = SynthesisSettings {
+        lambda: opts.lambda.unwrap_or(p.settings.lambda),
+        epsilon: opts.epsilon.unwrap_or(p.settings.epsilon),
+        condition_cap: opts.condition_cap,
+        ..p.settings.clone()
+    };
+    // The preset chosen and what the synthesis below actually uses (after the options).
+    let overridden: Vec<&str> = [
+        ("--basis", opts.basis.is_some()),
+        ("--box", opts.domain.is_some()),
+        ("--samples", opts.samples.is_some()),
+        ("--lambda", opts.lambda.is_some()),
+        ("--search-lambda", opts.search.is_some()),
+        ("--epsilon", opts.epsilon.is_some()),
+        ("--condition-cap", opts.condition_cap.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(name, set)| set.then_some(name))
+    .collect();
+    let domain = &p.domain;
+    let sides: Vec<String> = (0..domain.dim())
+        .map(|i| format!("{}:{}", domain.lower[i], domain.upper[i]))
+        .collect();
+    println!(
+        "preset: {}; synthesising with basis {:?}, box [{}], λ = {}, ε = {}, condition cap {}, grid points per coordinate {:?}{}",
+        p.describe(system),
+        p.basis,
+        sides.join(", "),
+        settings.lambda,
+        settings.epsilon,
+        settings
+            .condition_cap
+            .map_or_else(|| "none".to_string(), |c| c.to_string()),
+        settings.points,
+        if overridden.is_empty() {
+            String::new()
+        } else {
+            format!(" (overridden: {})", overridden.join(", "))
+        }
+    );
+    Ok((p, settings))
+}
+
+/// `--search-lambda LO:HI`: the largest feasible λ of six trials in the range (each
+/// printed), or `None` (said) when none is feasible.
+fn searched(
+    system: &dyn ControlAffineSystem,
+    p: &SynthesisPreset,
+    settings: &SynthesisSettings,
+    range: &str,
+) -> Result<Option<Synthesis>> {
+    let (lo, hi) = range
+        .split_once(':')
+        .and_then(|(a, b)| Some((a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?)))
+        .filter(|(a, b)| *a > 0.0 && b > a)
+        .ok_or_else(|| {
+            Error::setting(
+                "--search-lambda",
+                format!("expected LO:HI with 0 < LO < HI, got `{range}`"),
+            )
+        })?;
+    if settings.condition_cap.is_none() {
+        return Err(Error::setting(
+            "--search-lambda",
+            "needs --condition-cap (without a cap the largest λ is unbounded for the car)",
+        ));
+    }
+    let (best, trials) = search_lambda(system, &p.basis, &p.domain, settings, (lo, hi), 6)?;
+    for t in &trials {
+        println!(
+            "  λ = {:.4}: {:?}{}",
+            t.lambda,
+            t.status,
+            t.condition
+                .map(|c| format!(", condition {c:.1}"))
+                .unwrap_or_default()
+        );
+    }
+    if best.is_none() {
+        println!("no feasible λ in [{lo}, {hi}]; nothing written");
+    }
+    Ok(best)
 }
 
 /// `cl1 metric verify`.

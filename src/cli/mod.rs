@@ -270,47 +270,52 @@ pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
         Command::Check { world } => check::run(&world),
         Command::Learn(args) => learn::run(&args),
         Command::Render { world, out } => render::run(&world, &out),
-        Command::Metric { command } => match command {
-            MetricCommand::Synth {
-                system,
-                lambda,
-                search_lambda,
-                basis,
-                domain,
-                epsilon,
-                samples,
-                condition_cap,
-                out,
-            } => {
-                let opts = metric::SynthOptions {
-                    system,
-                    lambda,
-                    search: search_lambda,
-                    basis,
-                    domain,
-                    epsilon,
-                    samples,
-                    condition_cap,
-                };
-                metric::synth(&opts, &out)
-            }
-            MetricCommand::Verify {
-                metric: path,
-                samples,
-                random,
-                time_budget,
-            } => metric::verify_file(&path, samples, random, time_budget),
-            MetricCommand::Eval {
-                metric: path,
-                states,
-                out,
-            } => metric::eval(&path, &states, &out),
-        },
+        Command::Metric { command } => run_metric(command),
         Command::Plan {
             world,
             rho,
             data_size,
             out,
         } => plan::run(&world, rho, data_size, &out),
+    }
+}
+
+/// Runs one `cl1 metric` command.
+fn run_metric(command: MetricCommand) -> cl1::Result<ExitCode> {
+    match command {
+        MetricCommand::Synth {
+            system,
+            lambda,
+            search_lambda,
+            basis,
+            domain,
+            epsilon,
+            samples,
+            condition_cap,
+            out,
+        } => {
+            let opts = metric::SynthOptions {
+                system,
+                lambda,
+                search: search_lambda,
+                basis,
+                domain,
+                epsilon,
+                samples,
+                condition_cap,
+            };
+            metric::synth(&opts, &out)
+        }
+        MetricCommand::Verify {
+            metric: path,
+            samples,
+            random,
+            time_budget,
+        } => metric::verify_file(&path, samples, random, time_budget),
+        MetricCommand::Eval {
+            metric: path,
+            states,
+            out,
+        } => metric::eval(&path, &states, &out),
     }
 }

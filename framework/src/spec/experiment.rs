@@ -9,8 +9,8 @@ use super::schema::WorldFile;
 use super::{trust, validate};
 use crate::error::{Error, Result};
 pub use crate::experiment::Experiment;
-use crate::plugin::trust::PluginTrust;
 use crate::input_error::SpecError;
+use crate::plugin::trust::PluginTrust;
 
 /// Reading and checking world files.
 impl Experiment {

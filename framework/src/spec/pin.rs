@@ -14,9 +14,9 @@ use toml_edit::{DocumentMut, Item, TableLike, Value};
 use super::experiment::read_source;
 use super::locate::{Locator, error_at, line_column};
 use crate::error::{Error, Result};
+use crate::input_error::SpecError;
 use crate::plugin::library_file::LibraryFile;
 use crate::plugin::resolve_library_path;
-use crate::input_error::SpecError;
 
 /// One `[[plugins]]` entry and the pin it gets.
 #[derive(Debug, Clone, PartialEq)]
