@@ -166,6 +166,19 @@ fn planner_settings_errors_name_the_line_and_field() {
             "type = \"bit_star\"\ntime_step = 0.1\nsearch = { batch_size = 0 }\n",
             "planner.search.batch_size",
         ),
+        (
+            "type = \"altro\"\nhorizon = 8.0\ntime_step = 0.1\nend_at_rest = \"yes\"\n",
+            "field `planner.end_at_rest`: expected `true` or `false`, got a string \"yes\"",
+        ),
+        (
+            "type = \"bit_star\"\ntime_step = 0.1\nend_at_rest = 2\n",
+            "field `planner.end_at_rest`: expected `true` or `false`, got an integer 2",
+        ),
+        (
+            // The car's default v ≥ 1 leaves it no rest.
+            "type = \"altro\"\nhorizon = 8.0\ntime_step = 0.1\nend_at_rest = true\n",
+            "the state bounds exclude rest",
+        ),
         ("type = \"rrt\"\n", "altro"),
     ];
     for (section, needle) in cases {
@@ -176,6 +189,61 @@ fn planner_settings_errors_name_the_line_and_field() {
         assert_eq!(out.status.code(), Some(2), "{section}: {err}");
         assert!(err.contains(needle), "expected `{needle}` in: {err}");
         assert!(err.contains("bad.toml:"), "a line number: {err}");
+        if let Some(at) = text.find("end_at_rest") {
+            let line = text[..at].lines().count() + 1;
+            assert!(
+                err.contains(&format!("bad.toml:{line}:")),
+                "line {line} of end_at_rest: {err}"
+            );
+        }
+    }
+}
+
+/// `end_at_rest = true` for a car that may stop (`v_min = −1`): the plan's last row is at
+/// rest (`v = ω = a = 0`), which the reference holds after the end.
+#[test]
+fn planning_to_rest_ends_with_the_car_stopped() {
+    let dir = tempfile::tempdir().unwrap();
+    // The disc moved 0.1 m off the straight line: centred on it, ALTRO's first iterate (the
+    // straight rollout) sits on the saddle of the symmetric problem, rest or no rest.
+    let system = VALID_WORLD
+        .replace(
+            "type = \"dubins_car\"\n",
+            "type = \"dubins_car\"\nv_min = -1.0\n",
+        )
+        .replace(
+            "center = [3.0, 0.0], radius = 0.5",
+            "center = [3.0, 0.1], radius = 0.5",
+        );
+    assert!(system.contains("v_min = -1.0") && system.contains("center = [3.0, 0.1]"));
+    let text = format!(
+        "{system}\n[planner]\ntype = \"altro\"\nhorizon = 6.0\ntime_step = 0.1\nend_at_rest = true\n"
+    );
+    let world = write(dir.path(), "rest.toml", &text);
+    let out_dir = dir.path().join("rest");
+    let out = cl1(&[
+        "plan",
+        world.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let csv = std::fs::read_to_string(out_dir.join("plan.csv")).unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    // t, p_x, p_y, θ, v, ω, a
+    assert!((last[0] - 6.0).abs() < 1e-9, "{last:?}");
+    assert!(
+        (last[1] - 6.0).abs() < 1e-3 && last[2].abs() < 1e-3,
+        "{last:?}"
+    );
+    for (name, i) in [("v", 4), ("ω", 5), ("a", 6)] {
+        assert!(last[i].abs() < 1e-3, "{name} = {} at the end", last[i]);
     }
 }
 

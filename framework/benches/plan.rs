@@ -61,6 +61,7 @@ fn altro_forest(c: &mut Criterion) {
                 inflation: &inflation,
                 initialization: Initialization::Trim,
                 deadline: None,
+                end_at_rest: false,
             }))
         })
     });

@@ -1,6 +1,7 @@
 //! Planning with tubes (theory.md §8): the [`Planner`] trait, the planning problem and the plan;
 //! ALTRO (§8.1) and kinodynamic BIT* with ALTRO steering (§8.2), both keeping the tube of
-//! §8.3 clear, and the independent [`verify()`] every plan passes before it is called solved.
+//! §8.3 clear, optionally ending at rest (§8.4, [`rest`]), and the independent [`verify()`]
+//! every plan passes before it is called solved.
 //!
 //! # Implementing a planner
 //!
@@ -75,6 +76,7 @@ mod graph;
 mod observer;
 mod preflight;
 mod problem;
+pub mod rest;
 pub mod verify;
 
 pub use altro::{AltroPlanner, AltroSettings};
@@ -86,4 +88,5 @@ pub use problem::{
     GoalRegion, Plan, PlanStats, PlanStatus, Planner, PlannerWork, PlanningProblem,
     ProblemSettings, TubeMargins, TubeProfile, interpolate_samples,
 };
+pub use rest::{REST_TOLERANCE, RestPoint, nearest_rest, rest_excluded};
 pub use verify::{Verification, VerificationFailure, VerifySettings, verify};

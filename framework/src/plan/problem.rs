@@ -435,6 +435,12 @@ pub trait Planner: Send + Sync + Debug {
     fn problem_settings(&self) -> Option<&ProblemSettings> {
         None
     }
+    /// Whether its plans end at rest: the last knot an equilibrium of the planner's model
+    /// under the input held after the end, `f(x_N) + B(x_N)(u_N + ν(x_N)) = 0` (`end_at_rest`;
+    /// theory.md §8.4). By default: no.
+    fn end_at_rest(&self) -> bool {
+        false
+    }
     /// The work one [`plan`](Self::plan) call asks for, estimated before it is spent (the
     /// world-file layer refuses it beyond its limits). By default: the fixed horizon's knots.
     fn work(&self) -> PlannerWork {

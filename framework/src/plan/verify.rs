@@ -12,7 +12,10 @@
 //!   sub-steps, with `ρ(t)` the largest tube radius over the interval;
 //! * **bounds**: every knot and sub-step state lies in the (tightened) state bounds and the
 //!   world rectangle, every input in the input bounds, up to a stated tolerance;
-//! * **goal**: the last position lies in the goal region.
+//! * **goal**: the last position lies in the goal region;
+//! * **rest** (plans that must end at rest, theory.md §8.4): the last knot is an equilibrium of
+//!   the learned model under the input held after the end,
+//!   `‖f(x_K) + B(x_K)(u_K + ν(x_K))‖∞ ≤` the rest tolerance.
 
 use nalgebra::{DMatrix, DVector, Point2};
 use serde::{Deserialize, Serialize};
@@ -34,6 +37,17 @@ pub struct VerifySettings {
     pub min_step: f64,
     /// Whether the last position must lie in the goal region (BIT* edges: no).
     pub require_goal: bool,
+    /// Whether the last knot must be an equilibrium of the model under the input held after
+    /// the end (a planner's `end_at_rest`; theory.md §8.4).
+    #[serde(default)]
+    pub require_rest: bool,
+    /// Largest admissible `‖ẋ‖∞` at the last knot when `require_rest` (state units per s).
+    #[serde(default = "default_rest_tolerance")]
+    pub rest_tolerance: f64,
+}
+
+fn default_rest_tolerance() -> f64 {
+    1e-3
 }
 
 impl Default for VerifySettings {
@@ -44,6 +58,8 @@ impl Default for VerifySettings {
             bound_tolerance: 1e-3,
             min_step: 1e-3,
             require_goal: true,
+            require_rest: false,
+            rest_tolerance: default_rest_tolerance(),
         }
     }
 }
@@ -98,6 +114,13 @@ pub enum VerificationFailure {
         /// Its distance to the goal centre (m).
         distance: f64,
     },
+    /// The plan was to end at rest, and its last knot is not an equilibrium of the model.
+    Rest {
+        /// Time of the last knot (s).
+        time: f64,
+        /// `‖f(x_K) + B(x_K)(u_K + ν(x_K))‖∞` there.
+        residual: f64,
+    },
 }
 
 /// The result of [`verify`].
@@ -119,19 +142,65 @@ pub fn verify(
     trajectory: &Trajectory,
     settings: &VerifySettings,
 ) -> Verification {
-    let system = problem.model.system();
-    let (n, m) = (system.state_dim(), system.input_dim());
-    let pos = system.position_coordinates();
-    let angles = system.angle_coordinates();
-    let r_v = problem.vehicle_radius;
-    let (times, xs, us) = (trajectory.times(), trajectory.states(), trajectory.inputs());
-    let mut out = Verification {
-        passed: true,
-        min_clearance_minus_rho: f64::INFINITY,
-        max_defect: 0.0,
-        failures: Vec::new(),
-    };
-    let push = |out: &mut Verification, f: VerificationFailure| {
+    let mut check = Checker::new(problem, settings);
+    let (times, xs) = (trajectory.times(), trajectory.states());
+    let k_last = times.len() - 1;
+    check.state(times[0], &xs.column(0).into_owned());
+    for k in 0..k_last {
+        check.interval(trajectory, k);
+    }
+    if k_last == 0 {
+        check.lone_knot(trajectory);
+    }
+    if settings.require_goal {
+        check.goal(trajectory);
+    }
+    if settings.require_rest {
+        check.rest(trajectory);
+    }
+    check.out
+}
+
+/// The check in progress: the problem, the tolerances, the re-integration buffers and the
+/// verdict so far.
+struct Checker<'p, 'a> {
+    problem: &'p PlanningProblem<'a>,
+    settings: &'p VerifySettings,
+    rk4: Rk4,
+    b: DMatrix<f64>,
+    nu: DVector<f64>,
+    x: DVector<f64>,
+    u: DVector<f64>,
+    /// Sub-step positions of the current interval.
+    points: Vec<Point2<f64>>,
+    out: Verification,
+}
+
+impl<'p, 'a> Checker<'p, 'a> {
+    fn new(problem: &'p PlanningProblem<'a>, settings: &'p VerifySettings) -> Self {
+        let system = problem.model.system();
+        let (n, m) = (system.state_dim(), system.input_dim());
+        Self {
+            problem,
+            settings,
+            rk4: Rk4::new(n),
+            b: DMatrix::zeros(n, m),
+            nu: DVector::zeros(m),
+            x: DVector::zeros(n),
+            u: DVector::zeros(m),
+            points: Vec::with_capacity(settings.substeps.max(1) + 1),
+            out: Verification {
+                passed: true,
+                min_clearance_minus_rho: f64::INFINITY,
+                max_defect: 0.0,
+                failures: Vec::new(),
+            },
+        }
+    }
+
+    /// Records a failure (the first of each kind is kept).
+    fn push(&mut self, f: VerificationFailure) {
+        let out = &mut self.out;
         out.passed = false;
         if !out
             .failures
@@ -140,149 +209,198 @@ pub fn verify(
         {
             out.failures.push(f);
         }
-    };
-    let (mut rk4, mut b, mut nu) = (Rk4::new(n), DMatrix::zeros(n, m), DVector::zeros(m));
-    let mut x = DVector::zeros(n);
-    let mut u = DVector::zeros(m);
-    let tol = settings.bound_tolerance;
-    let region = problem.world.bounds();
-    let check_state = |out: &mut Verification, t: f64, x: &DVector<f64>| {
+    }
+
+    /// State bounds and the world rectangle shrunk by `ρ(t) + r_vehicle`, at time `t`.
+    fn state(&mut self, t: f64, x: &DVector<f64>) {
+        let problem = self.problem;
+        let system = problem.model.system();
+        let tol = self.settings.bound_tolerance;
         let sb = &problem.state_bounds;
-        for i in 0..n {
+        for i in 0..system.state_dim() {
             if !(x[i] >= sb.lower[i] - tol && x[i] <= sb.upper[i] + tol) {
-                push(
-                    out,
-                    VerificationFailure::StateBound {
-                        time: t,
-                        coordinate: i,
-                        value: x[i],
-                    },
-                );
+                self.push(VerificationFailure::StateBound {
+                    time: t,
+                    coordinate: i,
+                    value: x[i],
+                });
             }
         }
-        let req = problem.tube.radius_at(t) + r_v;
-        for (axis, &i) in pos.iter().enumerate() {
+        let region = problem.world.bounds();
+        let req = problem.tube.radius_at(t) + problem.vehicle_radius;
+        for (axis, &i) in system.position_coordinates().iter().enumerate() {
             if !(x[i] >= region.min[axis] + req - tol && x[i] <= region.max[axis] - req + tol) {
-                push(
-                    out,
-                    VerificationFailure::StateBound {
-                        time: t,
-                        coordinate: i,
-                        value: x[i],
-                    },
-                );
+                self.push(VerificationFailure::StateBound {
+                    time: t,
+                    coordinate: i,
+                    value: x[i],
+                });
             }
         }
-    };
-    let k_last = times.len() - 1;
-    check_state(&mut out, times[0], &xs.column(0).into_owned());
-    let substeps = settings.substeps.max(1);
-    let mut points = Vec::with_capacity(substeps + 1);
-    for k in 0..k_last {
+    }
+
+    /// The input bounds for the input held from `t0`, already in `self.u`.
+    fn input(&mut self, t0: f64) {
+        let tol = self.settings.bound_tolerance;
+        let ub = &self.problem.input_bounds;
+        for j in 0..self.u.len() {
+            let v = self.u[j];
+            if !(v >= ub.lower[j] - tol && v <= ub.upper[j] + tol) {
+                self.push(VerificationFailure::InputBound {
+                    time: t0,
+                    coordinate: j,
+                    value: v,
+                });
+            }
+        }
+    }
+
+    /// Knot interval `k`: its input, the re-integrated sub-steps and their bounds, the defect
+    /// at the next knot, that knot's bounds, and the clearance of the sub-step polyline.
+    fn interval(&mut self, trajectory: &Trajectory, k: usize) {
+        let (times, xs, us) = (trajectory.times(), trajectory.states(), trajectory.inputs());
         let (t0, t1) = (times[k], times[k + 1]);
+        let substeps = self.settings.substeps.max(1);
         let dt = (t1 - t0) / substeps as f64;
-        x.copy_from(&xs.column(k));
-        u.copy_from(&us.column(k));
-        let ub = &problem.input_bounds;
-        for j in 0..m {
-            if !(u[j] >= ub.lower[j] - tol && u[j] <= ub.upper[j] + tol) {
-                push(
-                    &mut out,
-                    VerificationFailure::InputBound {
-                        time: t0,
-                        coordinate: j,
-                        value: u[j],
-                    },
-                );
-            }
-        }
-        points.clear();
-        points.push(system.position(&x));
+        self.x.copy_from(&xs.column(k));
+        self.u.copy_from(&us.column(k));
+        self.input(t0);
+        let rho = self.integrate(t0, dt, substeps);
+        self.defect(trajectory, k);
+        self.state(t1, &xs.column(k + 1).into_owned());
+        self.clearance(t0, dt, rho);
+    }
+
+    /// RK4 from `self.x` under `self.u` over `substeps` steps of `dt`, collecting the positions
+    /// and checking the bounds at the inner sub-steps; returns the largest tube radius met.
+    fn integrate(&mut self, t0: f64, dt: f64, substeps: usize) -> f64 {
+        let problem = self.problem;
+        let system = problem.model.system();
+        let model = problem.model;
+        self.points.clear();
+        self.points.push(system.position(&self.x));
         let mut rho = problem.tube.radius_at(t0);
         for s in 1..=substeps {
-            rk4.step(&mut x, dt, |x, d| {
-                problem.model.dynamics(x, &u, &mut b, &mut nu, d)
-            });
+            let (u, b, nu) = (&self.u, &mut self.b, &mut self.nu);
+            self.rk4
+                .step(&mut self.x, dt, |x, d| model.dynamics(x, u, b, nu, d));
             let t = t0 + s as f64 * dt;
             rho = rho.max(problem.tube.radius_at(t));
-            points.push(system.position(&x));
+            self.points.push(system.position(&self.x));
             if s < substeps {
-                check_state(&mut out, t, &x);
+                let x = std::mem::take(&mut self.x);
+                self.state(t, &x);
+                self.x = x;
             }
         }
+        rho
+    }
+
+    /// `‖x̃(t_{k+1}) − x_d(t_{k+1})‖` (angles wrapped) against the tolerance.
+    fn defect(&mut self, trajectory: &Trajectory, k: usize) {
+        let system = self.problem.model.system();
+        let angles = system.angle_coordinates();
+        let (t0, xs) = (trajectory.times()[k], trajectory.states());
         let mut defect: f64 = 0.0;
-        for i in 0..n {
-            let mut e = x[i] - xs[(i, k + 1)];
+        for i in 0..system.state_dim() {
+            let mut e = self.x[i] - xs[(i, k + 1)];
             if angles.contains(&i) {
                 e = crate::numerics::wrap_angle(e);
             }
             defect += e * e;
         }
         let defect = defect.sqrt();
-        if !defect.is_finite() || defect > settings.defect_tolerance {
-            push(
-                &mut out,
-                VerificationFailure::Dynamics {
-                    knot: k,
-                    time: t0,
-                    defect,
-                },
-            );
+        if !defect.is_finite() || defect > self.settings.defect_tolerance {
+            self.push(VerificationFailure::Dynamics {
+                knot: k,
+                time: t0,
+                defect,
+            });
         }
-        out.max_defect = out.max_defect.max(if defect.is_finite() {
+        self.out.max_defect = self.out.max_defect.max(if defect.is_finite() {
             defect
         } else {
             f64::INFINITY
         });
-        check_state(&mut out, t1, &xs.column(k + 1).into_owned());
-        let required = rho + r_v;
+    }
+
+    /// The world's sphere tracing along the sub-step polyline at `ρ + r_vehicle`.
+    fn clearance(&mut self, t0: f64, dt: f64, rho: f64) {
+        let problem = self.problem;
+        let required = rho + problem.vehicle_radius;
         let check = problem
             .world
-            .check_path(&points, required, settings.min_step);
-        out.min_clearance_minus_rho = out.min_clearance_minus_rho.min(check.min_clearance - rho);
+            .check_path(&self.points, required, self.settings.min_step);
+        self.out.min_clearance_minus_rho = self
+            .out
+            .min_clearance_minus_rho
+            .min(check.min_clearance - rho);
         if let Some((seg, p)) = check.first_violation {
-            push(
-                &mut out,
-                VerificationFailure::Collision {
-                    time: t0 + seg as f64 * dt,
-                    position: p,
-                    clearance: problem.world.clearance(&Point2::new(p[0], p[1])),
-                    required,
-                },
-            );
+            self.push(VerificationFailure::Collision {
+                time: t0 + seg as f64 * dt,
+                position: p,
+                clearance: problem.world.clearance(&Point2::new(p[0], p[1])),
+                required,
+            });
         }
     }
-    if k_last == 0 {
-        let p = system.position(&xs.column(0).into_owned());
-        let rho = problem.tube.radius_at(times[0]);
+
+    /// A one-knot trajectory: the clearance of its only position.
+    fn lone_knot(&mut self, trajectory: &Trajectory) {
+        let problem = self.problem;
+        let system = problem.model.system();
+        let t = trajectory.times()[0];
+        let p = system.position(&trajectory.states().column(0).into_owned());
+        let rho = problem.tube.radius_at(t);
+        let r_v = problem.vehicle_radius;
         let c = problem.world.clearance(&p);
-        out.min_clearance_minus_rho = c - rho;
+        self.out.min_clearance_minus_rho = c - rho;
         if c < rho + r_v {
-            push(
-                &mut out,
-                VerificationFailure::Collision {
-                    time: times[0],
-                    position: [p.x, p.y],
-                    clearance: c,
-                    required: rho + r_v,
-                },
-            );
+            self.push(VerificationFailure::Collision {
+                time: t,
+                position: [p.x, p.y],
+                clearance: c,
+                required: rho + r_v,
+            });
         }
     }
-    if settings.require_goal {
-        let p = system.position(&xs.column(k_last).into_owned());
+
+    /// The last position in the goal region.
+    fn goal(&mut self, trajectory: &Trajectory) {
+        let problem = self.problem;
+        let xs = trajectory.states();
+        let p = problem
+            .model
+            .system()
+            .position(&xs.column(xs.ncols() - 1).into_owned());
         if !problem.goal.contains(&p) {
             let distance = (p - problem.goal.position).norm();
-            push(
-                &mut out,
-                VerificationFailure::Goal {
-                    position: [p.x, p.y],
-                    distance,
-                },
-            );
+            self.push(VerificationFailure::Goal {
+                position: [p.x, p.y],
+                distance,
+            });
         }
     }
-    out
+
+    /// The last knot at rest: `‖f(x_K) + B(x_K)(u_K + ν(x_K))‖∞` within the tolerance
+    /// (theory.md §8.4), with `u_K` the input held after the end.
+    fn rest(&mut self, trajectory: &Trajectory) {
+        let (times, xs, us) = (trajectory.times(), trajectory.states(), trajectory.inputs());
+        let last = times.len() - 1;
+        self.x.copy_from(&xs.column(last));
+        self.u.copy_from(&us.column(last));
+        let mut xdot = DVector::zeros(self.x.len());
+        self.problem
+            .model
+            .dynamics(&self.x, &self.u, &mut self.b, &mut self.nu, &mut xdot);
+        let residual = xdot.amax();
+        if !(residual <= self.settings.rest_tolerance) {
+            self.push(VerificationFailure::Rest {
+                time: times[last],
+                residual,
+            });
+        }
+    }
 }
 
 impl Verification {
@@ -307,6 +425,9 @@ impl Verification {
                 VerificationFailure::Goal { position, distance } => format!(
                     "ends at ({:.3}, {:.3}), {distance:.3} m from the goal centre",
                     position[0], position[1]
+                ),
+                VerificationFailure::Rest { time, residual } => format!(
+                    "not at rest at the end (t = {time:.3} s): ‖ẋ‖∞ = {residual:.2e}"
                 ),
             })
             .collect::<Vec<_>>()

@@ -33,7 +33,7 @@ pub use experiment::Experiment;
 pub use inspect::{EntryReport, PartialCheck, Unvalidated, WorldCheck};
 pub use locate::line_column;
 pub use pin::{PinEntry, PinPlan, plan_pins};
-pub use planners::{AltroSpec, BitStarSpec};
+pub use planners::{AltroSpec, BitStarSpec, Flag};
 pub use plugin_components::{
     build_filter, build_kernel, build_planner, build_system, build_uncertainty,
 };

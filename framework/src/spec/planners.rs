@@ -1,10 +1,13 @@
 //! The built-in planners as world-file components: `[planner] type = "altro"` and
-//! `type = "bit_star"`, each the problem settings and the planner's own options.
+//! `type = "bit_star"`, each the problem settings, `end_at_rest` and the planner's own options.
 
-use serde::{Deserialize, Serialize};
+use std::fmt;
+
+use serde::de::{self, IgnoredAny, MapAccess, SeqAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::PlannerSpec;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::plan::altro::{AltroPlanner, AltroSettings};
 use crate::plan::bit_star::{BitStarPlanner, BitStarSettings};
 use crate::plan::{Planner, ProblemSettings};
@@ -23,6 +26,10 @@ pub struct AltroSpec {
     /// Tube radius until a certificate gives one (m, default 0.25).
     #[serde(default = "default_tube")]
     pub tube_radius: f64,
+    /// End at rest (default false): the last knot an equilibrium of the planner's model
+    /// under the input held after the end (theory.md §8.4).
+    #[serde(default, skip_serializing_if = "Flag::is_unset")]
+    pub end_at_rest: Flag,
     /// Solver options (Altro.jl defaults).
     #[serde(default)]
     pub solver: AltroSettings,
@@ -46,7 +53,8 @@ impl PlannerSpec for AltroSpec {
                 time_step: self.time_step,
                 time_budget: self.time_budget,
                 tube_radius: self.tube_radius,
-            })?;
+            })?
+            .with_end_at_rest(self.end_at_rest.get("end_at_rest")?);
         Ok(Box::new(planner))
     }
 }
@@ -63,6 +71,10 @@ pub struct BitStarSpec {
     /// Tube radius until a certificate gives one (m, default 0.25).
     #[serde(default = "default_tube")]
     pub tube_radius: f64,
+    /// End at rest (default false): the edge into the goal ends at an equilibrium of the
+    /// planner's model under the input held after the end (theory.md §8.4).
+    #[serde(default, skip_serializing_if = "Flag::is_unset")]
+    pub end_at_rest: Flag,
     /// BIT*'s options.
     #[serde(default)]
     pub search: BitStarSettings,
@@ -84,8 +96,99 @@ impl PlannerSpec for BitStarSpec {
                 time_step: self.time_step,
                 time_budget: self.time_budget,
                 tube_radius: self.tube_radius,
-            })?;
+            })?
+            .with_end_at_rest(self.end_at_rest.get("end_at_rest")?);
         Ok(Box::new(planner))
+    }
+}
+
+/// A boolean setting as written: `true`, `false`, or any other value, which
+/// [`Flag::get`] refuses naming its field. (serde's own "invalid type" error inside a
+/// `type`-tagged table carries the table's position, not the key's; refused here, the error
+/// goes through the world-file layer, which names the key's line and column.)
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Flag {
+    /// A boolean.
+    Value(bool),
+    /// Anything else, described (`a string "yes"`, `an integer 1`, …).
+    Invalid(String),
+}
+
+impl Default for Flag {
+    fn default() -> Self {
+        Flag::Value(false)
+    }
+}
+
+impl Flag {
+    /// The boolean, or an [`Error::InvalidSetting`] at `field` for any other value.
+    pub fn get(&self, field: &str) -> Result<bool> {
+        match self {
+            Flag::Value(b) => Ok(*b),
+            Flag::Invalid(what) => Err(Error::setting(
+                field,
+                format!("expected `true` or `false`, got {what}"),
+            )),
+        }
+    }
+
+    /// Whether it is the default `false` (not written back when serialised).
+    pub fn is_unset(&self) -> bool {
+        *self == Flag::Value(false)
+    }
+}
+
+impl From<bool> for Flag {
+    fn from(b: bool) -> Self {
+        Flag::Value(b)
+    }
+}
+
+impl Serialize for Flag {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            Flag::Value(b) => s.serialize_bool(*b),
+            Flag::Invalid(what) => s.serialize_str(what),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Flag {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        d.deserialize_any(FlagVisitor)
+    }
+}
+
+struct FlagVisitor;
+
+impl<'de> Visitor<'de> for FlagVisitor {
+    type Value = Flag;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("true or false")
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> std::result::Result<Flag, E> {
+        Ok(Flag::Value(v))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<Flag, E> {
+        Ok(Flag::Invalid(format!("a string {v:?}")))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<Flag, E> {
+        Ok(Flag::Invalid(format!("an integer {v}")))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<Flag, E> {
+        Ok(Flag::Invalid(format!("an integer {v}")))
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<Flag, E> {
+        Ok(Flag::Invalid(format!("a number {v}")))
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Flag, A::Error> {
+        while seq.next_element::<IgnoredAny>()?.is_some() {}
+        Ok(Flag::Invalid("an array".into()))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<Flag, A::Error> {
+        while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
+        Ok(Flag::Invalid("a table (or a date)".into()))
     }
 }
 

@@ -1,7 +1,8 @@
 //! The augmented-Lagrangian bookkeeping of ALTRO's outer loop (theory.md §8.1): the dual and
 //! penalty updates `λ_i ← max(0, λ_i + μ_i c_i)` (inequalities), `λ_i ← λ_i + μ_i c_i`
 //! (equalities), `|λ| ≤ λ_max`, `μ ← min(φμ, μ_max)`; the largest violation
-//! (`max(c, 0)` or `|c|`); and the objective `J` with its optional path term.
+//! (`max(c, 0)` or `|c|`); and the objective `J` with its optional path term. The terminal
+//! equilibrium of a solve that ends at rest keeps its own (`equilibrium.rs`).
 
 use nalgebra::DVector;
 
@@ -43,6 +44,9 @@ impl Altro {
             self.lam_t[r] = (self.lam_t[r] + self.pen_t[r] * c).clamp(-lmax, lmax);
             self.pen_t[r] = (self.pen_t[r] * phi).min(pmax);
         }
+        if self.end_at_rest {
+            self.rest_update_duals();
+        }
     }
 
     /// Control constraint `i`: `(value, is_equality)`; bounds first, then slacks `s = 0`.
@@ -77,14 +81,23 @@ impl Altro {
         for &i in &self.terminal_rows {
             v = v.max((self.x[nn][i] - self.terminal_target[i]).abs());
         }
+        if self.end_at_rest {
+            v = v.max(self.rest_violation());
+        }
         v
     }
 
-    /// The objective `J` of the current trajectory.
+    /// The objective `J` of the current trajectory (with the terminal input's cost when it
+    /// ends at rest).
     pub(super) fn cost_only(&self) -> f64 {
-        (0..=self.intervals)
+        let j: f64 = (0..=self.intervals)
             .map(|k| self.stage_cost(k, &self.x[k], self.u.get(k)) + self.path_term(&self.x, k))
-            .sum()
+            .sum();
+        if self.end_at_rest {
+            j + self.rest_cost()
+        } else {
+            j
+        }
     }
 
     /// `½ (w_p/h) ‖p_{k+1} − p_k‖²` (zero at the last knot).

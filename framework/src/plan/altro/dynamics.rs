@@ -102,6 +102,25 @@ impl Discretization {
         self.kv.gemv(1.0, &self.fu, &self.w, 1.0);
     }
 
+    /// The continuous model at `(x, u)` (`u` of length `m`): `F(x, u)` into `f`, `F_x` into
+    /// `fx` and `F_u = B(x)` into `fu` (the terminal equilibrium of `end_at_rest`).
+    pub(super) fn continuous(
+        &mut self,
+        model: &LearnedModel,
+        x: &DVector<f64>,
+        u: &DVector<f64>,
+        f: &mut DVector<f64>,
+        fx: &mut DMatrix<f64>,
+        fu: &mut DMatrix<f64>,
+    ) {
+        self.u.copy_from(u);
+        self.xs.copy_from(x);
+        self.stage(model);
+        f.copy_from(&self.kv);
+        fx.copy_from(&self.fx);
+        fu.copy_from(&self.fu);
+    }
+
     /// The exact Jacobians of the RK4 step through its stages (see the module doc).
     fn chained_jacobians(
         &mut self,
@@ -320,5 +339,65 @@ mod tests {
             (&a - DMatrix::identity(4, 4)).amax() > 1e-2,
             "a non-trivial A"
         );
+    }
+
+    /// A learned mean `ν(x) = (0.3 sin θ, 0.1 v²)` with its Jacobian.
+    #[derive(Debug)]
+    struct Lift;
+
+    impl crate::learned::MatchedMean for Lift {
+        fn state_dim(&self) -> usize {
+            4
+        }
+        fn input_dim(&self) -> usize {
+            2
+        }
+        fn mean(&self, x: &DVector<f64>, out: &mut DVector<f64>) {
+            out[0] = 0.3 * x[2].sin();
+            out[1] = 0.1 * x[3] * x[3];
+        }
+        fn mean_jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
+            out.fill(0.0);
+            out[(0, 2)] = 0.3 * x[2].cos();
+            out[(1, 3)] = 0.2 * x[3];
+        }
+    }
+
+    /// The continuous model of the terminal equilibrium: `F` equals the model's `ẋ`, and
+    /// `F_x`, `F_u` equal central differences of it (state-dependent `B`, learned mean).
+    #[test]
+    fn continuous_jacobians_match_finite_differences_of_the_model() {
+        let model = LearnedModel::with_mean(Arc::new(Skewed), Arc::new(Lift));
+        let mut disc = Discretization::new(4, 2);
+        let x = DVector::from_vec(vec![0.3, -0.2, 0.7, 1.4]);
+        let u = DVector::from_vec(vec![2.0, -1.0]);
+        let (mut f, mut fx, mut fu) = (
+            DVector::zeros(4),
+            DMatrix::zeros(4, 4),
+            DMatrix::zeros(4, 2),
+        );
+        disc.continuous(&model, &x, &u, &mut f, &mut fx, &mut fu);
+        let xdot = |x: &DVector<f64>, u: &DVector<f64>| {
+            let (mut b, mut nu, mut out) =
+                (DMatrix::zeros(4, 2), DVector::zeros(2), DVector::zeros(4));
+            model.dynamics(x, u, &mut b, &mut nu, &mut out);
+            out
+        };
+        assert!((&f - xdot(&x, &u)).amax() < 1e-12);
+        let e = 1e-6;
+        for j in 0..4 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[j] += e;
+            xm[j] -= e;
+            let fd = (xdot(&xp, &u) - xdot(&xm, &u)) / (2.0 * e);
+            assert!((fd - fx.column(j)).amax() < 1e-7, "F_x column {j}");
+        }
+        for j in 0..2 {
+            let (mut up, mut um) = (u.clone(), u.clone());
+            up[j] += e;
+            um[j] -= e;
+            let fd = (xdot(&x, &up) - xdot(&x, &um)) / (2.0 * e);
+            assert!((fd - fu.column(j)).amax() < 1e-7, "F_u column {j}");
+        }
     }
 }

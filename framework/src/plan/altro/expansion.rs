@@ -44,7 +44,25 @@ fn add(
     }
 }
 
+/// Adds `w ∇c` to `lu` and `iμ ∇c∇cᵀ` to `luu` for a control constraint (one axis).
+pub(super) fn add_input(
+    lu: &mut DVector<f64>,
+    luu: &mut DMatrix<f64>,
+    g: Gradient,
+    w: f64,
+    imu: f64,
+) {
+    match g {
+        Gradient::Axis(a, sg) => {
+            lu[a] += w * sg;
+            luu[(a, a)] += imu * sg * sg;
+        }
+        Gradient::Position(_) => unreachable!("control constraints act on one axis"),
+    }
+}
+
 impl Altro {
+    /// `L_A` of the trajectory `(xs, us)` (without the terminal input of `end_at_rest`).
     pub(super) fn merit(&self, xs: &[DVector<f64>], us: &[DVector<f64>]) -> f64 {
         let (px, pu, nn) = (
             self.constraints.state_len(),
@@ -80,13 +98,26 @@ impl Altro {
     }
 
     /// The quadratic expansion of `L_A` at knot `k` of the current trajectory into the
-    /// workspace (`ℓ_x`, `ℓ_xx`, and for `k < N` also `ℓ_u`, `ℓ_uu`).
+    /// workspace (`ℓ_x`, `ℓ_xx`, and for `k < N` also `ℓ_u`, `ℓ_uu`, `ℓ_ux`).
     pub(super) fn expand(&mut self, k: usize) {
+        self.expand_state(k);
+        if k == self.intervals {
+            self.expand_terminal_rows();
+            return;
+        }
+        self.expand_control(k);
+        if self.settings.path_cost > 0.0 {
+            self.expand_path(k);
+        }
+    }
+
+    /// `ℓ_x`, `ℓ_xx` of the state cost (`Q`, or `Q_f` at `k = N`) and, after the first knot,
+    /// of the state constraints.
+    fn expand_state(&mut self, k: usize) {
         let s = &self.settings;
-        let nn = self.intervals;
         let pos = self.constraints.position();
         let ws = &mut self.ws;
-        let q = if k == nn {
+        let q = if k == self.intervals {
             s.terminal_cost
         } else {
             s.state_cost
@@ -112,21 +143,32 @@ impl Altro {
                 );
             }
         }
-        if k == nn {
-            for (r, &i) in self.terminal_rows.iter().enumerate() {
-                let c = self.x[nn][i] - self.terminal_target[i];
-                let g = Gradient::Axis(i, 1.0);
-                add(
-                    &mut ws.lx,
-                    &mut ws.lxx,
-                    g,
-                    self.lam_t[r] + self.pen_t[r] * c,
-                    self.pen_t[r],
-                    pos,
-                );
-            }
-            return;
+    }
+
+    /// The terminal equality rows `x_N,i − x_goal,i = 0` added to `ℓ_x`, `ℓ_xx`.
+    fn expand_terminal_rows(&mut self) {
+        let nn = self.intervals;
+        let pos = self.constraints.position();
+        let ws = &mut self.ws;
+        for (r, &i) in self.terminal_rows.iter().enumerate() {
+            let c = self.x[nn][i] - self.terminal_target[i];
+            let g = Gradient::Axis(i, 1.0);
+            add(
+                &mut ws.lx,
+                &mut ws.lxx,
+                g,
+                self.lam_t[r] + self.pen_t[r] * c,
+                self.pen_t[r],
+                pos,
+            );
         }
+    }
+
+    /// `ℓ_u`, `ℓ_uu` of the input (and slack) cost and the control constraints at `k < N`;
+    /// `ℓ_ux` cleared.
+    fn expand_control(&mut self, k: usize) {
+        let s = &self.settings;
+        let ws = &mut self.ws;
         ws.luu.fill(0.0);
         ws.lux.fill(0.0);
         let u = &self.u[k];
@@ -154,41 +196,38 @@ impl Altro {
                 )
             };
             let imu = active(c, self.lam_u[j], self.pen_u[j], eq);
-            let w = self.lam_u[j] + imu * c;
-            match g {
-                Gradient::Axis(a, sg) => {
-                    ws.lu[a] += w * sg;
-                    ws.luu[(a, a)] += imu * sg * sg;
-                }
-                Gradient::Position(_) => unreachable!("control constraints act on one axis"),
+            add_input(&mut ws.lu, &mut ws.luu, g, self.lam_u[j] + imu * c, imu);
+        }
+    }
+
+    /// The path term's Gauss–Newton expansion at `k < N`.
+    fn expand_path(&mut self, k: usize) {
+        // Δ = p(x_{k+1}) − p(x_k) with x_{k+1} = φ(x_k, u_k): ∂Δ/∂x = P(A − I),
+        // ∂Δ/∂u = PB; Gauss–Newton terms of ½ (w_p/h) ‖Δ‖².
+        let pos = self.constraints.position();
+        let ws = &mut self.ws;
+        let w = self.settings.path_cost / self.h;
+        let (a, b) = (&self.a[k], &self.b[k]);
+        let mut delta = [0.0; 2];
+        for (r, &i) in pos.iter().enumerate() {
+            delta[r] = self.x[k + 1][i] - self.x[k][i];
+            for j in 0..self.n {
+                ws.gx[(r, j)] = a[(i, j)] - if i == j { 1.0 } else { 0.0 };
+            }
+            for j in 0..self.mc {
+                ws.gu[(r, j)] = b[(i, j)];
             }
         }
-        if s.path_cost > 0.0 {
-            // Δ = p(x_{k+1}) − p(x_k) with x_{k+1} = φ(x_k, u_k): ∂Δ/∂x = P(A − I),
-            // ∂Δ/∂u = PB; Gauss–Newton terms of ½ (w_p/h) ‖Δ‖².
-            let w = s.path_cost / self.h;
-            let (a, b) = (&self.a[k], &self.b[k]);
-            let mut delta = [0.0; 2];
-            for (r, &i) in pos.iter().enumerate() {
-                delta[r] = self.x[k + 1][i] - self.x[k][i];
-                for j in 0..self.n {
-                    ws.gx[(r, j)] = a[(i, j)] - if i == j { 1.0 } else { 0.0 };
-                }
-                for j in 0..self.mc {
-                    ws.gu[(r, j)] = b[(i, j)];
-                }
+        for (r, d) in delta.iter().enumerate() {
+            for j in 0..self.n {
+                ws.lx[j] += w * d * ws.gx[(r, j)];
             }
-            for (r, d) in delta.iter().enumerate() {
-                for j in 0..self.n {
-                    ws.lx[j] += w * d * ws.gx[(r, j)];
-                }
-                for j in 0..self.mc {
-                    ws.lu[j] += w * d * ws.gu[(r, j)];
-                }
+            for j in 0..self.mc {
+                ws.lu[j] += w * d * ws.gu[(r, j)];
             }
-            ws.lxx.gemm_tr(w, &ws.gx, &ws.gx, 1.0);
-            ws.luu.gemm_tr(w, &ws.gu, &ws.gu, 1.0);
-            ws.lux.gemm_tr(w, &ws.gu, &ws.gx, 1.0);
         }
+        ws.lxx.gemm_tr(w, &ws.gx, &ws.gx, 1.0);
+        ws.luu.gemm_tr(w, &ws.gu, &ws.gu, 1.0);
+        ws.lux.gemm_tr(w, &ws.gu, &ws.gx, 1.0);
     }
 }

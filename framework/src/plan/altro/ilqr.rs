@@ -79,14 +79,84 @@ pub(super) struct Inner {
     pub stalled: bool,
 }
 
+impl Workspace {
+    /// `Q = ℓ`: the Q-function of a knot without a successor (the terminal input of a plan
+    /// that ends at rest, theory.md §8.4).
+    pub(super) fn q_from_l(&mut self) {
+        self.qxx.copy_from(&self.lxx);
+        self.quu.copy_from(&self.luu);
+        self.qux.copy_from(&self.lux);
+        self.qx.copy_from(&self.lx);
+        self.qu.copy_from(&self.lu);
+    }
+
+    /// Takes the cost-to-go `P`, `p` of another workspace.
+    pub(super) fn value_from(&mut self, other: &Workspace) {
+        self.p.copy_from(&other.p);
+        self.p_vec.copy_from(&other.p_vec);
+    }
+}
+
+/// Solves the Q-function in `ws` with regularisation `reg`: `K = −(Q_uu + ρI)⁻¹Q_ux` into
+/// `gain`, `d = −(Q_uu + ρI)⁻¹Q_u` into `ff`, and the cost-to-go
+/// `P = Q_xx + KᵀQ_uuK + KᵀQ_ux + Q_uxᵀK`, `p = Q_x + KᵀQ_uu d + KᵀQ_u + Q_uxᵀd` into
+/// `ws.p`, `ws.p_vec`; returns `(dᵀQ_u, ½dᵀQ_uu d)`, or `None` if `Q_uu + ρI` is not PD.
+pub(super) fn solve_q(
+    ws: &mut Workspace,
+    gain: &mut DMatrix<f64>,
+    ff: &mut DVector<f64>,
+    reg: f64,
+) -> Option<(f64, f64)> {
+    let (n, mc) = (ws.p.nrows(), ws.quu.nrows());
+    ws.chol.copy_from(&ws.quu);
+    for i in 0..mc {
+        ws.chol[(i, i)] += reg;
+    }
+    if !small_cholesky(&mut ws.chol) {
+        return None;
+    }
+    gain.copy_from(&ws.qux);
+    for col in 0..n {
+        cholesky_solve_column(&ws.chol, gain, col);
+    }
+    gain.neg_mut();
+    ff.copy_from(&ws.qu);
+    cholesky_solve_vector(&ws.chol, ff);
+    ff.neg_mut();
+    // P = Qxx + KᵀQuuK + KᵀQux + QuxᵀK; p = Qx + KᵀQuu d + KᵀQu + Quxᵀd.
+    ws.quu_k.gemm(1.0, &ws.quu, gain, 0.0);
+    ws.quu_d.gemv(1.0, &ws.quu, ff, 0.0);
+    ws.p.copy_from(&ws.qxx);
+    ws.p.gemm_tr(1.0, gain, &ws.quu_k, 1.0);
+    ws.p.gemm_tr(1.0, gain, &ws.qux, 1.0);
+    ws.p.gemm_tr(1.0, &ws.qux, gain, 1.0);
+    for i in 0..n {
+        for j in 0..i {
+            let v = 0.5 * (ws.p[(i, j)] + ws.p[(j, i)]);
+            ws.p[(i, j)] = v;
+            ws.p[(j, i)] = v;
+        }
+    }
+    ws.p_vec.copy_from(&ws.qx);
+    ws.p_vec.gemv_tr(1.0, gain, &ws.quu_d, 1.0);
+    ws.p_vec.gemv_tr(1.0, gain, &ws.qu, 1.0);
+    ws.p_vec.gemv_tr(1.0, &ws.qux, ff, 1.0);
+    Some((ff.dot(&ws.qu), 0.5 * ff.dot(&ws.quu_d)))
+}
+
 impl Altro {
-    /// The backward pass with regularisation `reg`; `None` if some `Q_uu` is not PD.
+    /// The backward pass with regularisation `reg`; `None` if some `Q_uu` is not PD. With
+    /// `end_at_rest` the terminal input `u_N` is solved first (its `Q = ℓ_N`).
     fn backward(&mut self, reg: f64) -> Option<(f64, f64)> {
         let nn = self.intervals;
         self.expand(nn);
-        self.ws.p.copy_from(&self.ws.lxx);
-        self.ws.p_vec.copy_from(&self.ws.lx);
         let (mut dv1, mut dv2) = (0.0, 0.0);
+        if self.end_at_rest {
+            (dv1, dv2) = self.rest_backward(reg)?;
+        } else {
+            self.ws.p.copy_from(&self.ws.lxx);
+            self.ws.p_vec.copy_from(&self.ws.lx);
+        }
         for k in (0..nn).rev() {
             self.expand(k);
             let ws = &mut self.ws;
@@ -103,48 +173,15 @@ impl Altro {
             ws.qx.gemv_tr(1.0, a, &ws.p_vec, 1.0);
             ws.qu.copy_from(&ws.lu);
             ws.qu.gemv_tr(1.0, b, &ws.p_vec, 1.0);
-            ws.chol.copy_from(&ws.quu);
-            for i in 0..self.mc {
-                ws.chol[(i, i)] += reg;
-            }
-            if !small_cholesky(&mut ws.chol) {
-                return None;
-            }
-            let (gain, ff) = (&mut self.gain[k], &mut self.feedforward[k]);
-            gain.copy_from(&ws.qux);
-            for col in 0..self.n {
-                cholesky_solve_column(&ws.chol, gain, col);
-            }
-            gain.neg_mut();
-            ff.copy_from(&ws.qu);
-            cholesky_solve_vector(&ws.chol, ff);
-            ff.neg_mut();
-            // P = Qxx + KᵀQuuK + KᵀQux + QuxᵀK; p = Qx + KᵀQuu d + KᵀQu + Quxᵀd.
-            ws.quu_k.gemm(1.0, &ws.quu, gain, 0.0);
-            ws.quu_d.gemv(1.0, &ws.quu, ff, 0.0);
-            ws.p.copy_from(&ws.qxx);
-            ws.p.gemm_tr(1.0, gain, &ws.quu_k, 1.0);
-            ws.p.gemm_tr(1.0, gain, &ws.qux, 1.0);
-            ws.p.gemm_tr(1.0, &ws.qux, gain, 1.0);
-            for i in 0..self.n {
-                for j in 0..i {
-                    let v = 0.5 * (ws.p[(i, j)] + ws.p[(j, i)]);
-                    ws.p[(i, j)] = v;
-                    ws.p[(j, i)] = v;
-                }
-            }
-            ws.p_vec.copy_from(&ws.qx);
-            ws.p_vec.gemv_tr(1.0, gain, &ws.quu_d, 1.0);
-            ws.p_vec.gemv_tr(1.0, gain, &ws.qu, 1.0);
-            ws.p_vec.gemv_tr(1.0, &ws.qux, ff, 1.0);
-            dv1 += ff.dot(&ws.qu);
-            dv2 += 0.5 * ff.dot(&ws.quu_d);
+            let (d1, d2) = solve_q(ws, &mut self.gain[k], &mut self.feedforward[k], reg)?;
+            dv1 += d1;
+            dv2 += d2;
         }
         Some((dv1, dv2))
     }
 
-    /// Rolls out `u = ū + K(x − x̄) + αd` into `x_new`, `u_new`; false if it left the
-    /// finite numbers.
+    /// Rolls out `u = ū + K(x − x̄) + αd` into `x_new`, `u_new` (and the terminal input with
+    /// `end_at_rest`); false if it left the finite numbers.
     fn rollout(&mut self, alpha: f64) -> bool {
         let nn = self.intervals;
         self.x_new[0].copy_from(&self.x[0]);
@@ -163,16 +200,108 @@ impl Altro {
                 return false;
             }
         }
-        true
+        !self.end_at_rest || self.rest_rollout(alpha)
+    }
+
+    /// `L_A` of the current trajectory, or of the line search's trial.
+    fn merit_of(&self, trial: bool) -> f64 {
+        let (xs, us) = if trial {
+            (&self.x_new, &self.u_new)
+        } else {
+            (&self.x, &self.u)
+        };
+        let merit = self.merit(xs, us);
+        if self.end_at_rest {
+            merit + self.rest_merit(trial)
+        } else {
+            merit
+        }
+    }
+
+    /// `A_k`, `B_k` at every interval of the current trajectory.
+    fn refresh_jacobians(&mut self) {
+        for k in 0..self.intervals {
+            let (a, b) = (&mut self.a[k], &mut self.b[k]);
+            let mut u = std::mem::take(&mut self.u[k]);
+            self.disc
+                .jacobians(&self.model, &self.x[k], &mut u, self.h, a, b);
+            self.u[k] = u;
+        }
+    }
+
+    /// The backward pass, raising `reg` (×10, from `ρ_min`) until every `Q_uu` is PD; `None`
+    /// once `reg` passes `ρ_max`.
+    fn regularized_backward(&mut self, reg: &mut f64) -> Option<(f64, f64)> {
+        let [reg_min, reg_max] = self.settings.regularization_bounds;
+        loop {
+            if let Some(dv) = self.backward(*reg) {
+                return Some(dv);
+            }
+            *reg = (*reg * 10.0).max(reg_min);
+            if *reg > reg_max {
+                return None;
+            }
+        }
+    }
+
+    /// The step's size relative to the controls (Altro.jl's gradient criterion):
+    /// `mean_k max_i |d_{k,i}| / (|u_{k,i}| + 1)`, the terminal input counted with `end_at_rest`.
+    fn step_measure(&self) -> f64 {
+        let nn = self.intervals;
+        let relative = |d: &DVector<f64>, u: &DVector<f64>, len: usize| {
+            (0..len)
+                .map(|i| d[i].abs() / (u[i].abs() + 1.0))
+                .fold(0.0, f64::max)
+        };
+        let total: f64 = (0..nn)
+            .map(|k| relative(&self.feedforward[k], &self.u[k], self.mc))
+            .sum();
+        if self.end_at_rest {
+            (total + relative(&self.rest.ff, &self.rest.u, self.m)) / (nn + 1) as f64
+        } else {
+            total / nn as f64
+        }
+    }
+
+    /// Backtracking from `α = 1`: the new merit of the first step whose ratio
+    /// `z = ΔL_A / (−αΔV₁ − α²ΔV₂)` lies in the line-search interval (or that decreases `L_A`
+    /// when no decrease is predicted); the trial is then in `x_new`, `u_new`.
+    fn line_search(&mut self, merit: f64, dv1: f64, dv2: f64) -> Option<f64> {
+        let [z_lo, z_hi] = self.settings.line_search_bounds;
+        let mut alpha = 1.0;
+        for _ in 0..self.settings.iterations_linesearch {
+            if self.rollout(alpha) {
+                let new = self.merit_of(true);
+                let expected = -(alpha * dv1 + alpha * alpha * dv2);
+                let actual = merit - new;
+                let z = if expected > 0.0 {
+                    actual / expected
+                } else {
+                    -1.0
+                };
+                if (z_lo..=z_hi).contains(&z) || (expected <= 0.0 && actual > 0.0) {
+                    return Some(new);
+                }
+            }
+            alpha *= 0.5;
+        }
+        None
+    }
+
+    /// Makes the line search's trial the current trajectory.
+    fn accept_trial(&mut self) {
+        std::mem::swap(&mut self.x, &mut self.x_new);
+        std::mem::swap(&mut self.u, &mut self.u_new);
+        if self.end_at_rest {
+            self.rest_accept();
+        }
     }
 
     /// iLQR on `L_A` for at most `max_iterations` iterations.
     pub(super) fn inner_loop(&mut self, max_iterations: usize, deadline: Option<Instant>) -> Inner {
-        let nn = self.intervals;
         let [reg_min, reg_max] = self.settings.regularization_bounds;
-        let [z_lo, z_hi] = self.settings.line_search_bounds;
         let mut reg = 0.0;
-        let mut merit = self.merit(&self.x, &self.u);
+        let mut merit = self.merit_of(false);
         let mut out = Inner {
             iterations: 0,
             converged: false,
@@ -185,63 +314,21 @@ impl Altro {
             }
             out.iterations += 1;
             if fresh {
-                for k in 0..nn {
-                    let (a, b) = (&mut self.a[k], &mut self.b[k]);
-                    let mut u = std::mem::take(&mut self.u[k]);
-                    self.disc
-                        .jacobians(&self.model, &self.x[k], &mut u, self.h, a, b);
-                    self.u[k] = u;
-                }
+                self.refresh_jacobians();
             }
-            let (dv1, dv2) = loop {
-                match self.backward(reg) {
-                    Some(dv) => break dv,
-                    None => {
-                        reg = (reg * 10.0).max(reg_min);
-                        if reg > reg_max {
-                            out.stalled = true;
-                            return out;
-                        }
-                    }
-                }
+            let Some((dv1, dv2)) = self.regularized_backward(&mut reg) else {
+                out.stalled = true;
+                return out;
             };
-            // The step's size relative to the controls (Altro.jl's gradient criterion).
-            let gradient = (0..nn)
-                .map(|k| {
-                    (0..self.mc)
-                        .map(|i| self.feedforward[k][i].abs() / (self.u[k][i].abs() + 1.0))
-                        .fold(0.0, f64::max)
-                })
-                .sum::<f64>()
-                / nn as f64;
+            let gradient = self.step_measure();
             if gradient < 1e-12 {
                 // Nothing left to improve: the step is numerically zero.
                 out.converged = true;
                 return out;
             }
-            let mut alpha = 1.0;
-            let mut accepted = None;
-            for _ in 0..self.settings.iterations_linesearch {
-                if self.rollout(alpha) {
-                    let new = self.merit(&self.x_new, &self.u_new);
-                    let expected = -(alpha * dv1 + alpha * alpha * dv2);
-                    let actual = merit - new;
-                    let z = if expected > 0.0 {
-                        actual / expected
-                    } else {
-                        -1.0
-                    };
-                    if (z_lo..=z_hi).contains(&z) || (expected <= 0.0 && actual > 0.0) {
-                        accepted = Some(new);
-                        break;
-                    }
-                }
-                alpha *= 0.5;
-            }
-            match accepted {
+            match self.line_search(merit, dv1, dv2) {
                 Some(new) => {
-                    std::mem::swap(&mut self.x, &mut self.x_new);
-                    std::mem::swap(&mut self.u, &mut self.u_new);
+                    self.accept_trial();
                     let dj = merit - new;
                     merit = new;
                     reg = if reg > reg_min { reg / 10.0 } else { 0.0 };

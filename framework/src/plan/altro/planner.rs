@@ -1,5 +1,6 @@
 //! ALTRO as a [`Planner`] (`type = "altro"` in a world file): one solve over the whole
-//! horizon to a position-only goal, then the independent verification.
+//! horizon to a position-only goal (at rest with `end_at_rest`, theory.md §8.4), then the
+//! independent verification.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -8,14 +9,15 @@ use nalgebra::DMatrix;
 
 use super::constraints::{ConstraintSet, Terminal};
 use super::settings::AltroSettings;
-use super::solver::{Altro, AltroStatus, Initialization, SolveRequest};
+use super::solver::{Altro, AltroOutcome, AltroStatus, Initialization, SolveRequest};
 use crate::error::Result;
 use crate::plan::observer::PlanObserver;
 use crate::plan::preflight::preflight;
 use crate::plan::problem::{
     Plan, PlanStats, PlanStatus, Planner, PlanningProblem, ProblemSettings,
 };
-use crate::plan::verify::{VerifySettings, verify};
+use crate::plan::rest::rest_excluded;
+use crate::plan::verify::{Verification, VerifySettings, verify};
 use crate::trajectory::Trajectory;
 
 /// The ALTRO planner.
@@ -24,6 +26,7 @@ pub struct AltroPlanner {
     settings: AltroSettings,
     problem: Option<ProblemSettings>,
     verify: VerifySettings,
+    end_at_rest: bool,
     observers: Vec<Arc<dyn PlanObserver>>,
 }
 
@@ -35,8 +38,20 @@ impl AltroPlanner {
             settings,
             problem: None,
             verify: VerifySettings::default(),
+            end_at_rest: false,
             observers: Vec::new(),
         })
+    }
+
+    /// Whether the plan must end at rest: the last knot an equilibrium of the problem's model,
+    /// `f(x_N) + B(x_N)(u_N + ν(x_N)) = 0`, under a terminal input `u_N` within the input
+    /// bounds, which the plan holds after its end (theory.md §8.4). A problem whose bounds
+    /// exclude rest at the goal is then [`PlanStatus::Infeasible`] before any solve.
+    #[must_use = "a builder returns the changed value"]
+    pub fn with_end_at_rest(mut self, end_at_rest: bool) -> Self {
+        self.end_at_rest = end_at_rest;
+        self.verify.require_rest = end_at_rest;
+        self
     }
 
     /// With an observer of every outer iteration.
@@ -75,7 +90,8 @@ impl AltroPlanner {
     }
 }
 
-/// The trajectory of a solve: knots `k h`, the last input repeated at the final knot.
+/// The trajectory of a solve: knots `k h`; at the final knot the terminal input `u_N` of a
+/// solve that ended at rest, otherwise the last input repeated.
 pub(crate) fn trajectory_of(
     solver: &Altro,
     h: f64,
@@ -85,7 +101,11 @@ pub(crate) fn trajectory_of(
     let (xs, us) = (solver.states(), solver.controls());
     let (n, m, k) = (xs[0].len(), solver.input_dim(), xs.len());
     let states = DMatrix::from_fn(n, k, |i, j| xs[j][i]);
-    let inputs = DMatrix::from_fn(m, k, |i, j| us[j.min(us.len() - 1)][i]);
+    let last = |j: usize| match solver.terminal_input() {
+        Some(u_n) if j + 1 == k => u_n,
+        _ => &us[j.min(us.len() - 1)],
+    };
+    let inputs = DMatrix::from_fn(m, k, |i, j| last(j)[i]);
     let times = (0..k).map(|j| t0 + j as f64 * h).collect();
     Trajectory::new(times, states, inputs, angles.to_vec())
 }
@@ -99,10 +119,19 @@ impl Planner for AltroPlanner {
         self.problem.as_ref()
     }
 
+    fn end_at_rest(&self) -> bool {
+        self.end_at_rest
+    }
+
     fn plan(&self, problem: &PlanningProblem<'_>) -> Result<Plan> {
         let started = Instant::now();
         if let Some(reason) = preflight(problem) {
             return Plan::infeasible(problem, reason);
+        }
+        if self.end_at_rest
+            && let Some(reason) = rest_excluded_at_goal(problem)
+        {
+            return Plan::infeasible(problem, format!("end_at_rest: {reason}"));
         }
         let mut solver = self.solver(problem)?;
         for o in &self.observers {
@@ -127,29 +156,12 @@ impl Planner for AltroPlanner {
             inflation: &inflation,
             initialization,
             deadline: Some(started + problem.time_budget),
+            end_at_rest: self.end_at_rest,
         });
         let system = problem.model.system();
         let trajectory = trajectory_of(&solver, h, 0.0, system.angle_coordinates())?;
         let verification = verify(problem, &trajectory, &self.verify);
-        let (status, detail) = match outcome.status {
-            AltroStatus::Solved if verification.passed => (PlanStatus::Solved, None),
-            AltroStatus::Solved => (
-                PlanStatus::FailedVerification,
-                Some(verification.describe()),
-            ),
-            s => (
-                PlanStatus::MaxIterations,
-                Some(format!(
-                    "ALTRO stopped ({s:?}) with constraint violation {:.3e}{}",
-                    outcome.violation,
-                    if verification.passed {
-                        String::new()
-                    } else {
-                        format!("; {}", verification.describe())
-                    }
-                )),
-            ),
-        };
+        let (status, detail) = status_of(&outcome, &verification);
         Ok(Plan {
             status,
             trajectory,
@@ -164,6 +176,41 @@ impl Planner for AltroPlanner {
             detail,
         })
     }
+}
+
+/// The plan's status and detail from the solver's outcome and the verification.
+fn status_of(outcome: &AltroOutcome, verification: &Verification) -> (PlanStatus, Option<String>) {
+    match outcome.status {
+        AltroStatus::Solved if verification.passed => (PlanStatus::Solved, None),
+        AltroStatus::Solved => (
+            PlanStatus::FailedVerification,
+            Some(verification.describe()),
+        ),
+        s => (
+            PlanStatus::MaxIterations,
+            Some(format!(
+                "ALTRO stopped ({s:?}) with constraint violation {:.3e}{}",
+                outcome.violation,
+                if verification.passed {
+                    String::new()
+                } else {
+                    format!("; {}", verification.describe())
+                }
+            )),
+        ),
+    }
+}
+
+/// `Some(reason)` when no state at the goal centre within the problem's (tightened) state
+/// bounds is at rest under an input within its input bounds ([`crate::plan::rest`]).
+pub(crate) fn rest_excluded_at_goal(problem: &PlanningProblem<'_>) -> Option<String> {
+    rest_excluded(
+        problem.model,
+        problem.goal.position,
+        &problem.state_bounds,
+        &problem.input_bounds,
+        &problem.start,
+    )
 }
 
 /// An [`crate::Error::InvalidSetting`] re-anchored under `section`.

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use super::constraints::{ConstraintSet, Terminal};
 use super::dynamics::Discretization;
+use super::equilibrium::RestTerm;
 use super::settings::AltroSettings;
 use crate::learned::LearnedModel;
 use crate::plan::observer::{PlanEvent, PlanObserver, notify};
@@ -75,6 +76,10 @@ pub struct SolveRequest<'a> {
     pub initialization: Initialization,
     /// Stop after this instant.
     pub deadline: Option<Instant>,
+    /// End at rest: the terminal input `u_N` becomes a decision variable within the input
+    /// bounds, with the terminal equality `f(x_N) + B(x_N)(u_N + ν(x_N)) = 0` on the model's
+    /// `ẋ` (theory.md §8.4; [`Altro::terminal_input`] returns `u_N`).
+    pub end_at_rest: bool,
 }
 
 /// The ALTRO solver: the model, the constraints, the settings and every buffer.
@@ -112,6 +117,9 @@ pub struct Altro {
     pub(super) pen_t: Vec<f64>,
     pub(super) disc: Discretization,
     pub(super) ws: super::ilqr::Workspace,
+    /// Whether the current solve ends at rest, and its terminal input's buffers.
+    pub(super) end_at_rest: bool,
+    pub(super) rest: RestTerm,
     observers: Vec<Arc<dyn PlanObserver>>,
 }
 
@@ -151,6 +159,8 @@ impl Altro {
             pen_u: Vec::new(),
             lam_t: Vec::new(),
             pen_t: Vec::new(),
+            end_at_rest: false,
+            rest: RestTerm::new(n, m),
             observers: Vec::new(),
         }
     }
@@ -178,6 +188,12 @@ impl Altro {
     /// The controls `u_0..u_{N−1}` of the last solve (with the slack part, if any, last).
     pub fn controls(&self) -> &[DVector<f64>] {
         &self.u[..self.intervals]
+    }
+
+    /// The terminal input `u_N` of the last solve when it ended at rest
+    /// ([`SolveRequest::end_at_rest`]): the input to hold after the end.
+    pub fn terminal_input(&self) -> Option<&DVector<f64>> {
+        self.end_at_rest.then_some(&self.rest.u)
     }
 
     /// Number of physical inputs `m`.
@@ -217,45 +233,10 @@ impl Altro {
     }
 
     /// Solves one problem; the trajectory is then in [`Altro::states`] and
-    /// [`Altro::controls`].
+    /// [`Altro::controls`] (and [`Altro::terminal_input`] when it ends at rest).
     pub fn solve(&mut self, req: &SolveRequest<'_>) -> AltroOutcome {
         let start = Instant::now();
-        let slack = req.initialization == Initialization::StraightLine;
-        let mc = if slack { self.m + self.n } else { self.m };
-        self.resize(req.intervals.max(1), mc);
-        let nn = self.intervals;
-        self.h = req.time_step;
-        for k in 0..=nn {
-            self.inflation[k] = (req.inflation)(k) + self.settings.safety_margin;
-        }
-        // Goal state of the cost and the terminal rows.
-        self.x_ref.copy_from(req.x0);
-        self.terminal_rows.clear();
-        let [ix, iy] = self.constraints.position();
-        match req.terminal {
-            Terminal::Position(g) => {
-                self.x_ref[ix] = g.x;
-                self.x_ref[iy] = g.y;
-                self.terminal_rows.extend([ix, iy]);
-            }
-            Terminal::State(xt) => {
-                self.x_ref.copy_from(xt);
-                self.terminal_rows.extend(0..self.n);
-            }
-        }
-        self.terminal_target.copy_from(&self.x_ref);
-        let nt = self.terminal_rows.len();
-        self.lam_t.resize(nt, 0.0);
-        self.pen_t.resize(nt, 0.0);
-        self.initialize(req.x0, req.initialization);
-        let mu0 = self.settings.penalty_initial;
-        for v in [&mut self.lam_x, &mut self.lam_u, &mut self.lam_t] {
-            v.iter_mut().for_each(|l| *l = 0.0);
-        }
-        for v in [&mut self.pen_x, &mut self.pen_u, &mut self.pen_t] {
-            v.iter_mut().for_each(|p| *p = mu0);
-        }
-
+        self.prepare(req);
         let mut iterations = 0;
         let mut status = AltroStatus::MaxIterations;
         let mut outer = 0;
@@ -296,6 +277,50 @@ impl Altro {
             iterations,
             outer_iterations: outer,
             solve_time: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Sizes the buffers for `req`, sets the inflation, the goal of the cost and the terminal
+    /// rows, makes the first trajectory and resets every dual and penalty.
+    fn prepare(&mut self, req: &SolveRequest<'_>) {
+        let slack = req.initialization == Initialization::StraightLine;
+        let mc = if slack { self.m + self.n } else { self.m };
+        self.resize(req.intervals.max(1), mc);
+        let nn = self.intervals;
+        self.h = req.time_step;
+        for k in 0..=nn {
+            self.inflation[k] = (req.inflation)(k) + self.settings.safety_margin;
+        }
+        // Goal state of the cost and the terminal rows.
+        self.x_ref.copy_from(req.x0);
+        self.terminal_rows.clear();
+        let [ix, iy] = self.constraints.position();
+        match req.terminal {
+            Terminal::Position(g) => {
+                self.x_ref[ix] = g.x;
+                self.x_ref[iy] = g.y;
+                self.terminal_rows.extend([ix, iy]);
+            }
+            Terminal::State(xt) => {
+                self.x_ref.copy_from(xt);
+                self.terminal_rows.extend(0..self.n);
+            }
+        }
+        self.terminal_target.copy_from(&self.x_ref);
+        let nt = self.terminal_rows.len();
+        self.lam_t.resize(nt, 0.0);
+        self.pen_t.resize(nt, 0.0);
+        self.initialize(req.x0, req.initialization);
+        let mu0 = self.settings.penalty_initial;
+        for v in [&mut self.lam_x, &mut self.lam_u, &mut self.lam_t] {
+            v.iter_mut().for_each(|l| *l = 0.0);
+        }
+        for v in [&mut self.pen_x, &mut self.pen_u, &mut self.pen_t] {
+            v.iter_mut().for_each(|p| *p = mu0);
+        }
+        self.end_at_rest = req.end_at_rest;
+        if self.end_at_rest {
+            self.rest_reset();
         }
     }
 

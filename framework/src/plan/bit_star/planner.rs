@@ -1,4 +1,5 @@
-//! BIT* as a [`Planner`] (`type = "bit_star"` in a world file).
+//! BIT* as a [`Planner`] (`type = "bit_star"` in a world file). With `end_at_rest` the edge
+//! into the goal is steered to the goal position at rest (theory.md §8.4).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -11,7 +12,7 @@ use super::steer::Steering;
 use super::tree::Tree;
 use crate::error::{Error, Result};
 use crate::limits;
-use crate::plan::altro::{AltroPlanner, AltroSettings};
+use crate::plan::altro::{AltroPlanner, AltroSettings, rest_excluded_at_goal};
 use crate::plan::graph::SearchGraph;
 use crate::plan::observer::PlanObserver;
 use crate::plan::preflight::preflight;
@@ -114,6 +115,7 @@ impl BitStarSettings {
 pub struct BitStarPlanner {
     settings: BitStarSettings,
     problem: Option<ProblemSettings>,
+    end_at_rest: bool,
     observers: Vec<Arc<dyn PlanObserver>>,
 }
 
@@ -124,8 +126,20 @@ impl BitStarPlanner {
         Ok(Self {
             settings,
             problem: None,
+            end_at_rest: false,
             observers: Vec::new(),
         })
+    }
+
+    /// Whether the plan must end at rest: the edge into the goal is steered to the goal
+    /// position with its last knot an equilibrium of the problem's model,
+    /// `f(x_N) + B(x_N)(u_N + ν(x_N)) = 0`, under a terminal input `u_N` within the input
+    /// bounds, which the plan holds after its end (theory.md §8.4). A problem whose bounds
+    /// exclude rest at the goal is then [`PlanStatus::Infeasible`] before any search.
+    #[must_use = "a builder returns the changed value"]
+    pub fn with_end_at_rest(mut self, end_at_rest: bool) -> Self {
+        self.end_at_rest = end_at_rest;
+        self
     }
 
     /// With an observer of every batch and improvement.
@@ -171,10 +185,19 @@ impl Planner for BitStarPlanner {
         }
     }
 
+    fn end_at_rest(&self) -> bool {
+        self.end_at_rest
+    }
+
     fn plan(&self, problem: &PlanningProblem<'_>) -> Result<Plan> {
         let started = Instant::now();
         if let Some(reason) = preflight(problem) {
             return Plan::infeasible(problem, reason);
+        }
+        if self.end_at_rest
+            && let Some(reason) = rest_excluded_at_goal(problem)
+        {
+            return Plan::infeasible(problem, format!("end_at_rest: {reason}"));
         }
         let s = &self.settings;
         let solver = AltroPlanner::new(s.steering.clone())?.solver(problem)?;
@@ -185,44 +208,27 @@ impl Planner for BitStarPlanner {
             s.min_edge_duration,
             s.effort_weight,
         );
-        let system = problem.model.system();
-        let [ix, iy] = system.position_coordinates();
-        let mut goal_state = problem.start.clone();
-        goal_state[ix] = problem.goal.position.x;
-        goal_state[iy] = problem.goal.position.y;
-        let mut tree = Tree::new(
-            problem.start.clone(),
-            system.position(&problem.start),
-            goal_state,
-            problem.goal.position,
-            s.nominal_speed,
-            s.min_edge_duration,
-        );
-        let params = SearchParams {
-            batch_size: s.batch_size,
-            max_batches: s.max_batches,
-            rewire_factor: s.rewire_factor,
-            max_edge_length: s.max_edge_length,
-            stop_at_first_solution: s.stop_at_first_solution,
-            sample_margin: s.steering.safety_margin,
-        };
+        let mut tree = self.tree(problem);
+        if self.end_at_rest {
+            steer.end_at_rest(tree.goal, problem.goal.position);
+        }
         let outcome = search(
             problem,
             &mut tree,
             &mut steer,
-            &params,
+            &self.search_params(),
             started + problem.time_budget,
             &self.observers,
         );
-        let graph = graph_of(&tree, [ix, iy]);
-        let goal = tree.goal;
+        let position = problem.model.system().position_coordinates();
+        let graph = graph_of(&tree, position);
         let stats = |cost: f64, violation: f64| PlanStats {
             cost,
             constraint_violation: violation,
             iterations: outcome.batches,
             solve_time: started.elapsed().as_secs_f64(),
         };
-        if !tree.nodes[goal].in_tree {
+        if !tree.nodes[tree.goal].in_tree {
             let mut plan = Plan::infeasible(
                 problem,
                 format!(
@@ -235,8 +241,58 @@ impl Planner for BitStarPlanner {
             plan.graph = Some(graph);
             return Ok(plan);
         }
-        let trajectory = concatenate(&tree, goal, system.angle_coordinates())?;
-        let verification = verify(problem, &trajectory, &VerifySettings::default());
+        let mut plan = self.best_path(problem, &tree)?;
+        plan.stats = stats(tree.nodes[tree.goal].g, 0.0);
+        plan.graph = Some(graph);
+        plan.detail = plan.detail.or(outcome
+            .first_solution_time
+            .map(|t| format!("first solution after {t:.3} s")));
+        Ok(plan)
+    }
+}
+
+impl BitStarPlanner {
+    /// The tree with its start and goal: the goal state is the start's with the goal's
+    /// position.
+    fn tree(&self, problem: &PlanningProblem<'_>) -> Tree {
+        let s = &self.settings;
+        let system = problem.model.system();
+        let [ix, iy] = system.position_coordinates();
+        let mut goal_state = problem.start.clone();
+        goal_state[ix] = problem.goal.position.x;
+        goal_state[iy] = problem.goal.position.y;
+        Tree::new(
+            problem.start.clone(),
+            system.position(&problem.start),
+            goal_state,
+            problem.goal.position,
+            s.nominal_speed,
+            s.min_edge_duration,
+        )
+    }
+
+    fn search_params(&self) -> SearchParams {
+        let s = &self.settings;
+        SearchParams {
+            batch_size: s.batch_size,
+            max_batches: s.max_batches,
+            rewire_factor: s.rewire_factor,
+            max_edge_length: s.max_edge_length,
+            stop_at_first_solution: s.stop_at_first_solution,
+            sample_margin: s.steering.safety_margin,
+        }
+    }
+
+    /// The concatenated best path to the goal and its verification (statistics, graph and
+    /// the search's detail are the caller's).
+    fn best_path(&self, problem: &PlanningProblem<'_>, tree: &Tree) -> Result<Plan> {
+        let system = problem.model.system();
+        let trajectory = concatenate(tree, tree.goal, system.angle_coordinates())?;
+        let settings = VerifySettings {
+            require_rest: self.end_at_rest,
+            ..VerifySettings::default()
+        };
+        let verification = verify(problem, &trajectory, &settings);
         let (status, detail) = if verification.passed {
             (PlanStatus::Solved, None)
         } else {
@@ -245,17 +301,18 @@ impl Planner for BitStarPlanner {
                 Some(verification.describe()),
             )
         };
-        let mut plan_stats = stats(tree.nodes[goal].g, 0.0);
-        plan_stats.constraint_violation = 0.0;
         Ok(Plan {
             status,
             trajectory,
-            stats: plan_stats,
+            stats: PlanStats {
+                cost: 0.0,
+                constraint_violation: 0.0,
+                iterations: 0,
+                solve_time: 0.0,
+            },
             verification: Some(verification),
-            graph: Some(graph),
-            detail: detail.or(outcome
-                .first_solution_time
-                .map(|t| format!("first solution after {t:.3} s"))),
+            graph: None,
+            detail,
         })
     }
 }
@@ -285,7 +342,10 @@ fn concatenate(tree: &Tree, goal: usize, angles: &[usize]) -> Result<Trajectory>
     }
     let last = edges[edges.len() - 1];
     states.set_column(col, &last.states.column(last.inputs.ncols()));
-    inputs.set_column(col, &last.inputs.column(last.inputs.ncols() - 1));
+    match &last.terminal_input {
+        Some(u_n) => inputs.set_column(col, u_n),
+        None => inputs.set_column(col, &last.inputs.column(last.inputs.ncols() - 1)),
+    }
     times.push(t);
     Trajectory::new(times, states, inputs, angles.to_vec())
 }

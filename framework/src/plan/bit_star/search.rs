@@ -44,6 +44,33 @@ fn less(a: Key, b: Key) -> bool {
     a.partial_cmp(&b) == Some(std::cmp::Ordering::Less)
 }
 
+/// The queues and bounds carried between iterations.
+struct Queues {
+    /// `Q_V`.
+    vertices: Vec<usize>,
+    /// `Q_E`.
+    edges: Vec<(usize, usize)>,
+    /// Whether each node was a vertex before the current batch.
+    old: Vec<bool>,
+    /// The connection radius of the current batch.
+    radius: f64,
+    /// `c_best`.
+    c_best: f64,
+}
+
+/// What the informed sampling of every batch needs.
+struct Sampler<'p, 'a> {
+    problem: &'p PlanningProblem<'a>,
+    rng: StdRng,
+    template: DVector<f64>,
+    region: crate::world::Region,
+    required: f64,
+    focus: (Point2<f64>, Point2<f64>),
+    position: [usize; 2],
+}
+
+/// The BIT* loop (see the module doc): batches until the limits, vertex expansion, then the
+/// best edge steered and, when it improves the tree, connected.
 pub(super) fn search(
     problem: &PlanningProblem<'_>,
     tree: &mut Tree,
@@ -53,19 +80,25 @@ pub(super) fn search(
     observers: &[Arc<dyn PlanObserver>],
 ) -> SearchOutcome {
     let started = Instant::now();
-    let mut rng = StdRng::seed_from_u64(problem.seed);
-    let system = problem.model.system();
-    let [ix, iy] = system.position_coordinates();
-    let template = problem.start.clone();
-    let region = *problem.world.bounds();
-    let required = problem.tube.max_radius() + problem.vehicle_radius + params.sample_margin;
-    let (start, goal) = (tree.start, tree.goal);
-    let focus = (tree.nodes[start].position, tree.nodes[goal].position);
-    let mut q_v: Vec<usize> = Vec::new();
-    let mut q_e: Vec<(usize, usize)> = Vec::new();
-    let mut v_old: Vec<bool> = Vec::new();
-    let mut radius = params.max_edge_length;
-    let mut c_best = f64::INFINITY;
+    let mut sampler = Sampler {
+        problem,
+        rng: StdRng::seed_from_u64(problem.seed),
+        template: problem.start.clone(),
+        region: *problem.world.bounds(),
+        required: problem.tube.max_radius() + problem.vehicle_radius + params.sample_margin,
+        focus: (
+            tree.nodes[tree.start].position,
+            tree.nodes[tree.goal].position,
+        ),
+        position: problem.model.system().position_coordinates(),
+    };
+    let mut q = Queues {
+        vertices: Vec::new(),
+        edges: Vec::new(),
+        old: Vec::new(),
+        radius: params.max_edge_length,
+        c_best: f64::INFINITY,
+    };
     let mut out = SearchOutcome {
         batches: 0,
         first_solution_time: None,
@@ -74,115 +107,133 @@ pub(super) fn search(
         if Instant::now() >= deadline {
             break;
         }
-        if q_v.is_empty() && q_e.is_empty() {
+        if q.vertices.is_empty() && q.edges.is_empty() {
             if out.batches >= params.max_batches
-                || (params.stop_at_first_solution && c_best.is_finite())
+                || (params.stop_at_first_solution && q.c_best.is_finite())
             {
                 break;
             }
-            if c_best.is_finite() {
-                tree.prune(c_best);
-            }
-            let area = sample_batch(
-                tree,
-                &mut rng,
-                params.batch_size,
-                c_best,
-                focus,
-                &region,
-                required,
-                problem,
-                &template,
-                [ix, iy],
-            );
             out.batches += 1;
-            v_old = tree.nodes.iter().map(|n| n.in_tree).collect();
-            q_v = (0..tree.nodes.len())
-                .filter(|&i| tree.nodes[i].in_tree && !tree.nodes[i].removed)
-                .collect();
-            let q = tree.nodes.iter().filter(|n| !n.removed).count().max(2) as f64;
-            let eta = params.rewire_factor;
-            radius = (2.0
-                * eta
-                * 1.5f64.sqrt()
-                * (area / std::f64::consts::PI).sqrt()
-                * (q.ln() / q).sqrt())
-            .min(params.max_edge_length);
-            let vertices = tree
-                .nodes
-                .iter()
-                .filter(|n| n.in_tree && !n.removed)
-                .count();
-            let event = PlanEvent::BitStarBatch {
-                batch: out.batches,
-                vertices,
-                samples: tree
-                    .nodes
-                    .iter()
-                    .filter(|n| !n.in_tree && !n.removed)
-                    .count(),
-                radius,
-                best_cost: c_best,
+            new_batch(tree, &mut sampler, &mut q, params, out.batches, observers);
+        }
+        expand_vertices(tree, &mut q);
+        let Some((ei, key)) = best_edge(tree, &q.edges) else {
+            q.vertices.clear();
+            continue;
+        };
+        let (v, x) = q.edges.swap_remove(ei);
+        if key.0 >= q.c_best {
+            q.vertices.clear();
+            q.edges.clear();
+            continue;
+        }
+        if process_edge(tree, steer, &mut q, (v, x), deadline) && tree.nodes[tree.goal].g < q.c_best
+        {
+            q.c_best = tree.nodes[tree.goal].g;
+            let time = started.elapsed().as_secs_f64();
+            if out.first_solution_time.is_none() {
+                out.first_solution_time = Some(time);
+            }
+            let event = PlanEvent::BitStarImproved {
+                cost: q.c_best,
+                time,
             };
             notify(observers, event);
         }
-        // Expand vertices while the best vertex could beat the best edge.
-        while let Some((vi, vkey)) = best_vertex(tree, &q_v) {
-            let ebest = best_edge(tree, &q_e).map(|(_, k)| k.0);
-            if ebest.is_some_and(|e| vkey > e) {
-                break;
-            }
-            let v = q_v.swap_remove(vi);
-            expand(
-                tree,
-                v,
-                radius,
-                c_best,
-                v_old.get(v).copied().unwrap_or(false),
-                &mut q_e,
-            );
-        }
-        let Some((ei, key)) = best_edge(tree, &q_e) else {
-            q_v.clear();
-            continue;
-        };
-        let (v, x) = q_e.swap_remove(ei);
-        if key.0 >= c_best {
-            q_v.clear();
-            q_e.clear();
-            continue;
-        }
-        if tree.nodes[v].g + tree.c_hat(v, x) >= tree.nodes[x].g
-            || tree.nodes[x].removed
-            || !tree.nodes[v].in_tree
-        {
-            continue;
-        }
-        let d = tree.distance(v, x);
-        let (from, to) = (tree.nodes[v].state.clone(), tree.nodes[x].state.clone());
-        let Some(edge) = steer.edge((v, x), &from, &to, d, Some(deadline)).cloned() else {
-            continue;
-        };
-        let c = edge.cost;
-        if tree.g_hat(v) + c + tree.h_hat(x) < c_best && tree.nodes[v].g + c < tree.nodes[x].g {
-            let was_vertex = tree.nodes[x].in_tree;
-            tree.connect(v, x, edge);
-            if !was_vertex {
-                q_v.push(x);
-            }
-            let gx = tree.nodes[x].g;
-            q_e.retain(|&(w, y)| y != x || tree.nodes[w].g + tree.c_hat(w, y) < gx);
-            if tree.nodes[goal].g < c_best {
-                c_best = tree.nodes[goal].g;
-                let time = started.elapsed().as_secs_f64();
-                if out.first_solution_time.is_none() {
-                    out.first_solution_time = Some(time);
-                }
-                notify(observers, PlanEvent::BitStarImproved { cost: c_best, time });
-            }
-        }
     }
     out
+}
+
+/// A new batch: prune by `c_best`, sample, queue every vertex, set the radius and report.
+fn new_batch(
+    tree: &mut Tree,
+    sampler: &mut Sampler<'_, '_>,
+    q: &mut Queues,
+    params: &SearchParams,
+    batch: usize,
+    observers: &[Arc<dyn PlanObserver>],
+) {
+    if q.c_best.is_finite() {
+        tree.prune(q.c_best);
+    }
+    let area = sample_batch(tree, sampler, params.batch_size, q.c_best);
+    q.old = tree.nodes.iter().map(|n| n.in_tree).collect();
+    q.vertices = (0..tree.nodes.len())
+        .filter(|&i| tree.nodes[i].in_tree && !tree.nodes[i].removed)
+        .collect();
+    let count = tree.nodes.iter().filter(|n| !n.removed).count().max(2) as f64;
+    let eta = params.rewire_factor;
+    q.radius = (2.0
+        * eta
+        * 1.5f64.sqrt()
+        * (area / std::f64::consts::PI).sqrt()
+        * (count.ln() / count).sqrt())
+    .min(params.max_edge_length);
+    let vertices = tree
+        .nodes
+        .iter()
+        .filter(|n| n.in_tree && !n.removed)
+        .count();
+    let event = PlanEvent::BitStarBatch {
+        batch,
+        vertices,
+        samples: tree
+            .nodes
+            .iter()
+            .filter(|n| !n.in_tree && !n.removed)
+            .count(),
+        radius: q.radius,
+        best_cost: q.c_best,
+    };
+    notify(observers, event);
+}
+
+/// Expands vertices while the best vertex could beat the best edge.
+fn expand_vertices(tree: &Tree, q: &mut Queues) {
+    while let Some((vi, vkey)) = best_vertex(tree, &q.vertices) {
+        let ebest = best_edge(tree, &q.edges).map(|(_, k)| k.0);
+        if ebest.is_some_and(|e| vkey > e) {
+            break;
+        }
+        let v = q.vertices.swap_remove(vi);
+        let old = q.old.get(v).copied().unwrap_or(false);
+        expand(tree, v, q.radius, q.c_best, old, &mut q.edges);
+    }
+}
+
+/// Steers the edge `v → x` unless it cannot improve `x`, and connects it when it improves
+/// both the solution bound and `x`'s cost-to-come; whether it was connected.
+fn process_edge(
+    tree: &mut Tree,
+    steer: &mut Steering<'_, '_>,
+    q: &mut Queues,
+    (v, x): (usize, usize),
+    deadline: Instant,
+) -> bool {
+    if tree.nodes[v].g + tree.c_hat(v, x) >= tree.nodes[x].g
+        || tree.nodes[x].removed
+        || !tree.nodes[v].in_tree
+    {
+        return false;
+    }
+    let d = tree.distance(v, x);
+    let (from, to) = (tree.nodes[v].state.clone(), tree.nodes[x].state.clone());
+    let Some(edge) = steer.edge((v, x), &from, &to, d, Some(deadline)).cloned() else {
+        return false;
+    };
+    let c = edge.cost;
+    if !(tree.g_hat(v) + c + tree.h_hat(x) < q.c_best && tree.nodes[v].g + c < tree.nodes[x].g) {
+        return false;
+    }
+    let was_vertex = tree.nodes[x].in_tree;
+    tree.connect(v, x, edge);
+    if !was_vertex {
+        q.vertices.push(x);
+    }
+    let gx = tree.nodes[x].g;
+    q.edges
+        .retain(|&(w, y)| y != x || tree.nodes[w].g + tree.c_hat(w, y) < gx);
+    true
 }
 
 fn vertex_key(tree: &Tree, v: usize) -> f64 {
@@ -241,19 +292,10 @@ fn expand(
 }
 
 /// Adds `m` samples from the informed set; returns its measure `λ(X_f̂)`.
-#[allow(clippy::too_many_arguments)]
-fn sample_batch(
-    tree: &mut Tree,
-    rng: &mut StdRng,
-    m: usize,
-    c_best: f64,
-    (s, g): (Point2<f64>, Point2<f64>),
-    region: &crate::world::Region,
-    required: f64,
-    problem: &PlanningProblem<'_>,
-    template: &DVector<f64>,
-    [ix, iy]: [usize; 2],
-) -> f64 {
+fn sample_batch(tree: &mut Tree, sampler: &mut Sampler<'_, '_>, m: usize, c_best: f64) -> f64 {
+    let ((s, g), required, region) = (sampler.focus, sampler.required, sampler.region);
+    let ([ix, iy], problem) = (sampler.position, sampler.problem);
+    let (rng, template) = (&mut sampler.rng, &sampler.template);
     let [w, h] = region.size();
     let box_area = w * h;
     let focal = (g - s).norm();

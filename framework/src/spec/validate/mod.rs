@@ -7,6 +7,7 @@ mod controller;
 mod experiment;
 mod learning;
 mod metric;
+mod planner;
 mod ranges;
 mod world;
 
@@ -126,6 +127,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
         ),
     };
     experiment::check_planner_tube(ctx, planner.as_deref(), w.diagonal)?;
+    planner::check_planner_rest(ctx, planner.as_deref(), &system, &w.goal, &w.start)?;
     let monte_carlo = experiment::check_experiment(ctx, &file, system.as_ref(), w.diagonal)?;
     experiment::check_modes(
         ctx,
