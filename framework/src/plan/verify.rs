@@ -393,8 +393,12 @@ impl<'p, 'a> Checker<'p, 'a> {
         self.problem
             .model
             .dynamics(&self.x, &self.u, &mut self.b, &mut self.nu, &mut xdot);
-        let residual = xdot.amax();
-        if !(residual <= self.settings.rest_tolerance) {
+        let residual = if xdot.iter().all(|v| v.is_finite()) {
+            xdot.amax()
+        } else {
+            f64::INFINITY
+        };
+        if residual > self.settings.rest_tolerance {
             self.push(VerificationFailure::Rest {
                 time: times[last],
                 residual,
