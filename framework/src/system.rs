@@ -144,6 +144,14 @@ pub trait ControlAffineSystem: Send + Sync + Debug {
     fn state_names(&self) -> Vec<String> {
         (0..self.state_dim()).map(|i| format!("x_{i}")).collect()
     }
+    /// The unit of each state coordinate (`"m"`, `"rad"`, `"m/s"`, …), for axis labels and
+    /// tables; an empty string is no unit (the label shows the name alone), the default for
+    /// every coordinate. Figures label the world's axes `name [unit]` from
+    /// [`ControlAffineSystem::position_coordinates`], and call the tube around the plan a
+    /// *position* tube with a length unit only when both position coordinates share a unit.
+    fn state_units(&self) -> Vec<String> {
+        vec![String::new(); self.state_dim()]
+    }
     /// Human-readable input names.
     fn input_names(&self) -> Vec<String> {
         (0..self.input_dim()).map(|i| format!("u_{i}")).collect()
@@ -171,6 +179,22 @@ pub trait ControlAffineSystem: Send + Sync + Debug {
     /// box, λ, ε, samples: [`crate::ccm::SynthesisPreset::new`]), if it has them; without,
     /// `cl1 metric synth` and `[metric] synthesize` use the generic preset and say so.
     fn synthesis_preset(&self) -> Option<crate::Result<crate::ccm::SynthesisPreset>> {
+        None
+    }
+
+    /// The model's physical parameters as a JSON object (`{"mass": 0.486, "gravity": 9.81}`),
+    /// for the components built for this system that need them — a truth whose `h(x)` is
+    /// stated in terms of the model's masses, lengths or gravity reads them here instead of
+    /// repeating them in its own world-file table ([`read_parameters`]). `None` (the default):
+    /// the model publishes none.
+    ///
+    /// The contract: the object holds the parameters `f` and `B` are computed from, under the
+    /// names of the system's own world-file table and in its units (a built-in system returns
+    /// its whole parameter table, defaults filled in), so that what a truth reads is what the
+    /// model uses. It is JSON text rather than a Rust value because it crosses the plugin
+    /// boundary, where only the host's and the plugin's shared types may (factories take
+    /// their parameters as JSON text for the same reason).
+    fn parameters(&self) -> Option<String> {
         None
     }
 
@@ -228,6 +252,43 @@ pub trait ControlAffineSystem: Send + Sync + Debug {
         self.b(x, &mut b);
         out.gemv(1.0, &b, u, 1.0);
     }
+}
+
+/// The JSON text a [`ControlAffineSystem::parameters`] implementation returns for its
+/// parameter struct (`Some(serde_json::to_string(params))`; `None` only if serialisation fails,
+/// which a struct of numbers cannot).
+pub fn publish_parameters<T: serde::Serialize>(params: &T) -> Option<String> {
+    serde_json::to_string(params).ok()
+}
+
+/// Reads the parameters `system` publishes ([`ControlAffineSystem::parameters`]) into `T`, a
+/// struct of the fields the caller needs (without `deny_unknown_fields`, so the system's
+/// other parameters are ignored). `who` names the caller in the error, an
+/// [`crate::Error::InvalidSetting`] at `type` when the system publishes no parameters or
+/// lacks one that `T` requires.
+pub fn read_parameters<T: serde::de::DeserializeOwned>(
+    system: &dyn ControlAffineSystem,
+    who: &str,
+) -> crate::Result<T> {
+    let text = system.parameters().ok_or_else(|| {
+        crate::Error::setting(
+            "type",
+            format!(
+                "`{who}` reads the parameters of its system, but `{}` publishes none \
+                 (ControlAffineSystem::parameters returns None)",
+                system.name()
+            ),
+        )
+    })?;
+    serde_json::from_str(&text).map_err(|e| {
+        crate::Error::setting(
+            "type",
+            format!(
+                "`{who}` cannot read the parameters of `{}` ({text}): {e}",
+                system.name()
+            ),
+        )
+    })
 }
 
 /// The simulator's true matched uncertainty `h(x) ∈ ℝᵐ` (theory.md §1.1). Never visible to the

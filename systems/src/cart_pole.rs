@@ -172,6 +172,15 @@ impl ControlAffineSystem for CartPole {
         ["p", "theta", "v", "omega"].map(String::from).to_vec()
     }
 
+    fn state_units(&self) -> Vec<String> {
+        ["m", "rad", "m/s", "rad/s"].map(String::from).to_vec()
+    }
+
+    /// [`CartPoleParams`], defaults filled in.
+    fn parameters(&self) -> Option<String> {
+        cl1::system::publish_parameters(&self.params)
+    }
+
     fn input_names(&self) -> Vec<String> {
         ["a", "alpha"].map(String::from).to_vec()
     }

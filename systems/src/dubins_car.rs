@@ -174,6 +174,15 @@ impl ControlAffineSystem for DubinsCar {
         ["p_x", "p_y", "theta", "v"].map(String::from).to_vec()
     }
 
+    fn state_units(&self) -> Vec<String> {
+        ["m", "m", "rad", "m/s"].map(String::from).to_vec()
+    }
+
+    /// [`DubinsCarParams`], defaults filled in.
+    fn parameters(&self) -> Option<String> {
+        cl1::system::publish_parameters(&self.params)
+    }
+
     fn input_names(&self) -> Vec<String> {
         ["omega", "a"].map(String::from).to_vec()
     }

@@ -279,6 +279,17 @@ impl ControlAffineSystem for PlanarQuadrotor {
             .to_vec()
     }
 
+    fn state_units(&self) -> Vec<String> {
+        ["m", "m", "rad", "m/s", "m/s", "rad/s"]
+            .map(String::from)
+            .to_vec()
+    }
+
+    /// [`PlanarQuadrotorParams`], defaults filled in (`radius` only when given).
+    fn parameters(&self) -> Option<String> {
+        cl1::system::publish_parameters(&self.params)
+    }
+
     fn input_names(&self) -> Vec<String> {
         ["u_1", "u_2"].map(String::from).to_vec()
     }

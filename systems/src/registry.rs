@@ -68,7 +68,7 @@ impl UncertaintySpec for SpeedPolynomialParams {
 impl UncertaintySpec for PvtolDragOffsetParams {
     fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
         require(system, "pvtol_drag_offset", "planar_quadrotor")?;
-        Ok(Arc::new(PvtolDragOffset::new(self.clone())?))
+        Ok(Arc::new(PvtolDragOffset::for_system(self.clone(), system)?))
     }
 }
 

@@ -19,7 +19,8 @@ use super::registrar::Registrar;
 
 /// The plugin ABI version of this framework (bumped on any change of a boundary type).
 /// 2: the declaration carries [`DEPENDENCY_VERSIONS`] (after `register`).
-pub const ABI_VERSION: u32 = 2;
+/// 3: [`crate::ControlAffineSystem`] gained `state_units` and `parameters`.
+pub const ABI_VERSION: u32 = 3;
 
 /// The framework's version (`CARGO_PKG_VERSION` of `cl1`) and the fingerprint of the sources
 /// it was built from (`build.rs`), `0.1.0+src.<16 hex digits>`, NUL-terminated: a plugin

@@ -4,8 +4,9 @@
 //!   `u = τ` a torque,
 //!   `θ̇ = ω`, `ω̇ = (g/l) sin θ + τ/(m l²)`, i.e. `f(x) = (ω, (g/l) sin θ)`, `B = (0, 1/(m l²))ᵀ`;
 //! * [`PendulumFriction`] (`pendulum_friction`): the true matched term
-//!   `h(x) = −c ω + e sin θ` (a viscous friction `c` and a gravity-torque error `e`, e.g. a
-//!   mass error), entering as `B (u + h)`.
+//!   `h(x) = −c ω + e sin θ` (a viscous friction `c` and a gravity-torque error `e`, given
+//!   in N·m or as a mass error `Δm` with `e = Δm g l` from the pendulum's own parameters),
+//!   entering as `B (u + h)`.
 //!
 //! The world sees the phase plane: `position(x) = (θ, ω)`, so a world file's bounds, goal and
 //! obstacles are regions of `(θ, ω)` (keep-out sets of the state).
@@ -39,7 +40,7 @@ pub fn register(registrar: &mut Registrar) {
     registrar.uncertainty("pendulum_friction", |params, system| {
         friction::require_pendulum(system)?;
         let p: PendulumFrictionParams = parse_params(params)?;
-        Ok(Arc::new(PendulumFriction::new(p)?))
+        Ok(Arc::new(PendulumFriction::new(p, system)?))
     });
 }
 

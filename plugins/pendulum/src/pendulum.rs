@@ -140,6 +140,13 @@ impl ControlAffineSystem for InvertedPendulum {
     fn state_names(&self) -> Vec<String> {
         vec!["theta".into(), "omega".into()]
     }
+    fn state_units(&self) -> Vec<String> {
+        vec!["rad".into(), "rad/s".into()]
+    }
+    /// [`InvertedPendulumParams`], defaults filled in: what the truth's `mass_error` needs.
+    fn parameters(&self) -> Option<String> {
+        cl1::system::publish_parameters(&self.params)
+    }
     fn input_names(&self) -> Vec<String> {
         vec!["tau".into()]
     }
