@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use cl1::Error;
 use cl1::experiment::{WorldPlan, plan_world};
 use cl1::plan::Plan;
-use cl1::report::{WorldFigure, write_dir_atomically};
+use cl1::report::{PositionLabels, WorldFigure, write_dir_atomically};
 use cl1::spec::Experiment;
 
 /// Plans and writes the outputs.
@@ -101,8 +101,13 @@ fn figure(
     let points: Vec<_> = (0..t.len())
         .map(|k| system.position(&t.states().column(k).into_owned()))
         .collect();
+    let labels = PositionLabels::of(system.as_ref());
+    let unit = match labels.unit() {
+        "" => String::new(),
+        u => format!(" {u}"),
+    };
     let title = format!(
-        "{}: {} plan ({}), ρ = {rho} m",
+        "{}: {} plan ({}), ρ = {rho}{unit}",
         experiment.name,
         experiment.planner.as_ref().map_or("?", |p| p.name()),
         plan.status.as_str()
@@ -113,6 +118,7 @@ fn figure(
         experiment.goal,
         title,
     )
+    .coordinates(labels)
     .inflated_obstacles(rho + vehicle_radius)
     .planned_path(&points, "planned path");
     if let Some(g) = &plan.graph {

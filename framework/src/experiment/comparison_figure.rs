@@ -19,7 +19,7 @@ use super::figures::mode_figure;
 use super::{Experiment, Mode};
 use super::{ExperimentOutcome, ModeRun};
 use crate::error::Result;
-use crate::report::WorldFigure;
+use crate::report::{PositionLabels, WorldFigure, state_tube};
 
 /// Width of one panel in pixels (three make the picture).
 const PANEL_WIDTH: u32 = 900;
@@ -43,7 +43,7 @@ pub(super) fn write_comparison(
                 i,
                 format!("({letter}) {}", panel_name(m)),
             )
-            .subtitle(subtitle(outcome, i))
+            .subtitle(subtitle(experiment, outcome, i))
             .width(PANEL_WIDTH)
             .text_scale(TEXT_SCALE)
         })
@@ -87,9 +87,9 @@ fn panel_name(m: &ModeRun) -> String {
     }
 }
 
-/// The tube of mode entry `i` and how its runs ended, e.g. "certified ρ = 0.460 m, position
-/// tube 0.246 m · 10/10 reached the goal, 0 collided".
-fn subtitle(outcome: &ExperimentOutcome, i: usize) -> String {
+/// The tube of mode entry `i` and how its runs ended, e.g. "certified ρ = 0.460 on
+/// ‖x − x_d‖, position tube 0.246 m · 10/10 reached the goal, 0 collided".
+fn subtitle(experiment: &Experiment, outcome: &ExperimentOutcome, i: usize) -> String {
     let m = &outcome.modes[i];
     let tube = &m.tracker.tube;
     let kind = if m.certificate.is_some() {
@@ -97,9 +97,11 @@ fn subtitle(outcome: &ExperimentOutcome, i: usize) -> String {
     } else {
         "nominal"
     };
+    let labels = PositionLabels::of(experiment.system.as_ref());
     let tube = format!(
-        "{kind} ρ = {:.3} m, position tube {:.3} m",
-        tube.rho, tube.rho_position
+        "{kind} {}, {}",
+        state_tube(tube.rho),
+        labels.tube(tube.rho_position)
     );
     if !m.plan.status.is_solved() {
         return format!("{tube} · no plan ({})", m.plan.status.as_str());

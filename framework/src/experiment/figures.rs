@@ -2,11 +2,13 @@
 //! * `tracks` — every mode entry in a panel of its own, with its legend, in the colours of
 //!   the paper's Fig. 4 (obstacles gray, the planned trajectory dashed black, the position
 //!   tube shaded orange, the runs blue, collisions as red diamonds); with a search graph
-//!   (BIT*, Fig. 5) the tree's edges are drawn under them;
+//!   (BIT*, Fig. 5) the tree's edges are drawn under them. The axes are the system's position
+//!   coordinates, `name [unit]`; the title gives `ρ` as the bound on `‖x − x_d‖` and the
+//!   drawn tube `ρ_position` (a length with a unit only when both coordinates share one);
 //! * `tracking_error` — `‖x − x_d‖` against time for every run with `ρ` and the decaying
 //!   bound, one panel per mode;
-//! * `gp_bound` — `Δ_h̃`, `Δ_∂h̃` and `ρ` against the data size (labelled without combining
-//!   accents, which the bitmap font renderer cannot place);
+//! * `gp_bound` — `Δ_h̃`, `Δ_∂h̃` and `ρ` (the bound on `‖x − x_d‖`) against the data size
+//!   (labelled without combining accents, which the bitmap font renderer cannot place);
 //! * `comparison` — the paper's three panels side by side with one legend (see
 //!   [`super::comparison_figure`]).
 
@@ -15,9 +17,9 @@ use std::path::Path;
 use nalgebra::Point2;
 
 use super::Experiment;
-use super::{ExperimentOutcome, comparison_figure};
+use super::{ExperimentOutcome, ModeRun, RunTrace, comparison_figure};
 use crate::error::Result;
-use crate::report::{Panel, Series, WorldFigure, save_series_panels};
+use crate::report::{Panel, PositionLabels, Series, WorldFigure, save_series_panels, state_tube};
 
 const RUN: (u8, u8, u8) = (40, 90, 220);
 
@@ -69,98 +71,126 @@ pub fn write_figures(
     experiment: &Experiment,
     outcome: &ExperimentOutcome,
 ) -> Result<()> {
-    let mut panels = Vec::new();
-    for (i, m) in outcome.modes.iter().enumerate() {
-        let title = match m.data_size {
-            0 => format!(
-                "{}: ρ = {:.3} m, position tube {:.3} m",
-                m.label(),
-                m.tracker.tube.rho,
-                m.tracker.tube.rho_position
-            ),
-            n => format!(
-                "{} (N = {n}): ρ = {:.3} m, position tube {:.3} m",
-                m.mode.as_str(),
-                m.tracker.tube.rho,
-                m.tracker.tube.rho_position
-            ),
-        };
-        panels.push(mode_figure(experiment, outcome, i, title));
+    write_tracks(dir, experiment, outcome)?;
+    write_tracking_error(dir, outcome)?;
+    write_gp_bound(dir, experiment, outcome)?;
+    comparison_figure::write_comparison(dir, experiment, outcome)
+}
+
+/// Writes both formats of the figure `name` with `save`.
+fn both_formats(dir: &Path, name: &str, save: impl Fn(&Path) -> Result<()>) -> Result<()> {
+    for ext in ["png", "svg"] {
+        save(&dir.join(format!("{name}.{ext}")))?;
     }
+    Ok(())
+}
+
+/// `tracks`: one world panel per mode entry, stacked when the world is wide.
+fn write_tracks(dir: &Path, experiment: &Experiment, outcome: &ExperimentOutcome) -> Result<()> {
+    let labels = PositionLabels::of(experiment.system.as_ref());
+    let panels: Vec<WorldFigure<'_>> = (0..outcome.modes.len())
+        .map(|i| {
+            let title = tracks_title(&outcome.modes[i], &labels);
+            mode_figure(experiment, outcome, i, title)
+        })
+        .collect();
     let vertical = {
         let [dx, dy] = experiment.world.bounds().size();
         dx > 1.5 * dy
     };
-    for ext in ["png", "svg"] {
-        WorldFigure::save_panels(&panels, vertical, &dir.join(format!("tracks.{ext}")))?;
-    }
+    both_formats(dir, "tracks", |path| {
+        WorldFigure::save_panels(&panels, vertical, path)
+    })
+}
 
-    let error_panels: Vec<Panel> = outcome
+/// The title of a mode entry's `tracks` panel: its label, `ρ` (on `‖x − x_d‖`) and the tube
+/// drawn, `ρ_position` in the plane of the position coordinates.
+fn tracks_title(m: &ModeRun, labels: &PositionLabels) -> String {
+    let name = match m.data_size {
+        0 => m.label(),
+        n => format!("{} (N = {n})", m.mode.as_str()),
+    };
+    format!(
+        "{name}: {}, {}",
+        state_tube(m.tracker.tube.rho),
+        labels.tube(m.tracker.tube.rho_position)
+    )
+}
+
+/// `tracking_error`: one panel per mode entry.
+fn write_tracking_error(dir: &Path, outcome: &ExperimentOutcome) -> Result<()> {
+    let panels: Vec<Panel> = outcome
         .modes
         .iter()
         .zip(&outcome.traces)
-        .map(|(m, traces)| {
-            let mut series: Vec<Series> = traces
-                .iter()
-                .map(|(_, t)| t)
-                .enumerate()
-                .map(|(k, t)| Series {
-                    points: envelope(&t.times, &t.errors, ERROR_BINS),
-                    label: if k == 0 {
-                        "‖x − x_d‖".into()
-                    } else {
-                        String::new()
-                    },
-                    color: RUN,
-                    dashed: false,
-                    markers: false,
-                })
-                .collect();
-            let end = traces
-                .iter()
-                .filter_map(|(_, t)| t.times.last().copied())
-                .fold(m.tracker.reference.duration(), f64::max);
-            series.push(Series {
-                points: vec![(0.0, m.tracker.tube.rho), (end, m.tracker.tube.rho)],
-                label: "ρ".into(),
-                color: RHO,
-                dashed: true,
-                markers: false,
-            });
-            let steps = 200;
-            series.push(Series {
-                points: (0..=steps)
-                    .map(|i| {
-                        let t = end * i as f64 / steps as f64;
-                        (t, m.tracker.bound.at(t).min(m.tracker.tube.rho))
-                    })
-                    .collect(),
-                label: if m.certificate.is_some() {
-                    "UUB (decaying bound)".into()
-                } else {
-                    "nominal √(ᾱ/α̲) r₀ e^(−λt)".into()
-                },
-                color: UUB,
-                dashed: true,
-                markers: false,
-            });
-            Panel {
-                title: format!("{}: tracking error", m.label()),
-                x_label: "t [s]".into(),
-                y_label: "‖x − x_d‖".into(),
-                series,
-            }
+        .map(|(m, traces)| error_panel(m, traces))
+        .collect();
+    both_formats(dir, "tracking_error", |path| {
+        save_series_panels(path, &panels)
+    })
+}
+
+/// `‖x − x_d‖` against time for every kept run of `m`, with `ρ` and the decaying bound.
+fn error_panel(m: &ModeRun, traces: &[(usize, RunTrace)]) -> Panel {
+    let mut series: Vec<Series> = traces
+        .iter()
+        .map(|(_, t)| t)
+        .enumerate()
+        .map(|(k, t)| Series {
+            points: envelope(&t.times, &t.errors, ERROR_BINS),
+            label: if k == 0 {
+                "‖x − x_d‖".into()
+            } else {
+                String::new()
+            },
+            color: RUN,
+            dashed: false,
+            markers: false,
         })
         .collect();
-    for ext in ["png", "svg"] {
-        save_series_panels(&dir.join(format!("tracking_error.{ext}")), &error_panels)?;
+    let end = traces
+        .iter()
+        .filter_map(|(_, t)| t.times.last().copied())
+        .fold(m.tracker.reference.duration(), f64::max);
+    series.push(Series {
+        points: vec![(0.0, m.tracker.tube.rho), (end, m.tracker.tube.rho)],
+        label: "ρ".into(),
+        color: RHO,
+        dashed: true,
+        markers: false,
+    });
+    let steps = 200;
+    series.push(Series {
+        points: (0..=steps)
+            .map(|i| {
+                let t = end * i as f64 / steps as f64;
+                (t, m.tracker.bound.at(t).min(m.tracker.tube.rho))
+            })
+            .collect(),
+        label: if m.certificate.is_some() {
+            "UUB (decaying bound)".into()
+        } else {
+            "nominal √(ᾱ/α̲) r₀ e^(−λt)".into()
+        },
+        color: UUB,
+        dashed: true,
+        markers: false,
+    });
+    Panel {
+        title: format!("{}: tracking error", m.label()),
+        x_label: "t [s]".into(),
+        y_label: "‖x − x_d‖".into(),
+        series,
     }
+}
 
+/// `gp_bound`: `Δ_h̃`, `Δ_∂h̃` and `ρ` against the data size.
+fn write_gp_bound(dir: &Path, experiment: &Experiment, outcome: &ExperimentOutcome) -> Result<()> {
     let b = &outcome.results.gp_bounds;
     let pts = |f: &dyn Fn(&super::GpBoundSummary) -> f64| -> Vec<(f64, f64)> {
         b.iter().map(|g| (g.data_size as f64, f(g))).collect()
     };
-    let bound_panel = Panel {
+    let panel = Panel {
         title: format!(
             "{}: uniform GP bound and tube against the data size",
             experiment.name
@@ -184,20 +214,16 @@ pub fn write_figures(
             },
             Series {
                 points: pts(&|g| g.rho),
-                label: "ρ [m]".into(),
+                label: "ρ (bound on ‖x − x_d‖)".into(),
                 color: RHO,
                 dashed: true,
                 markers: true,
             },
         ],
     };
-    for ext in ["png", "svg"] {
-        save_series_panels(
-            &dir.join(format!("gp_bound.{ext}")),
-            std::slice::from_ref(&bound_panel),
-        )?;
-    }
-    comparison_figure::write_comparison(dir, experiment, outcome)
+    both_formats(dir, "gp_bound", |path| {
+        save_series_panels(path, std::slice::from_ref(&panel))
+    })
 }
 
 /// The world figure of mode entry `i` of `outcome`: obstacles, its plan (dashed black), its
@@ -241,6 +267,7 @@ pub(super) fn mode_figure<'a>(
         experiment.goal,
         title,
     )
+    .coordinates(PositionLabels::of(experiment.system.as_ref()))
     .tube(&centres, &radii, "tube")
     .runs(runs)
     .collisions(&collisions)
@@ -252,7 +279,7 @@ pub(super) fn mode_figure<'a>(
     fig
 }
 
-fn runs_last(t: &super::RunTrace, px: usize, py: usize) -> Option<Point2<f64>> {
+fn runs_last(t: &RunTrace, px: usize, py: usize) -> Option<Point2<f64>> {
     let j = t.states.ncols().checked_sub(1)?;
     Some(Point2::new(t.states[(px, j)], t.states[(py, j)]))
 }

@@ -44,8 +44,8 @@ pub(crate) enum Key {
     Tube(String),
     /// The obstacles.
     Obstacles,
-    /// The obstacles grown by this margin.
-    Inflated(f64),
+    /// The obstacles grown by this margin (with its unit, if any).
+    Inflated(String),
     /// Tracked runs, drawn this many pixels wide.
     Runs(u32),
     /// Collision markers.
@@ -70,7 +70,7 @@ impl Key {
             Key::Graph => "search tree".into(),
             Key::Tube(label) | Key::Path(label, _) => label.clone(),
             Key::Obstacles => "obstacles".into(),
-            Key::Inflated(m) => format!("inflated by ρ + r_vehicle = {m:.3} m"),
+            Key::Inflated(m) => format!("inflated by ρ + r_vehicle = {m}"),
             Key::Runs(_) => "runs".into(),
             Key::Collision => "collision".into(),
             Key::Goal => "goal region".into(),

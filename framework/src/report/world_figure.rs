@@ -7,10 +7,13 @@
 use std::path::Path;
 
 use nalgebra::Point2;
+use plotters::chart::SeriesAnno;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
+use super::coordinates::PositionLabels;
 use super::figure::{Drawing, panel_areas, save_drawing};
 use super::legend::{
     COLLISION, GOAL, GRAPH, INFLATED, Key, LEGEND_TEXT, LegendRow, OBSTACLE, RUN, START, TUBE,
@@ -78,7 +81,7 @@ pub struct WorldFigure<'a> {
     start: Point2<f64>,
     goal: GoalRegion,
     title: String,
-    axis_labels: [String; 2],
+    coordinates: PositionLabels,
     width: u32,
     inflation: Option<f64>,
     paths: Vec<Overlay>,
@@ -187,7 +190,7 @@ impl<'a> WorldFigure<'a> {
             start,
             goal,
             title: title.into(),
-            axis_labels: ["x [m]".into(), "y [m]".into()],
+            coordinates: PositionLabels::unnamed(),
             width: 1000,
             inflation: None,
             paths: Vec::new(),
@@ -341,9 +344,10 @@ impl<'a> WorldFigure<'a> {
         self
     }
 
-    /// Names the axes (default `x [m]`, `y [m]`).
-    pub fn axis_labels(mut self, x: impl Into<String>, y: impl Into<String>) -> Self {
-        self.axis_labels = [x.into(), y.into()];
+    /// Names the axes and the plane's length unit after a system's position coordinates
+    /// (default: `x`, `y`, no unit; [`PositionLabels::of`] gives a system's).
+    pub fn coordinates(mut self, labels: PositionLabels) -> Self {
+        self.coordinates = labels;
         self
     }
 
@@ -392,7 +396,7 @@ impl<'a> WorldFigure<'a> {
         }
         keys.push(Key::Obstacles);
         if let Some(m) = self.inflation {
-            keys.push(Key::Inflated(m));
+            keys.push(Key::Inflated(self.coordinates.length(m)));
         }
         if !self.runs.is_empty() {
             keys.push(Key::Runs(self.run_width()));
@@ -413,24 +417,62 @@ impl<'a> WorldFigure<'a> {
         self.px(1.5) as u32
     }
 
-    /// Draws the figure on `root`, with its legend box in the upper right if `legend`. The
-    /// search graph is drawn first so that the tube, the runs and the plan stay visible on it.
-    /// The caller presents the picture once all panels are drawn (the SVG backend writes its
-    /// file at the first `present` and drops whatever is drawn after it).
+    /// `v` pixels of the sans-serif font at this figure's text scale.
+    fn font(&self, v: f64) -> (&'static str, i32) {
+        ("sans-serif", self.px(v))
+    }
+
+    /// Draws the figure on `root`, with its legend box in the upper right if `legend`: the
+    /// layers in drawing order (the search graph first, so that the tube, the runs and the plan
+    /// stay visible on it). The caller presents the picture once all panels are drawn (the SVG
+    /// backend writes its file at the first `present` and drops whatever is drawn after it).
     fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         legend: bool,
-    ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    ) -> DrawResult<DB> {
         root.fill(&WHITE)?;
-        let s = self.text_scale;
-        let font = |v: f64| ("sans-serif", self.px(v));
-        let mut body = root.margin(10, 0, 0, 0).titled(&self.title, font(22.0))?;
-        if let Some(sub) = &self.subtitle {
-            body = body.titled(sub, font(15.0).into_font().color(&SUBTITLE))?;
+        let body = self.titled(root)?;
+        let mut chart = self.axes(&body)?;
+        let legend = legend.then_some(self.text_scale);
+        self.draw_graph_and_tube(&mut chart, legend)?;
+        self.draw_obstacles(&mut chart, legend)?;
+        self.draw_runs(&mut chart, legend)?;
+        self.draw_plan_goal_and_start(&mut chart, legend)?;
+        if legend.is_some() {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .legend_area_size(self.px(30.0))
+                .label_font(self.font(LEGEND_TEXT))
+                .draw()?;
         }
+        Ok(())
+    }
+
+    /// The area under the title and the subtitle.
+    fn titled<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> std::result::Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+        let mut body = root
+            .margin(10, 0, 0, 0)
+            .titled(&self.title, self.font(22.0))?;
+        if let Some(sub) = &self.subtitle {
+            body = body.titled(sub, self.font(15.0).into_font().color(&SUBTITLE))?;
+        }
+        Ok(body)
+    }
+
+    /// The chart over the world's bounds on `body`: axes, their labels and the bounds' frame.
+    fn axes<'b, DB: DrawingBackend>(
+        &self,
+        body: &'b DrawingArea<DB, Shift>,
+    ) -> std::result::Result<Chart<'b, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
         let b = self.world.bounds();
-        let mut chart = ChartBuilder::on(&body)
+        let mut chart = ChartBuilder::on(body)
             .margin(Self::MARGIN)
             .margin_right(self.right_margin())
             .x_label_area_size(self.px(40.0))
@@ -438,35 +480,33 @@ impl<'a> WorldFigure<'a> {
             .build_cartesian_2d(b.min[0]..b.max[0], b.min[1]..b.max[1])?;
         chart
             .configure_mesh()
-            .x_desc(self.axis_labels[0].as_str())
-            .y_desc(self.axis_labels[1].as_str())
-            .label_style(font(12.0))
-            .axis_desc_style(font(12.0))
+            .x_desc(self.coordinates.axes()[0])
+            .y_desc(self.coordinates.axes()[1])
+            .label_style(self.font(12.0))
+            .axis_desc_style(self.font(12.0))
             .light_line_style(WHITE.mix(0.0))
             .draw()?;
         chart.draw_series(std::iter::once(Rectangle::new(
             [(b.min[0], b.min[1]), (b.max[0], b.max[1])],
             BLACK.stroke_width(2),
         )))?;
-        macro_rules! labelled {
-            ($series:expr, $key:expr) => {{
-                let series = $series;
-                if legend {
-                    let k: Key = $key;
-                    series.label(k.label()).legend(move |c| k.glyph(c, s));
-                }
-            }};
-        }
+        Ok(chart)
+    }
+
+    /// The planner's search graph (edges, vertices, samples) and the shaded tube.
+    fn draw_graph_and_tube<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        legend: Option<f64>,
+    ) -> DrawResult<DB> {
         if let Some(g) = &self.graph {
-            labelled!(
-                chart.draw_series(g.edges.iter().map(|e| {
-                    PathElement::new(
-                        e.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
-                        GRAPH.stroke_width(1),
-                    )
-                }))?,
-                Key::Graph
-            );
+            let edges = chart.draw_series(g.edges.iter().map(|e| {
+                PathElement::new(
+                    e.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+                    GRAPH.stroke_width(1),
+                )
+            }))?;
+            labelled(edges, Key::Graph, legend);
             chart.draw_series(
                 g.vertices
                     .iter()
@@ -484,27 +524,32 @@ impl<'a> WorldFigure<'a> {
             label,
         }) = &self.tube
         {
-            labelled!(
-                chart.draw_series(centres.iter().zip(radii).map(|(c, &r)| {
-                    Polygon::new(circle_points(Point2::new(c.0, c.1), r), TUBE.filled())
-                }))?,
-                Key::Tube(label.clone())
-            );
+            let discs = chart.draw_series(centres.iter().zip(radii).map(|(c, &r)| {
+                Polygon::new(circle_points(Point2::new(c.0, c.1), r), TUBE.filled())
+            }))?;
+            labelled(discs, Key::Tube(label.clone()), legend);
         }
+        Ok(())
+    }
+
+    /// The obstacles (filled) and, if asked, their outlines grown by the margin (dashed).
+    fn draw_obstacles<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        legend: Option<f64>,
+    ) -> DrawResult<DB> {
         let polys: Vec<Vec<(f64, f64)>> = self
             .world
             .obstacles()
             .iter()
             .flat_map(obstacle_polygons)
             .collect();
-        labelled!(
-            chart.draw_series(
-                polys
-                    .into_iter()
-                    .map(|p| Polygon::new(p, OBSTACLE.filled())),
-            )?,
-            Key::Obstacles
-        );
+        let filled = chart.draw_series(
+            polys
+                .into_iter()
+                .map(|p| Polygon::new(p, OBSTACLE.filled())),
+        )?;
+        labelled(filled, Key::Obstacles, legend);
         if let Some(m) = self.inflation {
             let outlines: Vec<_> = self
                 .world
@@ -512,74 +557,87 @@ impl<'a> WorldFigure<'a> {
                 .iter()
                 .flat_map(|s| inflated_outlines(s, m))
                 .collect();
-            labelled!(
-                chart.draw_series(outlines.into_iter().map(|p| DashedPathElement::new(
-                    p,
-                    4,
-                    3,
-                    INFLATED.stroke_width(1)
-                )),)?,
-                Key::Inflated(m)
-            );
+            let dashed = chart.draw_series(
+                outlines
+                    .into_iter()
+                    .map(|p| DashedPathElement::new(p, 4, 3, INFLATED.stroke_width(1))),
+            )?;
+            labelled(dashed, Key::Inflated(self.coordinates.length(m)), legend);
         }
+        Ok(())
+    }
+
+    /// The tracked runs (thin lines) and their collisions (diamonds).
+    fn draw_runs<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        legend: Option<f64>,
+    ) -> DrawResult<DB> {
         let run_style = RUN.stroke_width(self.run_width());
         if !self.runs.is_empty() {
-            labelled!(
-                chart.draw_series(
-                    self.runs
-                        .iter()
-                        .map(|run| PathElement::new(run.clone(), run_style)),
-                )?,
-                Key::Runs(self.run_width())
-            );
+            let runs = chart.draw_series(
+                self.runs
+                    .iter()
+                    .map(|run| PathElement::new(run.clone(), run_style)),
+            )?;
+            labelled(runs, Key::Runs(self.run_width()), legend);
         }
         if !self.collisions.is_empty() {
             let d = self.px(7.0);
-            labelled!(
-                chart.draw_series(self.collisions.iter().map(|&c| {
-                    EmptyElement::at(c)
-                        + Polygon::new(vec![(-d, 0), (0, -d), (d, 0), (0, d)], COLLISION.filled())
-                }))?,
-                Key::Collision
-            );
-        }
-        let path_style = self.path_color.stroke_width(self.px(2.0) as u32);
-        for path in &self.paths {
-            labelled!(
-                chart.draw_series(std::iter::once(DashedPathElement::new(
-                    path.points.clone(),
-                    self.px(8.0),
-                    self.px(4.0),
-                    path_style,
-                )))?,
-                Key::Path(path.label.clone(), self.path_color)
-            );
-        }
-        labelled!(
-            chart.draw_series(std::iter::once(PathElement::new(
-                circle_points(self.goal.position, self.goal.radius),
-                GOAL.stroke_width(2),
-            )))?,
-            Key::Goal
-        );
-        labelled!(
-            chart.draw_series(std::iter::once(TriangleMarker::new(
-                (self.start.x, self.start.y),
-                self.px(9.0),
-                START.filled(),
-            )))?,
-            Key::Start
-        );
-        if legend {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .legend_area_size(self.px(30.0))
-                .label_font(font(LEGEND_TEXT))
-                .draw()?;
+            let marks = chart.draw_series(self.collisions.iter().map(|&c| {
+                EmptyElement::at(c)
+                    + Polygon::new(vec![(-d, 0), (0, -d), (d, 0), (0, d)], COLLISION.filled())
+            }))?;
+            labelled(marks, Key::Collision, legend);
         }
         Ok(())
+    }
+
+    /// The planned paths (dashed), the goal region and the start.
+    fn draw_plan_goal_and_start<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        legend: Option<f64>,
+    ) -> DrawResult<DB> {
+        let path_style = self.path_color.stroke_width(self.px(2.0) as u32);
+        for path in &self.paths {
+            let dashed = chart.draw_series(std::iter::once(DashedPathElement::new(
+                path.points.clone(),
+                self.px(8.0),
+                self.px(4.0),
+                path_style,
+            )))?;
+            labelled(
+                dashed,
+                Key::Path(path.label.clone(), self.path_color),
+                legend,
+            );
+        }
+        let goal = chart.draw_series(std::iter::once(PathElement::new(
+            circle_points(self.goal.position, self.goal.radius),
+            GOAL.stroke_width(2),
+        )))?;
+        labelled(goal, Key::Goal, legend);
+        let start = chart.draw_series(std::iter::once(TriangleMarker::new(
+            (self.start.x, self.start.y),
+            self.px(9.0),
+            START.filled(),
+        )))?;
+        labelled(start, Key::Start, legend);
+        Ok(())
+    }
+}
+
+/// The chart of a world figure: the world's bounds in data coordinates.
+type Chart<'b, DB> = ChartContext<'b, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// What drawing on a backend `DB` returns.
+type DrawResult<DB> =
+    std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// Gives `series` its legend entry `key` when the figure draws a legend (`Some(text scale)`).
+fn labelled<DB: DrawingBackend>(series: &mut SeriesAnno<'_, DB>, key: Key, legend: Option<f64>) {
+    if let Some(s) = legend {
+        series.label(key.label()).legend(move |c| key.glyph(c, s));
     }
 }
