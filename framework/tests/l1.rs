@@ -64,6 +64,9 @@ impl Uncertainty for Push {
 /// `u = −k_p p − k_d v + u_a`, logging `μ̂` after every sample.
 struct PdWithL1 {
     l1: Option<L1Augmentation>,
+    /// Propagate with the state measured at both ends of the interval (as `Cl1Controller`
+    /// does), or with the first one held.
+    interpolate: bool,
     model: LearnedModel,
     dt: f64,
     estimates: Vec<f64>,
@@ -82,7 +85,9 @@ impl Controller for PdWithL1 {
     fn control(&mut self, _t: f64, x: &DVector<f64>, u: &mut DVector<f64>) -> Result<()> {
         let mut ua = 0.0;
         if let Some(l1) = &mut self.l1 {
-            if self.started {
+            if self.started && self.interpolate {
+                l1.propagate_between(&self.last_x, x, &self.last_u, &self.model, self.dt);
+            } else if self.started {
                 l1.propagate(&self.last_x, &self.last_u, &self.model, self.dt);
             }
             ua = l1.adapt(x, &self.model, self.dt)[0];
@@ -97,6 +102,10 @@ impl Controller for PdWithL1 {
 }
 
 fn run(law: Option<Law>, c: f64) -> (cl1::sim::SimRecord, Vec<f64>) {
+    run_with(law, c, true)
+}
+
+fn run_with(law: Option<Law>, c: f64, interpolate: bool) -> (cl1::sim::SimRecord, Vec<f64>) {
     let system: Arc<dyn ControlAffineSystem> = Arc::new(DoubleIntegrator);
     let dt = 1e-3;
     let l1 = law.map(|law| {
@@ -110,6 +119,7 @@ fn run(law: Option<Law>, c: f64) -> (cl1::sim::SimRecord, Vec<f64>) {
     });
     let mut ctrl = PdWithL1 {
         l1,
+        interpolate,
         model: LearnedModel::nominal(system.clone()),
         dt,
         estimates: vec![],
@@ -187,4 +197,63 @@ fn projection_law_with_a_large_rate_is_bounded_and_converges() {
     );
     assert!(rec.states.iter().all(|v| v.is_finite()));
     assert!(rec.states[(0, rec.times.len() - 1)].abs() < 2e-2);
+}
+
+/// Regression (issue #21, the cart-pole at Γ = 1.3·10¹¹): the projection law's explicit
+/// sub-steps left the ball at its edge, where Proj's inward correction grows with `‖μ̂‖²`
+/// beyond what the sub-step resolves, and `μ̂` became NaN within one control period. With a
+/// disturbance outside the ball (`|c| = 0.6 > θ_max ≈ 0.524`) the estimate now rides the
+/// ball's edge: finite, never beyond `θ_max`, and at it once it has converged.
+#[test]
+fn issue_21_the_projection_law_at_a_huge_rate_stays_in_its_ball() {
+    let c = 0.6;
+    let theta_max = (1.1f64).sqrt() * 0.5;
+    let (rec, est) = run(
+        Some(Law::Projection {
+            rate: 1.3e11,
+            theta_max,
+            epsilon: 0.1,
+        }),
+        c,
+    );
+    assert!(
+        est.iter()
+            .all(|m| m.is_finite() && m.abs() <= theta_max + 1e-12)
+    );
+    assert!(rec.states.iter().all(|v| v.is_finite()));
+    let tail = &est[est.len() - 500..];
+    assert!(
+        tail.iter().all(|m| (m - theta_max).abs() < 1e-9),
+        "μ̂ on the edge towards h: last {:?}",
+        tail.last()
+    );
+}
+
+/// Regression (issue #21): against the measurement held over the control period, the
+/// predictor error grows by `s ẋ` over the period whatever `μ̂` does, and a large `Γ` turns
+/// that artefact into the estimate (on the cart-pole it chattered across the ball and tripled
+/// the tracking error of the CCM law alone). Compared with the state interpolated between the
+/// two measurements, the estimate follows `h` while the system moves.
+#[test]
+fn issue_21_the_projection_law_compares_the_predictor_with_the_interpolated_state() {
+    let c = -0.4;
+    let law = Some(Law::Projection {
+        rate: 1.3e11,
+        theta_max: (1.1f64).sqrt() * 0.5,
+        epsilon: 0.1,
+    });
+    // While the double integrator returns from p = 1 (the first second), after the filter's
+    // and the predictor's transients (0.2 s).
+    let worst = |est: &[f64]| {
+        est[200..1000]
+            .iter()
+            .map(|m| (m - c).abs())
+            .fold(0.0, f64::max)
+    };
+    let (_, interpolated) = run_with(law, c, true);
+    let (_, held) = run_with(law, c, false);
+    let (good, bad) = (worst(&interpolated), worst(&held));
+    eprintln!("worst |μ̂ − h| while moving: interpolated {good:.2e}, held {bad:.2e}");
+    assert!(good < 1e-2, "interpolated: {good}");
+    assert!(bad > 10.0 * good, "held {bad} vs interpolated {good}");
 }

@@ -427,7 +427,13 @@ fn parts(case: &Case, setup: &Setup, run: &Timed) -> Result<Vec<Entry>> {
         geodesic_capped += u64::from(status == GeodesicStatus::Capped);
         let s = Instant::now();
         if k > 0 {
-            l1.propagate(&run.states[k - 1], &run.inputs[k - 1], model, case.period);
+            l1.propagate_between(
+                &run.states[k - 1],
+                x,
+                &run.inputs[k - 1],
+                model,
+                case.period,
+            );
         }
         let _ = l1.adapt(x, model, case.period);
         t[3].push(s.elapsed().as_nanos() as f64);

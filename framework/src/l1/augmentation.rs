@@ -10,8 +10,9 @@
 //!   the gain is the scalar `a_s/(e^{a_sT} − 1)`.
 //! * Projection law (§5.2): `μ̂̇ = Γ Proj(μ̂, −B(x)ᵀPx̃)`, `A_mᵀP + PA_m = −I`, integrated
 //!   jointly with the predictor by RK4 sub-steps of length `≤ 1/√(Γ‖B‖_F²‖P‖ + ‖A_m‖²)`
-//!   (`‖BᵀPB‖ ≤ ‖B‖_F²‖P‖`; the coupled loop is stiff for large `Γ`), then clipped radially
-//!   to `θ_max`.
+//!   (`‖BᵀPB‖ ≤ ‖B‖_F²‖P‖`; the coupled loop is stiff for large `Γ`); a stage outside the
+//!   ball `‖μ̂‖ ≤ θ_max` is evaluated at its radial projection and every sub-step ends in the
+//!   ball (theory.md §5.2).
 //!
 //! Neither law allocates per control step (all work vectors live in the augmentation) once
 //! [`L1Augmentation::prepare`] has computed the discretisation for the control period.
@@ -24,7 +25,7 @@ use super::predictor::StatePredictor;
 use super::projection::project;
 use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
-use crate::numerics::Rk4;
+use crate::numerics::{Rk4, wrap_angle};
 
 /// Which adaptation law, with its parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +77,8 @@ struct Scratch {
     px: DVector<f64>,
     y: DVector<f64>,
     pr: DVector<f64>,
+    /// `(x_next − x)/dt`: the measured state's mean rate over the interval.
+    rate: DVector<f64>,
 }
 
 impl L1Augmentation {
@@ -130,6 +133,7 @@ impl L1Augmentation {
                 px: DVector::zeros(n),
                 y: DVector::zeros(m),
                 pr: DVector::zeros(m),
+                rate: DVector::zeros(n),
             },
             projection: None,
             projected: DVector::zeros(m),
@@ -245,8 +249,30 @@ impl L1Augmentation {
     }
 
     /// Advances the predictor (and the projection law's `μ̂`) over `dt` with the measured
-    /// `x` and the applied total input `u` held.
+    /// `x` and the applied total input `u` held: [`L1Augmentation::propagate_between`] with
+    /// the state at the end of the interval unknown (taken as `x`).
     pub fn propagate(&mut self, x: &DVector<f64>, u: &DVector<f64>, model: &LearnedModel, dt: f64) {
+        self.propagate_between(x, x, u, model, dt);
+    }
+
+    /// Advances the predictor (and the projection law's `μ̂`) over the interval `[t_k, t_k +
+    /// dt]` once the state `x_next` at its end has been measured: `x` and `x_next` are the
+    /// measurements at its ends, `u` the total input applied over it.
+    ///
+    /// The piecewise-constant law holds `f̄(x)`, `B(x)` and `x` (theory.md §5.1) and does not
+    /// use `x_next`. The projection law integrates `μ̂̇ = Γ Proj(μ̂, −BᵀPx̃)` with
+    /// `x̃(s) = x̂(s) − x(s)` and `x(s)` interpolated linearly between the two measurements
+    /// (theory.md §5.2): against a held `x`, `x̃` grows by `s ẋ` over the interval however
+    /// well `μ̂` estimates `h̃`, and a large `Γ` turns that artefact into an estimate pinned to
+    /// the projection ball.
+    pub fn propagate_between(
+        &mut self,
+        x: &DVector<f64>,
+        x_next: &DVector<f64>,
+        u: &DVector<f64>,
+        model: &LearnedModel,
+        dt: f64,
+    ) {
         match self.law {
             Law::PiecewiseConstant => {
                 self.total_drift(x, u, model);
@@ -256,7 +282,14 @@ impl L1Augmentation {
                 rate,
                 theta_max,
                 epsilon,
-            } => self.propagate_projection(x, u, model, dt, rate, theta_max, epsilon),
+            } => {
+                let projection = Projection {
+                    rate,
+                    theta_max,
+                    epsilon,
+                };
+                self.propagate_projection(x, x_next, u, model, dt, projection)
+            }
         }
     }
 
@@ -273,16 +306,14 @@ impl L1Augmentation {
         );
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn propagate_projection(
         &mut self,
         x: &DVector<f64>,
+        x_next: &DVector<f64>,
         u: &DVector<f64>,
         model: &LearnedModel,
         dt: f64,
-        rate: f64,
-        theta_max: f64,
-        eps: f64,
+        law: Projection,
     ) {
         // Drift without μ̂: f̄(x) + B u; μ̂ enters through B μ̂ at each sub-step.
         model.dynamics(x, u, &mut self.b, &mut self.nu, &mut self.drift);
@@ -298,38 +329,77 @@ impl L1Augmentation {
             scratch,
             ..
         } = self;
+        // The measured state's mean rate over the interval: x(s) = x + s·(x_next − x)/dt (an
+        // angle's step along the shorter arc: the simulator wraps the plant's angles).
+        scratch.rate.copy_from(x_next);
+        scratch.rate -= x;
+        for &i in model.system().angle_coordinates() {
+            scratch.rate[i] = wrap_angle(scratch.rate[i]);
+        }
+        scratch.rate /= dt;
         // ‖BᵀPB‖ ≤ ‖B‖_F² ‖P‖_F bounds the loop gain; the sub-step keeps h·|eig| ≤ 1.
         let lam = b.norm_squared() * p.norm();
         let a_m = predictor.a_m();
         let am = a_m.norm();
-        let h_max = 1.0 / (rate * lam + am * am).sqrt().max(1e-12);
+        let h_max = 1.0 / (law.rate * lam + am * am).sqrt().max(1e-12);
         let steps = (dt / h_max).ceil().max(1.0) as usize;
         let h = dt / steps as f64;
         // State s = [x̂; μ̂] with ṡ = (f̄ + Bu + Bμ̂ + A_m x̃, Γ Proj(μ̂, −BᵀPx̃)).
         joint.rows_mut(0, n).copy_from(predictor.state());
         joint.rows_mut(n, m).copy_from(mu_hat);
-        for _ in 0..steps {
-            joint_rk4.step(joint, h, |st, out| {
+        for step in 0..steps {
+            let start = step as f64 * h;
+            joint_rk4.step_in_time(joint, h, |s, st, out| {
                 scratch.mu.copy_from(&st.rows(n, m));
+                // A stage outside the ball is an artefact of the explicit step (the law keeps
+                // ‖μ̂‖ ≤ θ_max): it is evaluated at its radial projection onto the ball, where
+                // `f_p = 1` and Proj removes at most y's outward part. Beyond the ball `f_p`
+                // grows with ‖μ̂‖² and Proj's inward correction `Γ f_p yᵀμ̂/‖μ̂‖` with it, a
+                // stiffness the sub-step does not resolve (it made μ̂ NaN at Γ = 10⁹).
+                clip(&mut scratch.mu, law.theta_max);
+                // x̃ = x̂ − x(s)
                 scratch.xt.copy_from(&st.rows(0, n));
                 scratch.xt -= x;
+                scratch.xt.axpy(-(start + s), &scratch.rate, 1.0);
                 scratch.dx.copy_from(drift);
                 scratch.dx.gemv(1.0, b, &scratch.mu, 1.0);
                 scratch.dx.gemv(1.0, a_m, &scratch.xt, 1.0);
                 scratch.px.gemv(1.0, p, &scratch.xt, 0.0);
                 scratch.y.gemv_tr(-1.0, b, &scratch.px, 0.0);
-                project(&scratch.mu, &scratch.y, theta_max, eps, &mut scratch.pr);
+                project(
+                    &scratch.mu,
+                    &scratch.y,
+                    law.theta_max,
+                    law.epsilon,
+                    &mut scratch.pr,
+                );
                 out.rows_mut(0, n).copy_from(&scratch.dx);
                 out.rows_mut(n, m).copy_from(&scratch.pr);
-                out.rows_mut(n, m).scale_mut(rate);
+                out.rows_mut(n, m).scale_mut(law.rate);
             });
+            // Each sub-step ends in the ball, as the continuous law does.
+            scratch.mu.copy_from(&joint.rows(n, m));
+            clip(&mut scratch.mu, law.theta_max);
+            joint.rows_mut(n, m).copy_from(&scratch.mu);
         }
         scratch.dx.copy_from(&joint.rows(0, n));
         predictor.reset(&scratch.dx);
         mu_hat.copy_from(&joint.rows(n, m));
-        let norm = mu_hat.norm();
-        if norm > theta_max {
-            *mu_hat *= theta_max / norm;
-        }
+    }
+}
+
+/// The projection law's parameters (those of [`Law::Projection`]).
+#[derive(Debug, Clone, Copy)]
+struct Projection {
+    rate: f64,
+    theta_max: f64,
+    epsilon: f64,
+}
+
+/// `μ` scaled onto the ball `‖μ‖ ≤ radius` if it lies outside (the Euclidean projection).
+fn clip(mu: &mut DVector<f64>, radius: f64) {
+    let norm = mu.norm();
+    if norm > radius {
+        *mu *= radius / norm;
     }
 }

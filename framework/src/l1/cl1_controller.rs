@@ -172,7 +172,7 @@ impl Controller for Cl1Controller {
         if let Some(l1) = &mut self.l1
             && self.started
         {
-            l1.propagate(&self.last_x, &self.last_u, &self.model, self.period);
+            l1.propagate_between(&self.last_x, x, &self.last_u, &self.model, self.period);
         }
         self.ccm.control(t, x, u)?;
         if let Some(l1) = &mut self.l1 {

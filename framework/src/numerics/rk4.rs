@@ -37,16 +37,27 @@ impl Rk4 {
         h: f64,
         mut deriv: impl FnMut(&DVector<f64>, &mut DVector<f64>),
     ) {
-        deriv(x, &mut self.k1);
+        self.step_in_time(x, h, |_, x, out| deriv(x, out));
+    }
+
+    /// Advances `x` by one step `h` of the non-autonomous `ẋ = F(s, x)`, `s ∈ [0, h]` the time
+    /// since the step began: `deriv(s, x, out)` is called at `s = 0, h/2, h/2, h`.
+    pub fn step_in_time(
+        &mut self,
+        x: &mut DVector<f64>,
+        h: f64,
+        mut deriv: impl FnMut(f64, &DVector<f64>, &mut DVector<f64>),
+    ) {
+        deriv(0.0, x, &mut self.k1);
         self.tmp.copy_from(x);
         self.tmp.axpy(0.5 * h, &self.k1, 1.0);
-        deriv(&self.tmp, &mut self.k2);
+        deriv(0.5 * h, &self.tmp, &mut self.k2);
         self.tmp.copy_from(x);
         self.tmp.axpy(0.5 * h, &self.k2, 1.0);
-        deriv(&self.tmp, &mut self.k3);
+        deriv(0.5 * h, &self.tmp, &mut self.k3);
         self.tmp.copy_from(x);
         self.tmp.axpy(h, &self.k3, 1.0);
-        deriv(&self.tmp, &mut self.k4);
+        deriv(h, &self.tmp, &mut self.k4);
         x.axpy(h / 6.0, &self.k1, 1.0);
         x.axpy(h / 3.0, &self.k2, 1.0);
         x.axpy(h / 3.0, &self.k3, 1.0);
