@@ -119,6 +119,21 @@ fn the_plugin_world_runs_end_to_end_with_cl1_run() {
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(r["world"]["name"], "pendulum_upright");
+    // The figures name the phase plane's coordinates from the plugin system (θ [rad],
+    // ω [rad/s]), not x [m] / y [m], and its (θ, ω) tube carries no length unit.
+    for figure in ["tracks.svg", "comparison.svg"] {
+        let svg = std::fs::read_to_string(out.join(figure)).unwrap();
+        let lines = |text: &str| svg.lines().filter(|l| *l == text).count();
+        assert!(
+            lines("theta [rad]") > 0 && lines("omega [rad/s]") > 0,
+            "{figure}"
+        );
+        assert_eq!(lines("x [m]") + lines("y [m]"), 0, "{figure}");
+        assert!(
+            svg.contains("on ‖x − x_d‖, (theta, omega) tube "),
+            "{figure}"
+        );
+    }
     for m in r["modes"].as_array().unwrap() {
         assert_eq!(m["summary"]["runs"], 4, "{}", m["label"]);
         if m["certified"] == true {
