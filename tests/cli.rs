@@ -85,6 +85,33 @@ fn help_and_usage_errors() {
     let out = cl1(&["--help"]);
     assert_eq!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stdout).contains("check"));
+    // Every command's help is current (issue #21: `--help` still said "(later) run"): it
+    // prints, promises nothing for later, and gives ρ no unit of its own (the tube bounds
+    // ‖x − x_d‖, whose coordinates mix units).
+    for args in [
+        &["--help"][..],
+        &["run", "--help"],
+        &["check", "--help"],
+        &["render", "--help"],
+        &["learn", "--help"],
+        &["metric", "synth", "--help"],
+        &["metric", "verify", "--help"],
+        &["metric", "eval", "--help"],
+        &["certify", "--help"],
+        &["plan", "--help"],
+        &["bench", "--help"],
+        &["merge", "--help"],
+        &["plugins", "list", "--help"],
+        &["plugins", "new", "--help"],
+        &["plugins", "pin", "--help"],
+    ] {
+        let out = cl1(args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}");
+        let text = String::from_utf8_lossy(&out.stdout).to_lowercase();
+        for stale in ["(later)", "not yet", "todo", "ρ (m)", "ρ [m]"] {
+            assert!(!text.contains(stale), "{args:?} says `{stale}`: {text}");
+        }
+    }
     let out = cl1(&["check"]);
     assert_eq!(
         out.status.code(),

@@ -189,7 +189,7 @@ pub fn design(
         search_design(&space, r0, constants)
     })??;
     println!(
-        "{}: prior-only design search, piecewise-constant law (a_s = {}), r₀ = {r0:.4} m, {} candidates in {:.1} s",
+        "{}: prior-only design search, piecewise-constant law (a_s = {}), r₀ = {r0:.4}, {} candidates in {:.1} s",
         experiment.name,
         space.a_s,
         search.candidates.len(),
@@ -197,7 +197,7 @@ pub fn design(
     );
     println!(
         "{:>9} {:>8} {:>11} {:>11} {:>10} {:>10} {:>10}  outcome",
-        "rate (Hz)", "ωT_s", "ω (rad/s)", "plant_step", "ρ (m)", "ζ_ω", "ζ_Ts"
+        "rate (Hz)", "ωT_s", "ω (rad/s)", "plant_step", "ρ", "ζ_ω", "ζ_Ts"
     );
     for (i, c) in search.candidates.iter().enumerate() {
         let mark = if search.best == Some(i) {
@@ -247,7 +247,7 @@ what limits ρ:"
     let (_, best) = search.best().expect("world lines imply a best candidate");
     println!(
         "
-smallest certified prior ρ = {:.4} m (mode cl1; the design's target ρ = {:.4} m). \
+smallest certified prior ρ = {:.4} (mode cl1; the design's target ρ = {:.4}). \
          Set these keys in {} (the filter's `type` and other keys unchanged):\n",
         best.prior.rho,
         best.design.rho,
@@ -285,7 +285,7 @@ pub fn run(
         }
     );
     println!(
-        "design: ε = {:.4}, ρ_a = {:.4} at ω = {:.1} rad/s (target ρ = {:.4} m); every mode below is the minimal ρ with that design",
+        "design: ε = {:.4}, ρ_a = {:.4} at ω = {:.1} rad/s (target ρ = {:.4}); every mode below is the minimal ρ with that design",
         certs.design.epsilon, certs.design.rho_a, certs.design.omega, certs.design.rho
     );
     print(
@@ -302,10 +302,10 @@ pub fn run(
         );
     }
     println!(
-        "\nmode ccm: nominal tube √(ᾱ/α̲)·r₀ = {:.4} m, position {:.4} m (no uncertainty assumed)",
+        "\nmode ccm: nominal tube √(ᾱ/α̲)·r₀ = {:.4}, position {:.4} (no uncertainty assumed)",
         certs.nominal_rho, certs.nominal_rho_position
     );
-    println!("\n{:<16} {:>10} {:>14}", "mode", "ρ (m)", "ρ_position (m)");
+    println!("\n{:<16} {:>10} {:>14}", "mode", "ρ", "ρ_position");
     println!(
         "{:<16} {:>10.4} {:>14.4}",
         "ccm (nominal)", certs.nominal_rho, certs.nominal_rho_position

@@ -29,8 +29,8 @@ pub struct Cli {
     /// Without a command, `cl1` runs the embedded Dubins-car forest (`cl1 run`).
     #[command(subcommand)]
     command: Option<Command>,
-    /// Load this plugin library first (repeatable); its systems become known to `--system`,
-    /// and a world file naming the same file may open it (explicit trust).
+    /// Load this plugin library first (repeatable): its components become known (`--system`,
+    /// `--kernel`), and a world file naming the same file may open it (explicit trust).
     #[arg(long = "plugin", value_name = "PATH", global = true)]
     plugins: Vec<PathBuf>,
     /// Trust every plugin library a world file names, pinned or not (a pin that is present
@@ -55,10 +55,12 @@ enum Command {
         /// Output directory (default out/<world name>/).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Target ε of the filter condition (m); overrides `[certificate].epsilon`.
+        /// Target ε of the filter condition (a share of ρ, the bound on ‖x − x_d‖); overrides
+        /// `[certificate].epsilon`.
         #[arg(long)]
         epsilon: Option<f64>,
-        /// Target ρ_a of the adaptation condition (m); overrides `[certificate].rho_a`.
+        /// Target ρ_a of the adaptation condition (a share of ρ, the bound on ‖x − x_d‖);
+        /// overrides `[certificate].rho_a`.
         #[arg(long)]
         rho_a: Option<f64>,
         /// How suprema are taken, `rigorous` or `sampled`; overrides `[certificate].suprema`.
@@ -98,7 +100,8 @@ enum Command {
     Plan {
         /// The world file (TOML).
         world: PathBuf,
-        /// Tube radius ρ (m); default: the planner section's `tube_radius`.
+        /// Tube radius the obstacles are inflated by, in the world's position units; default:
+        /// the planner section's `tube_radius`.
         #[arg(long, allow_negative_numbers = true)]
         rho: Option<f64>,
         /// Plan on the learned mean of this many samples of the world's truth.
@@ -145,7 +148,8 @@ enum PluginsCommand {
     /// The built-in components and, per `--plugin` library, its versions and components.
     List,
     /// Scaffold a plugin crate (a double integrator with analytic Jacobians and their tests,
-    /// its drag truth, an example world) and add it to the workspace's members.
+    /// its drag truth, an example world), add it to the workspace's members and print the
+    /// commands from there to a certified run (docs/writing_plugins.md).
     New {
         /// The package name (a crate name: ASCII letters, digits, `_`, `-`).
         name: String,
@@ -169,7 +173,8 @@ enum PluginsCommand {
 enum MetricCommand {
     /// Synthesise a dual metric W(x) by a sampled-state SDP (Clarabel) and verify it.
     Synth {
-        /// The system's registered name (e.g. dubins_car, planar_quadrotor).
+        /// The system's registered name (e.g. dubins_car, planar_quadrotor, cart_pole, or a
+        /// `--plugin` library's).
         #[arg(long)]
         system: String,
         /// Contraction rate λ (default: the system's preset).

@@ -128,7 +128,7 @@ fn table(outcome: &ExperimentOutcome) {
     println!(
         "\n{:<14} {:>7} {:>7} {:>9} {:>9} {:>10} {:>11} {:>10} {:>15} {:>10}",
         "mode",
-        "ρ [m]",
+        "ρ",
         "ρ_pos",
         "success",
         "collided",
