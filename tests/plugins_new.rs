@@ -1,7 +1,7 @@
 //! `cl1 plugins new NAME`: the scaffold written into a temporary workspace (the files, the
 //! member added with every other byte of the manifest kept, the refusals with exit status 2
-//! and nothing written), and — in one `#[ignore]`d heavy test — the generated crate built,
-//! tested, listed, checked and run as generated.
+//! and nothing written), and — in one `#[ignore]`d heavy test that `.ci/run` runs — the
+//! sequence of docs/writing_plugins.md followed command by command to a certified run.
 
 mod common;
 
@@ -53,6 +53,23 @@ fn the_scaffold_is_written_and_added_as_a_member_keeping_the_manifest() {
     let (ws, before) = workspace_copy();
     let out = cl1_in(ws.path(), &["plugins", "new", "cart-robot"]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    // The commands it prints next are the guide's (docs/writing_plugins.md, which the heavy
+    // test below runs), for this name.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let printed: Vec<Vec<String>> = stdout
+        .lines()
+        .skip_while(|l| !l.starts_with("next, from "))
+        .skip(1)
+        .map(|l| {
+            let command = l.split(" #").next().unwrap_or(l);
+            command.split_whitespace().map(str::to_string).collect()
+        })
+        .collect();
+    assert_eq!(
+        printed,
+        documented_commands("cart-robot")[1..],
+        "printed:\n{stdout}"
+    );
     let dir = ws.path().join("plugins/cart-robot");
     let expected: Vec<PathBuf> = [
         "Cargo.toml",
@@ -105,6 +122,12 @@ fn the_scaffold_is_written_and_added_as_a_member_keeping_the_manifest() {
         Some("../../target/release/cart_robot")
     );
     assert_eq!(w["system"]["name"].as_str(), Some("cart_robot"));
+    // The metric is the file `cl1 metric synth` writes beside the world.
+    assert_eq!(w["metric"]["file"].as_str(), Some("metric.json"));
+    assert!(
+        world.contains("--out plugins/cart-robot/metric.json"),
+        "{world}"
+    );
 
     // The manifest: the member appended, every other line as it was.
     let after = std::fs::read_to_string(ws.path().join("Cargo.toml")).unwrap();
@@ -197,12 +220,46 @@ fn bad_names_paths_and_places_are_refused_with_exit_2_writing_nothing() {
     assert!(after.contains("    \"robots/r1\","), "{after}");
 }
 
-/// Builds the generated crate as a user would (`cargo build --release -p NAME`) in a
-/// temporary workspace whose `cl1` is this one's framework, sharing this target directory
-/// (so only the plugin and, at most, cl1 compile: about 2 min on the 2-core CI machine, too
-/// long for every run), then tests, lists, checks and runs it as generated.
+/// The commands of docs/writing_plugins.md, "From the scaffold to a certified run": the first
+/// `sh` block after that heading, one command per line (comments after `#` dropped), with the
+/// guide's `my-robot` / `my_robot` renamed `name`.
+fn documented_commands(name: &str) -> Vec<Vec<String>> {
+    let guide = std::fs::read_to_string(repo_root().join("docs/writing_plugins.md")).unwrap();
+    let heading = "## From the scaffold to a certified run";
+    let after = &guide[guide
+        .find(heading)
+        .expect("the guide's quick start heading")..];
+    let block = after
+        .split("```sh\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("an sh block under the heading");
+    let lib = name.replace('-', "_");
+    block
+        .lines()
+        .map(|l| l.split(" #").next().unwrap_or(l).trim())
+        .filter(|l| !l.is_empty())
+        .map(|l| {
+            l.replace("my-robot", name)
+                .replace("my_robot", &lib)
+                .split_whitespace()
+                .map(str::to_string)
+                .collect()
+        })
+        .collect()
+}
+
+/// Follows docs/writing_plugins.md from the scaffold to a certified run, command by command
+/// as the guide writes them ([`documented_commands`]), in a temporary workspace whose `cl1` is
+/// this one's framework and whose target directory is this one's (so only the plugin and, at
+/// most, cl1 compile: 80 s from a test build on the 2-core CI machine, too long for every test
+/// run):
+/// `cl1 plugins new`, `cargo test`, `cargo build`, `cl1 plugins list`, `cl1 metric synth`,
+/// `cl1 check`, `cl1 run`. The run must end certified: every certified mode's runs reached the
+/// goal inside their tubes without saturating or colliding. Prints the time each step and the
+/// whole sequence took. `.ci/run` runs it.
 #[test]
-#[ignore = "builds a crate: about 2-4 min; run with --ignored"]
+#[ignore = "builds a crate (80 s on the 2-core CI machine); run with --ignored (.ci/run does)"]
 fn the_generated_crate_builds_tests_and_runs_as_generated() {
     let root = repo_root();
     let ws = tempfile::tempdir().unwrap();
@@ -215,7 +272,7 @@ fn the_generated_crate_builds_tests_and_runs_as_generated() {
     );
     std::fs::write(ws.path().join("Cargo.toml"), manifest).unwrap();
     std::fs::copy(root.join("Cargo.lock"), ws.path().join("Cargo.lock")).unwrap();
-    // The world file names ../../target/release/demo: make that this target directory.
+    // The guide's paths name target/release/: make that this target directory.
     let profile = PathBuf::from(env!("CARGO_BIN_EXE_cl1"))
         .parent()
         .unwrap()
@@ -223,61 +280,98 @@ fn the_generated_crate_builds_tests_and_runs_as_generated() {
     let target = profile.parent().unwrap().to_path_buf();
     std::os::unix::fs::symlink(&target, ws.path().join("target")).unwrap();
 
-    let out = cl1_in(ws.path(), &["plugins", "new", "demo"]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let commands = documented_commands("demo");
+    let programs: Vec<&str> = commands.iter().map(|c| c[0].as_str()).collect();
+    assert_eq!(
+        programs,
+        ["cl1", "cargo", "cargo", "cl1", "cl1", "cl1", "cl1"],
+        "the guide's sequence: {commands:?}"
+    );
+    assert_eq!(commands[0][1..], ["plugins", "new", "demo"]);
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    for what in ["build", "test"] {
-        let started = std::time::Instant::now();
-        let status = Command::new(&cargo)
-            .args([what, "--release", "-p", "demo"])
-            .env("CARGO_TARGET_DIR", &target)
-            .current_dir(ws.path())
-            .status()
-            .unwrap();
-        assert!(status.success(), "cargo {what} -p demo failed");
+    let started = std::time::Instant::now();
+    let mut outputs = Vec::new();
+    for command in &commands {
+        let step = std::time::Instant::now();
+        let out = match command[0].as_str() {
+            "cargo" => Command::new(&cargo)
+                .args(&command[1..])
+                .env("CARGO_TARGET_DIR", &target)
+                .current_dir(ws.path())
+                .output()
+                .unwrap(),
+            _ => {
+                let args: Vec<&str> = command[1..].iter().map(String::as_str).collect();
+                cl1_in(ws.path(), &args)
+            }
+        };
         eprintln!(
-            "cargo {what} -p demo: {:.0} s",
-            started.elapsed().as_secs_f64()
+            "{}: {:.1} s",
+            command.join(" "),
+            step.elapsed().as_secs_f64()
         );
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "`{}` failed:\n{}{}",
+            command.join(" "),
+            String::from_utf8_lossy(&out.stdout),
+            stderr(&out)
+        );
+        outputs.push(String::from_utf8_lossy(&out.stdout).into_owned());
     }
-    let lib = profile.join(format!(
-        "{}demo{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    ));
-    let lib = lib.to_str().unwrap();
-    let out = cl1_in(ws.path(), &["plugins", "list", "--plugin", lib]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("system demo (demo)"), "{text}");
-    assert!(text.contains("uncertainty demo_drag (demo)"), "{text}");
-    assert!(text.contains("nalgebra 0.35.0"), "{text}");
-    let world = "plugins/demo/world.toml";
-    let out = cl1_in(ws.path(), &["check", world, "--plugin", lib]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let run_out = ws.path().join("out");
+    eprintln!(
+        "from `cl1 plugins new` to a certified run: {:.0} s",
+        started.elapsed().as_secs_f64()
+    );
+    let list = &outputs[3];
+    assert!(list.contains("system demo (demo)"), "{list}");
+    assert!(list.contains("uncertainty demo_drag (demo)"), "{list}");
+    assert!(list.contains("nalgebra 0.35.0"), "{list}");
+    let run = outputs.last().unwrap();
+    assert!(
+        run.contains("every certified run stayed in its tubes without saturating"),
+        "{run}"
+    );
+
+    // The run's results: every certified mode (the prior and the GP batch) certified, its run
+    // at the goal inside every tube, unsaturated, collision-free.
+    let results: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(ws.path().join("out/demo/results.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(results["certified_runs_safe"], true, "{results}");
+    assert_eq!(results["certified_failures"], serde_json::json!([]));
+    let certified: Vec<&serde_json::Value> = results["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["certified"] == true)
+        .collect();
+    let labels: Vec<&str> = certified
+        .iter()
+        .map(|m| m["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(labels, ["cl1", "cl1_gp_n25"], "the prior and the GP batch");
+    for m in certified {
+        let (label, s) = (&m["label"], &m["summary"]);
+        assert_eq!(s["runs"], 1, "{label}");
+        assert_eq!(s["reached_goal"], 1, "{label}: {s}");
+        for key in [
+            "collisions",
+            "runs_outside_a_tube",
+            "runs_with_uub_violations",
+            "saturated_steps",
+            "guarantee_void",
+        ] {
+            assert_eq!(s[key], 0, "{label}: {key} in {s}");
+        }
+    }
+    // Without trust the world's library is not opened.
     let out = cl1_in(
         ws.path(),
-        &[
-            "run",
-            world,
-            "--plugin",
-            lib,
-            "--runs",
-            "1",
-            "--out",
-            run_out.to_str().unwrap(),
-        ],
+        &["run", "plugins/demo/world.toml", "--runs", "1"],
     );
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        stderr(&out)
-    );
-    // Without trust the world's library is not opened.
-    let out = cl1_in(ws.path(), &["run", world, "--runs", "1"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("is not trusted"), "{}", stderr(&out));
 }

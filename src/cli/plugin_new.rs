@@ -1,6 +1,8 @@
 //! `cl1 plugins new NAME [--path DIR]`: scaffolds a plugin crate in the cl1 workspace — a
 //! planar double integrator with analytic Jacobians and their finite-difference tests, its
-//! quadratic-drag truth, and an example world — and adds it to the workspace's `members`.
+//! quadratic-drag truth, and an example world whose metric `cl1 metric synth` writes — and adds
+//! it to the workspace's `members`; it prints the commands from there to a certified run
+//! (docs/writing_plugins.md).
 //!
 //! The templates are the files of `plugin_template/`, compiled in with `include_str!`. The
 //! crate directory is written under a temporary name and renamed when complete; the root
@@ -186,9 +188,11 @@ pub fn scaffold(name: &str, dir_in_workspace: &Path) -> Scaffold {
         std::env::consts::DLL_SUFFIX
     ));
     let world = dir_in_workspace.join("world.toml");
+    let metric = dir_in_workspace.join("metric.json");
     let fill = |template: &str| {
         template
             .replace("{{package}}", name)
+            .replace("{{metric}}", &metric.display().to_string())
             .replace("{{lib}}", &lib)
             .replace("{{system}}", &lib)
             .replace("{{world}}", &world.display().to_string())
@@ -345,6 +349,11 @@ pub fn run(name: &str, path: Option<&Path>) -> Result<ExitCode> {
     );
     println!("  cargo build --release -p {name}");
     println!("  cl1 plugins list --plugin {}", library.display());
+    println!(
+        "  cl1 metric synth --plugin {} --system {lib} --condition-cap 10 --out {}",
+        library.display(),
+        in_workspace.join("metric.json").display()
+    );
     println!(
         "  cl1 check {} --plugin {}",
         world.display(),
