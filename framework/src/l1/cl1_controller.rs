@@ -3,7 +3,8 @@
 //! `h̃ = h − ν`. Without an augmentation it is the `ccm` mode of the experiments.
 //!
 //! Order at each sample `t_k` (measured `x_k`): propagate the predictor over the previous
-//! interval with the input that was applied, `u_c = u_d + k` from the geodesic, `u_a` from
+//! interval with the input that was applied and the states measured at its ends
+//! ([`L1Augmentation::propagate_between`]), `u_c = u_d + k` from the geodesic, `u_a` from
 //! `x̃_k`, then `u = u_c + u_a` clamped to the input bounds (the predictor sees the clamped
 //! input, theory.md §9; saturation voids the guarantee). A new GP is swapped in between runs by
 //! [`Cl1Controller::set_model`], with `Γ`/`T_s`, `ω` and the metric unchanged.
