@@ -1,4 +1,5 @@
-//! Issue #18: no function in `framework/src` is longer than [`LIMIT`] lines (from its `fn` line
+//! Issue #18: no function in the workspace's sources (`framework/src`, the CLI's `src`,
+//! `systems/src`, `python/src` and every `plugins/*/src`) is longer than [`LIMIT`] lines (from its `fn` line
 //! to its closing brace) unless a comment directly above it, among its doc comments and
 //! attributes, gives the reason on a line containing `Long:`.
 //!
@@ -231,11 +232,32 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The source directories scanned: the framework's, the CLI's, the built-in systems', the
+/// Python bindings' and each plugin's.
+fn source_dirs(workspace: &Path) -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = ["framework/src", "src", "systems/src", "python/src"]
+        .iter()
+        .map(|d| workspace.join(d))
+        .collect();
+    let mut plugins: Vec<PathBuf> = std::fs::read_dir(workspace.join("plugins"))
+        .expect("readable plugins/")
+        .map(|e| e.expect("a directory entry").path().join("src"))
+        .filter(|src| src.is_dir())
+        .collect();
+    plugins.sort();
+    dirs.extend(plugins);
+    dirs
+}
+
 #[test]
-fn no_function_in_the_framework_is_long_without_a_reason() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+fn no_function_in_the_workspace_is_long_without_a_reason() {
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("framework/ lies in the workspace");
     let mut files = Vec::new();
-    rust_files(&src, &mut files);
+    for dir in source_dirs(workspace) {
+        rust_files(&dir, &mut files);
+    }
     files.sort();
     let mut long = Vec::new();
     let mut counted = 0;
@@ -244,13 +266,24 @@ fn no_function_in_the_framework_is_long_without_a_reason() {
         for f in functions(&source) {
             counted += 1;
             if f.lines > LIMIT && !has_reason(&source, f.line) {
-                let shown = file.strip_prefix(&src).unwrap_or(file).display();
+                let shown = file.strip_prefix(workspace).unwrap_or(file).display();
                 long.push(format!("{shown}:{} {} ({} lines)", f.line, f.name, f.lines));
             }
         }
     }
-    // The scan found the framework's functions (it is not vacuous).
-    assert!(counted > 1000, "only {counted} functions found");
+    // The scan found the workspace's functions (it is not vacuous): the CLI's `main`, a
+    // built-in system's and a plugin's files among them.
+    assert!(counted > 1500, "only {counted} functions found");
+    for part in [
+        "src/main.rs",
+        "systems/src/dubins_car.rs",
+        "plugins/pendulum/src/lib.rs",
+    ] {
+        assert!(
+            files.iter().any(|f| f.ends_with(part)),
+            "{part} was not scanned"
+        );
+    }
     assert!(
         long.is_empty(),
         "functions longer than {LIMIT} lines without a `Long:` reason above them \

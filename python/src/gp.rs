@@ -154,52 +154,12 @@ impl GaussianProcess {
         let this = slf.get();
         let xm = inputs(&x, None)?;
         let (d, n) = xm.shape();
-        let ya = y.as_array();
-        let (single, ym) = match ya.ndim() {
-            1 => (
-                true,
-                DMatrix::from_iterator(ya.len(), 1, ya.iter().copied()),
-            ),
-            2 => {
-                let (r, c) = (y.shape()[0], y.shape()[1]);
-                (false, DMatrix::from_fn(r, c, |i, j| ya[[i, j]]))
-            }
-            k => {
-                return Err(bad_argument(
-                    "y",
-                    format!("expected a 1-D or 2-D array, got {k} dimensions"),
-                ));
-            }
-        };
-        if ym.nrows() != n {
-            return Err(crate::errors::to_py(Error::Dimension {
-                what: "y (one row per row of X)".into(),
-                expected: n,
-                got: ym.nrows(),
-            }));
-        }
-        if ym.ncols() == 0 {
-            return Err(bad_argument("y", "expected at least one output column"));
-        }
-        if let Some(v) = ym.iter().find(|v| !v.is_finite()) {
-            return Err(bad_argument("y", format!("{v} is not a finite number")));
-        }
+        let (single, ym) = targets(&y, n)?;
         if optimize && restarts == 0 {
             return Err(bad_argument("restarts", "expected at least one start"));
         }
         let m = ym.ncols();
-        let (limit, origin) = default_memory_limit();
-        let need = required_bytes(n, m, optimize);
-        if need > limit {
-            return Err(bad_argument(
-                "X",
-                format!(
-                    "{n} rows need {} for the exact GP, more than the limit of {} ({origin}); use fewer rows",
-                    format_bytes(need),
-                    format_bytes(limit)
-                ),
-            ));
-        }
+        memory_allows(n, m, optimize)?;
         let kernel = this.kernel_for(d).py()?;
         let noise = this.noise_std;
         let gp = py
@@ -432,4 +392,61 @@ impl GaussianProcess {
             self.kernel, self.signal_std, self.lengthscales, self.noise_std
         )
     }
+}
+
+/// `y` as an N × m matrix (one column per output), and whether it was 1-D: refused unless it
+/// has one row per row of `X`, at least one column and only finite values.
+fn targets(
+    y: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+    n: usize,
+) -> PyResult<(bool, DMatrix<f64>)> {
+    let ya = y.as_array();
+    let (single, ym) = match ya.ndim() {
+        1 => (
+            true,
+            DMatrix::from_iterator(ya.len(), 1, ya.iter().copied()),
+        ),
+        2 => {
+            let (r, c) = (y.shape()[0], y.shape()[1]);
+            (false, DMatrix::from_fn(r, c, |i, j| ya[[i, j]]))
+        }
+        k => {
+            return Err(bad_argument(
+                "y",
+                format!("expected a 1-D or 2-D array, got {k} dimensions"),
+            ));
+        }
+    };
+    if ym.nrows() != n {
+        return Err(crate::errors::to_py(Error::Dimension {
+            what: "y (one row per row of X)".into(),
+            expected: n,
+            got: ym.nrows(),
+        }));
+    }
+    if ym.ncols() == 0 {
+        return Err(bad_argument("y", "expected at least one output column"));
+    }
+    if let Some(v) = ym.iter().find(|v| !v.is_finite()) {
+        return Err(bad_argument("y", format!("{v} is not a finite number")));
+    }
+    Ok((single, ym))
+}
+
+/// Refuses (`cl1.BadInput`) `n` rows whose Gram matrices for `m` outputs would need more
+/// than the memory limit, before anything is allocated.
+fn memory_allows(n: usize, m: usize, optimize: bool) -> PyResult<()> {
+    let (limit, origin) = default_memory_limit();
+    let need = required_bytes(n, m, optimize);
+    if need > limit {
+        return Err(bad_argument(
+            "X",
+            format!(
+                "{n} rows need {} for the exact GP, more than the limit of {} ({origin}); use fewer rows",
+                format_bytes(need),
+                format_bytes(limit)
+            ),
+        ));
+    }
+    Ok(())
 }

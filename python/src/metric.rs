@@ -60,25 +60,7 @@ impl Metric {
                     "a World's [metric] section sets the synthesis: leave lambda_, epsilon, samples and condition_cap out",
                 ));
             }
-            let world = world.get();
-            let (metric, synthesis, system) = py
-                .detach(|| {
-                    let e = world.lock();
-                    let source = e.metric.as_ref().ok_or_else(|| {
-                        Error::setting(
-                            "metric",
-                            format!("{} has no [metric] section", e.file.display()),
-                        )
-                    })?;
-                    let (metric, synthesis) = metric_for_world(e.system.as_ref(), source)?;
-                    Ok((metric, synthesis.map(|s| s.record()), Arc::clone(&e.system)))
-                })
-                .py()?;
-            return Ok(Metric {
-                metric,
-                system,
-                synthesis,
-            });
+            return Self::of_world(py, world.get());
         }
         let name: String = system
             .extract()
@@ -324,5 +306,30 @@ impl Metric {
             self.metric.state_dim(),
             self.metric.lambda()
         )
+    }
+}
+
+impl Metric {
+    /// The metric a world's `[metric]` section names (its file, or its synthesis), GIL
+    /// released.
+    fn of_world(py: Python<'_>, world: &World) -> PyResult<Self> {
+        let (metric, synthesis, system) = py
+            .detach(|| {
+                let e = world.lock();
+                let source = e.metric.as_ref().ok_or_else(|| {
+                    Error::setting(
+                        "metric",
+                        format!("{} has no [metric] section", e.file.display()),
+                    )
+                })?;
+                let (metric, synthesis) = metric_for_world(e.system.as_ref(), source)?;
+                Ok((metric, synthesis.map(|s| s.record()), Arc::clone(&e.system)))
+            })
+            .py()?;
+        Ok(Metric {
+            metric,
+            system,
+            synthesis,
+        })
     }
 }

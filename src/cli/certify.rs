@@ -15,8 +15,8 @@ use std::sync::Arc;
 use cl1::ccm::metric_for_world;
 use cl1::certify::{DirectionMethod, Method, Suprema, TubeCertificate, rigour_line};
 use cl1::experiment::{
-    CertifyOverrides, FrozenHyperparameters, certificate_json, certify_world, plan_input_bound,
-    search_design, space_for, with_prior_constants,
+    CertifyOverrides, DesignSearch, FrozenHyperparameters, certificate_json, certify_world,
+    plan_input_bound, search_design, space_for, with_prior_constants,
 };
 use cl1::report::write_file_atomically;
 use cl1::{Error, LearnedModel, Result};
@@ -32,77 +32,20 @@ fn row(name: &str, v: f64, method: Option<Method>) {
     }
 }
 
+/// One printed row: the name, the value and how it was obtained (none for a design value).
+type Row<'a> = (&'a str, f64, Option<Method>);
+
 /// Prints every constant of a certificate under `label`, with how it was obtained (a
 /// "sampled" mark on each that is not a proven bound).
 pub fn print(label: &str, c: &TubeCertificate) {
-    let s = &c.solution;
-    let k = &s.constants;
-    let p = |name: &str| Some(k.provenance.get(name));
     println!("{label}");
     println!("  {:<34} {:>14}  {:<22} sampled?", "", "value", "method");
-    for (n, v, m) in [
-        ("ρ", c.rho, None),
-        ("ρ_position (obstacle tube)", c.rho_position, None),
-        ("ρ_r", c.rho_r, None),
-        ("ρ_a", c.rho_a, None),
-        ("ε", c.epsilon, None),
-        ("r₀", s.initial_error, None),
-        ("ω (rad/s)", s.omega, None),
-        ("ζ_ω", s.zeta_omega, None),
-        ("ζ_Γ / ζ_Ts", s.zeta_adaptation, None),
-        ("α̲", k.alpha_lower, p("alpha_lower")),
-        ("ᾱ", k.alpha_upper, p("alpha_upper")),
-        ("λ", k.lambda, p("lambda")),
-        ("Δ_ΘB", k.theta_b, p("theta_b")),
-        ("Δ_B†", k.b_pinv, p("b_pinv")),
-        ("sup ‖B‖", k.b_norm, p("b_norm")),
-        ("sup ‖B_I‖", k.input_b_norm, p("input_b_norm")),
-        ("sup ‖f̄‖", k.drift_norm, p("drift_norm")),
-        ("sup ‖f̄_I‖", k.input_drift_norm, p("input_drift_norm")),
-        (
-            "L_I = sup ‖∂f̄_I/∂x‖",
-            k.input_drift_lipschitz,
-            p("input_drift_lipschitz"),
-        ),
-        ("Δ_h̃", k.h_tilde, p("h_tilde")),
-        ("Δ_∂h̃", k.h_tilde_jacobian, p("h_tilde_jacobian")),
-        (
-            "  GP's own Δ_h̃",
-            c.h_bounds.map_or(f64::NAN, |h| h.gp_value),
-            c.h_bounds.map(|h| h.gp_method),
-        ),
-        (
-            "  GP's own Δ_∂h̃",
-            c.h_bounds.map_or(f64::NAN, |h| h.gp_jacobian),
-            c.h_bounds.map(|h| h.gp_method),
-        ),
-        (
-            "  sup ‖ν‖",
-            c.h_bounds.map_or(f64::NAN, |h| h.mean_sup),
-            c.h_bounds.map(|h| h.mean_method),
-        ),
-        (
-            "  sup ‖∂ν/∂x‖",
-            c.h_bounds.map_or(f64::NAN, |h| h.mean_jacobian_sup),
-            c.h_bounds.map(|h| h.mean_method),
-        ),
-        ("Δ_u_d", k.u_d, p("u_d")),
-        (
-            "Δ_ẋ_d (plan rate)",
-            k.reference_rate.unwrap_or(f64::NAN),
-            k.reference_rate.and(p("reference_rate")),
-        ),
-        ("Δ_u_fb", k.u_feedback, p("u_feedback")),
-        ("θ_max", s.derived.theta_max, None),
-        ("Δ_ẋ (GP inputs)", s.derived.state_rate, None),
-        ("Δ_ḣ̃", s.derived.h_tilde_rate, None),
-        ("δ", c.delta, None),
-        (
-            "UUB at the last sample",
-            c.uub.last().map_or(c.rho, |u| u.1),
-            None,
-        ),
-    ] {
+    for (n, v, m) in tube_rows(c)
+        .into_iter()
+        .chain(constant_rows(c))
+        .chain(gp_rows(c))
+        .chain(rate_rows(c))
+    {
         row(n, v, m);
     }
     if let Some(d) = &c.directions {
@@ -130,6 +73,96 @@ pub fn print(label: &str, c: &TubeCertificate) {
     println!("  {}", rigour_line([c]));
 }
 
+/// The tube and the design values it was certified with.
+fn tube_rows(c: &TubeCertificate) -> [Row<'static>; 9] {
+    let s = &c.solution;
+    [
+        ("ρ", c.rho, None),
+        ("ρ_position (obstacle tube)", c.rho_position, None),
+        ("ρ_r", c.rho_r, None),
+        ("ρ_a", c.rho_a, None),
+        ("ε", c.epsilon, None),
+        ("r₀", s.initial_error, None),
+        ("ω (rad/s)", s.omega, None),
+        ("ζ_ω", s.zeta_omega, None),
+        ("ζ_Γ / ζ_Ts", s.zeta_adaptation, None),
+    ]
+}
+
+/// The metric's and the model's constants, each with its provenance.
+fn constant_rows(c: &TubeCertificate) -> [Row<'static>; 12] {
+    let k = &c.solution.constants;
+    let p = |name: &str| Some(k.provenance.get(name));
+    [
+        ("α̲", k.alpha_lower, p("alpha_lower")),
+        ("ᾱ", k.alpha_upper, p("alpha_upper")),
+        ("λ", k.lambda, p("lambda")),
+        ("Δ_ΘB", k.theta_b, p("theta_b")),
+        ("Δ_B†", k.b_pinv, p("b_pinv")),
+        ("sup ‖B‖", k.b_norm, p("b_norm")),
+        ("sup ‖B_I‖", k.input_b_norm, p("input_b_norm")),
+        ("sup ‖f̄‖", k.drift_norm, p("drift_norm")),
+        ("sup ‖f̄_I‖", k.input_drift_norm, p("input_drift_norm")),
+        (
+            "L_I = sup ‖∂f̄_I/∂x‖",
+            k.input_drift_lipschitz,
+            p("input_drift_lipschitz"),
+        ),
+        ("Δ_h̃", k.h_tilde, p("h_tilde")),
+        ("Δ_∂h̃", k.h_tilde_jacobian, p("h_tilde_jacobian")),
+    ]
+}
+
+/// The learned model's own bounds beside the ones certified (NaN without a GP).
+fn gp_rows(c: &TubeCertificate) -> [Row<'static>; 4] {
+    let h = c.h_bounds;
+    [
+        (
+            "  GP's own Δ_h̃",
+            h.map_or(f64::NAN, |h| h.gp_value),
+            h.map(|h| h.gp_method),
+        ),
+        (
+            "  GP's own Δ_∂h̃",
+            h.map_or(f64::NAN, |h| h.gp_jacobian),
+            h.map(|h| h.gp_method),
+        ),
+        (
+            "  sup ‖ν‖",
+            h.map_or(f64::NAN, |h| h.mean_sup),
+            h.map(|h| h.mean_method),
+        ),
+        (
+            "  sup ‖∂ν/∂x‖",
+            h.map_or(f64::NAN, |h| h.mean_jacobian_sup),
+            h.map(|h| h.mean_method),
+        ),
+    ]
+}
+
+/// The input and rate bounds, the feedback bound and the law's derived values, `δ` and the last UUB.
+fn rate_rows(c: &TubeCertificate) -> [Row<'static>; 8] {
+    let s = &c.solution;
+    let k = &s.constants;
+    [
+        ("Δ_u_d", k.u_d, Some(k.provenance.get("u_d"))),
+        (
+            "Δ_ẋ_d (plan rate)",
+            k.reference_rate.unwrap_or(f64::NAN),
+            k.reference_rate.map(|_| k.provenance.get("reference_rate")),
+        ),
+        ("Δ_u_fb", k.u_feedback, Some(k.provenance.get("u_feedback"))),
+        ("θ_max", s.derived.theta_max, None),
+        ("Δ_ẋ (GP inputs)", s.derived.state_rate, None),
+        ("Δ_ḣ̃", s.derived.h_tilde_rate, None),
+        ("δ", c.delta, None),
+        (
+            "UUB at the last sample",
+            c.uub.last().map_or(c.rho, |u| u.1),
+            None,
+        ),
+    ]
+}
 /// The world's `--suprema` override.
 fn apply_suprema(experiment: &mut cl1::spec::Experiment, suprema: Option<&str>) -> Result<()> {
     match suprema {
@@ -158,22 +191,7 @@ pub fn design(
     let mut experiment = super::trust::load_world(world)?;
     experiment.require(cl1::spec::Command::Certify)?;
     apply_suprema(&mut experiment, suprema)?;
-    // The world's own setting is always a candidate, so the best is never worse than it.
-    let (mut rates, mut omega_ts) = (rates, omega_ts);
-    if let Some(c) = &experiment.controller {
-        let k = c.filter.bandwidth() * c.control_period;
-        if !rates
-            .iter()
-            .any(|r| (r - c.rate_hz).abs() <= 1e-9 * c.rate_hz)
-        {
-            rates.push(c.rate_hz);
-            rates.sort_by(f64::total_cmp);
-        }
-        if !omega_ts.iter().any(|w| (w - k).abs() <= 1e-9 * k) {
-            omega_ts.push(k);
-            omega_ts.sort_by(f64::total_cmp);
-        }
-    }
+    let (rates, omega_ts) = with_world_setting(&experiment, rates, omega_ts);
     let space = space_for(&experiment, rates, omega_ts)?;
     let source = experiment
         .metric
@@ -195,6 +213,58 @@ pub fn design(
         search.candidates.len(),
         started.elapsed().as_secs_f64()
     );
+    print_candidates(&search);
+    println!("\nwhat limits ρ:");
+    for line in search.limits(&space) {
+        println!("  {line}");
+    }
+    let Some(lines) = search.world_lines() else {
+        return Err(Error::Infeasible {
+            what: "design search".into(),
+            details: format!(
+                "{}: no candidate of --rates and --omega-ts is feasible (see the table above)",
+                world.display()
+            ),
+        });
+    };
+    let (_, best) = search.best().expect("world lines imply a best candidate");
+    println!(
+        "\nsmallest certified prior ρ = {:.4} (mode cl1; the design's target ρ = {:.4}). \
+         Set these keys in {} (the filter's `type` and other keys unchanged):\n",
+        best.prior.rho,
+        best.design.rho,
+        world.display()
+    );
+    print!("{lines}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The searched rates and `ωT_s` values with the world's own setting added, so the best is
+/// never worse than it (each list sorted).
+fn with_world_setting(
+    experiment: &cl1::spec::Experiment,
+    mut rates: Vec<f64>,
+    mut omega_ts: Vec<f64>,
+) -> (Vec<f64>, Vec<f64>) {
+    if let Some(c) = &experiment.controller {
+        let k = c.filter.bandwidth() * c.control_period;
+        if !rates
+            .iter()
+            .any(|r| (r - c.rate_hz).abs() <= 1e-9 * c.rate_hz)
+        {
+            rates.push(c.rate_hz);
+            rates.sort_by(f64::total_cmp);
+        }
+        if !omega_ts.iter().any(|w| (w - k).abs() <= 1e-9 * k) {
+            omega_ts.push(k);
+            omega_ts.sort_by(f64::total_cmp);
+        }
+    }
+    (rates, omega_ts)
+}
+
+/// The table of every candidate of the design search, the best marked.
+fn print_candidates(search: &DesignSearch) {
     println!(
         "{:>9} {:>8} {:>11} {:>11} {:>10} {:>10} {:>10}  outcome",
         "rate (Hz)", "ωT_s", "ω (rad/s)", "plant_step", "ρ", "ζ_ω", "ζ_Ts"
@@ -228,33 +298,6 @@ pub fn design(
             ),
         }
     }
-    println!(
-        "
-what limits ρ:"
-    );
-    for line in search.limits(&space) {
-        println!("  {line}");
-    }
-    let Some(lines) = search.world_lines() else {
-        return Err(Error::Infeasible {
-            what: "design search".into(),
-            details: format!(
-                "{}: no candidate of --rates and --omega-ts is feasible (see the table above)",
-                world.display()
-            ),
-        });
-    };
-    let (_, best) = search.best().expect("world lines imply a best candidate");
-    println!(
-        "
-smallest certified prior ρ = {:.4} (mode cl1; the design's target ρ = {:.4}). \
-         Set these keys in {} (the filter's `type` and other keys unchanged):\n",
-        best.prior.rho,
-        best.design.rho,
-        world.display()
-    );
-    print!("{lines}");
-    Ok(ExitCode::SUCCESS)
 }
 
 /// Runs `cl1 certify`.

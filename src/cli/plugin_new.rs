@@ -263,12 +263,57 @@ pub fn run(name: &str, path: Option<&Path>) -> Result<ExitCode> {
     let cwd = std::env::current_dir().map_err(|e| Error::io(".", e))?;
     let (root, manifest) = find_workspace(&cwd)?;
     let manifest_path = root.join("Cargo.toml");
+    let (dir, in_workspace) = crate_directory(&cwd, &root, name, path)?;
+    if let Ok(doc) = manifest.parse::<toml_edit::DocumentMut>()
+        && let Some(deps) = doc.get("workspace").and_then(|w| w.get("dependencies"))
+        && (deps.get(name).is_some() || name == "cl1-cli")
+    {
+        return Err(Error::setting(
+            "NAME",
+            format!("`{name}` is a package of the workspace already"),
+        ));
+    }
+    let member = in_workspace
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join("/");
+    // Everything is computed (and the manifest edit checked) before anything is written.
+    let new_manifest = add_member(&manifest, &manifest_path, &member)?;
+    let scaffold = scaffold(name, &in_workspace);
+    write_scaffold(&dir, &scaffold)?;
+    if let Err(e) = write_file_atomically(&manifest_path, new_manifest.as_bytes()) {
+        // Not half-written: without the member the crate would not build with `-p`.
+        let _ = std::fs::remove_dir_all(&dir);
+        return Err(e);
+    }
+    println!("created {} (package `{name}`):", dir.display());
+    for (file, _) in &scaffold.files {
+        println!("  {}", in_workspace.join(file).display());
+    }
+    println!(
+        "added `{member}` to [workspace] members in {}",
+        manifest_path.display()
+    );
+    print_next_commands(name, &root, &in_workspace);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The new crate's directory (absolute, normalised) and its path under the workspace root:
+/// `--path` (relative to `cwd`) or `plugins/NAME`. Refused when it is outside the workspace,
+/// the root itself, or exists already.
+fn crate_directory(
+    cwd: &Path,
+    root: &Path,
+    name: &str,
+    path: Option<&Path>,
+) -> Result<(PathBuf, PathBuf)> {
     let dir = normalise(&match path {
         Some(p) if p.is_absolute() => p.to_path_buf(),
         Some(p) => cwd.join(p),
         None => root.join("plugins").join(name),
     });
-    let Ok(in_workspace) = dir.strip_prefix(&root).map(Path::to_path_buf) else {
+    let Ok(in_workspace) = dir.strip_prefix(root).map(Path::to_path_buf) else {
         return Err(Error::setting(
             "--path",
             format!(
@@ -290,24 +335,12 @@ pub fn run(name: &str, path: Option<&Path>) -> Result<ExitCode> {
             format!("{} exists already; nothing was written", dir.display()),
         ));
     }
-    if let Ok(doc) = manifest.parse::<toml_edit::DocumentMut>()
-        && let Some(deps) = doc.get("workspace").and_then(|w| w.get("dependencies"))
-        && (deps.get(name).is_some() || name == "cl1-cli")
-    {
-        return Err(Error::setting(
-            "NAME",
-            format!("`{name}` is a package of the workspace already"),
-        ));
-    }
-    let member = in_workspace
-        .components()
-        .map(|c| c.as_os_str().to_string_lossy().into_owned())
-        .collect::<Vec<_>>()
-        .join("/");
-    // Everything is computed (and the manifest edit checked) before anything is written.
-    let new_manifest = add_member(&manifest, &manifest_path, &member)?;
-    let scaffold = scaffold(name, &in_workspace);
-    write_dir_atomically(&dir, |tmp| {
+    Ok((dir, in_workspace))
+}
+
+/// Writes the scaffold's files into `dir`, all or none (a temporary directory renamed).
+fn write_scaffold(dir: &Path, scaffold: &Scaffold) -> Result<()> {
+    write_dir_atomically(dir, |tmp| {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
@@ -322,12 +355,11 @@ pub fn run(name: &str, path: Option<&Path>) -> Result<ExitCode> {
             std::fs::write(&at, text).map_err(|e| Error::io(&at, e))?;
         }
         Ok(())
-    })?;
-    if let Err(e) = write_file_atomically(&manifest_path, new_manifest.as_bytes()) {
-        // Not half-written: without the member the crate would not build with `-p`.
-        let _ = std::fs::remove_dir_all(&dir);
-        return Err(e);
-    }
+    })
+}
+
+/// Prints the commands from the new crate to a certified run (docs/writing_plugins.md).
+fn print_next_commands(name: &str, root: &Path, in_workspace: &Path) {
     let lib = name.replace('-', "_");
     let world = in_workspace.join("world.toml");
     let library = Path::new("target").join("release").join(format!(
@@ -335,14 +367,6 @@ pub fn run(name: &str, path: Option<&Path>) -> Result<ExitCode> {
         std::env::consts::DLL_PREFIX,
         std::env::consts::DLL_SUFFIX
     ));
-    println!("created {} (package `{name}`):", dir.display());
-    for (file, _) in &scaffold.files {
-        println!("  {}", in_workspace.join(file).display());
-    }
-    println!(
-        "added `{member}` to [workspace] members in {}",
-        manifest_path.display()
-    );
     println!("next, from {}:", root.display());
     println!(
         "  cargo test --release -p {name}         # the Jacobians against central differences"
@@ -364,7 +388,6 @@ pub fn run(name: &str, path: Option<&Path>) -> Result<ExitCode> {
         world.display(),
         library.display()
     );
-    Ok(ExitCode::SUCCESS)
 }
 
 #[cfg(test)]

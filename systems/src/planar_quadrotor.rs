@@ -593,6 +593,7 @@ mod tests {
         }
     }
 
+    // Long: one table of every parameter's bad values, read as a list.
     #[test]
     fn constructor_rejects_bad_parameters_by_name() {
         let base = PlanarQuadrotorParams::default();
