@@ -8,8 +8,9 @@
 //! three modes together at 0.017.
 //!
 //! What this world needed to get there (each pinned here): the planner's first guess is the
-//! straight line (the trim rollout tips the pole on the learned model), the runs end with the
-//! plan (its last knot is not a rest state), and the projection law's sub-steps keep `μ̂` in
+//! straight line (the trim rollout tips the pole on the learned model), the plan ends at rest
+//! of the learned model (`end_at_rest`), so the runs go on for `extra_time` = 2 s after it
+//! inside the same tubes, and the projection law's sub-steps keep `μ̂` in
 //! its ball and compare the predictor with the measured state interpolated over the control
 //! period (framework/tests/l1.rs pins both).
 
