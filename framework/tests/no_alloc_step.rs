@@ -66,7 +66,8 @@ unsafe impl GlobalAlloc for CountingAllocator {
 }
 
 // The counting allocator forwards every call to `System`, and this test binary opens no plugin
-// library, so host and plugins never disagree on the allocator (framework/src/plugin.rs).
+// library (each case asserts that none is loaded), so host and plugins never disagree on the
+// allocator (framework/src/plugin.rs).
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
 
@@ -261,6 +262,12 @@ fn assert_no_allocation(label: &str, case: &Case) {
         "{label}: the jump should spend the geodesic's budget at least once"
     );
     assert_eq!(allocations, 0, "{label}: the control step allocated");
+    // The counting allocator is sound only without plugin libraries (they free what the host
+    // allocates with `System`): nothing in this binary has opened one.
+    assert!(
+        cl1::plugin::loaded_plugins().is_empty(),
+        "{label}: a plugin library was loaded beside the counting allocator"
+    );
 }
 
 #[test]

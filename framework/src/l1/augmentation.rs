@@ -403,3 +403,38 @@ fn clip(mu: &mut DVector<f64>, radius: f64) {
         *mu *= radius / norm;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+
+    /// theory.md §5.2: `‖clip(μ) − θ*‖ ≤ ‖μ − θ*‖` for every `θ*` in the ball, so clipping never
+    /// increases the adaptation term of the Lyapunov function; and a clipped `μ` is in the
+    /// ball, unchanged when it was inside.
+    #[test]
+    fn clipping_onto_the_ball_never_moves_away_from_its_points() {
+        let mut rng = StdRng::seed_from_u64(21);
+        let radius = 0.7;
+        let mut outside = 0;
+        for _ in 0..10_000 {
+            let m = rng.random_range(1..=4);
+            let mu = DVector::from_fn(m, |_, _| rng.random_range(-2.0..2.0));
+            let mut star = DVector::from_fn(m, |_, _| rng.random_range(-1.0..1.0));
+            if star.norm() > radius {
+                star *= rng.random_range(0.0..=1.0) * radius / star.norm();
+            }
+            let mut clipped = mu.clone();
+            clip(&mut clipped, radius);
+            assert!(clipped.norm() <= radius * (1.0 + 1e-15));
+            if mu.norm() <= radius {
+                assert_eq!(clipped, mu);
+            } else {
+                outside += 1;
+            }
+            assert!((&clipped - &star).norm() <= (&mu - &star).norm() + 1e-12);
+        }
+        assert!(outside > 1000, "the samples reach outside the ball");
+    }
+}

@@ -538,28 +538,19 @@ impl<'a> WorldFigure<'a> {
         chart: &mut Chart<'_, DB>,
         legend: Option<f64>,
     ) -> DrawResult<DB> {
-        let polys: Vec<Vec<(f64, f64)>> = self
-            .world
-            .obstacles()
-            .iter()
-            .flat_map(obstacle_polygons)
-            .collect();
+        let obstacles = self.world.obstacles();
         let filled = chart.draw_series(
-            polys
-                .into_iter()
+            obstacles
+                .iter()
+                .flat_map(obstacle_polygons)
                 .map(|p| Polygon::new(p, OBSTACLE.filled())),
         )?;
         labelled(filled, Key::Obstacles, legend);
         if let Some(m) = self.inflation {
-            let outlines: Vec<_> = self
-                .world
-                .obstacles()
-                .iter()
-                .flat_map(|s| inflated_outlines(s, m))
-                .collect();
             let dashed = chart.draw_series(
-                outlines
-                    .into_iter()
+                obstacles
+                    .iter()
+                    .flat_map(|s| inflated_outlines(s, m))
                     .map(|p| DashedPathElement::new(p, 4, 3, INFLATED.stroke_width(1))),
             )?;
             labelled(dashed, Key::Inflated(self.coordinates.length(m)), legend);
