@@ -76,13 +76,17 @@ impl GeodesicSolver {
             energy += 0.5 * wj * e;
             if with_grad {
                 for k in 0..=d {
-                    let (tk, dtk) = (self.t_tab[r + k], self.dt_tab[r + k]);
+                    let dtk = self.dt_tab[r + k];
                     for i in 0..n {
                         self.full_grad[k * n + i] += wj * 2.0 * dtk * mu[i];
                     }
-                    for (jj, &i) in coords.iter().enumerate() {
-                        self.full_grad[k * n + i] -=
-                            wj * 0.5 * quadratic_form(&self.dw[jj], mu) * tk;
+                }
+                // The form μᵀ∂_iW μ once per node and coordinate (each gradient entry still
+                // receives its two terms in the same order).
+                for (jj, &i) in coords.iter().enumerate() {
+                    let form = wj * 0.5 * quadratic_form(&self.dw[jj], mu);
+                    for k in 0..=d {
+                        self.full_grad[k * n + i] -= form * self.t_tab[r + k];
                     }
                 }
             }
