@@ -123,7 +123,7 @@ fn help_and_usage_errors() {
 /// `cl1 bench --json` is the contract `{"benchmarks": [{"name", "median_ns", "p99_ns",
 /// "max_ns", "samples"}, ..]}` with the named entries and the per-part breakdown (the times
 /// are reported, never asserted beyond their order), plus the extra fields `capped` and
-/// `cpu_*_ns`.
+/// `cpu_*_ns`, the paced loop's entries and the machine's gaps.
 #[test]
 fn bench_json_is_the_contract() {
     let out = cl1(&["bench", "--json"]);
@@ -184,5 +184,31 @@ fn bench_json_is_the_contract() {
             assert!(e["cpu_median_ns"].as_f64().unwrap() > 0.0, "{e}");
             assert!(e["cpu_p99_ns"].as_f64() <= e["cpu_max_ns"].as_f64(), "{e}");
         }
+        // The paced loop: one second of periods (1000 at 1 kHz, 2000 at 2 kHz), its missed
+        // deadlines counted (how many is the machine's: reported, not asserted).
+        let paced = entry(&format!("{key}_paced_step"));
+        let periods = (1.0 / paced["control_period_s"].as_f64().unwrap()).round() as u64;
+        assert_eq!(paced["samples"], periods, "{paced}");
+        assert!(
+            paced["deadline_misses"].as_u64().unwrap() <= periods,
+            "{paced}"
+        );
+        assert_eq!(entry(&format!("{key}_paced_wakeup"))["samples"], periods);
     }
+    // What the machine takes from any computation: a second of back-to-back clock reads.
+    let gaps = &v["machine"]["gaps"];
+    let g = |k: &str| gaps[k].as_f64().unwrap_or_else(|| panic!("{k} in {gaps}"));
+    assert!(
+        g("seconds") >= 1.0 || gaps["count"].as_u64() == Some(1 << 16),
+        "{gaps}"
+    );
+    assert!(
+        g("count") == 0.0 || g("threshold_ns") < g("median_ns"),
+        "{gaps}"
+    );
+    assert!(
+        g("median_ns") <= g("p99_ns") && g("p99_ns") <= g("max_ns"),
+        "{gaps}"
+    );
+    assert!((0.0..1.0).contains(&g("lost_fraction")), "{gaps}");
 }

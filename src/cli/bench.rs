@@ -17,7 +17,14 @@
 //! measured state displaced by a jump on every other step, so that every geodesic solve
 //! starts far from its warm start and spends the budget. `machine_fixed_loop` times constant
 //! work (a fixed floating-point recurrence of about a car step's length) the same way: its
-//! tail is the machine's, the yardstick for the steps' tails.
+//! tail is the machine's, the yardstick for the steps' tails. `machine.gaps` (in the table,
+//! "the machine") is what a thread reading the clock back to back for a second loses to the
+//! machine (`machine_gaps.rs`): the rate, spacing and sizes of the interruptions that any
+//! computation absorbs; the table prints each whole step's ratios against the real-time
+//! targets (p99 ≤ 2×, max ≤ 5× the median) beside the median plus the largest such gap.
+//! `<system>_paced_step` and `<system>_paced_wakeup` run the step as a robot's loop does, once
+//! per control period on an absolute schedule for a second (`bench_paced.rs`): the step's
+//! wall time, the wake-up latency, and `deadline_misses`, the periods whose step ended late.
 //!
 //! Method: one untimed closed-loop run of the same controller first (instructions, data and
 //! the allocator's pages warm), then the timed run, every step of which is reported. The
@@ -43,12 +50,20 @@ use cl1::{
 use nalgebra::{DMatrix, DVector};
 use serde_json::json;
 
+use super::{bench_paced, machine_gaps};
+
 const CAR_METRIC: &str = include_str!("../../worlds/metrics/dubins_car.json");
 /// The bug trap's metric (`worlds/quadrotor_bugtrap.toml`), the quadrotor's shipped one.
 const QUAD_METRIC: &str = include_str!("../../worlds/metrics/planar_quadrotor_bugtrap.json");
 
 /// Seconds simulated per run.
 const DURATION: f64 = 2.0;
+
+/// Seconds of the machine's gap measurement ([`machine_gaps`]).
+const GAP_SECONDS: f64 = 1.0;
+
+/// Seconds of each system's paced loop ([`bench_paced`]): 1000 car and 2000 quadrotor periods.
+const PACED_SECONDS: f64 = 1.0;
 
 struct Case {
     name: &'static str,
@@ -171,6 +186,7 @@ struct Entry {
     samples: Vec<f64>,
     capped: Option<u64>,
     cpu: Option<Vec<f64>>,
+    misses: Option<u64>,
 }
 
 impl Entry {
@@ -181,7 +197,13 @@ impl Entry {
             samples,
             capped: None,
             cpu: None,
+            misses: None,
         }
+    }
+
+    fn misses(mut self, misses: u64) -> Self {
+        self.misses = Some(misses);
+        self
     }
 
     fn capped(mut self, capped: u64) -> Self {
@@ -209,6 +231,9 @@ impl Entry {
         }
         if let Some(c) = self.capped {
             e["capped"] = json!(c);
+        }
+        if let Some(m) = self.misses {
+            e["deadline_misses"] = json!(m);
         }
         if let Some(cpu) = &self.cpu {
             let (median, p99, max) = quantiles(cpu);
@@ -476,6 +501,8 @@ fn run_case(case: &Case) -> Result<(Vec<Entry>, String)> {
     ];
     entries.extend(parts(case, &setup, &run)?);
     entries.push(jump_steps(case, &setup, &run)?);
+    let (paced, paced_note) = paced_steps(case, &setup, &run)?;
+    entries.extend(paced);
     let budget = GeodesicSettings::default().step_evaluations;
     let stats = format!(
         "{} solves (the first at reset, to convergence), {} capped at {budget} evaluations \
@@ -489,7 +516,39 @@ fn run_case(case: &Case) -> Result<(Vec<Entry>, String)> {
         g.fallbacks,
         g.evaluations as f64 / g.solves.max(1) as f64
     );
-    Ok((entries, stats))
+    Ok((entries, format!("{stats}\n  {paced_note}")))
+}
+
+/// The step in a loop paced at the control period ([`bench_paced`]) for [`PACED_SECONDS`]:
+/// the step's wall time and the wake-up latency, each period's deadline checked.
+fn paced_steps(case: &Case, setup: &Setup, run: &Timed) -> Result<(Vec<Entry>, String)> {
+    let mut controller = setup.controller(case)?;
+    let steps = (PACED_SECONDS / case.period).round() as usize;
+    let p = bench_paced::run(
+        &mut controller,
+        &run.states,
+        &run.times,
+        case.period,
+        steps,
+        case.system.input_dim(),
+    )?;
+    let note = format!(
+        "paced at {} ms for {} periods: {} deadline misses; the latest a step ended after its \
+         period began: {:.1} µs ({:.1} % of the period)",
+        case.period * 1e3,
+        p.step.len(),
+        p.misses,
+        p.worst_response * 1e-3,
+        100.0 * p.worst_response * 1e-9 / case.period
+    );
+    let period = Some(case.period);
+    Ok((
+        vec![
+            Entry::new(format!("{}_paced_step", case.key), period, p.step).misses(p.misses),
+            Entry::new(format!("{}_paced_wakeup", case.key), period, p.wakeup),
+        ],
+        note,
+    ))
 }
 
 fn cases() -> [Case; 2] {
@@ -540,16 +599,63 @@ pub fn run(as_json: bool) -> Result<ExitCode> {
     }
     entries.push(gp_n1000()?);
     entries.push(fixed_loop());
+    let gaps = machine_gaps::measure(GAP_SECONDS, 1 << 16);
     if as_json {
         let list: Vec<serde_json::Value> = entries.iter().map(Entry::to_json).collect();
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&json!({ "benchmarks": list })).unwrap_or_default()
-        );
+        let all = json!({ "benchmarks": list, "machine": { "gaps": gaps.to_json() } });
+        println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
         return Ok(ExitCode::SUCCESS);
     }
     print_table(&entries, &notes);
+    print_targets(&entries, &gaps);
     Ok(ExitCode::SUCCESS)
+}
+
+/// The real-time targets of a control step: p99 within 2× and maximum within 5× its median.
+const P99_TARGET: f64 = 2.0;
+const MAX_TARGET: f64 = 5.0;
+
+/// Whether each whole control step meets the targets, beside what the machine takes from any
+/// computation ([`machine_gaps`]): a step of median `m` that absorbs the worst the clock loop
+/// lost within any `m` ns, `g`, lasts `m + g`, so where `(m + g)/m` exceeds the target no
+/// change in the step can meet it on this machine.
+fn print_targets(entries: &[Entry], gaps: &machine_gaps::Gaps) {
+    let (g_median, g_p99, g_max) = gaps.length_quantiles();
+    println!(
+        "\nthe machine: a thread reading the clock back to back for {:.1} s lost the CPU {} times \
+         (gaps over {} µs; {:.0} per second, median spacing {:.2} ms), {:.2} % of the time; \
+         gap median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+        gaps.seconds,
+        gaps.lengths.len(),
+        machine_gaps::THRESHOLD_NS as f64 * 1e-3,
+        gaps.rate(),
+        gaps.median_spacing() * 1e-6,
+        100.0 * gaps.lost_fraction(),
+        g_median * 1e-3,
+        g_p99 * 1e-3,
+        g_max * 1e-3
+    );
+    println!(
+        "\nreal-time targets: p99 ≤ {P99_TARGET}× and max ≤ {MAX_TARGET}× the median \
+         (with the machine's largest gap added to the median)"
+    );
+    for e in entries
+        .iter()
+        .filter(|e| e.name.ends_with("_control_step_n100"))
+    {
+        let (median, p99, max) = quantiles(&e.samples);
+        let verdict = |r: f64, target: f64| if r <= target { "holds" } else { "exceeds" };
+        let floor = (median + gaps.worst_in_window(median)) / median;
+        println!(
+            "  {:<32} p99 {:>5.2}× {:<8} max {:>5.2}× {:<8} (median + largest gap: {:.2}×)",
+            e.name,
+            p99 / median,
+            verdict(p99 / median, P99_TARGET),
+            max / median,
+            verdict(max / median, MAX_TARGET),
+            floor
+        );
+    }
 }
 
 fn print_table(entries: &[Entry], notes: &[String]) {

@@ -1,10 +1,12 @@
 //! Command-line arguments and dispatch (README.md, "Set up and run").
 
 mod bench;
+mod bench_paced;
 mod certify;
 mod check;
 mod learn;
 mod learn_report;
+mod machine_gaps;
 mod merge;
 mod metric;
 mod plan;
