@@ -184,16 +184,16 @@ fn bench_json_is_the_contract() {
             assert!(e["cpu_median_ns"].as_f64().unwrap() > 0.0, "{e}");
             assert!(e["cpu_p99_ns"].as_f64() <= e["cpu_max_ns"].as_f64(), "{e}");
         }
-        // The paced loop: one second of periods (1000 at 1 kHz, 2000 at 2 kHz), its missed
-        // deadlines counted (how many is the machine's: reported, not asserted).
-        let paced = entry(&format!("{key}_paced_step"));
-        let periods = (1.0 / paced["control_period_s"].as_f64().unwrap()).round() as u64;
-        assert_eq!(paced["samples"], periods, "{paced}");
-        assert!(
-            paced["deadline_misses"].as_u64().unwrap() <= periods,
-            "{paced}"
-        );
-        assert_eq!(entry(&format!("{key}_paced_wakeup"))["samples"], periods);
+        // The paced loops (sleeping, polling): one second of periods (1000 at 1 kHz, 2000 at
+        // 2 kHz), their missed deadlines counted (how many is the machine's: reported, not
+        // asserted).
+        for label in ["paced", "polled"] {
+            let step = entry(&format!("{key}_{label}_step"));
+            let periods = (1.0 / step["control_period_s"].as_f64().unwrap()).round() as u64;
+            assert_eq!(step["samples"], periods, "{step}");
+            assert!(step["deadline_misses"].as_u64().is_some(), "{step}");
+            assert_eq!(entry(&format!("{key}_{label}_wakeup"))["samples"], periods);
+        }
     }
     // What the machine takes from any computation: a second of back-to-back clock reads.
     let gaps = &v["machine"]["gaps"];

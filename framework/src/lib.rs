@@ -29,6 +29,7 @@ pub mod l1;
 pub mod learned;
 pub mod limits;
 pub mod numerics;
+pub mod pacer;
 pub mod plan;
 pub mod plugin;
 pub mod report;

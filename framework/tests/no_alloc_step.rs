@@ -303,3 +303,33 @@ fn the_bug_trap_quadrotor_step_does_not_allocate() {
     };
     assert_no_allocation("bug-trap quadrotor", &case);
 }
+
+/// The fixed-rate schedule a robot's loop waits on does not allocate either, in each way of
+/// waiting, including a wait that finds the loop behind (skipped periods).
+#[test]
+fn waiting_for_the_next_period_does_not_allocate() {
+    use cl1::pacer::{Pacer, Wait};
+    use std::time::Duration;
+    let period = Duration::from_micros(500);
+    for wait in [
+        Wait::Sleep,
+        Wait::Spin,
+        Wait::SleepThenSpin(Duration::from_micros(100)),
+    ] {
+        let mut pacer = Pacer::new(period, wait).unwrap();
+        let mut skipped = 0;
+        let n = allocations_in(|| {
+            for k in 0..40 {
+                if k == 20 {
+                    std::thread::sleep(period * 4);
+                }
+                skipped += pacer.wait().skipped;
+            }
+        });
+        assert_eq!(n, 0, "{wait:?}: waiting allocated");
+        assert!(
+            skipped >= 2,
+            "{wait:?}: the sleep made the loop skip periods"
+        );
+    }
+}

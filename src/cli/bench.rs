@@ -22,9 +22,10 @@
 //! machine (`machine_gaps.rs`): the rate, spacing and sizes of the interruptions that any
 //! computation absorbs; the table prints each whole step's ratios against the real-time
 //! targets (p99 ≤ 2×, max ≤ 5× the median) beside the median plus the largest such gap.
-//! `<system>_paced_step` and `<system>_paced_wakeup` run the step as a robot's loop does, once
-//! per control period on an absolute schedule for a second (`bench_paced.rs`): the step's
-//! wall time, the wake-up latency, and `deadline_misses`, the periods whose step ended late.
+//! `<system>_paced_step` / `_paced_wakeup` and `<system>_polled_step` / `_polled_wakeup` run
+//! the step as a robot's loop does, once per control period on a fixed schedule for a second
+//! (`bench_paced.rs`, `cl1::pacer`), sleeping and polling between periods: the step's wall
+//! time, the wake-up latency, and `deadline_misses`, the periods whose step ended late.
 //!
 //! Method: one untimed closed-loop run of the same controller first (instructions, data and
 //! the allocator's pages warm), then the timed run, every step of which is reported. The
@@ -42,6 +43,7 @@ use cl1::ccm::{
 use cl1::gp::{Dataset, MultiOutputGp};
 use cl1::l1::{Cl1Controller, L1Augmentation, Law, StatePredictor};
 use cl1::numerics::Rk4;
+use cl1::pacer::Wait;
 use cl1::sim::{Controller, SimSettings, Simulator};
 use cl1::{
     ControlAffineSystem, Error, FirstOrderLowPass, LearnedModel, MatchedMean, Result,
@@ -62,7 +64,7 @@ const DURATION: f64 = 2.0;
 /// Seconds of the machine's gap measurement ([`machine_gaps`]).
 const GAP_SECONDS: f64 = 1.0;
 
-/// Seconds of each system's paced loop ([`bench_paced`]): 1000 car and 2000 quadrotor periods.
+/// Seconds of each system's paced loops ([`bench_paced`]): 1000 car and 2000 quadrotor periods.
 const PACED_SECONDS: f64 = 1.0;
 
 struct Case {
@@ -519,36 +521,49 @@ fn run_case(case: &Case) -> Result<(Vec<Entry>, String)> {
     Ok((entries, format!("{stats}\n  {paced_note}")))
 }
 
-/// The step in a loop paced at the control period ([`bench_paced`]) for [`PACED_SECONDS`]:
-/// the step's wall time and the wake-up latency, each period's deadline checked.
+/// The step in loops paced at the control period ([`bench_paced`]) for [`PACED_SECONDS`]
+/// each, sleeping (`<key>_paced_*`) and polling the clock (`<key>_polled_*`): the step's wall
+/// time and the wake-up latency, each period's deadline checked.
 fn paced_steps(case: &Case, setup: &Setup, run: &Timed) -> Result<(Vec<Entry>, String)> {
-    let mut controller = setup.controller(case)?;
     let steps = (PACED_SECONDS / case.period).round() as usize;
-    let p = bench_paced::run(
-        &mut controller,
-        &run.states,
-        &run.times,
-        case.period,
-        steps,
-        case.system.input_dim(),
-    )?;
-    let note = format!(
-        "paced at {} ms for {} periods: {} deadline misses; the latest a step ended after its \
-         period began: {:.1} µs ({:.1} % of the period)",
-        case.period * 1e3,
-        p.step.len(),
-        p.misses,
-        p.worst_response * 1e-3,
-        100.0 * p.worst_response * 1e-9 / case.period
-    );
-    let period = Some(case.period);
-    Ok((
-        vec![
-            Entry::new(format!("{}_paced_step", case.key), period, p.step).misses(p.misses),
-            Entry::new(format!("{}_paced_wakeup", case.key), period, p.wakeup),
-        ],
-        note,
-    ))
+    let replay = bench_paced::Replay {
+        states: &run.states,
+        times: &run.times,
+    };
+    let (mut entries, mut notes) = (Vec::new(), Vec::new());
+    for (label, wait) in [("paced", Wait::Sleep), ("polled", Wait::Spin)] {
+        let mut controller = setup.controller(case)?;
+        let p = bench_paced::run(
+            &mut controller,
+            &replay,
+            case.period,
+            steps,
+            wait,
+            case.system.input_dim(),
+        )?;
+        notes.push(format!(
+            "{label} ({}) at {} ms for {} periods: {} deadline misses; the latest a step \
+             ended after its period began: {:.1} µs ({:.1} % of the period)",
+            if wait == Wait::Sleep {
+                "sleeping"
+            } else {
+                "polling"
+            },
+            case.period * 1e3,
+            p.step.len(),
+            p.misses,
+            p.worst_response * 1e-3,
+            100.0 * p.worst_response * 1e-9 / case.period
+        ));
+        let (key, period) = (case.key, Some(case.period));
+        entries.push(Entry::new(format!("{key}_{label}_step"), period, p.step).misses(p.misses));
+        entries.push(Entry::new(
+            format!("{key}_{label}_wakeup"),
+            period,
+            p.wakeup,
+        ));
+    }
+    Ok((entries, notes.join("\n  ")))
 }
 
 fn cases() -> [Case; 2] {

@@ -1,19 +1,20 @@
-//! The paced loop of `cl1 bench`: the control step as a robot's loop runs it, once per control
-//! period on a fixed absolute schedule `t_k = t_0 + kT` (`clock_nanosleep` with
-//! `TIMER_ABSTIME` on the monotonic clock, the method of `cyclictest`), instead of back to
-//! back. Each period records the wake-up latency (when the thread ran again minus `t_k`: the
-//! timer, the scheduler and the machine) and the step's wall time; a period whose step ends
-//! after `t_k + T` is a missed deadline. The schedule never drifts: after an overrun the
-//! next sleep returns at once and the loop catches up.
+//! The paced loops of `cl1 bench`: the control step as a robot's loop runs it, once per control
+//! period on a fixed schedule ([`cl1::pacer::Pacer`]), instead of back to back; once sleeping
+//! between periods ([`Wait::Sleep`], the method of `cyclictest`) and once polling the clock
+//! ([`Wait::Spin`], a core of its own). Each period records the wake-up latency (when the
+//! thread ran again minus the period's start: the timer, the scheduler and the machine) and
+//! the step's wall time; a period whose step ends after the period's end, or that the loop
+//! skipped because it was behind, is a missed deadline.
 //!
 //! The states are the closed-loop run's, replayed in order (the geodesic warm-starts along
 //! the same path); buffers are reserved before the loop, and the step does not allocate.
 
+use std::time::{Duration, Instant};
+
 use nalgebra::DVector;
-use rustix::thread::clock_nanosleep_absolute;
-use rustix::time::{ClockId, Timespec, clock_gettime};
 
 use cl1::Result;
+use cl1::pacer::{Pacer, Wait};
 use cl1::sim::Controller;
 
 /// What one paced run measured.
@@ -22,60 +23,48 @@ pub struct Paced {
     pub wakeup: Vec<f64>,
     /// Wall time of each step (ns).
     pub step: Vec<f64>,
-    /// Periods whose step ended after the period's end.
+    /// Periods whose step ended after the period's end, plus periods skipped.
     pub misses: u64,
-    /// The largest wake-up latency plus step time (ns): how late the worst step ended after
-    /// its period began.
+    /// The latest a step ended after its period began (ns).
     pub worst_response: f64,
 }
 
-fn now_ns() -> i128 {
-    let t = clock_gettime(ClockId::Monotonic);
-    i128::from(t.tv_sec) * 1_000_000_000 + i128::from(t.tv_nsec)
+/// The replayed states and their times.
+pub struct Replay<'a> {
+    /// The measured states, in order.
+    pub states: &'a [DVector<f64>],
+    /// Their times.
+    pub times: &'a [f64],
 }
 
-fn timespec(ns: i128) -> Timespec {
-    Timespec {
-        tv_sec: (ns / 1_000_000_000) as _,
-        tv_nsec: (ns % 1_000_000_000) as _,
-    }
-}
-
-/// Runs `controller` on `states[k]` at `times[k]` once per `period` seconds, for the first
-/// `steps` states (after a reset at the first one), and returns the latencies and step times.
+/// Runs `controller` on the replayed states, one per period of `period` seconds waited for
+/// with `wait`, for `steps` periods (at most the replay's length), after a reset at the first
+/// state.
 pub fn run(
     controller: &mut dyn Controller,
-    states: &[DVector<f64>],
-    times: &[f64],
+    replay: &Replay<'_>,
     period: f64,
     steps: usize,
+    wait: Wait,
     input_dim: usize,
 ) -> Result<Paced> {
-    let steps = steps.min(states.len());
+    let steps = steps.min(replay.states.len());
     let mut u = DVector::zeros(input_dim);
-    controller.reset(times[0], &states[0]);
+    controller.reset(replay.times[0], &replay.states[0]);
     let mut wakeup = Vec::with_capacity(steps);
     let mut step = Vec::with_capacity(steps);
     let (mut misses, mut worst_response) = (0, 0.0f64);
-    let period_ns = (period * 1e9).round() as i128;
-    // One period of slack before the first deadline.
-    let start = now_ns() + period_ns;
-    for k in 0..steps {
-        let target = start + k as i128 * period_ns;
-        // An interrupted sleep (a signal) is repeated until the target is reached.
-        while clock_nanosleep_absolute(ClockId::Monotonic, &timespec(target)).is_err() {
-            if now_ns() >= target {
-                break;
-            }
-        }
-        let woke = now_ns();
-        controller.control(times[k], &states[k], &mut u)?;
-        let done = now_ns();
-        let late = (woke - target) as f64;
-        wakeup.push(late);
-        step.push((done - woke) as f64);
-        worst_response = worst_response.max((done - target) as f64);
-        misses += u64::from(done > target + period_ns);
+    let period = Duration::from_secs_f64(period);
+    let mut pacer = Pacer::new(period, wait)?;
+    for (x, &t) in replay.states.iter().zip(replay.times).take(steps) {
+        let tick = pacer.wait();
+        let woke = Instant::now();
+        controller.control(t, x, &mut u)?;
+        let done = Instant::now();
+        wakeup.push(woke.duration_since(tick.start).as_nanos() as f64);
+        step.push(done.duration_since(woke).as_nanos() as f64);
+        worst_response = worst_response.max(done.duration_since(tick.start).as_nanos() as f64);
+        misses += tick.skipped + u64::from(done > tick.deadline(period));
     }
     Ok(Paced {
         wakeup,
@@ -107,23 +96,27 @@ mod tests {
     }
 
     #[test]
-    fn every_period_runs_one_step_in_order_on_a_schedule_that_does_not_drift() {
+    fn every_period_runs_one_step_in_order_and_the_loop_cannot_end_early() {
         let states = vec![DVector::zeros(2); 50];
         let times: Vec<f64> = (0..50).map(|k| 1e-3 * f64::from(k)).collect();
-        let mut c = Counter {
-            resets: 0,
-            times: Vec::new(),
+        let replay = Replay {
+            states: &states,
+            times: &times,
         };
-        let begin = now_ns();
-        let p = run(&mut c, &states, &times, 1e-3, 40, 1).unwrap();
-        let elapsed = now_ns() - begin;
-        assert_eq!(c.resets, 1);
-        assert_eq!(c.times, times[..40]);
-        assert_eq!((p.wakeup.len(), p.step.len()), (40, 40));
-        // Absolute deadlines: the loop cannot end before its 40th period began (one period of
-        // slack first), however the sleeps went.
-        assert!(elapsed >= 40 * 1_000_000, "{elapsed} ns");
-        assert!(p.wakeup.iter().all(|&l| l >= 0.0));
-        assert!(p.worst_response >= p.step.iter().cloned().fold(0.0, f64::max));
+        for wait in [Wait::Sleep, Wait::Spin] {
+            let mut c = Counter {
+                resets: 0,
+                times: Vec::new(),
+            };
+            let begin = Instant::now();
+            let p = run(&mut c, &replay, 1e-3, 40, wait, 1).unwrap();
+            assert_eq!(c.resets, 1);
+            assert_eq!(c.times, times[..40]);
+            assert_eq!((p.wakeup.len(), p.step.len()), (40, 40));
+            // A fixed schedule: the 40th period begins 40 periods after the start (one of
+            // slack first), however the waits went.
+            assert!(begin.elapsed() >= Duration::from_millis(40), "{wait:?}");
+            assert!(p.worst_response >= p.step.iter().cloned().fold(0.0, f64::max));
+        }
     }
 }
