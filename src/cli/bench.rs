@@ -651,18 +651,20 @@ fn print_targets(entries: &[Entry], gaps: &machine_gaps::Gaps) {
         g_max * 1e-3
     );
     println!(
-        "\nreal-time targets: p99 ≤ {P99_TARGET}× and max ≤ {MAX_TARGET}× the median \
-         (with the machine's largest gap added to the median)"
+        "\nreal-time targets: p99 ≤ {P99_TARGET}× and max ≤ {MAX_TARGET}× the median; in \
+         brackets, the median plus the most the machine took from the clock loop within a \
+         median step, over the median"
     );
+    let whole_steps = ["_control_step_n100", "_paced_step", "_polled_step"];
     for e in entries
         .iter()
-        .filter(|e| e.name.ends_with("_control_step_n100"))
+        .filter(|e| whole_steps.iter().any(|s| e.name.ends_with(s)))
     {
         let (median, p99, max) = quantiles(&e.samples);
         let verdict = |r: f64, target: f64| if r <= target { "holds" } else { "exceeds" };
         let floor = (median + gaps.worst_in_window(median)) / median;
         println!(
-            "  {:<32} p99 {:>5.2}× {:<8} max {:>5.2}× {:<8} (median + largest gap: {:.2}×)",
+            "  {:<32} p99 {:>5.2}× {:<8} max {:>5.2}× {:<8} (median + machine: {:.2}×)",
             e.name,
             p99 / median,
             verdict(p99 / median, P99_TARGET),
