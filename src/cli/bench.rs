@@ -25,7 +25,8 @@
 //! `<system>_paced_step` / `_paced_wakeup` and `<system>_polled_step` / `_polled_wakeup` run
 //! the step as a robot's loop does, once per control period on a fixed schedule for a second
 //! (`bench_paced.rs`, `cl1::pacer`), sleeping and polling between periods: the step's wall
-//! time, the wake-up latency, and `deadline_misses`, the periods whose step ended late.
+//! time, the wake-up latency, `deadline_misses` (the periods whose step ended late or that
+//! were skipped) and `worst_response_ns` (the latest a step ended after its period began).
 //!
 //! Method: one untimed closed-loop run of the same controller first (instructions, data and
 //! the allocator's pages warm), then the timed run, every step of which is reported. The
@@ -189,6 +190,7 @@ struct Entry {
     capped: Option<u64>,
     cpu: Option<Vec<f64>>,
     misses: Option<u64>,
+    worst_response: Option<f64>,
 }
 
 impl Entry {
@@ -200,11 +202,14 @@ impl Entry {
             capped: None,
             cpu: None,
             misses: None,
+            worst_response: None,
         }
     }
 
-    fn misses(mut self, misses: u64) -> Self {
+    /// A paced loop's missed deadlines and the latest a step ended after its period began.
+    fn deadlines(mut self, misses: u64, worst_response: f64) -> Self {
         self.misses = Some(misses);
+        self.worst_response = Some(worst_response);
         self
     }
 
@@ -236,6 +241,9 @@ impl Entry {
         }
         if let Some(m) = self.misses {
             e["deadline_misses"] = json!(m);
+        }
+        if let Some(r) = self.worst_response {
+            e["worst_response_ns"] = json!(r);
         }
         if let Some(cpu) = &self.cpu {
             let (median, p99, max) = quantiles(cpu);
@@ -556,7 +564,10 @@ fn paced_steps(case: &Case, setup: &Setup, run: &Timed) -> Result<(Vec<Entry>, S
             100.0 * p.worst_response * 1e-9 / case.period
         ));
         let (key, period) = (case.key, Some(case.period));
-        entries.push(Entry::new(format!("{key}_{label}_step"), period, p.step).misses(p.misses));
+        entries.push(
+            Entry::new(format!("{key}_{label}_step"), period, p.step)
+                .deadlines(p.misses, p.worst_response),
+        );
         entries.push(Entry::new(
             format!("{key}_{label}_wakeup"),
             period,
