@@ -192,7 +192,10 @@ fn bench_json_is_the_contract() {
             let periods = (1.0 / step["control_period_s"].as_f64().unwrap()).round() as u64;
             assert_eq!(step["samples"], periods, "{step}");
             assert!(step["deadline_misses"].as_u64().is_some(), "{step}");
-            assert!(step["worst_response_ns"].as_f64() >= step["max_ns"].as_f64(), "{step}");
+            assert!(
+                step["worst_response_ns"].as_f64() >= step["max_ns"].as_f64(),
+                "{step}"
+            );
             assert_eq!(entry(&format!("{key}_{label}_wakeup"))["samples"], periods);
         }
     }

@@ -18,7 +18,7 @@ use cl1::experiment::{
     CertifyOverrides, DesignSearch, FrozenHyperparameters, certificate_json, certify_world,
     plan_input_bound, search_design, space_for, with_prior_constants,
 };
-use cl1::report::write_file_atomically;
+use cl1::report::{PositionLabels, coordinate_label, write_file_atomically};
 use cl1::{Error, LearnedModel, Result};
 
 fn row(name: &str, v: f64, method: Option<Method>) {
@@ -36,11 +36,16 @@ fn row(name: &str, v: f64, method: Option<Method>) {
 type Row<'a> = (&'a str, f64, Option<Method>);
 
 /// Prints every constant of a certificate under `label`, with how it was obtained (a
-/// "sampled" mark on each that is not a proven bound).
-pub fn print(label: &str, c: &TubeCertificate) {
+/// "sampled" mark on each that is not a proven bound); `position_unit` is the unit both
+/// position coordinates share (empty when they do not share one).
+pub fn print(label: &str, c: &TubeCertificate, position_unit: &str) {
     println!("{label}");
     println!("  {:<34} {:>14}  {:<22} sampled?", "", "value", "method");
-    for (n, v, m) in tube_rows(c)
+    let position = format!(
+        "{} (obstacle tube)",
+        coordinate_label("ρ_position", position_unit)
+    );
+    for (n, v, m) in tube_rows(c, &position)
         .into_iter()
         .chain(constant_rows(c))
         .chain(gp_rows(c))
@@ -73,12 +78,13 @@ pub fn print(label: &str, c: &TubeCertificate) {
     println!("  {}", rigour_line([c]));
 }
 
-/// The tube and the design values it was certified with.
-fn tube_rows(c: &TubeCertificate) -> [Row<'static>; 9] {
+/// The tube and the design values it was certified with (`position` names the position
+/// tube's row).
+fn tube_rows<'a>(c: &TubeCertificate, position: &'a str) -> [Row<'a>; 9] {
     let s = &c.solution;
     [
         ("ρ", c.rho, None),
-        ("ρ_position (obstacle tube)", c.rho_position, None),
+        (position, c.rho_position, None),
         ("ρ_r", c.rho_r, None),
         ("ρ_a", c.rho_a, None),
         ("ε", c.epsilon, None),
@@ -331,9 +337,13 @@ pub fn run(
         "design: ε = {:.4}, ρ_a = {:.4} at ω = {:.1} rad/s (target ρ = {:.4}); every mode below is the minimal ρ with that design",
         certs.design.epsilon, certs.design.rho_a, certs.design.omega, certs.design.rho
     );
+    let unit = PositionLabels::of(experiment.system.as_ref())
+        .unit()
+        .to_string();
     print(
         &format!("{} — prior-only bound (mode cl1)", experiment.name),
         &certs.prior,
+        &unit,
     );
     for (n, c) in &certs.batches {
         print(
@@ -342,13 +352,19 @@ pub fn run(
                 experiment.name
             ),
             c,
+            &unit,
         );
     }
     println!(
         "\nmode ccm: nominal tube √(ᾱ/α̲)·r₀ = {:.4}, position {:.4} (no uncertainty assumed)",
         certs.nominal_rho, certs.nominal_rho_position
     );
-    println!("\n{:<16} {:>10} {:>14}", "mode", "ρ", "ρ_position");
+    println!(
+        "\n{:<16} {:>10} {:>14}",
+        "mode",
+        "ρ",
+        coordinate_label("ρ_position", &unit)
+    );
     println!(
         "{:<16} {:>10.4} {:>14.4}",
         "ccm (nominal)", certs.nominal_rho, certs.nominal_rho_position

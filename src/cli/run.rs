@@ -17,7 +17,7 @@ use cl1::experiment::{
     ExperimentOutcome, OverrideNames, Progress, RunOptions, RunOverrides, Silent, TraceSelection,
     results_json, run_experiment, write_outputs,
 };
-use cl1::report::write_dir_atomically;
+use cl1::report::{PositionLabels, coordinate_label, write_dir_atomically};
 use cl1::spec::{Command, Experiment};
 use cl1::{Error, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -124,12 +124,12 @@ pub(super) fn load(world: Option<&Path>) -> Result<Experiment> {
 /// The summary table: `ρ` and the position tube side by side, runs that left any tube
 /// (`ρ`, `ρ_position` or a coordinate margin), saturated runs and whether that voids a
 /// certified guarantee.
-fn table(outcome: &ExperimentOutcome) {
+fn table(outcome: &ExperimentOutcome, position_unit: &str) {
     println!(
-        "\n{:<14} {:>7} {:>7} {:>9} {:>9} {:>10} {:>11} {:>10} {:>15} {:>10}",
+        "\n{:<14} {:>7} {:>9} {:>9} {:>9} {:>10} {:>11} {:>10} {:>15} {:>10}",
         "mode",
         "ρ",
-        "ρ_pos",
+        coordinate_label("ρ_pos", position_unit),
         "success",
         "collided",
         "left tube",
@@ -151,7 +151,7 @@ fn table(outcome: &ExperimentOutcome) {
             (true, true, v) => format!("VOID ({v} runs)"),
         };
         println!(
-            "{:<14} {:>7.3} {:>7.3} {:>5}/{:<3} {:>9} {:>10} {:>11.3} {:>10} {:>15} {:>10}",
+            "{:<14} {:>7.3} {:>9.3} {:>5}/{:<3} {:>9} {:>10} {:>11.3} {:>10} {:>15} {:>10}",
             m.label,
             m.rho,
             m.rho_position,
@@ -269,7 +269,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if args.json {
         print!("{}", results_json(&outcome));
     } else {
-        table(&outcome);
+        table(
+            &outcome,
+            PositionLabels::of(experiment.system.as_ref()).unit(),
+        );
         let stages: Vec<String> = outcome
             .timings
             .iter()
