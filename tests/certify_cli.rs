@@ -29,7 +29,10 @@ fn the_forest_certifies_and_learning_shrinks_the_tube_without_retuning() {
     // The car's position coordinates are both in metres, so its position tube carries the
     // unit; ρ, on the state-space norm of mixed coordinates, never does.
     assert!(stdout.contains("ρ_position [m]"), "{stdout}");
-    assert!(!stdout.contains("ρ [") && !stdout.contains("ρ (m"), "{stdout}");
+    assert!(
+        !stdout.contains("ρ [") && !stdout.contains("ρ (m"),
+        "{stdout}"
+    );
     let doc: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("certificate.json")).unwrap(),
     )
