@@ -15,8 +15,9 @@ use std::sync::Arc;
 use cl1::ccm::metric_for_world;
 use cl1::certify::{DirectionMethod, Method, Suprema, TubeCertificate, rigour_line};
 use cl1::experiment::{
-    CertifyOverrides, DesignSearch, FrozenHyperparameters, certificate_json, certify_world,
-    plan_input_bound, search_design, space_for, with_prior_constants,
+    CertifyOverrides, DesignSearch, ExperimentCertificates, FrozenHyperparameters,
+    certificate_json, certify_world, plan_input_bound, search_design, space_for,
+    with_prior_constants,
 };
 use cl1::report::{PositionLabels, coordinate_label, write_file_atomically};
 use cl1::{Error, LearnedModel, Result};
@@ -306,6 +307,32 @@ fn print_candidates(search: &DesignSearch) {
     }
 }
 
+/// The tubes of every mode side by side (`position_unit` as in [`print`]).
+fn summary(certs: &ExperimentCertificates, position_unit: &str) {
+    println!(
+        "\n{:<16} {:>10} {:>14}",
+        "mode",
+        "ρ",
+        coordinate_label("ρ_position", position_unit)
+    );
+    println!(
+        "{:<16} {:>10.4} {:>14.4}",
+        "ccm (nominal)", certs.nominal_rho, certs.nominal_rho_position
+    );
+    println!(
+        "{:<16} {:>10.4} {:>14.4}",
+        "cl1", certs.prior.rho, certs.prior.rho_position
+    );
+    for (n, c) in &certs.batches {
+        println!(
+            "{:<16} {:>10.4} {:>14.4}",
+            format!("cl1_gp N = {n}"),
+            c.rho,
+            c.rho_position
+        );
+    }
+}
+
 /// Runs `cl1 certify`.
 pub fn run(
     world: &Path,
@@ -359,28 +386,7 @@ pub fn run(
         "\nmode ccm: nominal tube √(ᾱ/α̲)·r₀ = {:.4}, position {:.4} (no uncertainty assumed)",
         certs.nominal_rho, certs.nominal_rho_position
     );
-    println!(
-        "\n{:<16} {:>10} {:>14}",
-        "mode",
-        "ρ",
-        coordinate_label("ρ_position", &unit)
-    );
-    println!(
-        "{:<16} {:>10.4} {:>14.4}",
-        "ccm (nominal)", certs.nominal_rho, certs.nominal_rho_position
-    );
-    println!(
-        "{:<16} {:>10.4} {:>14.4}",
-        "cl1", certs.prior.rho, certs.prior.rho_position
-    );
-    for (n, c) in &certs.batches {
-        println!(
-            "{:<16} {:>10.4} {:>14.4}",
-            format!("cl1_gp N = {n}"),
-            c.rho,
-            c.rho_position
-        );
-    }
+    summary(&certs, &unit);
     println!("{}", rigour_line(certs.all()));
     let doc = certificate_json(&experiment, &certs);
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));

@@ -24,22 +24,7 @@ impl GeodesicSolver {
     /// free coefficients `z`; `+∞` if `W` is not positive definite somewhere on the curve.
     pub(super) fn evaluate(&mut self, metric: &Metric, use_trial: bool, with_grad: bool) -> f64 {
         let (n, d) = (self.n, self.settings.degree);
-        let z = if use_trial { &self.z_trial } else { &self.z };
-        for k in 2..=d {
-            self.coeffs[k * n..(k + 1) * n].copy_from_slice(&z[(k - 2) * n..(k - 1) * n]);
-        }
-        for i in 0..n {
-            let (mut even, mut odd) = (0.0, 0.0);
-            for k in 2..=d {
-                if k.is_multiple_of(2) {
-                    even += z[(k - 2) * n + i]
-                } else {
-                    odd += z[(k - 2) * n + i]
-                }
-            }
-            self.coeffs[i] = 0.5 * (self.x_end[i] + self.x_start[i]) - even;
-            self.coeffs[n + i] = 0.5 * (self.x_end[i] - self.x_start[i]) - odd;
-        }
+        self.load_coefficients(use_trial);
         if with_grad {
             self.full_grad.fill(0.0);
         }
@@ -104,6 +89,28 @@ impl GeodesicSolver {
             energy
         } else {
             f64::INFINITY
+        }
+    }
+
+    /// All coefficients `c_0..c_D` from the free ones `z` (or the trial `z`) and the end
+    /// points: `c_0 = (x + x_d)/2 − Σ_{k≥2 even} c_k`, `c_1 = (x − x_d)/2 − Σ_{k≥3 odd} c_k`.
+    fn load_coefficients(&mut self, use_trial: bool) {
+        let (n, d) = (self.n, self.settings.degree);
+        let z = if use_trial { &self.z_trial } else { &self.z };
+        for k in 2..=d {
+            self.coeffs[k * n..(k + 1) * n].copy_from_slice(&z[(k - 2) * n..(k - 1) * n]);
+        }
+        for i in 0..n {
+            let (mut even, mut odd) = (0.0, 0.0);
+            for k in 2..=d {
+                if k.is_multiple_of(2) {
+                    even += z[(k - 2) * n + i]
+                } else {
+                    odd += z[(k - 2) * n + i]
+                }
+            }
+            self.coeffs[i] = 0.5 * (self.x_end[i] + self.x_start[i]) - even;
+            self.coeffs[n + i] = 0.5 * (self.x_end[i] - self.x_start[i]) - odd;
         }
     }
 
