@@ -153,6 +153,24 @@ impl ModeRun {
     pub fn label(&self) -> String {
         label(self.mode, self.data_size)
     }
+
+    /// The mode's controller as its Monte Carlo runs use it, for a robot's loop: the CCM law
+    /// on the tracker's model and plan with `metric` ([`ExperimentOutcome::metric`]), the L1
+    /// augmentation of its design (none for `ccm`), at the experiment's control period
+    /// (1 ms without a `[controller]`). Its guarantee is the mode's certificate, under the
+    /// certificate's assumptions (among them the control period and the plant it was
+    /// certified for). See `framework/examples/robot_loop.rs`.
+    pub fn controller(
+        &self,
+        experiment: &Experiment,
+        metric: &Arc<Metric>,
+    ) -> Result<crate::l1::Cl1Controller> {
+        let period = experiment
+            .controller
+            .as_ref()
+            .map_or(1e-3, |c| c.control_period);
+        monte_carlo::tracking_controller(experiment, metric, &self.tracker, period)
+    }
 }
 
 pub(crate) fn label(mode: Mode, data_size: usize) -> String {

@@ -227,7 +227,7 @@ pub fn simulate_run(
 
 /// The mode's controller: the CCM law on the tracker's model and reference, with the L1
 /// augmentation of its design when it has one.
-fn tracking_controller(
+pub(crate) fn tracking_controller(
     experiment: &Experiment,
     metric: &Arc<Metric>,
     tracker: &Tracker,
