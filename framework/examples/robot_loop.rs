@@ -20,47 +20,16 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use cl1::experiment::{Experiment, RunOptions, Silent, TraceSelection, run_experiment};
-use cl1::numerics::{Rk4, wrap_angles};
 use cl1::pacer::{Pacer, Wait};
-use cl1::sim::{Controller, Monitor, TubeMonitor, TubeRecord, Verdict};
-use cl1::{ControlAffineSystem, Uncertainty};
-use nalgebra::{DMatrix, DVector};
+use cl1::sim::{Controller, Monitor, SimSettings, Simulator, TubeMonitor, TubeRecord, Verdict};
+use nalgebra::DVector;
 
-/// The robot this example drives: the true plant `ẋ = f(x) + B(x)(u + h(x))`, advanced over
-/// each elapsed period with the last input held (RK4 at the world's plant step).
+/// The robot this example drives: the world's true plant, held by a [`Simulator`] (RK4 at
+/// the plant step with the input held over each elapsed period, as the Monte Carlo runs).
 struct Robot {
-    system: Arc<dyn ControlAffineSystem>,
-    truth: Option<Arc<dyn Uncertainty>>,
+    plant: Simulator,
     x: DVector<f64>,
     u: DVector<f64>,
-    rk4: Rk4,
-    b: DMatrix<f64>,
-    h: DVector<f64>,
-    w: DVector<f64>,
-    plant_step: f64,
-}
-
-impl Robot {
-    /// Advances the robot by `periods` control periods of `period` seconds.
-    fn advance(&mut self, periods: u64, period: f64) {
-        let substeps = (period / self.plant_step).round().max(1.0) as usize;
-        let h_step = period / substeps as f64;
-        let (system, truth) = (&self.system, &self.truth);
-        let (b, h, w, u) = (&mut self.b, &mut self.h, &mut self.w, &self.u);
-        for _ in 0..periods as usize * substeps {
-            self.rk4.step(&mut self.x, h_step, |x, dx| {
-                system.f(x, dx);
-                system.b(x, b);
-                w.copy_from(u);
-                if let Some(truth) = truth {
-                    truth.h(x, h);
-                    *w += &*h;
-                }
-                dx.gemv(1.0, b, w, 1.0);
-            });
-        }
-        wrap_angles(&mut self.x, system.angle_coordinates());
-    }
 }
 
 /// What the loop measured.
@@ -125,22 +94,23 @@ fn run(world: &str, seconds: Option<f64>, wait: Wait) -> cl1::Result<bool> {
         .as_ref()
         .map_or(1e-3, |c| c.control_period);
     let tracker = &mode.tracker;
-    let system = Arc::clone(&experiment.system);
-    let (n, m) = (system.state_dim(), system.input_dim());
-    let mut robot = Robot {
-        system: Arc::clone(&system),
-        truth: experiment.truth.clone(),
-        x: tracker.reference.states().column(0).into_owned(),
-        u: DVector::zeros(m),
-        rk4: Rk4::new(n),
-        b: DMatrix::zeros(n, m),
-        h: DVector::zeros(m),
-        w: DVector::zeros(m),
-        plant_step: experiment.simulation.plant_step,
-    };
+    let system = &experiment.system;
     let duration = seconds.map_or(tracker.reference.duration(), |s| {
         s.min(tracker.reference.duration())
     });
+    let settings = SimSettings {
+        plant_step: experiment.simulation.plant_step,
+        control_period: period,
+        duration,
+        seed: 0,
+        measurement_noise_std: 0.0,
+        saturate_inputs: experiment.simulation.saturate_inputs,
+    };
+    let mut robot = Robot {
+        plant: Simulator::new(Arc::clone(system), experiment.truth.clone(), settings)?,
+        x: tracker.reference.states().column(0).into_owned(),
+        u: DVector::zeros(system.input_dim()),
+    };
     let periods = (duration / period).floor() as u64;
     let mut monitor = TubeMonitor::new(
         &tracker.reference,
@@ -193,9 +163,14 @@ fn drive(
             break;
         }
         // The robot moved on over every period since the last step, skipped ones included.
-        robot.advance(last.map_or(0, |l| tick.index - l), period);
-        last = Some(tick.index);
         let t = tick.index as f64 * period;
+        if let Some(l) = last {
+            let t_last = l as f64 * period;
+            robot
+                .plant
+                .hold(&mut robot.x, &robot.u, t_last, tick.index - l)?;
+        }
+        last = Some(tick.index);
         let started = Instant::now();
         controller.control(t, &robot.x, &mut u)?;
         let done = Instant::now();

@@ -332,4 +332,6 @@ fn waiting_for_the_next_period_does_not_allocate() {
             "{wait:?}: the sleep made the loop skip periods"
         );
     }
+    // As in every case here: no plugin library beside the counting allocator.
+    assert!(cl1::plugin::loaded_plugins().is_empty());
 }

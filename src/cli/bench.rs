@@ -53,6 +53,7 @@ use cl1::{
 use nalgebra::{DMatrix, DVector};
 use serde_json::json;
 
+use super::quantiles::quantiles;
 use super::{bench_paced, machine_gaps};
 
 const CAR_METRIC: &str = include_str!("../../worlds/metrics/dubins_car.json");
@@ -137,21 +138,6 @@ impl Controller for Timed {
         self.times.push(t);
         Ok(())
     }
-}
-
-fn percentile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * q).round() as usize]
-}
-
-/// `(median, p99, max)` of `samples`.
-fn quantiles(samples: &[f64]) -> (f64, f64, f64) {
-    let mut v = samples.to_vec();
-    (
-        percentile(&mut v, 0.5),
-        percentile(&mut v, 0.99),
-        percentile(&mut v, 1.0),
-    )
 }
 
 fn metric(text: &str) -> Result<Arc<Metric>> {

@@ -14,6 +14,8 @@ use std::time::{Duration, Instant};
 
 use serde_json::json;
 
+use super::quantiles::quantiles;
+
 /// Two consecutive clock reads further apart than this are a gap (ns).
 pub const THRESHOLD_NS: u64 = 1_000;
 
@@ -57,15 +59,6 @@ pub fn measure(seconds: f64, capacity: usize) -> Gaps {
     }
 }
 
-/// The `q`-quantile of `v` (sorted in place; `0` when empty).
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * q).round() as usize]
-}
-
 impl Gaps {
     /// Gaps per second.
     pub fn rate(&self) -> f64 {
@@ -79,33 +72,27 @@ impl Gaps {
 
     /// `(median, p99, max)` of the gaps' lengths (ns).
     pub fn length_quantiles(&self) -> (f64, f64, f64) {
-        let mut v = self.lengths.clone();
-        (
-            quantile(&mut v, 0.5),
-            quantile(&mut v, 0.99),
-            quantile(&mut v, 1.0),
-        )
+        quantiles(&self.lengths)
     }
 
     /// The median spacing between the starts of consecutive gaps (ns; `0` with fewer than
     /// two): a periodic interruption shows as its period.
     pub fn median_spacing(&self) -> f64 {
-        let mut d: Vec<f64> = self.starts.windows(2).map(|w| w[1] - w[0]).collect();
-        quantile(&mut d, 0.5)
+        let d: Vec<f64> = self.starts.windows(2).map(|w| w[1] - w[0]).collect();
+        quantiles(&d).0
     }
 
     /// The largest gap that would land in a window of `window_ns` (ns): what a computation of
     /// that length absorbs at worst here (gaps closer together than the window add up).
     pub fn worst_in_window(&self, window_ns: f64) -> f64 {
         let (mut worst, mut sum, mut first) = (0.0f64, 0.0, 0);
-        for (k, (&s, &l)) in self.starts.iter().zip(&self.lengths).enumerate() {
+        for (&s, &l) in self.starts.iter().zip(&self.lengths) {
             sum += l;
             while s - self.starts[first] > window_ns {
                 sum -= self.lengths[first];
                 first += 1;
             }
             worst = worst.max(sum);
-            debug_assert!(first <= k);
         }
         worst
     }

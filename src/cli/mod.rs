@@ -12,6 +12,7 @@ mod metric;
 mod plan;
 mod plugin_new;
 mod plugins;
+mod quantiles;
 mod render;
 mod run;
 mod shard;

@@ -154,12 +154,13 @@ impl ModeRun {
         label(self.mode, self.data_size)
     }
 
-    /// The mode's controller as its Monte Carlo runs use it, for a robot's loop: the CCM law
-    /// on the tracker's model and plan with `metric` ([`ExperimentOutcome::metric`]), the L1
-    /// augmentation of its design (none for `ccm`), at the experiment's control period
-    /// (1 ms without a `[controller]`). Its guarantee is the mode's certificate, under the
-    /// certificate's assumptions (among them the control period and the plant it was
-    /// certified for). See `framework/examples/robot_loop.rs`.
+    /// The mode's controller, built as its Monte Carlo runs build theirs (the same function;
+    /// `framework/tests/mode_controller.rs` replays a run with it), for a robot's loop: the
+    /// CCM law on the tracker's model and plan with `metric` ([`ExperimentOutcome::metric`]),
+    /// the L1 augmentation of its design (none for `ccm`), at the experiment's control period
+    /// (1 ms without a `[controller]`). The mode's certificate was computed for this
+    /// controller on the world's plant at that period, not for another plant or period. See
+    /// `framework/examples/robot_loop.rs`.
     pub fn controller(
         &self,
         experiment: &Experiment,

@@ -254,15 +254,8 @@ impl Simulator {
             if step >= total_steps {
                 break;
             }
-            self.plant_step(&mut x, &u);
-            wrap_angles(&mut x, &angles);
             step += 1;
-            if x.iter().any(|v| !v.is_finite()) {
-                return Err(Error::NonFiniteState {
-                    time: step as f64 * h,
-                    state: x.iter().copied().collect(),
-                });
-            }
+            self.advance(&mut x, &u, step as f64 * h)?;
         }
         let k = times.len();
         Ok(SimRecord {
@@ -284,6 +277,38 @@ impl Simulator {
                 *v += self.settings.measurement_noise_std * z;
             }
         }
+    }
+
+    /// Advances the true plant from `x` at time `t` over `periods` control periods with `u`
+    /// held, as [`Simulator::run`] does between two control steps (RK4 at the plant step,
+    /// angles wrapped after each step, a non-finite state an error): the robot a real-time
+    /// loop drives when there is none (`framework/examples/robot_loop.rs`).
+    pub fn hold(
+        &mut self,
+        x: &mut DVector<f64>,
+        u: &DVector<f64>,
+        t: f64,
+        periods: u64,
+    ) -> Result<()> {
+        let h = self.settings.plant_step;
+        let steps = periods as usize * self.steps_per_control;
+        for k in 1..=steps {
+            self.advance(x, u, t + k as f64 * h)?;
+        }
+        Ok(())
+    }
+
+    /// One plant step to time `t_after`, the angles wrapped; a non-finite state is an error.
+    fn advance(&mut self, x: &mut DVector<f64>, u: &DVector<f64>, t_after: f64) -> Result<()> {
+        self.plant_step(x, u);
+        wrap_angles(x, self.system.angle_coordinates());
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteState {
+                time: t_after,
+                state: x.iter().copied().collect(),
+            });
+        }
+        Ok(())
     }
 
     /// One RK4 step of `ẋ = f(x) + B(x)(u + h(x))` with `u` held.
