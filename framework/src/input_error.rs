@@ -52,3 +52,61 @@ impl fmt::Display for SpecError {
 }
 
 impl std::error::Error for SpecError {}
+
+/// The longest value a message quotes whole (characters); longer ones are elided.
+pub const MAX_QUOTED_CHARS: usize = 80;
+
+/// `text` whole when it has at most [`MAX_QUOTED_CHARS`] characters, otherwise its first 60
+/// and last 15 characters around `…` and the number left out, so that no message carries a
+/// megabyte of someone's file.
+pub fn elide(text: &str) -> String {
+    let count = text.chars().count();
+    if count <= MAX_QUOTED_CHARS {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(60).collect();
+    let tail: String = text.chars().skip(count - 15).collect();
+    format!("{head}…({} characters)…{tail}", count - 75)
+}
+
+/// `message` as one line: line breaks and tabs become spaces, control characters `?`, and
+/// every whitespace-separated word longer than [`MAX_QUOTED_CHARS`] characters is elided
+/// ([`elide`]). Every error the command line prints goes through it.
+pub fn one_line(message: &str) -> String {
+    let flat: String = message
+        .trim()
+        .chars()
+        .map(|c| match c {
+            '\n' | '\r' | '\t' => ' ',
+            c if c.is_control() => '?',
+            c => c,
+        })
+        .collect();
+    if flat.chars().count() <= MAX_QUOTED_CHARS {
+        return flat;
+    }
+    flat.split(' ').map(elide).collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_values_are_elided_and_messages_are_one_line() {
+        let digits = "9".repeat(1_000_000);
+        let m = one_line(&format!(
+            "data.csv:2: column `x`: expected a number, got `{digits}`"
+        ));
+        assert!(m.len() < 200, "{} bytes", m.len());
+        assert!(m.starts_with("data.csv:2: column `x`: expected a number, got `999"));
+        // The word is the million digits between two backticks: 1 000 002 characters.
+        assert!(m.contains("…(999927 characters)…"), "{m}");
+        assert_eq!(one_line("a\nb\tc\u{7}"), "a b c?");
+        let short = "x".repeat(MAX_QUOTED_CHARS);
+        assert_eq!(elide(&short), short);
+        // Multi-byte characters are counted as characters, never split.
+        let wide = "é".repeat(100);
+        assert_eq!(elide(&wide).chars().filter(|&c| c == 'é').count(), 75);
+    }
+}

@@ -349,6 +349,9 @@ pub fn run(
         suprema: suprema.map(str::to_string),
     }
     .apply(&mut experiment, ["--epsilon", "--rho-a", "--suprema"])?;
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));
+    // Before any work: the directory must be absent, empty or cl1's, and writable.
+    cl1::report::output_dir::check_destination(&dir)?;
     let certs = certify_world(&experiment)?;
     let h = certs.hyperparameters.clone();
     println!(
@@ -389,8 +392,7 @@ pub fn run(
     summary(&certs, &unit);
     println!("{}", rigour_line(certs.all()));
     let doc = certificate_json(&experiment, &certs);
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    cl1::report::output_dir::prepare_in_place(&dir)?;
     let path = dir.join("certificate.json");
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| Error::setting("certificate", e.to_string()))?;

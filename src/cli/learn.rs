@@ -315,6 +315,12 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
         None
     };
     let predict_at = prediction_inputs(args, d)?;
+    for path in [&args.out, &args.hyper_out, &args.bound_out]
+        .into_iter()
+        .flatten()
+    {
+        cl1::report::output_dir::check_file_destination(path)?;
+    }
     let fitted = (0..m)
         .map(|i| {
             let yi = y.column(i).into_owned();

@@ -205,6 +205,7 @@ fn print_verification(report: &cl1::ccm::Verification) {
 /// `cl1 metric synth`.
 pub fn synth(opts: &SynthOptions, out: &Path) -> Result<ExitCode> {
     let system = system_by_name(&opts.system)?;
+    cl1::report::output_dir::check_file_destination(out)?;
     if let Some(note) = cl1::input_matrix::finite_difference_note(&*system) {
         println!("note: {note}");
     }
@@ -474,6 +475,7 @@ pub fn eval(metric_path: &Path, states_path: &Path, out: &Path) -> Result<ExitCo
     let (metric, _) = Metric::load(metric_path)?;
     let n = metric.state_dim();
     let states = read_states(states_path, n)?;
+    cl1::report::output_dir::check_file_destination(out)?;
     let mut csv = String::new();
     let mut header: Vec<String> = Vec::new();
     for r in 0..n {

@@ -4,9 +4,11 @@ mod bench;
 mod bench_paced;
 mod certify;
 mod check;
+pub mod exit;
 mod learn;
 mod learn_report;
 mod machine_gaps;
+pub mod memory;
 mod merge;
 mod metric;
 mod plan;
@@ -235,8 +237,81 @@ enum MetricCommand {
     },
 }
 
-/// Runs one command.
-pub fn run(cli: Cli) -> cl1::Result<ExitCode> {
+/// A command-line usage error printed as one line (help and version are printed whole);
+/// returns the exit status (2 for an error, 0 for help and version).
+pub fn usage_error(e: &clap::Error) -> u8 {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return u8::try_from(e.exit_code()).unwrap_or(2);
+    }
+    let text = e.render().to_string();
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let first = lines.next().unwrap_or("error: bad arguments").to_string();
+    let mut line = first;
+    let rest: Vec<&str> = lines.collect();
+    for tip in rest.iter().filter(|l| l.starts_with("tip:")) {
+        line.push_str(&format!(" ({tip})"));
+    }
+    // `Usage: cl1 learn [OPTIONS]` → `cl1 learn --help`.
+    let command: Vec<&str> = rest
+        .iter()
+        .find_map(|l| l.strip_prefix("Usage: "))
+        .map(|u| {
+            u.split_whitespace()
+                .take_while(|w| !w.starts_with(['[', '<', '-']))
+                .collect()
+        })
+        .unwrap_or_else(|| vec!["cl1"]);
+    line.push_str(&format!("; see `{} --help`", command.join(" ")));
+    eprintln!("{}", cl1::input_error::one_line(&line));
+    u8::try_from(e.exit_code()).unwrap_or(2)
+}
+
+/// The status of an [`ExitCode`] (std keeps the number private; the commands use only
+/// `ExitCode::SUCCESS` and `ExitCode::from(n)`, which compare equal to themselves).
+fn status_of(code: ExitCode) -> u8 {
+    (0..=u8::MAX)
+        .find(|&n| ExitCode::from(n) == code)
+        .unwrap_or(1)
+}
+
+/// Runs one command; returns its exit status.
+pub fn run(cli: Cli) -> cl1::Result<u8> {
+    command(cli).map(status_of)
+}
+
+/// The worker threads of a command that computes (and so maps OpenBLAS's buffers and a malloc
+/// arena per thread), `None` for one that only reads and draws.
+fn computing_threads(command: Option<&Command>) -> Option<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, usize::from);
+    match command {
+        None => Some(cores),
+        Some(Command::Run(args)) => Some(args.jobs.unwrap_or(cores)),
+        Some(
+            Command::Bench { .. }
+            | Command::Certify { .. }
+            | Command::Learn(_)
+            | Command::Merge { .. }
+            | Command::Plan { .. },
+        ) => Some(cores),
+        Some(Command::Metric { command }) => {
+            (!matches!(command, MetricCommand::Eval { .. })).then_some(cores)
+        }
+        Some(Command::Check { .. } | Command::Plugins { .. } | Command::Render { .. }) => None,
+    }
+}
+
+/// Dispatches one command.
+fn command(cli: Cli) -> cl1::Result<ExitCode> {
+    if let Some(threads) = computing_threads(cli.command.as_ref()) {
+        memory::check_address_space(threads)?;
+    }
     let libraries = cli
         .plugins
         .iter()

@@ -23,6 +23,7 @@ pub fn run(
 ) -> cl1::Result<ExitCode> {
     let experiment = super::trust::load_world(world)?;
     experiment.require(cl1::spec::Command::Plan)?;
+    cl1::report::output_dir::check_destination(out)?;
     let WorldPlan {
         plan,
         planner,

@@ -13,7 +13,7 @@
 use std::path::{Component, Path, PathBuf};
 use std::process::ExitCode;
 
-use cl1::report::{write_dir_atomically, write_file_atomically};
+use cl1::report::{write_file_atomically, write_new_dir_atomically};
 use cl1::{Error, Result};
 
 const CARGO_TOML: &str = include_str!("plugin_template/Cargo.toml.tmpl");
@@ -340,7 +340,7 @@ fn crate_directory(
 
 /// Writes the scaffold's files into `dir`, all or none (a temporary directory renamed).
 fn write_scaffold(dir: &Path, scaffold: &Scaffold) -> Result<()> {
-    write_dir_atomically(dir, |tmp| {
+    write_new_dir_atomically(dir, |tmp| {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;

@@ -8,6 +8,7 @@ use cl1::report::{FigureFormat, PositionLabels, WorldFigure};
 /// Draws the world of a validated world file to `out`.
 pub fn run(world: &Path, out: &Path) -> cl1::Result<ExitCode> {
     FigureFormat::from_path(out)?;
+    cl1::report::output_dir::check_file_destination(out)?;
     let experiment = super::trust::load_world(world)?;
     let title = format!("{} ({})", experiment.name, experiment.system.name());
     WorldFigure::new(

@@ -257,6 +257,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));
+    // Before any work: the directory must be absent, empty or cl1's, and writable.
+    cl1::report::output_dir::check_destination(&out)?;
     let quiet = args.quiet || args.json;
     let bars = Bars {
         current: Mutex::new(None),

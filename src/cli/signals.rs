@@ -38,9 +38,10 @@ pub fn install() {
     drop(spawned);
 }
 
-/// Removes this process's temporaries and exits with the signal's status.
+/// Removes this process's temporaries and exits with the signal's status, without waiting for
+/// any other thread (one stuck in a library would otherwise keep the process alive).
 fn stop_now(signal: i32) -> ! {
     cl1::report::remove_live_temporaries();
     eprintln!("error: interrupted by signal {signal}; nothing was written");
-    std::process::exit(i32::from(cl1::interrupt::exit_status(signal)));
+    super::exit::now(cl1::interrupt::exit_status(signal))
 }

@@ -123,10 +123,12 @@ pub fn remove_stale_temporaries(dest: &Path) -> Vec<PathBuf> {
             continue;
         }
         let p = entry.path();
-        let gone = if p.is_dir() {
-            std::fs::remove_dir_all(&p)
-        } else {
-            std::fs::remove_file(&p)
+        let gone = match std::fs::symlink_metadata(&p) {
+            // A directory goes only when it is cl1's (marked, or empty: a temporary whose
+            // writer died before its marker); a user's look-alike stays.
+            Ok(m) if m.is_dir() => remove_if_ours(&p),
+            Ok(m) if m.is_file() => std::fs::remove_file(&p),
+            _ => continue,
         };
         if gone.is_ok() {
             removed.push(p);
@@ -185,10 +187,44 @@ pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Calls `write(tmp)` to fill a temporary sibling directory of `dir`, then renames it to
-/// `dir` (replacing an existing `dir`, which is moved aside first and removed after). On
-/// failure (or a stop request) the temporary directory is removed and `dir` is untouched.
-/// Missing parents of `dir` are created.
+/// `dir`. The directory is marked as cl1's ([`MARKER`](super::output_dir::MARKER)); an
+/// existing `dir` is replaced only when it is empty or cl1's own
+/// ([`check_destination`](super::output_dir::check_destination), checked before the work and
+/// again before the rename): it is moved aside first and removed after. On failure (or a stop
+/// request) the temporary directory is removed and `dir` is untouched. Missing parents of
+/// `dir` are created.
 pub fn write_dir_atomically(dir: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    publish_dir(dir, Publish::ReplaceOwn, write)
+}
+
+/// Like [`write_dir_atomically`] for a directory that must not exist yet (a scaffolded crate):
+/// nothing is ever replaced, and no marker is written.
+pub fn write_new_dir_atomically(dir: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    publish_dir(dir, Publish::CreateOnly, write)
+}
+
+/// What publishing may do to an existing destination.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Publish {
+    /// Replace an empty or cl1-marked directory; the result is marked.
+    ReplaceOwn,
+    /// Refuse any existing path; the result is not marked.
+    CreateOnly,
+}
+
+fn check_publishable(dir: &Path, mode: Publish) -> Result<()> {
+    match mode {
+        Publish::ReplaceOwn => super::output_dir::check_destination(dir),
+        Publish::CreateOnly if std::fs::symlink_metadata(dir).is_ok() => Err(Error::setting(
+            "output directory",
+            format!("{} exists already; nothing was written", dir.display()),
+        )),
+        Publish::CreateOnly => Ok(()),
+    }
+}
+
+fn publish_dir(dir: &Path, mode: Publish, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    check_publishable(dir, mode)?;
     let parent = parent_of(dir);
     std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     remove_stale_temporaries(dir);
@@ -199,18 +235,24 @@ pub fn write_dir_atomically(dir: &Path, write: impl FnOnce(&Path) -> Result<()>)
         .tempdir_in(parent)
         .map_err(|e| Error::io(parent, e))?;
     let _live = LiveGuard::new(tmp.path());
+    if mode == Publish::ReplaceOwn {
+        // First, so that even a leftover of a killed process is recognisably cl1's.
+        super::output_dir::write_marker(tmp.path())?;
+    }
     write(tmp.path())?;
     crate::interrupt::check()?;
+    // The destination may have changed during the work: checked again.
+    check_publishable(dir, mode)?;
     // From here the directory is ours to rename; on failure it is removed by hand.
     let tmp = tmp.keep();
-    let published = if dir.exists() {
+    let published = if std::fs::symlink_metadata(dir).is_ok() {
         let old = dir.with_file_name(format!(".{}.{}.old", stem_of(dir), std::process::id()));
-        let _ = std::fs::remove_dir_all(&old);
+        let _ = remove_if_ours(&old);
         std::fs::rename(dir, &old)
             .map_err(|e| Error::io(dir, e))
             .and_then(|()| std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e)))
             .map(|()| {
-                let _ = std::fs::remove_dir_all(&old);
+                let _ = remove_if_ours(&old);
             })
     } else {
         std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))
@@ -219,6 +261,19 @@ pub fn write_dir_atomically(dir: &Path, write: impl FnOnce(&Path) -> Result<()>)
         let _ = std::fs::remove_dir_all(&tmp);
     }
     published
+}
+
+/// Removes the directory `p` only when it is cl1's (marked) or empty; anything else stays.
+fn remove_if_ours(p: &Path) -> std::io::Result<()> {
+    let meta = std::fs::symlink_metadata(p)?;
+    if !meta.is_dir() {
+        return Err(std::io::Error::other("not a directory cl1 wrote"));
+    }
+    if super::output_dir::is_cl1_output(p) {
+        std::fs::remove_dir_all(p)
+    } else {
+        std::fs::remove_dir(p)
+    }
 }
 
 #[cfg(test)]
@@ -258,6 +313,39 @@ mod tests {
     }
 
     #[test]
+    fn only_cl1s_own_directories_are_replaced() {
+        let root = tempfile::tempdir().unwrap();
+        let users = root.path().join("thesis");
+        std::fs::create_dir(&users).unwrap();
+        std::fs::write(users.join("chapter.tex"), b"keep").unwrap();
+        let write = |d: &Path| std::fs::write(d.join("a"), b"1").map_err(|e| Error::io(d, e));
+        let refused = write_dir_atomically(&users, write).unwrap_err();
+        assert!(refused.is_bad_input(), "{refused}");
+        assert_eq!(std::fs::read(users.join("chapter.tex")).unwrap(), b"keep");
+        assert!(!users.join("a").exists());
+        // Nothing is left beside it either (no temporary, no `.old`).
+        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
+        let file = root.path().join("data.json");
+        std::fs::write(&file, b"{}").unwrap();
+        assert!(write_dir_atomically(&file, write).is_err());
+        assert_eq!(std::fs::read(&file).unwrap(), b"{}");
+        // A directory cl1 wrote is replaced, and carries the marker.
+        let out = root.path().join("results");
+        write_dir_atomically(&out, write).unwrap();
+        assert!(crate::report::output_dir::is_cl1_output(&out));
+        write_dir_atomically(&out, |d| {
+            std::fs::write(d.join("b"), b"2").map_err(|e| Error::io(d, e))
+        })
+        .unwrap();
+        assert!(out.join("b").exists() && !out.join("a").exists());
+        // A scaffold never replaces anything and is not marked.
+        let new = root.path().join("crate");
+        write_new_dir_atomically(&new, write).unwrap();
+        assert!(!crate::report::output_dir::is_cl1_output(&new));
+        assert!(write_new_dir_atomically(&new, write).is_err());
+    }
+
+    #[test]
     fn temporary_names_are_recognised_with_their_pid() {
         assert_eq!(
             temporary_pid(".results.123.AbC9x.tmp", "results"),
@@ -283,7 +371,12 @@ mod tests {
         child.wait().unwrap();
         let stale = root.path().join(format!(".results.{dead}.Zx81kq.tmp"));
         std::fs::create_dir(&stale).unwrap();
+        crate::report::output_dir::write_marker(&stale).unwrap();
         std::fs::write(stale.join("half.csv"), b"1,2").unwrap();
+        // A directory of the user's that only looks like a leftover (no marker) stays.
+        let look_alike = root.path().join(format!(".results.{dead}.Qw12er.tmp"));
+        std::fs::create_dir(&look_alike).unwrap();
+        std::fs::write(look_alike.join("thesis.tex"), b"keep").unwrap();
         let live = root
             .path()
             .join(format!(".results.{}.Ab12cd.tmp", std::process::id()));
@@ -296,6 +389,10 @@ mod tests {
         .unwrap();
         assert!(!stale.exists(), "the dead process's temporary is removed");
         assert!(live.exists(), "a live process's temporary is kept");
+        assert!(
+            look_alike.join("thesis.tex").exists(),
+            "an unmarked directory is kept"
+        );
         assert!(unrelated.exists());
         assert!(out.join("a").exists());
     }

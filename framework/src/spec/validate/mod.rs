@@ -85,8 +85,8 @@ fn check_system(ctx: &Context<'_>, file: &WorldFile) -> Result<(SystemRef, Optio
 
 /// Checks everything and builds the [`Experiment`].
 pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Result<Experiment> {
-    if file.name.trim().is_empty() {
-        return Err(ctx.err("name", "expected a non-empty experiment name"));
+    if let Err(why) = crate::report::output_dir::check_name(&file.name) {
+        return Err(ctx.err("name", why));
     }
     let lim = file.limits;
     if let Some((key, value)) = lim.first_invalid() {
