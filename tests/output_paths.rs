@@ -151,17 +151,26 @@ mod memory_limits {
 
     /// Runs the binary under an address-space limit of `mib` MiB.
     fn limited(cwd: &Path, mib: u64, args: &[&str]) -> Output {
-        let bytes = mib << 20;
+        with_limit(cwd, libc::RLIMIT_AS, mib << 20, args)
+    }
+
+    /// Runs the binary with resource `resource` limited to `value`.
+    fn with_limit(
+        cwd: &Path,
+        resource: libc::__rlimit_resource_t,
+        value: u64,
+        args: &[&str],
+    ) -> Output {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_cl1"));
         cmd.args(args).current_dir(cwd);
         // SAFETY: setrlimit is async-signal-safe; the closure allocates nothing.
         unsafe {
             cmd.pre_exec(move || {
                 let lim = libc::rlimit {
-                    rlim_cur: bytes,
-                    rlim_max: bytes,
+                    rlim_cur: value,
+                    rlim_max: value,
                 };
-                if libc::setrlimit(libc::RLIMIT_AS, &lim) == 0 {
+                if libc::setrlimit(resource, &lim) == 0 {
                     Ok(())
                 } else {
                     Err(std::io::Error::last_os_error())
@@ -191,6 +200,22 @@ mod memory_limits {
             );
             refused(&o, 2, &["address-space limit", &format!("{mib} MiB")]);
         }
+        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn too_few_open_files_is_one_line_before_any_work() {
+        // With 6 descriptors the forest failed at its third figure with plotters' Debug
+        // chain (exit 1) and could not remove its 2 MB temporary directory.
+        let root = tempfile::tempdir().unwrap();
+        let forest = common::repo_root().join("worlds/dubins_forest.toml");
+        let o = with_limit(
+            root.path(),
+            libc::RLIMIT_NOFILE,
+            6,
+            &["run", forest.to_str().unwrap(), "--out", "o", "--runs", "1"],
+        );
+        refused(&o, 2, &["open-file limit", "6 files"]);
         assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 0);
     }
 

@@ -10,6 +10,7 @@ mod learn_report;
 mod machine_gaps;
 pub mod memory;
 mod merge;
+mod open_files;
 mod metric;
 mod plan;
 mod plugin_new;
@@ -309,6 +310,7 @@ fn computing_threads(command: Option<&Command>) -> Option<usize> {
 
 /// Dispatches one command.
 fn command(cli: Cli) -> cl1::Result<ExitCode> {
+    open_files::check()?;
     if let Some(threads) = computing_threads(cli.command.as_ref()) {
         memory::check_address_space(threads)?;
     }

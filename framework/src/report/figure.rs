@@ -17,24 +17,43 @@ pub(crate) trait Drawing {
     ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>>;
 }
 
-/// Writes `drawing` at `size` pixels to `path` (PNG or SVG by extension), atomically.
+/// Writes `drawing` at `size` pixels to `path` (PNG or SVG by extension), atomically. The
+/// figure is drawn in memory and then written, so a drawing failure is a figure error and a
+/// failed write an I/O error naming the file (`Too many open files`, `No space left`).
 pub(crate) fn save_drawing(path: &Path, size: (u32, u32), drawing: &impl Drawing) -> Result<()> {
     let format = FigureFormat::from_path(path)?;
     ensure_fonts();
-    super::atomic::write_atomically(path, |tmp| {
-        let drawn = match format {
-            FigureFormat::Png => drawing
-                .draw_on(&BitMapBackend::new(tmp, size).into_drawing_area())
-                .map_err(|e| e.to_string()),
-            FigureFormat::Svg => drawing
-                .draw_on(&SVGBackend::new(tmp, size).into_drawing_area())
-                .map_err(|e| e.to_string()),
-        };
-        drawn.map_err(|message| Error::Figure {
-            path: path.to_path_buf(),
-            message,
-        })
-    })
+    let figure_error = |message: String| Error::Figure {
+        path: path.to_path_buf(),
+        message,
+    };
+    let bytes = match format {
+        FigureFormat::Png => {
+            let (w, h) = size;
+            let mut pixels = vec![0u8; 3 * w as usize * h as usize];
+            drawing
+                .draw_on(&BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area())
+                .map_err(|e| figure_error(e.to_string()))?;
+            let mut png = Vec::new();
+            image::ImageEncoder::write_image(
+                image::codecs::png::PngEncoder::new(&mut png),
+                &pixels,
+                w,
+                h,
+                image::ColorType::Rgb8,
+            )
+            .map_err(|e| figure_error(format!("PNG encoding failed: {e}")))?;
+            png
+        }
+        FigureFormat::Svg => {
+            let mut svg = String::new();
+            drawing
+                .draw_on(&SVGBackend::with_string(&mut svg, size).into_drawing_area())
+                .map_err(|e| figure_error(e.to_string()))?;
+            svg.into_bytes()
+        }
+    };
+    super::atomic::write_file_atomically(path, &bytes)
 }
 
 /// The areas of `panels` equal panels of `root`, stacked (`vertical`) or side by side.
