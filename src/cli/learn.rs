@@ -95,7 +95,8 @@ pub struct LearnArgs {
     /// Where the bound's suprema and constants go (JSON).
     #[arg(long)]
     bound_out: Option<PathBuf>,
-    /// Memory the exact GP may use (e.g. 8G, 512M; default: half the physical memory). The
+    /// Memory the exact GP may use (e.g. 8G, 512M: powers of 1024; 500MB: powers of 1000;
+    /// default: half the physical memory). The
     /// Gram matrix is N² doubles; inputs needing more are refused before any allocation.
     #[arg(long, value_name = "SIZE")]
     max_memory: Option<String>,

@@ -49,8 +49,9 @@ pub fn default_memory_limit() -> (u128, &'static str) {
     }
 }
 
-/// A size such as `512M`, `8G`, `1.5T` or `1000000` (bytes); the suffixes `K`, `M`, `G`,
-/// `T` (optionally followed by `B` or `iB`) are powers of 1024.
+/// A size such as `512M`, `8G`, `1.5T`, `500MB` or `1000000` (bytes). The suffixes `K`, `M`,
+/// `G`, `T` and `KiB` … `TiB` are powers of 1024 (as in `ulimit` and `free`); `KB` … `TB` are
+/// powers of 1000, the units [`format_bytes`] prints.
 pub fn parse_memory_size(text: &str) -> Result<u128> {
     let t = text.trim();
     let split = t
@@ -59,10 +60,14 @@ pub fn parse_memory_size(text: &str) -> Result<u128> {
     let (number, unit) = t.split_at(split);
     let scale: u128 = match unit.trim().to_ascii_uppercase().as_str() {
         "" | "B" => 1,
-        "K" | "KB" | "KIB" => 1 << 10,
-        "M" | "MB" | "MIB" => 1 << 20,
-        "G" | "GB" | "GIB" => 1 << 30,
-        "T" | "TB" | "TIB" => 1 << 40,
+        "K" | "KIB" => 1 << 10,
+        "M" | "MIB" => 1 << 20,
+        "G" | "GIB" => 1 << 30,
+        "T" | "TIB" => 1 << 40,
+        "KB" => 1_000,
+        "MB" => 1_000_000,
+        "GB" => 1_000_000_000,
+        "TB" => 1_000_000_000_000,
         _ => 0,
     };
     match number.parse::<f64>() {
@@ -71,7 +76,10 @@ pub fn parse_memory_size(text: &str) -> Result<u128> {
         }
         _ => Err(Error::setting(
             "--max-memory",
-            format!("expected a positive size such as 512M, 8G or 1000000 (bytes), got `{text}`"),
+            format!(
+                "expected a positive size such as 512M or 8G (powers of 1024), 500MB (powers of 1000) or 1000000 (bytes), got `{}`",
+                crate::input_error::elide(text)
+            ),
         )),
     }
 }
@@ -97,6 +105,10 @@ mod tests {
         assert_eq!(parse_memory_size("1.5k").unwrap(), 1536);
         assert_eq!(parse_memory_size("100").unwrap(), 100);
         assert_eq!(parse_memory_size("2 GiB").unwrap(), 2 << 30);
+        // M is a mebibyte, MB a megabyte (the unit of the messages).
+        assert_eq!(parse_memory_size("100M").unwrap(), 100 << 20);
+        assert_eq!(parse_memory_size("100MB").unwrap(), 100_000_000);
+        assert_eq!(format_bytes(parse_memory_size("100MB").unwrap()), "100.0 MB");
         for bad in ["", "-1G", "0", "8Q", "G", "nan"] {
             assert!(parse_memory_size(bad).is_err(), "{bad}");
         }
