@@ -21,10 +21,12 @@ create_exception!(
 
 /// `e` as `BadInput` when [`cl1::Error::is_bad_input`], else as `Cl1Error`.
 pub fn to_py(e: cl1::Error) -> PyErr {
+    // The command line's one line: long values elided, no line breaks.
+    let message = cl1::input_error::one_line(&e.to_string());
     if e.is_bad_input() {
-        BadInput::new_err(e.to_string())
+        BadInput::new_err(message)
     } else {
-        Cl1Error::new_err(e.to_string())
+        Cl1Error::new_err(message)
     }
 }
 
