@@ -1,7 +1,9 @@
 //! Sharded Monte Carlo (issue #19): `cl1 run --shard K/N` and `cl1 merge` give the outputs of
 //! a single `cl1 run` byte for byte — results.json, runs.csv, every kept trace and every
 //! figure — for several N, with the plan shipped or recomputed by each shard; and a split that
-//! is incomplete, repeated or of another plan is refused.
+//! is incomplete, repeated or of another plan is refused (issue #28: as is a shard count above
+//! the runs, a shard field out of range and a partial edited after its shard wrote it, each
+//! with one line and exit 2 — never a panic or an allocation sized by the count).
 
 mod common;
 
@@ -168,4 +170,119 @@ fn an_incomplete_repeated_or_foreign_split_is_refused_and_nothing_is_written() {
     let bad = cl1(&["run", WORLD, "--shard", "3/2", "--quiet"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--shard"));
+
+    // Issue #28: a shard count above the runs per mode is refused before any work (it was
+    // accepted, and merge then panicked or aborted allocating `count` flags).
+    for shard in ["1/18446744073709551615", "1/1000000000000", "3/3"] {
+        let other = t.join("too_many");
+        let r = cl1(&[&base[..], &["--shard", shard, "--out", s(&other)]].concat());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{shard}: {err}");
+        assert!(
+            err.contains("--shard") && err.contains("at most 2"),
+            "{err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(!other.exists());
+    }
+
+    // Issue #28: partials edited after their shard wrote them. Each edit is merged with the
+    // untouched other shard and refused with one line naming the file.
+    let text = std::fs::read_to_string(a.join("partial.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let edit = |name: &str, f: &dyn Fn(&mut serde_json::Value)| {
+        let dir = t.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::copy(a.join("plan.json"), dir.join("plan.json")).unwrap();
+        let mut v = json.clone();
+        f(&mut v);
+        std::fs::write(dir.join("partial.json"), v.to_string()).unwrap();
+        dir
+    };
+    let set = |field: &'static str, key: &'static str, value: serde_json::Value| {
+        move |v: &mut serde_json::Value| v[field][key] = value.clone()
+    };
+    let cases: Vec<(std::path::PathBuf, &str)> = vec![
+        (
+            edit("index0", &set("shard", "index", 0.into())),
+            "shard.index",
+        ),
+        (
+            edit("index3", &set("shard", "index", 3.into())),
+            "shard.index",
+        ),
+        (
+            edit(
+                "count_huge",
+                &set("shard", "count", 1_000_000_000_000_000_000u64.into()),
+            ),
+            "shard.count",
+        ),
+        (
+            edit("count_float", &set("shard", "count", 1e18.into())),
+            "partial.json",
+        ),
+        (
+            edit("seed", &|v| {
+                let seed = v["runs"][0]["result"]["seed"].as_u64().unwrap();
+                v["runs"][0]["result"]["seed"] = (seed + 1).into();
+            }),
+            "digest",
+        ),
+        (
+            edit("collided", &|v| {
+                let c = v["runs"][0]["result"]["collided"].as_bool().unwrap();
+                v["runs"][0]["result"]["collided"] = (!c).into();
+            }),
+            "digest",
+        ),
+    ];
+    // A partial forged with a consistent digest: nothing is sized by its count or runs.
+    let forge = |name: &str, count: usize, runs: usize, index: usize| {
+        let dir = t.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::copy(a.join("plan.json"), dir.join("plan.json")).unwrap();
+        let mut p = cl1::experiment::PartialRuns::from_json(&text, "a").unwrap();
+        (p.shard.index, p.shard.count, p.runs_per_mode) = (index, count, runs);
+        std::fs::write(dir.join("partial.json"), p.to_json()).unwrap();
+        dir
+    };
+    let forged = [
+        (
+            vec![forge("forged_count", 1 << 40, 1 << 40, 1)],
+            "shard 2/1099511627776 is missing",
+        ),
+        (
+            vec![
+                forge("forged_max", usize::MAX, usize::MAX, 1),
+                forge("forged_max2", usize::MAX, usize::MAX, usize::MAX),
+            ],
+            "is missing",
+        ),
+        (
+            vec![
+                forge("forged_runs1", 2, 1 << 50, 1),
+                forge("forged_runs2", 2, 1 << 50, 2),
+            ],
+            "runs_per_mode",
+        ),
+    ];
+    let mut all: Vec<(Vec<std::path::PathBuf>, &str)> = cases
+        .into_iter()
+        .map(|(d, needle)| (vec![d, b.clone()], needle))
+        .collect();
+    all.extend(forged);
+    for (dirs, needle) in all {
+        let mut args = vec!["merge", "--out", s(&out)];
+        args.extend(dirs.iter().map(|d| s(d)));
+        let r = cl1(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{dirs:?}: {err}");
+        assert!(err.contains(needle), "{dirs:?}: {needle}: {err}");
+        if !needle.contains("missing") {
+            assert!(err.contains(s(&dirs[0].join("partial.json"))), "{err}");
+        }
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(!out.exists(), "nothing is written");
+    }
 }

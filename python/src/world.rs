@@ -228,7 +228,8 @@ impl World {
     /// Runs shard `(k, n)` of a split Monte Carlo (`cl1 run --shard K/N`): the runs `i` with
     /// `i mod n = k − 1`, tracking `plan` (the text `write_plan` returned; `None`: this shard
     /// certifies and plans itself). Returns `(plan, partial)`, the JSON texts of the plan it
-    /// tracked and of its runs, for `merge`. The GIL is released while it runs.
+    /// tracked and of its runs, for `merge`. `1 ≤ k ≤ n ≤ runs` (the runs per mode), else
+    /// `cl1.BadInput` naming `shard`. The GIL is released while it runs.
     #[pyo3(signature = (shard, plan = None, runs = None, seed = None, modes = None, jobs = None, traces = None))]
     #[allow(clippy::too_many_arguments)]
     fn run_shard(
@@ -245,7 +246,7 @@ impl World {
         if jobs == Some(0) {
             return Err(bad_argument("jobs", "expected at least one thread"));
         }
-        let shard = Shard::new(shard.0, shard.1).py()?;
+        let shard = Shard::named(shard.0, shard.1, "shard").py()?;
         let plan = plan
             .map(|t| PlanFile::from_json(&t, "plan"))
             .transpose()
@@ -268,7 +269,8 @@ impl World {
     /// Merges the shards of one split (`cl1 merge`): `plan` is the plan text every shard
     /// tracked, `partials` their partial texts (any order). Returns the `Results` a single
     /// `run` of the same runs and seed gives — the same `results.json`, byte for byte. A split
-    /// with a shard missing or given twice, or of another world or plan, raises
+    /// with a shard missing or given twice, of another world or plan, with a shard field out
+    /// of range or a partial edited after its shard wrote it (its digest), raises
     /// `cl1.BadInput`. The GIL is released while it runs.
     fn merge(&self, py: Python<'_>, plan: String, partials: Vec<String>) -> PyResult<Results> {
         let plan = PlanFile::from_json(&plan, "plan").py()?;

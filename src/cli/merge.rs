@@ -48,8 +48,10 @@ pub fn run(dirs: &[PathBuf], world: Option<&Path>, out: Option<PathBuf>) -> Resu
         .map(Path::to_path_buf)
         .or_else(|| partials[0].world_file.clone());
     let mut experiment = super::run::load(world.as_deref())?;
-    let outcome = merge_shards(&mut experiment, plan, partials)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&experiment.name));
+    // Before any work: the directory must be absent, empty or cl1's, and writable.
+    cl1::report::output_dir::check_destination(&out)?;
+    let outcome = merge_shards(&mut experiment, plan, partials)?;
     write_dir_atomically(&out, |dir| write_outputs(dir, &experiment, &outcome))?;
     println!(
         "{}: merged {} shards, {} runs per mode; wrote {}",

@@ -30,6 +30,7 @@ pub fn run(experiment: &Experiment, args: &RunArgs) -> Result<ExitCode> {
         &bars
     };
     if let Some(path) = &args.write_plan {
+        cl1::report::output_dir::check_file_destination(path)?;
         let plan = prepare_plan(experiment, progress)?;
         write_file_atomically(path, plan.to_json().as_bytes())?;
         if !args.quiet {
@@ -46,6 +47,16 @@ pub fn run(experiment: &Experiment, args: &RunArgs) -> Result<ExitCode> {
     let shard = args
         .shard
         .ok_or_else(|| Error::setting("--shard", "expected K/N"))?;
+    // Before any work: N ≤ runs per mode (after --runs), so nothing is sized by a huge N.
+    shard.check_runs(experiment.monte_carlo.runs, "--shard")?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out").join(format!(
+            "{}_shard_{}_of_{}",
+            experiment.name, shard.index, shard.count
+        ))
+    });
+    // Before any work: the directory must be absent, empty or cl1's, and writable.
+    cl1::report::output_dir::check_destination(&out)?;
     let plan = args.plan.as_deref().map(read_plan).transpose()?;
     let options = RunOptions {
         jobs: args.jobs,
@@ -58,12 +69,6 @@ pub fn run(experiment: &Experiment, args: &RunArgs) -> Result<ExitCode> {
         .world
         .as_deref()
         .map(|p| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()));
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out").join(format!(
-            "{}_shard_{}_of_{}",
-            experiment.name, shard.index, shard.count
-        ))
-    });
     write_dir_atomically(&out, |dir| {
         std::fs::write(dir.join(PLAN), plan.to_json()).map_err(|e| Error::io(dir, e))?;
         std::fs::write(dir.join(PARTIAL), partial.to_json()).map_err(|e| Error::io(dir, e))

@@ -9,7 +9,11 @@
 //!   world file's hash. A shard reads it instead of certifying and planning, so every shard
 //!   tracks the same plans. The learn stage is recomputed where it is needed (it is a
 //!   deterministic function of the world file; its GP models are not shipped).
-//! * [`PartialRuns`] (`partial.json`) holds one shard's runs and kept traces.
+//! * [`PartialRuns`] (`partial.json`) holds one shard's runs and kept traces, with the
+//!   SHA-256 of its content ([`PartialRuns::content_digest`]): a partial whose content was
+//!   edited or damaged after the shard wrote it is refused.
+//! * A split has at most as many shards as runs per mode (`1 ≤ K ≤ N ≤ runs`), checked by
+//!   [`run_shard`] and by [`PartialRuns::from_json`] before anything is sized by `N`.
 //! * [`merge`] checks that the partials are one complete split of the same world and plan
 //!   and assembles the [`super::ExperimentOutcome`] a single run gives, so its outputs are
 //!   byte-identical (floats survive JSON exactly: serde_json's `float_roundtrip`).
@@ -32,7 +36,8 @@ use crate::plan::Plan;
 /// The format tag of `plan.json`.
 pub const PLAN_FORMAT: &str = "cl1-plan-1";
 /// The format tag of `partial.json`.
-pub const PARTIAL_FORMAT: &str = "cl1-partial-1";
+/// `-2`: the file carries the SHA-256 of its content (`digest`).
+pub const PARTIAL_FORMAT: &str = "cl1-partial-2";
 
 /// Shard `index` (1-based) of `count`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -44,15 +49,32 @@ pub struct Shard {
 }
 
 impl Shard {
-    /// Shard `index` of `count`, checked.
+    /// Shard `index` of `count`, checked (`1 ≤ index ≤ count`); errors name `--shard`.
     pub fn new(index: usize, count: usize) -> Result<Self> {
+        Self::named(index, count, "--shard")
+    }
+
+    /// Shard `index` of `count`, checked (`1 ≤ index ≤ count`); errors name `field`.
+    pub fn named(index: usize, count: usize, field: &str) -> Result<Self> {
         if count == 0 || index == 0 || index > count {
             return Err(Error::setting(
-                "--shard",
+                field,
                 format!("expected K/N with 1 ≤ K ≤ N, got {index}/{count}"),
             ));
         }
         Ok(Self { index, count })
+    }
+
+    /// Refuses a split into more shards than `runs` runs per mode (a shard would own no run;
+    /// `N ≤ runs` also bounds everything sized by `N`); errors name `field`.
+    pub fn check_runs(&self, runs: usize, field: &str) -> Result<()> {
+        if self.count > runs {
+            return Err(Error::setting(
+                field,
+                format!("a split of {runs} runs per mode has at most {runs} shards, got {self}"),
+            ));
+        }
+        Ok(())
     }
 
     /// Whether run `k` (0-based) belongs to this shard.
@@ -254,6 +276,11 @@ pub struct ShardRun {
 }
 
 /// `partial.json`: the runs of one shard.
+///
+/// Its JSON text is the content (every field but `digest`, serialized in declaration order)
+/// followed by `digest`, the SHA-256 of that content's text ([`Self::content_digest`]):
+/// [`Self::from_json`] recomputes it from the fields it read and refuses a file whose content
+/// was edited or damaged.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PartialRuns {
     /// [`PARTIAL_FORMAT`].
@@ -271,6 +298,13 @@ pub struct PartialRuns {
     pub world_file: Option<std::path::PathBuf>,
     /// The shard's runs, by mode entry and run index.
     pub runs: Vec<ShardRun>,
+    /// The [`Self::content_digest`] the file was written with (`to_json` writes the current
+    /// one; empty for a partial not read from a file).
+    #[serde(default, skip_serializing)]
+    pub digest: String,
+    /// What the partial was read from (the `name` of [`Self::from_json`]), for messages.
+    #[serde(skip)]
+    source: String,
 }
 
 impl PartialRuns {
@@ -298,27 +332,103 @@ impl PartialRuns {
             runs_per_mode: experiment.monte_carlo.runs,
             world_file: None,
             runs,
+            digest: String::new(),
+            source: format!("shard {shard}"),
         }
     }
 
-    /// The file's JSON text.
+    /// The canonical text of the content: every field but `digest`, as serde_json writes
+    /// them (floats exactly: a partial read back gives the same text).
+    fn content_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// SHA-256 (hex) of the content's canonical text: every field but `digest`.
+    pub fn content_digest(&self) -> String {
+        crate::io::sha256_hex(self.content_json().as_bytes())
+    }
+
+    /// What the partial was read from (its file), or `shard K/N` for one made in memory.
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
+    /// The file's JSON text: the content with its digest as the last field.
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string(self).unwrap_or_default();
-        s.push('\n');
+        let mut s = self.content_json();
+        let digest = crate::io::sha256_hex(s.as_bytes());
+        // The content is a JSON object (`{…}`): its digest goes in before the closing brace.
+        debug_assert!(s.ends_with('}'));
+        s.pop();
+        s.push_str(",\"digest\":\"");
+        s.push_str(&digest);
+        s.push_str("\"}\n");
         s
     }
 
-    /// Reads a partial's text (`name` names it in messages).
+    /// Reads a partial's text (`name`, its file, names it in messages): refuses another
+    /// format, a run count, shard count or index out of `1 ≤ K ≤ N ≤ runs_per_mode`, and a
+    /// content that does not have its digest.
     pub fn from_json(text: &str, name: &str) -> Result<Self> {
-        let p: Self = serde_json::from_str(text)
+        let mut p: Self = serde_json::from_str(text)
             .map_err(|e| Error::setting(name, format!("not a cl1 partial result: {e}")))?;
+        p.source = name.to_string();
         if p.format != PARTIAL_FORMAT {
             return Err(Error::setting(
                 name,
                 format!("expected format `{PARTIAL_FORMAT}`, got `{}`", p.format),
             ));
         }
+        p.check_fields()?;
+        if p.digest.is_empty() {
+            return Err(Error::bad_file(
+                name,
+                "digest: missing (the sha256 of the content a shard writes); run the shard again",
+            ));
+        }
+        let content = p.content_digest();
+        if p.digest != content {
+            return Err(Error::bad_file(
+                name,
+                format!(
+                    "digest: the content's sha256 is {}, the file says `{}`: the partial was edited or damaged after its shard wrote it; run the shard again",
+                    short(&content),
+                    short(&p.digest)
+                ),
+            ));
+        }
         Ok(p)
+    }
+
+    /// Refuses `runs_per_mode = 0` and a shard out of `1 ≤ index ≤ count ≤ runs_per_mode`,
+    /// naming the field and [`Self::source`].
+    fn check_fields(&self) -> Result<()> {
+        let bad = |field: &str, message: String| {
+            Error::bad_file(&self.source, format!("{field}: {message}"))
+        };
+        let Shard { index, count } = self.shard;
+        if self.runs_per_mode == 0 {
+            return Err(bad(
+                "runs_per_mode",
+                "expected at least one run, got 0".into(),
+            ));
+        }
+        if count == 0 || count > self.runs_per_mode {
+            return Err(bad(
+                "shard.count",
+                format!(
+                    "expected 1 ≤ count ≤ runs_per_mode = {}, got {count}",
+                    self.runs_per_mode
+                ),
+            ));
+        }
+        if index == 0 || index > count {
+            return Err(bad(
+                "shard.index",
+                format!("expected 1 ≤ index ≤ count = {count}, got {index}"),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -348,6 +458,8 @@ pub fn run_shard(
     let shard = options
         .shard
         .ok_or_else(|| Error::setting("shard", "expected a shard K/N to run"))?;
+    Shard::named(shard.index, shard.count, "shard")?
+        .check_runs(experiment.monte_carlo.runs, "shard")?;
     let mut timings = Vec::new();
     let learned = learn(experiment, progress, &mut timings)?;
     let plan = match plan {
@@ -377,25 +489,33 @@ pub fn run_shard(
 }
 
 /// Merges `partials` of `experiment` tracked with `plan`: relearns (deterministically) and
-/// [`merge`]s. `experiment`'s seed, modes and runs are taken from the plan and partials.
+/// [`merge`]s. `experiment`'s seed, modes and runs are taken from the plan and partials; the
+/// split is checked, and the runs per mode against [`Experiment::limits`], before learning.
 pub fn merge_shards(
     experiment: &mut Experiment,
     plan: PlanFile,
     partials: Vec<PartialRuns>,
 ) -> Result<ExperimentOutcome> {
-    let runs = partials
-        .first()
-        .ok_or_else(|| Error::setting("merge", "expected at least one partial result"))?
-        .runs_per_mode;
+    let runs = check_split(experiment, &plan, &partials)?;
     experiment.seed = plan.seed;
     experiment.monte_carlo.modes = plan.modes.clone();
     experiment.monte_carlo.runs = runs;
+    if let Some((field, reason)) = experiment.work_estimate().first_excess(&experiment.limits) {
+        return Err(match field {
+            "experiment.runs" => {
+                Error::bad_file(partials[0].source(), format!("runs_per_mode: {reason}"))
+            }
+            other => Error::setting(other, reason),
+        });
+    }
     let learned = learn(experiment, &Silent, &mut Vec::new())?;
     merge(experiment, learned, plan, partials)
 }
 
 /// The runs per mode of a complete split: every shard `1..=N` exactly once, all of the same
-/// world, plan and run count.
+/// world, plan and run count. Nothing is sized by the shard count `N` (a partial's fields are
+/// checked, but a partial built in memory need not have been): the shards are sorted by index,
+/// and a split is complete when their indices are `1, 2, …, N`.
 fn check_split(
     experiment: &Experiment,
     plan: &PlanFile,
@@ -406,9 +526,9 @@ fn check_split(
         .first()
         .ok_or_else(|| Error::setting("merge", "expected at least one partial result"))?;
     let (count, runs) = (first.shard.count, first.runs_per_mode);
-    let mut seen = vec![false; count];
     for p in partials {
-        let what = format!("shard {}", p.shard);
+        p.check_fields()?;
+        let what = format!("{}: shard {}", p.source(), p.shard);
         if p.world_hash != experiment.file_hash || p.plan_hash != plan_hash {
             return Err(Error::setting(
                 "merge",
@@ -424,14 +544,32 @@ fn check_split(
                 ),
             ));
         }
-        if std::mem::replace(&mut seen[p.shard.index - 1], true) {
-            return Err(Error::setting("merge", format!("{what} is given twice")));
+    }
+    let mut by_index: Vec<&PartialRuns> = partials.iter().collect();
+    by_index.sort_by_key(|p| p.shard.index);
+    for pair in by_index.windows(2) {
+        if pair[0].shard.index == pair[1].shard.index {
+            return Err(Error::setting(
+                "merge",
+                format!(
+                    "shard {} is given twice ({} and {})",
+                    pair[1].shard,
+                    pair[0].source(),
+                    pair[1].source()
+                ),
+            ));
         }
     }
-    if let Some(k) = seen.iter().position(|s| !s) {
+    // Distinct indices in 1..=count, sorted: the first index k with by_index[k - 1] ≠ k is
+    // missing, or count itself when all the given ones are 1, 2, ….
+    let given = by_index.iter().map(|p| p.shard.index);
+    if let Some(k) = (1..=count)
+        .zip(given.chain(std::iter::repeat(0)))
+        .find_map(|(want, got)| (want != got).then_some(want))
+    {
         return Err(Error::setting(
             "merge",
-            format!("shard {}/{count} is missing", k + 1),
+            format!("shard {k}/{count} is missing"),
         ));
     }
     Ok(runs)
@@ -510,6 +648,97 @@ mod tests {
                 assert_eq!(owners, 1, "run {k} of {n} shards");
             }
         }
+    }
+
+    #[test]
+    fn a_split_has_at_most_as_many_shards_as_runs() {
+        let huge = "1/18446744073709551615".parse::<Shard>().unwrap();
+        for (shard, runs) in [(huge, 4), (Shard::new(1, 1_000_000_000_000).unwrap(), 4)] {
+            let e = shard.check_runs(runs, "--shard").unwrap_err();
+            assert!(e.is_bad_input() && e.to_string().contains("--shard"), "{e}");
+        }
+        let e = Shard::new(3, 5)
+            .unwrap()
+            .check_runs(4, "shard")
+            .unwrap_err();
+        assert!(e.to_string().contains("at most 4 shards"), "{e}");
+        Shard::new(4, 4).unwrap().check_runs(4, "--shard").unwrap();
+        let e = Shard::named(0, 2, "shard").unwrap_err();
+        assert!(e.to_string().contains("`shard`"), "{e}");
+    }
+
+    /// A partial of shard `index`/`count` of `runs` runs per mode, with no runs, as a file.
+    fn partial_text(index: usize, count: usize, runs: usize) -> String {
+        PartialRuns {
+            format: PARTIAL_FORMAT.into(),
+            world_hash: "w".into(),
+            plan_hash: "p".into(),
+            shard: Shard { index, count },
+            runs_per_mode: runs,
+            world_file: Some("worlds/x.toml".into()),
+            runs: Vec::new(),
+            digest: String::new(),
+            source: String::new(),
+        }
+        .to_json()
+    }
+
+    fn refusal(text: &str) -> String {
+        let e = PartialRuns::from_json(text, "d/partial.json").unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        let m = e.to_string();
+        assert!(m.contains("d/partial.json") && !m.contains('\n'), "{m}");
+        m
+    }
+
+    #[test]
+    fn a_partial_reads_back_with_its_digest_whatever_the_key_order() {
+        let text = partial_text(2, 3, 5);
+        let p = PartialRuns::from_json(&text, "d/partial.json").unwrap();
+        assert_eq!(p.digest, p.content_digest());
+        assert_eq!(p.source(), "d/partial.json");
+        assert_eq!(p.to_json(), text, "written back byte for byte");
+        // serde_json::Value sorts the keys: the same content, the same digest.
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        PartialRuns::from_json(&v.to_string(), "d/partial.json").unwrap();
+    }
+
+    #[test]
+    fn shard_fields_out_of_range_are_refused_by_name() {
+        for (text, field) in [
+            (partial_text(0, 2, 4), "shard.index"),
+            (partial_text(3, 2, 4), "shard.index"),
+            (partial_text(1, 0, 4), "shard.count"),
+            (partial_text(1, 5, 4), "shard.count"),
+            (partial_text(1, 1_000_000_000_000_000_000, 4), "shard.count"),
+            (partial_text(1, usize::MAX, 4), "shard.count"),
+            (partial_text(1, 1, 0), "runs_per_mode"),
+        ] {
+            let m = refusal(&text);
+            assert!(m.contains(field), "{field}: {m}");
+        }
+        let float = partial_text(1, 2, 4).replace("\"count\":2", "\"count\":1e18");
+        assert!(refusal(&float).contains("not a cl1 partial result"));
+    }
+
+    #[test]
+    fn an_edited_partial_is_refused_by_its_digest() {
+        let text = partial_text(1, 2, 4);
+        for (from, to) in [
+            ("\"plan_hash\":\"p\"", "\"plan_hash\":\"q\""),
+            ("\"runs_per_mode\":4", "\"runs_per_mode\":3"),
+            ("\"worlds/x.toml\"", "\"worlds/y.toml\""),
+        ] {
+            let edited = text.replace(from, to);
+            assert_ne!(edited, text);
+            assert!(refusal(&edited).contains("digest"), "{to}");
+        }
+        // No digest at all (a partial of the first format, or one cut off).
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut v = v.as_object().unwrap().clone();
+        v.remove("digest");
+        let without = serde_json::Value::Object(v).to_string();
+        assert!(refusal(&without).contains("digest"));
     }
 
     #[test]
