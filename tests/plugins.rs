@@ -409,18 +409,164 @@ fn a_panicking_registration_is_an_error_and_the_process_goes_on() {
     // From the CLI: the registration did run (marker written), and the error is exit 2.
     let dir = tempfile::tempdir().unwrap();
     let marker = dir.path().join("registered");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cl1"))
-        .args(["plugins", "list", "--plugin", path.to_str().unwrap()])
-        .env("CL1_FIXTURE_MARKER", &marker)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
+    let list = |backtrace: Option<&str>| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_cl1"));
+        cmd.args(["plugins", "list", "--plugin", path.to_str().unwrap()])
+            .env("CL1_FIXTURE_MARKER", &marker)
+            .env_remove("RUST_BACKTRACE");
+        if let Some(value) = backtrace {
+            cmd.env("RUST_BACKTRACE", value);
+        }
+        cmd.output().unwrap()
+    };
+    let out = list(None);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("error: plugin") && stderr(&out).contains("registration failed"));
+    // Issue #28: one line, with the panic's message and location, no hook output.
+    let err = stderr(&out);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("error: plugin ")
+            && err.contains(
+                "registration failed: panicked: the fixture's registration panics on purpose \
+                 (at plugins/fixture_panic/src/lib.rs:"
+            ),
+        "{err}"
+    );
     assert!(
         marker.exists(),
         "the panicking fixture's registration runs (the marker works)"
     );
+    assert_eq!(stderr(&list(Some("0"))), err);
+    // A backtrace only when asked for: the hook's message and backtrace, then the same line.
+    let err = stderr(&list(Some("1")));
+    assert!(
+        err.contains("panicked at plugins/fixture_panic/src/lib.rs:")
+            && err.contains("stack backtrace:"),
+        "{err}"
+    );
+    assert!(
+        err.lines()
+            .last()
+            .is_some_and(|l| l.starts_with("error: plugin ")),
+        "{err}"
+    );
+}
+
+/// The end of the last `PT_LOAD` segment of an ELF library's bytes (little-endian, 64-bit).
+fn end_of_segments(elf: &[u8]) -> usize {
+    let word = |at: usize| u64::from_le_bytes(elf[at..at + 8].try_into().unwrap()) as usize;
+    let half = |at: usize| u16::from_le_bytes(elf[at..at + 2].try_into().unwrap()) as usize;
+    let (phoff, phentsize, phnum) = (word(32), half(54), half(56));
+    (0..phnum)
+        .map(|i| phoff + i * phentsize)
+        .filter(|&h| elf[h..h + 4] == 1u32.to_le_bytes())
+        .map(|h| word(h + 8) + word(h + 32))
+        .max()
+        .expect("a PT_LOAD segment")
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_truncated_library_is_refused_before_it_is_mapped_not_killed_by_sigbus() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = std::fs::read(plugin_support::pendulum()).unwrap();
+    // Cut inside the loaded segments (the dynamic loader mapped past the end of the file
+    // and the process died of SIGBUS, exit 135), and after them (only the section header
+    // table and debug information are missing: it used to load).
+    let inside = end_of_segments(&bytes) / 2;
+    let sixty = bytes.len() * 6 / 10;
+    assert!(
+        sixty > end_of_segments(&bytes),
+        "the segments end before 60%"
+    );
+    let write = |name: &str, len: usize| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, &bytes[..len]).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let (cut, cut60) = (write("libcut.so", inside), write("lib60.so", sixty));
+    let refused = |out: std::process::Output, needles: &[&str]| {
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        for needle in needles {
+            assert!(err.contains(needle), "{needle}: {err}");
+        }
+    };
+    let segment = format!("plugin {cut}: truncated: PT_LOAD segment ");
+    let size = format!(", the file has {inside} bytes; not loaded");
+    refused(
+        cl1(&["--plugin", &cut, "plugins", "list"]),
+        &["error: ", &segment, &size],
+    );
+    refused(
+        cl1(&["--plugin", &cut60, "plugins", "list"]),
+        &[&format!(
+            "plugin {cut60}: truncated: the section header table ends at byte {}, the file has {sixty} bytes",
+            bytes.len()
+        )],
+    );
+    // A world naming it, trusted: refused at the entry's path, before it is opened.
+    let world = plugin_support::pendulum_world(dir.path(), |t| {
+        t.replace(&plugin_support::pendulum().display().to_string(), &cut)
+    });
+    refused(
+        cl1(&["check", world.to_str().unwrap(), "--trust-world-plugins"]),
+        &["field `plugins[0].path`: ", &segment, &size],
+    );
+}
+
+#[test]
+fn a_plugin_file_over_the_size_limit_is_refused_from_its_metadata_unread() {
+    use cl1::limits::MAX_PLUGIN_BYTES;
+    use cl1::plugin::library_file::LibraryFile;
+
+    // A sparse file one byte over the limit: no disk space, and nothing of it is read.
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("libbig.so");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(MAX_PLUGIN_BYTES + 1)
+        .unwrap();
+    let needle = format!(
+        "the file has {} bytes, more than the limit of {MAX_PLUGIN_BYTES} bytes for a plugin library (raise it deliberately with `[limits] max_plugin_bytes = …` in the world file); not read",
+        MAX_PLUGIN_BYTES + 1
+    );
+    let refused = |out: &std::process::Output| {
+        let err = stderr(out);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(&needle), "{err}");
+        assert!(err.contains(big.to_str().unwrap()), "{err}");
+    };
+    // Named on the command line; named by an untrusted world for `check` and `plugins pin`.
+    refused(&cl1(&[
+        "--plugin",
+        big.to_str().unwrap(),
+        "plugins",
+        "list",
+    ]));
+    let world = plugin_support::pendulum_world(dir.path(), |t| {
+        t.replace(
+            &plugin_support::pendulum().display().to_string(),
+            big.to_str().unwrap(),
+        )
+    });
+    refused(&cl1(&["check", world.to_str().unwrap()]));
+    refused(&cl1(&["plugins", "pin", world.to_str().unwrap()]));
+    // Through the library, with a world file's lower limit: typed failures.
+    let small = dir.path().join("libsmall.so");
+    std::fs::write(&small, [0u8; 1001]).unwrap();
+    match plugin::load_limited(&small, None, 1000) {
+        Err(Error::Plugin {
+            failure: PluginFailure::TooLarge { size, limit },
+            ..
+        }) => assert_eq!((size, limit), (1001, 1000)),
+        other => panic!("expected a refusal of the size, got {other:?}"),
+    }
+    let e = LibraryFile::read_limited(&small, 1000).unwrap_err();
+    assert_eq!(e.kind(), std::io::ErrorKind::FileTooLarge);
+    assert!(e.to_string().contains("max_plugin_bytes"), "{e}");
 }
 
 #[test]

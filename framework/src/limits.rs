@@ -15,6 +15,9 @@ pub const MAX_TOTAL_STEPS: f64 = 1e11;
 pub const MAX_GRAM_POINTS: usize = 20_000;
 /// Largest number of obstacles in a world.
 pub const MAX_OBSTACLES: usize = 10_000;
+/// Largest number of obstacle points in a world: every polygon vertex and wall point, one per
+/// circle or box (a wall of `k` points is `k − 1` capsules to build and index).
+pub const MAX_OBSTACLE_POINTS: usize = 100_000;
 /// Largest number of BIT* batches (`search.max_batches`).
 pub const MAX_BIT_BATCHES: usize = 10_000;
 /// Largest number of BIT* samples per batch (`search.batch_size`).
@@ -24,6 +27,9 @@ pub const MAX_TIME_BUDGET: f64 = 86_400.0;
 /// Largest world or metric file (bytes): far beyond [`MAX_OBSTACLES`] obstacles' worth of
 /// text, refused before it is read whole.
 pub const MAX_DOCUMENT_BYTES: u64 = 64_000_000;
+/// Largest plugin library file (bytes), checked from its metadata before any of it is read
+/// (the workspace's plugins are under 50 MB with line tables).
+pub const MAX_PLUGIN_BYTES: u64 = 256_000_000;
 /// Largest magnitude of a physical parameter, length or rate: beyond it sums and squares
 /// overflow long before any result means anything.
 pub const MAX_MAGNITUDE: f64 = 1e12;
@@ -44,10 +50,15 @@ pub struct Limits {
     pub max_gram_points: usize,
     /// Obstacles of the world ([`MAX_OBSTACLES`]).
     pub max_obstacles: usize,
+    /// Obstacle points of the world: polygon vertices, wall points, one per circle or box
+    /// ([`MAX_OBSTACLE_POINTS`]).
+    pub max_obstacle_points: usize,
     /// BIT* batches ([`MAX_BIT_BATCHES`]).
     pub max_bit_batches: usize,
     /// BIT* samples per batch ([`MAX_BIT_BATCH_SIZE`]).
     pub max_bit_batch_size: usize,
+    /// Bytes of each plugin library file the world names ([`MAX_PLUGIN_BYTES`]).
+    pub max_plugin_bytes: u64,
 }
 
 impl Default for Limits {
@@ -58,8 +69,10 @@ impl Default for Limits {
             max_total_steps: MAX_TOTAL_STEPS,
             max_gram_points: MAX_GRAM_POINTS,
             max_obstacles: MAX_OBSTACLES,
+            max_obstacle_points: MAX_OBSTACLE_POINTS,
             max_bit_batches: MAX_BIT_BATCHES,
             max_bit_batch_size: MAX_BIT_BATCH_SIZE,
+            max_plugin_bytes: MAX_PLUGIN_BYTES,
         }
     }
 }
@@ -79,12 +92,16 @@ impl Limits {
         for (key, v) in [
             ("max_gram_points", self.max_gram_points),
             ("max_obstacles", self.max_obstacles),
+            ("max_obstacle_points", self.max_obstacle_points),
             ("max_bit_batches", self.max_bit_batches),
             ("max_bit_batch_size", self.max_bit_batch_size),
         ] {
             if v == 0 {
                 return Some((key, "0".into()));
             }
+        }
+        if self.max_plugin_bytes == 0 {
+            return Some(("max_plugin_bytes", "0".into()));
         }
         None
     }

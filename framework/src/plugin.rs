@@ -34,10 +34,13 @@
 //! * [`trust`]: which libraries a world file may make the host open, and the refusal;
 //! * [`elf`]: the declaration read from an ELF file's bytes without loading it;
 //! * [`library_file`]: what the host knows of a library file without running it (path, size,
-//!   SHA-256, declaration), shown by `cl1 plugins pin` and `cl1 check`;
-//! * [`loader`]: finding, hashing, opening and checking a library (with `sealed`, the only
+//!   SHA-256, declaration), shown by `cl1 plugins pin` and `cl1 check`; library files are
+//!   refused above a size limit (`[limits] max_plugin_bytes`, 256 MB by default) from their
+//!   metadata, before any of them is read, and are read and hashed in bounded chunks;
+//! * [`loader`]: finding, hashing, checking and opening a library (with `sealed`, the only
 //!   `unsafe` code);
-//! * `sealed`: the sealed in-memory copy of the hashed bytes that the loader opens (Linux);
+//! * `sealed`: the sealed in-memory copy of the hashed bytes that the loader checks
+//!   ([`elf::check_loadable`]: a truncated file is refused, not mapped) and opens (Linux);
 //! * [`registry`]: the process-wide set of loaded libraries (never unloaded), the plugins a
 //!   world file names, and the built-in component names;
 //! * [`component`]: the `type = "plugin"` world-file component of every extension trait;
@@ -52,10 +55,12 @@
 //! every object, vtable and function pointer a plugin made stays valid; there is no
 //! `#[global_allocator]` in the host or a plugin (both use the system allocator; the one test
 //! binary that counts allocations, `framework/tests/no_alloc_step.rs`, forwards every call to
-//! `System` and loads no plugin); a panic in
-//! a registration function or a factory is caught on the plugin's side and reported as an
-//! error. A panic inside a method of a plugin object is not caught (it crosses two copies of
-//! `std` and aborts the process): plugin objects report failures through their return values.
+//! `System` and loads no plugin); a panic in a registration function or a factory is caught
+//! on the plugin's side and reported as an error of one line (its message and location; the
+//! panic hook's own message and backtrace are printed only when `RUST_BACKTRACE` asks for a
+//! backtrace). A panic inside a method of a plugin object is not caught (it crosses two
+//! copies of `std` and aborts the process): plugin objects report failures through their
+//! return values.
 
 pub mod component;
 pub mod declaration;
@@ -78,5 +83,6 @@ pub use error::PluginFailure;
 pub use loader::{LibraryInfo, resolve_library_path};
 pub use registrar::{ComponentKind, LogLevel, Logger, Registrar, parse_params, set_log_sink};
 pub use registry::{
-    LoadedPlugin, PluginSet, kernel_factory, load, load_pinned, loaded_plugins, system_factory,
+    LoadedPlugin, PluginSet, kernel_factory, load, load_limited, load_pinned, loaded_plugins,
+    system_factory,
 };

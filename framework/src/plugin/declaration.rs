@@ -11,8 +11,10 @@
 //! whose types cross the boundary ([`DEPENDENCY_VERSIONS`]: nalgebra's `DVector`, `DMatrix`,
 //! `Point2`).
 
+use std::cell::{Cell, RefCell};
 use std::ffi::c_char;
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Once;
 
 use super::error::PluginFailure;
 use super::registrar::Registrar;
@@ -146,13 +148,72 @@ pub fn version_mismatch(
 /// registrar. Returns whether registration succeeded. Used by
 /// [`export_plugin!`](crate::export_plugin).
 pub fn run_registration(registrar: &mut Registrar, register: fn(&mut Registrar)) -> bool {
-    match catch_unwind(AssertUnwindSafe(|| register(registrar))) {
+    match catch_panic(|| register(registrar)) {
         Ok(()) => true,
-        Err(payload) => {
-            registrar.fail(format!("panicked: {}", panic_message(payload.as_ref())));
+        Err(message) => {
+            registrar.fail(format!("panicked: {message}"));
             false
         }
     }
+}
+
+thread_local! {
+    /// Whether [`catch_panic`] is running on this thread (the panic hook then stays quiet).
+    static CATCHING: Cell<bool> = const { Cell::new(false) };
+    /// Where the last panic caught by [`catch_panic`] on this thread happened.
+    static CAUGHT_AT: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+/// Installs (once per copy of `std`: the host's, each plugin's) the panic hook that keeps
+/// quiet about a panic [`catch_panic`] catches.
+static QUIET_HOOK: Once = Once::new();
+
+/// Whether the user asked for backtraces (`RUST_BACKTRACE` set, and not `0`).
+fn backtrace_requested() -> bool {
+    std::env::var_os("RUST_BACKTRACE").is_some_and(|v| v != "0")
+}
+
+/// Runs `f`, catching a panic as `Err` of one line: the panic's message and where it
+/// happened (`… (at src/lib.rs:19:5)`). The caller reports it as an error, so the panic hook
+/// prints nothing of a panic caught here, unless `RUST_BACKTRACE` asks for a backtrace (then
+/// the hook's usual message and backtrace come first). Panics elsewhere, and on other
+/// threads, reach the previous hook as before.
+///
+/// Generic, so compiled into (and catching with the `std` of) the crate that calls it.
+pub(crate) fn catch_panic<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    QUIET_HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if CATCHING.try_with(Cell::get).unwrap_or(false) {
+                let at = info.location().map(ToString::to_string);
+                let _ = CAUGHT_AT.try_with(|c| c.replace(at));
+                if !backtrace_requested() {
+                    return;
+                }
+            }
+            previous(info);
+        }));
+    });
+    CAUGHT_AT.with(|c| c.take());
+    let was = CATCHING.replace(true);
+    let result = catch_unwind(AssertUnwindSafe(f));
+    CATCHING.set(was);
+    result.map_err(|payload| {
+        let message = one_line(&panic_message(payload.as_ref()));
+        match CAUGHT_AT.with(|c| c.take()) {
+            Some(at) => format!("{message} (at {at})"),
+            None => message,
+        }
+    })
+}
+
+/// `text` on one line: line breaks and other control characters become spaces.
+fn one_line(text: &str) -> String {
+    text.split(|c: char| c.is_control())
+        .filter(|part| !part.trim().is_empty())
+        .map(str::trim)
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The text of a panic payload.

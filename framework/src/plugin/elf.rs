@@ -19,6 +19,12 @@
 //!    (where packed `SHT_RELR` relocations leave the link-time address);
 //! 5. reads each string (at most [`MAX_STRING`] bytes) from the file.
 //!
+//! Before any of this, the reader checks that everything the headers describe lies within
+//! the file ([`check_loadable`], which the loader also runs before the dynamic loader maps
+//! the file: a truncated library would otherwise be mapped past its end and fault with
+//! SIGBUS, issue #28): the header tables, every `PT_LOAD` segment, every section with
+//! contents, the segments the dynamic loader reads and the tables its dynamic section names.
+//!
 //! Only 64-bit little-endian ELF is read (x86-64, AArch64, RISC-V 64); anything else is an
 //! [`ElfError`], never a panic: every offset is bounds-checked, because the file is
 //! untrusted input. What the file declares is what it *says*, not a proof of what it does:
@@ -57,6 +63,32 @@ pub enum ElfError {
     /// A header, table or string points outside the file or is malformed.
     #[error("malformed ELF file: {0}")]
     Malformed(&'static str),
+    /// A part of the file that its headers describe (a `PT_LOAD` segment, the program or
+    /// section header table, a section, a segment the dynamic loader reads) extends past the
+    /// end of the file: a truncated copy. The dynamic loader would map it and the process
+    /// would fault (SIGBUS) at the first access.
+    #[error("truncated: {what} ends at byte {end}, the file has {len} bytes")]
+    Truncated {
+        /// The part (`PT_LOAD segment 2`, numbered as the program headers are, from 0).
+        what: String,
+        /// The offset of its end.
+        end: u64,
+        /// The file's size.
+        len: u64,
+    },
+    /// An address the dynamic loader reads (a segment it reads, or a table the dynamic
+    /// section names) lies outside the segments it maps.
+    #[error(
+        "malformed ELF file: {what} at address {address:#x} ({size} bytes) lies outside the loaded segments"
+    )]
+    Unmapped {
+        /// The segment or dynamic-section entry (`DT_RELA`).
+        what: String,
+        /// Its virtual address.
+        address: u64,
+        /// Its size in bytes.
+        size: u64,
+    },
     /// The file exports no declaration symbol.
     #[error("no `{DECLARATION_SYMBOL}` symbol: not a cl1 plugin")]
     NoDeclaration,
@@ -69,8 +101,46 @@ const EM_X86_64: u16 = 62;
 const EM_AARCH64: u16 = 183;
 const EM_RISCV: u16 = 243;
 const SHT_RELA: u32 = 4;
+const SHT_NOBITS: u32 = 8;
 const SHT_DYNSYM: u32 = 11;
 const PT_LOAD: u32 = 1;
+const PT_DYNAMIC: u32 = 2;
+const PT_NOTE: u32 = 4;
+const PT_TLS: u32 = 7;
+const PT_GNU_EH_FRAME: u32 = 0x6474_e550;
+const PT_GNU_PROPERTY: u32 = 0x6474_e553;
+/// The segments the dynamic loader (or the unwinder) reads from the mapped image, besides
+/// the `PT_LOAD` segments themselves: each must lie in the file and inside the file-backed
+/// part of a `PT_LOAD` segment.
+const READ_SEGMENTS: [(u32, &str); 5] = [
+    (PT_DYNAMIC, "PT_DYNAMIC"),
+    (PT_NOTE, "PT_NOTE"),
+    (PT_TLS, "PT_TLS"),
+    (PT_GNU_EH_FRAME, "PT_GNU_EH_FRAME"),
+    (PT_GNU_PROPERTY, "PT_GNU_PROPERTY"),
+];
+/// The dynamic-section entries that are addresses the dynamic loader reads, with the entry
+/// that gives the size of the table there (else one byte is checked).
+const DYNAMIC_TABLES: [(u64, Option<u64>, &str); 16] = [
+    (5, Some(10), "DT_STRTAB"),
+    (6, None, "DT_SYMTAB"),
+    (4, None, "DT_HASH"),
+    (0x6fff_fef5, None, "DT_GNU_HASH"),
+    (7, Some(8), "DT_RELA"),
+    (17, Some(18), "DT_REL"),
+    (23, Some(2), "DT_JMPREL"),
+    (36, Some(35), "DT_RELR"),
+    (25, Some(27), "DT_INIT_ARRAY"),
+    (26, Some(28), "DT_FINI_ARRAY"),
+    (3, None, "DT_PLTGOT"),
+    (12, None, "DT_INIT"),
+    (13, None, "DT_FINI"),
+    (0x6fff_fff0, None, "DT_VERSYM"),
+    (0x6fff_fffc, None, "DT_VERDEF"),
+    (0x6fff_fffe, None, "DT_VERNEED"),
+];
+/// Size of one dynamic-section entry (`d_tag`, `d_val`).
+const DYN_SIZE: u64 = 16;
 const SYM_SIZE: usize = 24;
 const RELA_SIZE: usize = 24;
 const SECTION_SIZE: usize = 64;
@@ -110,12 +180,16 @@ struct Section {
     entry_size: u64,
 }
 
-/// One `PT_LOAD` segment.
+/// One program header (the fields used).
 #[derive(Debug, Clone, Copy)]
 struct Segment {
+    /// Its index in the program header table.
+    index: u64,
+    kind: u32,
     offset: u64,
     vaddr: u64,
     file_size: u64,
+    mem_size: u64,
 }
 
 /// A parsed ELF file: what the reader needs of it.
@@ -126,9 +200,38 @@ struct Elf<'a> {
     segments: Vec<Segment>,
 }
 
+/// `Ok` if `size` bytes from `offset` lie within a file of `len` bytes, else the
+/// [`ElfError::Truncated`] naming `what`.
+fn within(len: u64, what: impl Fn() -> String, offset: u64, size: u64) -> Result<(), ElfError> {
+    let end = offset
+        .checked_add(size)
+        .ok_or(ElfError::Malformed("an offset and size overflow"))?;
+    if end > len {
+        return Err(ElfError::Truncated {
+            what: what(),
+            end,
+            len,
+        });
+    }
+    Ok(())
+}
+
+/// The size of a table of `count` entries of `entry_size` bytes.
+fn table_size(count: u64, entry_size: u64) -> Result<u64, ElfError> {
+    count
+        .checked_mul(entry_size)
+        .ok_or(ElfError::Malformed("a table size overflows"))
+}
+
 impl<'a> Elf<'a> {
+    /// Parses the headers and checks, in this order, that the program header table, every
+    /// `PT_LOAD` segment and every segment the dynamic loader reads ([`READ_SEGMENTS`]), the
+    /// section header table and every section with contents lie within the file, that the
+    /// segments the loader reads lie inside the loaded ones, and that every table the
+    /// dynamic section names ([`DYNAMIC_TABLES`]) does too.
     fn parse(data: &'a [u8]) -> Result<Self, ElfError> {
         let bytes = Bytes(data);
+        let len = data.len() as u64;
         if bytes.slice(0, 4) != Some(b"\x7fELF".as_slice()) {
             return Err(ElfError::NotElf);
         }
@@ -139,6 +242,7 @@ impl<'a> Elf<'a> {
         if ident[1] != 1 {
             return Err(ElfError::Unsupported("not little-endian"));
         }
+        within(len, || "the ELF header".into(), 0, 64)?;
         let header = |o: u64| ElfError::Malformed(if o < 64 { "header" } else { "tables" });
         let machine = bytes.u16(18).ok_or(header(18))?;
         let phoff = bytes.u64(32).ok_or(header(32))?;
@@ -156,7 +260,45 @@ impl<'a> Elf<'a> {
         let at = |base: u64, i: u64, size: u64, field: u64| {
             base.checked_add(i.checked_mul(size)?)?.checked_add(field)
         };
+        if phnum > 0 {
+            let size = table_size(phnum, phentsize)?;
+            within(len, || "the program header table".into(), phoff, size)?;
+        }
+        let mut segments = Vec::new();
+        for i in 0..phnum {
+            let field = |f: u64| at(phoff, i, phentsize, f).ok_or(ElfError::Malformed("tables"));
+            let read32 = |f| {
+                bytes
+                    .u32(field(f)?)
+                    .ok_or(ElfError::Malformed("program headers"))
+            };
+            let read64 = |f| {
+                bytes
+                    .u64(field(f)?)
+                    .ok_or(ElfError::Malformed("program headers"))
+            };
+            segments.push(Segment {
+                index: i,
+                kind: read32(0)?,
+                offset: read64(8)?,
+                vaddr: read64(16)?,
+                file_size: read64(32)?,
+                mem_size: read64(40)?,
+            });
+        }
+        for s in segments.iter().filter(|s| s.kind == PT_LOAD) {
+            within(
+                len,
+                || format!("PT_LOAD segment {}", s.index),
+                s.offset,
+                s.file_size,
+            )?;
+        }
         let mut sections = Vec::new();
+        if shnum > 0 {
+            let size = table_size(shnum, shentsize)?;
+            within(len, || "the section header table".into(), shoff, size)?;
+        }
         for i in 0..shnum {
             let field = |f: u64| at(shoff, i, shentsize, f).ok_or(ElfError::Malformed("tables"));
             let read32 = |f| {
@@ -177,38 +319,116 @@ impl<'a> Elf<'a> {
                 entry_size: read64(56)?,
             });
         }
-        let mut segments = Vec::new();
-        for i in 0..phnum {
-            let field = |f: u64| at(phoff, i, phentsize, f).ok_or(ElfError::Malformed("tables"));
-            let read32 = |f| {
-                bytes
-                    .u32(field(f)?)
-                    .ok_or(ElfError::Malformed("program headers"))
-            };
-            let read64 = |f| {
-                bytes
-                    .u64(field(f)?)
-                    .ok_or(ElfError::Malformed("program headers"))
-            };
-            if read32(0)? == PT_LOAD {
-                segments.push(Segment {
-                    offset: read64(8)?,
-                    vaddr: read64(16)?,
-                    file_size: read64(32)?,
-                });
-            }
-        }
-        Ok(Self {
+        let elf = Self {
             bytes,
             machine,
             sections,
             segments,
+        };
+        elf.check_read_segments()?;
+        for (i, s) in elf.sections.iter().enumerate() {
+            if s.kind != 0 && s.kind != SHT_NOBITS {
+                within(len, || format!("section {i}"), s.offset, s.size)?;
+            }
+        }
+        elf.check_dynamic_tables()?;
+        Ok(elf)
+    }
+
+    /// The `PT_LOAD` segments.
+    fn loads(&self) -> impl Iterator<Item = &Segment> + '_ {
+        self.segments.iter().filter(|s| s.kind == PT_LOAD)
+    }
+
+    /// Whether `size` bytes at `vaddr` lie inside one `PT_LOAD` segment: its file-backed
+    /// part (`file_backed`), or all its memory.
+    fn mapped(&self, vaddr: u64, size: u64, file_backed: bool) -> bool {
+        let Some(end) = vaddr.checked_add(size) else {
+            return false;
+        };
+        self.loads().any(|s| {
+            let extent = if file_backed { s.file_size } else { s.mem_size };
+            vaddr >= s.vaddr && s.vaddr.checked_add(extent).is_some_and(|e| end <= e)
         })
+    }
+
+    /// Every segment the loader reads ([`READ_SEGMENTS`]) lies within the file and inside
+    /// the file-backed part of a `PT_LOAD` segment.
+    fn check_read_segments(&self) -> Result<(), ElfError> {
+        let len = self.bytes.0.len() as u64;
+        for s in &self.segments {
+            let Some((_, name)) = READ_SEGMENTS.iter().find(|(k, _)| *k == s.kind) else {
+                continue;
+            };
+            if s.file_size == 0 {
+                continue;
+            }
+            let what = || format!("the {name} segment (program header {})", s.index);
+            within(len, what, s.offset, s.file_size)?;
+            if !self.mapped(s.vaddr, s.file_size, true) {
+                return Err(ElfError::Unmapped {
+                    what: what(),
+                    address: s.vaddr,
+                    size: s.file_size,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Every table the dynamic section names ([`DYNAMIC_TABLES`]) lies inside a `PT_LOAD`
+    /// segment's memory (the last entry of a tag counts, as for the dynamic loader).
+    fn check_dynamic_tables(&self) -> Result<(), ElfError> {
+        let Some(dynamic) = self.segments.iter().find(|s| s.kind == PT_DYNAMIC) else {
+            return Ok(());
+        };
+        // The last value of each table's address and size entries.
+        let mut addresses = [None; DYNAMIC_TABLES.len()];
+        let mut sizes = [None; DYNAMIC_TABLES.len()];
+        let mut terminated = false;
+        for k in 0..dynamic.file_size / DYN_SIZE {
+            let at = dynamic.offset + k * DYN_SIZE;
+            let (Some(tag), Some(value)) = (self.bytes.u64(at), self.bytes.u64(at + 8)) else {
+                break;
+            };
+            if tag == 0 {
+                terminated = true;
+                break;
+            }
+            for (i, (address_tag, size_tag, _)) in DYNAMIC_TABLES.iter().enumerate() {
+                if tag == *address_tag {
+                    addresses[i] = Some(value);
+                }
+                if Some(tag) == *size_tag {
+                    sizes[i] = Some(value);
+                }
+            }
+        }
+        if !terminated {
+            // The dynamic loader reads entries up to DT_NULL, past the segment's end.
+            return Err(ElfError::Malformed(
+                "the dynamic section has no DT_NULL entry",
+            ));
+        }
+        for (i, (_, _, name)) in DYNAMIC_TABLES.iter().enumerate() {
+            let Some(address) = addresses[i] else {
+                continue;
+            };
+            let size = sizes[i].unwrap_or(1);
+            if size > 0 && !self.mapped(address, size, false) {
+                return Err(ElfError::Unmapped {
+                    what: name.to_string(),
+                    address,
+                    size,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The file offset of virtual address `vaddr`, if the file holds `len` bytes there.
     fn file_offset(&self, vaddr: u64, len: u64) -> Option<u64> {
-        self.segments.iter().find_map(|s| {
+        self.loads().find_map(|s| {
             let rel = vaddr.checked_sub(s.vaddr)?;
             (rel.checked_add(len)? <= s.file_size).then(|| s.offset.checked_add(rel))?
         })
@@ -328,7 +548,25 @@ impl<'a> Elf<'a> {
     }
 }
 
-/// Reads the plugin declaration out of the bytes of a library file, running nothing.
+/// Checks, running nothing, that the dynamic loader can map the bytes of a library file
+/// without faulting: the program and section header tables, every `PT_LOAD` segment, every
+/// section with contents and the segments the loader reads (dynamic section, TLS image,
+/// notes, unwind table) lie within the file; those segments lie inside the loaded ones; and
+/// every table the dynamic section names lies inside a loaded segment. A truncated copy
+/// fails with [`ElfError::Truncated`] naming the first part that does not fit.
+///
+/// A file that is not a 64-bit little-endian ELF file passes: the dynamic loader refuses it
+/// by its header with its own message, before mapping anything (and on macOS or Windows a
+/// library is not ELF at all).
+pub fn check_loadable(data: &[u8]) -> Result<(), ElfError> {
+    match Elf::parse(data) {
+        Ok(_) | Err(ElfError::NotElf | ElfError::Unsupported(_)) => Ok(()),
+        Err(e) => Err(e),
+    }
+}
+
+/// Reads the plugin declaration out of the bytes of a library file, running nothing. A file
+/// that [`check_loadable`] refuses is refused here too, with the same error.
 pub fn read_declaration(data: &[u8]) -> Result<StaticDeclaration, ElfError> {
     let elf = Elf::parse(data)?;
     let (symtab, address, _size) = elf.declaration_symbol()?;
@@ -532,6 +770,185 @@ mod tests {
     fn a_real_elf_file_without_the_symbol_is_not_a_plugin() {
         let bytes = std::fs::read(std::env::current_exe().unwrap()).unwrap();
         assert_eq!(read_declaration(&bytes), Err(ElfError::NoDeclaration));
+        assert_eq!(check_loadable(&bytes), Ok(()));
+        // Cut inside its code: a `PT_LOAD` segment no longer fits.
+        let cut = &bytes[..bytes.len() / 100];
+        match check_loadable(cut) {
+            Err(ElfError::Truncated { what, len, .. }) => {
+                assert!(what.starts_with("PT_LOAD segment "), "{what}");
+                assert_eq!(len, cut.len() as u64);
+            }
+            other => panic!("expected a truncated segment, got {other:?}"),
+        }
+    }
+
+    /// `u64` fields of the synthetic file's first program header (`PT_LOAD`) and header.
+    const PH_FILESZ: usize = 64 + 32;
+    const E_SHOFF: usize = 40;
+    const E_PHNUM: usize = 56;
+
+    #[test]
+    fn a_part_past_the_end_is_truncated_naming_it_and_both_sizes() {
+        let good = synthetic(ABI, STRINGS, true);
+        let len = good.len() as u64;
+        assert_eq!(check_loadable(&good), Ok(()));
+        let truncated = |edit: &dyn Fn(&mut Vec<u8>)| {
+            let mut data = good.clone();
+            edit(&mut data);
+            let e = check_loadable(&data).unwrap_err();
+            // The declaration reader refuses it with the same error.
+            assert_eq!(read_declaration(&data), Err(e.clone()));
+            e.to_string()
+        };
+        // The segment is longer than the file (the file was cut after linking).
+        let text = truncated(&|d| put(d, PH_FILESZ, &(len + 100).to_le_bytes()));
+        assert_eq!(
+            text,
+            format!(
+                "truncated: PT_LOAD segment 0 ends at byte {}, the file has {len} bytes",
+                len + 100
+            )
+        );
+        // The program header table (1000 entries), the section header table, a section.
+        let text = truncated(&|d| put(d, E_PHNUM, &1000u16.to_le_bytes()));
+        assert!(
+            text.starts_with("truncated: the program header table ends at byte 56064,"),
+            "{text}"
+        );
+        let text = truncated(&|d| put(d, E_SHOFF, &(len - 64).to_le_bytes()));
+        assert_eq!(
+            text,
+            format!(
+                "truncated: the section header table ends at byte {}, the file has {len} bytes",
+                len + 192
+            )
+        );
+        let shoff = u64::from_le_bytes(good[E_SHOFF..][..8].try_into().unwrap()) as usize;
+        let text = truncated(&|d| put(d, shoff + 2 * 64 + 32, &len.to_le_bytes()));
+        assert!(
+            text.starts_with("truncated: section 2 ends at byte "),
+            "{text}"
+        );
+        // A segment whose offset and size overflow is malformed, not truncated.
+        assert_eq!(
+            truncated(&|d| {
+                put(d, PH_FILESZ - 24, &1u64.to_le_bytes()); // p_offset
+                put(d, PH_FILESZ, &u64::MAX.to_le_bytes());
+            }),
+            "malformed ELF file: an offset and size overflow"
+        );
+        // A file cut anywhere inside its segment is refused, never accepted.
+        for cut in [65, 200, good.len() / 2, good.len() - 1] {
+            assert!(
+                matches!(
+                    check_loadable(&good[..cut]),
+                    Err(ElfError::Truncated { .. })
+                ),
+                "cut at {cut}"
+            );
+        }
+    }
+
+    /// A file of one `PT_LOAD` segment (the whole file at 0x1000, plus 0x100 bytes of
+    /// `.bss`) and a `PT_DYNAMIC` segment holding `dynamic` and DT_NULL (without
+    /// `terminated`, no DT_NULL), no sections.
+    fn with_dynamic(dynamic: &[(u64, u64)], terminated: bool) -> Vec<u8> {
+        let mut data = vec![0u8; 64 + 2 * 56];
+        let at = data.len();
+        for &(tag, value) in dynamic.iter().chain(terminated.then_some(&(0, 0))) {
+            data.extend_from_slice(&tag.to_le_bytes());
+            data.extend_from_slice(&value.to_le_bytes());
+        }
+        let dynamic_size = (data.len() - at) as u64;
+        data.resize(data.len() + 64, 0);
+        let total = data.len() as u64;
+        put(&mut data, 0, b"\x7fELF\x02\x01\x01");
+        put(&mut data, 18, &EM_X86_64.to_le_bytes());
+        put(&mut data, 32, &64u64.to_le_bytes());
+        put(&mut data, 54, &56u16.to_le_bytes());
+        put(&mut data, E_PHNUM, &2u16.to_le_bytes());
+        for (k, (kind, offset, filesz, memsz)) in [
+            (PT_LOAD, 0, total, total + 0x100),
+            (PT_DYNAMIC, at as u64, dynamic_size, dynamic_size),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let h = 64 + 56 * k;
+            put(&mut data, h, &kind.to_le_bytes());
+            put(&mut data, h + 8, &offset.to_le_bytes());
+            put(&mut data, h + 16, &(0x1000 + offset).to_le_bytes());
+            put(&mut data, h + 32, &filesz.to_le_bytes());
+            put(&mut data, h + 40, &memsz.to_le_bytes());
+        }
+        data
+    }
+
+    #[test]
+    fn the_dynamic_segment_and_its_tables_lie_inside_the_loaded_segments() {
+        const STRTAB: u64 = 5;
+        const STRSZ: u64 = 10;
+        const RELA: u64 = 7;
+        const RELASZ: u64 = 8;
+        // In the file, and in the `.bss` part of the segment's memory: both mapped.
+        let good = with_dynamic(&[(STRTAB, 0x1000 + 200), (STRSZ, 16), (RELA, 0x1180)], true);
+        assert_eq!(check_loadable(&good), Ok(()));
+        assert_eq!(read_declaration(&good), Err(ElfError::NoDeclaration));
+        let unmapped = |dynamic: &[(u64, u64)]| check_loadable(&with_dynamic(dynamic, true));
+        assert_eq!(
+            unmapped(&[(STRTAB, 0x9000), (STRSZ, 16)]),
+            Err(ElfError::Unmapped {
+                what: "DT_STRTAB".into(),
+                address: 0x9000,
+                size: 16
+            })
+        );
+        // The table starts inside the segment but its size runs past it.
+        let e = unmapped(&[(RELA, 0x1000), (RELASZ, 1 << 40)]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "malformed ELF file: DT_RELA at address 0x1000 (1099511627776 bytes) lies outside the loaded segments"
+        );
+        // No DT_NULL: the dynamic loader would read past the segment.
+        assert_eq!(
+            check_loadable(&with_dynamic(&[(STRTAB, 0x1000)], false)),
+            Err(ElfError::Malformed(
+                "the dynamic section has no DT_NULL entry"
+            ))
+        );
+        // The dynamic segment itself: at an address nothing maps, or past the end of the file.
+        let mut data = good.clone();
+        put(&mut data, 64 + 56 + 16, &0x8000u64.to_le_bytes());
+        assert_eq!(
+            check_loadable(&data).unwrap_err().to_string(),
+            "malformed ELF file: the PT_DYNAMIC segment (program header 1) at address 0x8000 (64 bytes) lies outside the loaded segments"
+        );
+        let mut data = good.clone();
+        put(
+            &mut data,
+            64 + 56 + 8,
+            &(good.len() as u64 - 8).to_le_bytes(),
+        );
+        assert!(
+            matches!(check_loadable(&data), Err(ElfError::Truncated { what, .. }) if what == "the PT_DYNAMIC segment (program header 1)")
+        );
+    }
+
+    #[test]
+    fn what_the_dynamic_loader_refuses_by_its_header_passes_the_check() {
+        assert_eq!(check_loadable(b"MZ\x90\x00"), Ok(()));
+        let mut elf32 = b"\x7fELF\x01\x01".to_vec();
+        elf32.resize(64, 0);
+        assert_eq!(check_loadable(&elf32), Ok(()));
+        // A 64-bit ELF file shorter than its header is truncated.
+        assert!(matches!(
+            check_loadable(b"\x7fELF\x02\x01\x01\x00"),
+            Err(ElfError::Truncated {
+                end: 64,
+                len: 8,
+                ..
+            })
+        ));
     }
 
     #[test]
@@ -557,6 +974,7 @@ mod tests {
                 data[usize::from(at) % len] = value;
             }
             let _ = read_declaration(&data);
+            let _ = check_loadable(&data);
         }
     }
 }

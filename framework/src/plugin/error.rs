@@ -25,6 +25,25 @@ pub enum PluginFailure {
         /// The pin as written.
         given: String,
     },
+    /// The file is larger than the plugin-file limit (checked from its metadata before any
+    /// of it is read).
+    #[error(
+        "the file has {size} bytes, more than the limit of {limit} bytes for a plugin library ({}); not read",
+        crate::limits::Limits::raise_hint("max_plugin_bytes")
+    )]
+    TooLarge {
+        /// The file's size.
+        size: u64,
+        /// The limit (`[limits] max_plugin_bytes`).
+        limit: u64,
+    },
+    /// The file cannot be mapped as it is (a truncated copy: a segment past its end), found
+    /// from its headers before the dynamic loader opens it ([`super::elf::check_loadable`]).
+    #[error("{reason}; not loaded")]
+    Unloadable {
+        /// What is wrong.
+        reason: super::elf::ElfError,
+    },
     /// The dynamic loader could not open the file.
     #[error("cannot open the library: {reason}")]
     Open {

@@ -1,9 +1,12 @@
 //! Finding, pinning, opening and checking one plugin library. This file and `sealed.rs`
 //! hold every `unsafe` block of the plugin system.
 //!
-//! Order matters: the file is read once and its bytes hashed (and refused on a pin mismatch)
-//! *before* the dynamic loader opens anything; on Linux the loader then opens a sealed
-//! in-memory copy of those very bytes (`sealed.rs`), so what runs is what was hashed.
+//! Order matters: the file's size is checked against the plugin-file limit from its metadata
+//! (`[limits] max_plugin_bytes`), then the file is read once, in bounded chunks, and its
+//! bytes hashed (and refused on a pin mismatch) *before* the dynamic loader opens anything;
+//! on Linux the chunks go straight into a sealed in-memory copy (`sealed.rs`), whose headers
+//! are checked ([`super::elf::check_loadable`]: a truncated file would be mapped past its end
+//! and fault) and which the dynamic loader then opens, so what runs is what was hashed.
 //! The declaration's ABI, dependency, framework and compiler versions are compared before anything of
 //! the library is called; only then does its registration run. Opening a library runs its
 //! ELF initialisers, which is why a library a world file names is opened only when trusted
@@ -15,9 +18,11 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::declaration::{ABI_VERSION, DECLARATION_SYMBOL, PluginDeclaration, version_mismatch};
+use super::elf::check_loadable;
 use super::error::PluginFailure;
+use super::library_file::{copy_hashed, open_capped};
 use super::registrar::Registrar;
-use super::sealed::sealed_copy;
+use super::sealed::{SealedCopy, sealed_file};
 use crate::error::{Error, Result};
 
 /// What a loaded library declared, and where it came from.
@@ -99,16 +104,20 @@ unsafe fn declared_string(
 }
 
 /// Hashes, opens and checks the library at `file` (already resolved), then runs its
-/// registration into a fresh [`Registrar`]. Any failure is an [`Error::Plugin`] naming `file`.
-pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Registrar)> {
+/// registration into a fresh [`Registrar`]. A file larger than `max_bytes` is refused before
+/// it is read. Any failure is an [`Error::Plugin`] naming `file`.
+pub(crate) fn open(
+    file: &Path,
+    pin: Option<&str>,
+    max_bytes: u64,
+) -> Result<(LibraryInfo, Registrar)> {
     let fail = |failure: PluginFailure| Error::Plugin {
         plugin: file.display().to_string(),
         failure,
     };
     let started = Instant::now();
     // The bytes that are hashed are the bytes that are mapped (a sealed copy on Linux).
-    let bytes = std::fs::read(file).map_err(|e| Error::io(file, e))?;
-    let sha256 = crate::io::sha256_hex(&bytes);
+    let (sha256, sealed) = snapshot(file, max_bytes)?;
     if let Some(pin) = pin {
         let expected = normalize_pin(pin).map_err(fail)?;
         if expected != sha256 {
@@ -118,7 +127,12 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
             }));
         }
     }
-    let library = map_library(file, bytes).map_err(fail)?;
+    if let Some(copy) = &sealed {
+        copy.with_bytes(check_loadable)
+            .map_err(|e| Error::io(file, e))?
+            .map_err(|reason| fail(PluginFailure::Unloadable { reason }))?;
+    }
+    let library = map_library(file, sealed).map_err(fail)?;
     let declaration = checked_declaration(library).map_err(fail)?;
     let versions = declared_versions(declaration).map_err(fail)?;
     let registrar = register(file, declaration).map_err(fail)?;
@@ -135,6 +149,50 @@ pub(crate) fn open(file: &Path, pin: Option<&str>) -> Result<(LibraryInfo, Regis
     Ok((info, registrar))
 }
 
+/// Reads the library file once, in bounded chunks, after checking its size from its
+/// metadata: its SHA-256 and, on Linux, the sealed in-memory copy of the bytes hashed (see
+/// sealed.rs; elsewhere `None`, the file is opened by path).
+fn snapshot(file: &Path, max_bytes: u64) -> Result<(String, Option<SealedCopy>)> {
+    let fail = |failure: PluginFailure| Error::Plugin {
+        plugin: file.display().to_string(),
+        failure,
+    };
+    // A refusal of the size is the typed failure inside the I/O error (`too_large`).
+    let read_error = |e: std::io::Error| match e
+        .get_ref()
+        .and_then(|inner| inner.downcast_ref::<PluginFailure>())
+    {
+        Some(failure) => fail(failure.clone()),
+        None => Error::io(file, e),
+    };
+    let (mut source, _) = open_capped(file, max_bytes).map_err(read_error)?;
+    let label = file
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match sealed_file(&label) {
+        Ok(mut writer) => {
+            let (_, sha256) =
+                copy_hashed(&mut source, &mut writer, max_bytes).map_err(read_error)?;
+            let copy = writer.seal().map_err(|e| {
+                fail(PluginFailure::Open {
+                    reason: format!("cannot seal the in-memory copy to load from: {e}"),
+                })
+            })?;
+            Ok((sha256, Some(copy)))
+        }
+        Err(e) if cfg!(target_os = "linux") => Err(fail(PluginFailure::Open {
+            reason: format!("cannot make a sealed in-memory copy to load from: {e}"),
+        })),
+        // No sealed copies on this platform: the file is hashed here and opened by path.
+        Err(_) => {
+            let (_, sha256) =
+                copy_hashed(&mut source, &mut std::io::sink(), max_bytes).map_err(read_error)?;
+            Ok((sha256, None))
+        }
+    }
+}
+
 /// The reason of a `libloading` error (its source when it has one).
 fn loader_reason(e: &libloading::Error) -> String {
     std::error::Error::source(e)
@@ -142,32 +200,18 @@ fn loader_reason(e: &libloading::Error) -> String {
         .unwrap_or_else(|| format!("{e:?}"))
 }
 
-/// Opens the library from a sealed in-memory copy of `bytes` (on Linux; elsewhere from
+/// Opens the library from its sealed in-memory copy (on Linux; elsewhere, `None`, from
 /// `file` by path, see sealed.rs) and leaks it: it is never closed.
 fn map_library(
     file: &Path,
-    bytes: Vec<u8>,
+    sealed: Option<SealedCopy>,
 ) -> std::result::Result<&'static libloading::Library, PluginFailure> {
-    let label = file
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let sealed = match sealed_copy(&label, &bytes) {
-        Ok(copy) => Some(copy),
-        Err(e) if cfg!(target_os = "linux") => {
-            return Err(PluginFailure::Open {
-                reason: format!("cannot make a sealed in-memory copy to load from: {e}"),
-            });
-        }
-        // No sealed copies on this platform: the file is opened by path (see sealed.rs).
-        Err(_) => None,
-    };
-    drop(bytes);
     let open_path = sealed.as_ref().map_or(file, |c| c.path());
     // SAFETY: opening a library runs its initialisers. The caller decided it is trusted (the
-    // user named it, or its pin matched the bytes being opened); nothing else of it runs
-    // before the declaration is checked (`checked_declaration`). The library is leaked,
-    // never closed.
+    // user named it, or its pin matched the bytes being opened), and its headers were checked
+    // (every segment lies within the sealed copy, which can no longer change); nothing else
+    // of it runs before the declaration is checked (`checked_declaration`). The library is
+    // leaked, never closed.
     let library =
         unsafe { libloading::Library::new(open_path) }.map_err(|e| PluginFailure::Open {
             reason: loader_reason(&e),

@@ -7,10 +7,9 @@
 //! (its own `std` catches its own panic) and the host only ever sees an `Err`.
 
 use std::fmt;
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::{Arc, RwLock};
 
-use super::declaration::panic_message;
+use super::declaration::catch_panic;
 use super::error::PluginFailure;
 use crate::error::{Error, Result};
 use crate::kernel::Kernel;
@@ -194,13 +193,13 @@ fn guarded<T>(
     name: &str,
     f: impl FnOnce() -> Result<T>,
 ) -> Result<T> {
-    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|payload| {
+    catch_panic(f).unwrap_or_else(|message| {
         Err(Error::Plugin {
             plugin: label.to_string(),
             failure: PluginFailure::FactoryPanicked {
                 kind: kind.as_str().to_string(),
                 name: name.to_string(),
-                message: panic_message(payload.as_ref()),
+                message,
             },
         })
     })

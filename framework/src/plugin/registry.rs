@@ -81,6 +81,14 @@ pub fn load(path: &Path) -> Result<Arc<LoadedPlugin>> {
 /// [`load`], refusing a file whose SHA-256 is not `pin` (checked before the file is opened;
 /// for a library loaded earlier, against the hash of what was loaded).
 pub fn load_pinned(path: &Path, pin: Option<&str>) -> Result<Arc<LoadedPlugin>> {
+    load_limited(path, pin, crate::limits::MAX_PLUGIN_BYTES)
+}
+
+/// [`load_pinned`], refusing a file larger than `max_bytes` (a world file's
+/// `[limits] max_plugin_bytes`; [`load`] and [`load_pinned`] use
+/// [`MAX_PLUGIN_BYTES`](crate::limits::MAX_PLUGIN_BYTES)) from its metadata, before reading
+/// it. A library loaded earlier is not read again.
+pub fn load_limited(path: &Path, pin: Option<&str>, max_bytes: u64) -> Result<Arc<LoadedPlugin>> {
     let fail = |failure| Error::Plugin {
         plugin: path.display().to_string(),
         failure,
@@ -99,7 +107,7 @@ pub fn load_pinned(path: &Path, pin: Option<&str>) -> Result<Arc<LoadedPlugin>> 
         }
         return Ok(p.clone());
     }
-    let (info, registrar) = loader::open(&file, pin)?;
+    let (info, registrar) = loader::open(&file, pin, max_bytes)?;
     let plugin = Arc::new(LoadedPlugin { info, registrar });
     loaded.push(plugin.clone());
     Ok(plugin)
