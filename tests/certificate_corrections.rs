@@ -116,7 +116,14 @@ fn the_forest_certificate_holds_as_stated() {
     assert!(f(&certs[0]["rho_position"]) < 0.9 * rho[0]);
     // ρ and ρ_position side by side in the output.
     assert!(stdout.contains("ρ_position"), "{stdout}");
-    assert!(stdout.contains("certificate: rigorous"), "{stdout}");
+    assert!(
+        stdout.contains("certificate: every constant of the continuous-time argument proven; "),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("not yet covering the sampled-data loop"),
+        "{stdout}"
+    );
 }
 
 #[test]

@@ -1,10 +1,80 @@
 //! Every number of `certificate.json` says how it was obtained: `{value, method, rigorous}`
 //! per constant, a per-entry `rigorous` that is true only when every constant is, and the
 //! same flag in `cl1 run`'s results; `--suprema sampled` labels everything it samples.
+//! `rigorous` means no more than "every constant of the continuous-time argument proven":
+//! every entry and the command line name the sampled-data terms not yet counted and what
+//! the probability is over (issue 29).
 
 mod common;
 
 use common::{certify, cl1};
+use serde_json::Value;
+
+/// The terms no certificate counts yet, as `certificate.json` names them and as the command
+/// line prints them (pinned here: a change of wording must be deliberate).
+const UNCOUNTED: [(&str, &str); 7] = [
+    ("predictor_hold", "predictor hold"),
+    ("feedback_hold", "feedback hold"),
+    ("filter_delay", "filter delay"),
+    ("reference_between_knots", "reference between knots"),
+    (
+        "energy_quadrature",
+        "energy upper bound (a quadrature is used)",
+    ),
+    ("geodesic_box", "geodesic points in the proven box"),
+    ("rounding", "rounding margins"),
+];
+
+/// Every certificate entry says what it covers, what it does not count yet and what its
+/// probability is over, beside the unchanged `rigorous`.
+fn assert_scope(doc: &Value) {
+    let names: Vec<&str> = UNCOUNTED.iter().map(|(n, _)| *n).collect();
+    for c in doc["certificates"].as_array().unwrap() {
+        assert!(c["rigorous"].is_boolean(), "{c}");
+        assert_eq!(c["covers"], "continuous_time", "{c}");
+        assert_eq!(c["uncounted"], serde_json::json!(names), "{c}");
+        let p = c["probability"].as_str().unwrap();
+        for needle in ["GP model of h", "known hyperparameters", "Assumption 4"] {
+            assert!(p.contains(needle), "{p}");
+        }
+        assert_eq!(
+            c["rigorous_means"],
+            "every constant of the continuous-time argument proven"
+        );
+    }
+    // The library's constants are the ones pinned here.
+    assert_eq!(
+        cl1::certify::UNCOUNTED.to_vec(),
+        UNCOUNTED.to_vec(),
+        "cl1::certify::UNCOUNTED changed"
+    );
+}
+
+/// The terminal's rigour lines: the first as `first` begins, then the probability's meaning,
+/// and a second naming every uncounted term.
+fn assert_rigour_lines(stdout: &str, first: &str) {
+    let at = stdout
+        .find(first)
+        .unwrap_or_else(|| panic!("no `{first}` in {stdout}"));
+    let mut lines = stdout[at..].lines();
+    let (one, two) = (lines.next().unwrap(), lines.next().unwrap_or_default());
+    assert!(
+        one.ends_with(
+            "probability 1 − δ under the GP model of h with known hyperparameters (Assumption 4)"
+        ),
+        "{one}"
+    );
+    assert!(
+        two.trim_start()
+            .starts_with("not yet covering the sampled-data loop (predictor hold, feedback hold, filter delay, reference between knots); not yet proven: "),
+        "{two}"
+    );
+    for (_, words) in UNCOUNTED {
+        assert!(two.contains(words), "`{words}` not in {two}");
+    }
+    // The old wording is gone: "rigorous" alone claims more than the proof covers.
+    assert!(!stdout.contains("certificate: rigorous"), "{stdout}");
+}
 
 #[test]
 fn every_constant_carries_its_method_and_the_flag_follows_them() {
@@ -46,13 +116,25 @@ fn every_constant_carries_its_method_and_the_flag_follows_them() {
     assert_eq!(prior["drift_norm"]["method"], "derived", "{prior}");
     assert_eq!(prior["drift_norm"]["rigorous"], true);
     assert!(stdout.contains("sampled?"), "{stdout}");
-    assert!(stdout.contains("certificate: rigorous"), "{stdout}");
+    // Rigorous means every constant of the continuous-time argument proven, and says so.
+    assert_scope(&doc);
+    assert_rigour_lines(
+        &stdout,
+        "certificate: every constant of the continuous-time argument proven; ",
+    );
 }
 
 #[test]
 fn sampled_suprema_are_labelled_and_never_above_the_rigorous_ones() {
-    let (rig, _) = certify(&["worlds/quadrotor_bugtrap.toml"]);
+    let (rig, rig_stdout) = certify(&["worlds/quadrotor_bugtrap.toml"]);
     let (smp, _) = certify(&["worlds/quadrotor_bugtrap.toml", "--suprema", "sampled"]);
+    // Not rigorous: what is sampled, then the same clauses as a proven certificate's.
+    assert_scope(&rig);
+    assert_scope(&smp);
+    assert_rigour_lines(
+        &rig_stdout,
+        "certificate: not rigorous; sampled: lambda (sampled_verification), u_feedback (sampled); ",
+    );
     for (r, s) in rig["certificates"]
         .as_array()
         .unwrap()

@@ -124,6 +124,20 @@ fn learns_predicts_and_bounds_the_car_drag() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("B.json")).unwrap()).unwrap();
     assert_eq!(b["method"], "sampled");
     assert_eq!(b["rigorous"], false);
+    // Given hyperparameters: Theorem 3's setting, under the GP model.
+    assert_eq!(b["hyperparameters_from_same_data"], false);
+    assert!(
+        b["probability"]
+            .as_str()
+            .unwrap()
+            .contains("known hyperparameters (Assumption 4)"),
+        "{b}"
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("bound (sampled, not rigorous (sampled suprema); probability under the GP model (Assumption 4))"),
+        "{stdout}"
+    );
     assert_eq!(b["delta"].as_f64().unwrap(), 0.01);
     assert!(
         b["outputs"][1]["value"].as_f64().unwrap() > 0.0
@@ -164,6 +178,7 @@ fn branch_and_bound_is_rigorous_and_never_below_the_sampled_supremum() {
     );
     assert_eq!(bb["method"], "branch_and_bound");
     assert_eq!(bb["rigorous"], true);
+    assert_eq!(bb["hyperparameters_from_same_data"], false);
     for o in 0..2 {
         for key in ["value", "gradient"] {
             let (r, s) = (
@@ -174,6 +189,57 @@ fn branch_and_bound_is_rigorous_and_never_below_the_sampled_supremum() {
             assert!(r >= s / 1.02 && r <= 1.05 * s, "{key} {o}: {r} vs {s}");
         }
     }
+}
+
+/// Issue 29: hyperparameters fitted on the data the bound is conditioned on are not
+/// Theorem 3's known ones. The bound's proven suprema stay `rigorous`, but B.json and the
+/// printed label say where the hyperparameters came from.
+#[test]
+fn a_bound_on_hyperparameters_fitted_on_the_same_data_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    drag_data(dir.path());
+    let out = run_in(
+        dir.path(),
+        &[
+            "learn",
+            "--inputs",
+            "X.csv",
+            "--targets",
+            "Y.csv",
+            "--fit",
+            "--restarts",
+            "2",
+            "--bound",
+            "--box",
+            "1:2",
+            "--delta",
+            "0.01",
+            "--method",
+            "grid",
+            "--points",
+            "50",
+            "--bound-out",
+            "B.json",
+        ],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let b: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("B.json")).unwrap()).unwrap();
+    assert_eq!(b["method"], "grid");
+    assert_eq!(b["rigorous"], true);
+    assert_eq!(b["hyperparameters_from_same_data"], true);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains(
+            "bound (grid, rigorous given the hyperparameters; they were fitted on these data, which Theorem 3 does not cover)"
+        ),
+        "{stdout}"
+    );
 }
 
 #[test]

@@ -214,8 +214,10 @@ fn a_hundred_quadrotor_runs_under_drag_and_thrust_offset_stay_in_their_tubes() {
 
 /// The shipped forest, 1000 runs per certified mode (cl1 and both GP batches, 3000 runs) at
 /// its ±10 cm spread: none leaves a tube, rises above its decaying bound or saturates, so the
-/// one-sided 95 % Clopper–Pearson bound on the violation probability is 1 − 0.05^{1/1000} ≈
-/// 0.003, below δ = 0.01. Only failed runs keep a trace; runs.csv has every run.
+/// one-sided 95 % Clopper–Pearson bound on the violation probability over initial states (for
+/// the world's one fixed h) is 1 − 0.05^{1/1000} ≈ 0.003 — not a measurement of δ, which is
+/// over the GP model of h (README, **Guarantee**). Only failed runs keep a trace; runs.csv has
+/// every run.
 #[test]
 fn a_thousand_forest_runs_per_certified_mode_stay_in_their_tubes() {
     let dir = tempfile::tempdir().unwrap();

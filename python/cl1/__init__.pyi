@@ -75,7 +75,12 @@ class World:
         rho_a: Optional[float] = None,
         suprema: Optional[str] = None,
     ) -> Dict[str, Any]:
-        """The `certificate.json` of `cl1 certify` as a dict."""
+        """The `certificate.json` of `cl1 certify` as a dict.
+
+        A certificate's `rigorous` means every constant of the continuous-time argument is
+        proven; `covers`, `uncounted` and `probability` say that the sampled-data loop is not
+        yet covered and that 1 − δ is over the GP model of h (Assumption 4).
+        """
     def plan(self, rho: Optional[float] = None, data_size: Optional[int] = None) -> Dict[str, Any]:
         """`cl1 plan`: status, solved, times (K,), states (K, n), inputs (K, m), positions
         (K, 2), state_names, input_names, rho, planner, summary (plan.json)."""
@@ -126,7 +131,14 @@ class GaussianProcess:
         points: Optional[int] = None,
         seed: int = 0,
     ) -> Dict[str, Any]:
-        """Theorem 3's bound over `box` ((d, 2) pairs), the `B.json` of `cl1 learn --bound`."""
+        """Theorem 3's bound over `box` ((d, 2) pairs), the `B.json` of `cl1 learn --bound`.
+
+        `method`: `grid` (rigorous suprema), `branch_and_bound` (rigorous, within 1 %),
+        `sampled` (not rigorous) or `prior` (rigorous, data-free). The probability 1 − `delta`
+        is under the GP model with known hyperparameters (Assumption 4); after
+        `fit(optimize=True)` they came from the same data, which Theorem 3 does not cover, and
+        the dict says `hyperparameters_from_same_data: True`.
+        """
     @property
     def hyperparameters_(self) -> List[Dict[str, Any]]: ...
     @property

@@ -42,6 +42,9 @@ struct Fitted {
     gp: MultiOutputGp,
     /// `y` was 1-D: predictions are 1-D too.
     single: bool,
+    /// The hyperparameters were fitted on the same data (`fit(optimize=True)`): a bound on
+    /// them is not covered by Theorem 3, and `uniform_bound` says so.
+    optimized: bool,
 }
 
 fn positive(name: &str, v: f64) -> PyResult<f64> {
@@ -138,7 +141,9 @@ impl GaussianProcess {
     /// With `optimize`, each output's hyperparameters (σ_f, ℓ and σ) maximise the log
     /// marginal likelihood by L-BFGS from `restarts` starts (the data-driven one, the given
     /// hyperparameters, then Latin-hypercube samples seeded by `seed + column`), as
-    /// `cl1 learn --fit`; otherwise the given hyperparameters are kept. Data whose Gram
+    /// `cl1 learn --fit`; otherwise the given hyperparameters are kept. Fitted hyperparameters
+    /// depend on these data, so a later `uniform_bound` is no longer Theorem 3's (which takes
+    /// them as known): its dict says `hyperparameters_from_same_data: True`. Data whose Gram
     /// matrices would need more than half the physical memory are refused (`cl1.BadInput`)
     /// before any allocation. Returns the GP itself. The GIL is released while fitting.
     #[pyo3(signature = (x, y, optimize = true, restarts = 3, seed = 0))]
@@ -184,7 +189,11 @@ impl GaussianProcess {
             })
             .py()?;
         *this.fitted.lock().unwrap_or_else(|p| p.into_inner()) =
-            Some(std::sync::Arc::new(Fitted { gp, single }));
+            Some(std::sync::Arc::new(Fitted {
+                gp,
+                single,
+                optimized: optimize,
+            }));
         Ok(slf)
     }
 
@@ -258,14 +267,29 @@ impl GaussianProcess {
     }
 
     /// Theorem 3's uniform error bound over `box` (one `(lo, hi)` pair per GP input, e.g.
-    /// an array of shape (d, 2)) holding with probability ≥ 1 − `delta`, as
-    /// `cl1 learn --bound --box .. --delta ..` computes it: `method` is `grid` (rigorous;
-    /// `points` nodes per axis, default about 20 000 nodes in all), `branch_and_bound`
-    /// (rigorous within 1 %; `points` cells at most, default 200 000), `sampled` (not
-    /// rigorous; `points` samples, default 10 000, seeded by `seed`) or `prior`
-    /// (data-free). `lipschitz` is a known Lipschitz constant of the target (otherwise
-    /// Theorem 3.2's probabilistic one). Returns the `B.json` dict `cl1 learn --bound-out`
-    /// writes: `value` (Δ_(h−ν)), `gradient` (Δ_∂(h−ν)), `method`, `rigorous`, `delta`,
+    /// an array of shape (d, 2)), as `cl1 learn --bound --box .. --delta ..` computes it. It
+    /// holds with probability ≥ 1 − `delta` under the GP model: the target a draw from the
+    /// GP prior with the hyperparameters known beforehand (the paper's Assumption 4), not a
+    /// frequency over fixed targets.
+    ///
+    /// `method` says how the suprema of the posterior standard deviations over the box are
+    /// taken:
+    ///
+    /// * `grid` (rigorous: a proven upper bound) — the grid maximum plus a modulus of
+    ///   continuity between nodes; `points` nodes per axis, default about 20 000 nodes in all;
+    /// * `branch_and_bound` (rigorous, within 1 % of the supremum) — proven cell bounds;
+    ///   `points` cells at most, default 200 000;
+    /// * `sampled` (not rigorous: a lower estimate of the supremum, × 1.02) — the maximum of
+    ///   `points` uniform samples (default 10 000, seeded by `seed`) refined by local ascent;
+    /// * `prior` (rigorous, data-free) — the prior's standard deviations, `σ_f` and `σ_f/ℓ_j`.
+    ///
+    /// `lipschitz` is a known Lipschitz constant of the target (otherwise Theorem 3.2's
+    /// probabilistic one). Returns the `B.json` dict `cl1 learn --bound-out` writes: `value`
+    /// (Δ_(h−ν)), `gradient` (Δ_∂(h−ν)), `method`, `rigorous` (the suprema are proven,
+    /// given the hyperparameters — no more), `hyperparameters_from_same_data` (True after
+    /// `fit(optimize=True)`: the hyperparameters were fitted on the data the bound is
+    /// conditioned on, which Theorem 3 does not cover, so the bound is then not Theorem 3's
+    /// even when `rigorous` is True), `probability` (what 1 − `delta` is over), `delta`,
     /// `tau`, `box` and per output its suprema and constants.
     #[pyo3(signature = (r#box, delta = 0.01, lipschitz = None, method = "grid", points = None, seed = 0))]
     #[allow(clippy::too_many_arguments)]
@@ -338,7 +362,7 @@ impl GaussianProcess {
                     Ok(report)
                 })
                 .py()?;
-            json_value(py, &report.to_json())
+            json_value(py, &report.to_json(f.optimized))
         })
     }
 

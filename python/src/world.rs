@@ -296,6 +296,13 @@ impl World {
     /// every GP batch (mode `cl1_gp`), as the dict of the `certificate.json` that command
     /// writes. `epsilon`, `rho_a` (m) and `suprema` (`rigorous` or `sampled`) replace the
     /// `[certificate]` targets for this call. The GIL is released while it runs.
+    ///
+    /// What a certificate states (README, "Certification", **Guarantee**): its `rigorous`
+    /// means every constant of the continuous-time argument is proven, no more; `covers` is
+    /// `"continuous_time"` and `uncounted` names the terms of the sampled-data loop as it runs
+    /// (predictor hold, feedback hold, filter delay, reference between knots) and the proof
+    /// steps (energy quadrature, geodesic box, rounding) not yet counted; `probability` says
+    /// that 1 − δ is over the GP model of h with known hyperparameters (Assumption 4).
     #[pyo3(signature = (epsilon = None, rho_a = None, suprema = None))]
     fn certify<'py>(
         &self,

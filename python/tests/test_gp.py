@@ -100,6 +100,25 @@ def test_uniform_bound_is_what_cl1_learn_computes(cli, tmp_path):
     bound = gp.uniform_bound([[-2, 2], [-2, 2]], delta=0.01, points=30)
     assert bound == expected
     assert bound["value"] > 0 and bound["rigorous"]
+    # Given hyperparameters: Theorem 3's setting (under the GP model, Assumption 4).
+    assert bound["hyperparameters_from_same_data"] is False
+    assert "Assumption 4" in bound["probability"]
+
+
+def test_a_bound_after_fitting_on_the_same_data_says_so(cli, tmp_path):
+    # Issue 29: fitted hyperparameters depend on the data the bound is conditioned on, which
+    # Theorem 3 does not cover; the dict says so, as `cl1 learn --fit --bound` does.
+    x, y = data(n=20)
+    gp = cl1.GaussianProcess(signal_std=SIGNAL, lengthscales=LENGTHSCALES, noise_std=NOISE).fit(x, y[:, 0])
+    bound = gp.uniform_bound([[-2, 2], [-2, 2]], delta=0.01, points=30)
+    assert bound["rigorous"] and bound["hyperparameters_from_same_data"] is True
+    np.savetxt(tmp_path / "X.csv", x, delimiter=",", header="a,b", comments="", fmt="%.17g")
+    np.savetxt(tmp_path / "Y.csv", y, delimiter=",", header="y", comments="", fmt="%.17g")
+    cli(
+        "learn", "--inputs", tmp_path / "X.csv", "--targets", tmp_path / "Y.csv", "--fit",
+        "--bound", "--box=-2:2,-2:2", "--delta", 0.01, "--points", 30, "--bound-out", tmp_path / "B.json",
+    )
+    assert json.loads((tmp_path / "B.json").read_text())["hyperparameters_from_same_data"] is True
 
 
 def test_bad_arguments_are_bad_input():

@@ -91,6 +91,12 @@ def test_certify_gives_the_certificate_json_of_cl1_certify(repo, cli, forest, tm
     cli("certify", FOREST, "--out", tmp_path)
     expected = json.loads((tmp_path / "certificate.json").read_text())
     assert forest.certify() == expected
+    # Issue 29: each certificate says it covers the continuous-time argument only, what it
+    # does not count yet and what its probability is over.
+    for c in expected["certificates"]:
+        assert c["covers"] == "continuous_time"
+        assert "predictor_hold" in c["uncounted"] and "filter_delay" in c["uncounted"]
+        assert "Assumption 4" in c["probability"]
 
 
 def test_plan_gives_the_plan_of_cl1_plan(cli, forest, tmp_path):

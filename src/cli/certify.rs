@@ -13,7 +13,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use cl1::ccm::metric_for_world;
-use cl1::certify::{DirectionMethod, Method, Suprema, TubeCertificate, rigour_line};
+use cl1::certify::{DirectionMethod, Method, Suprema, TubeCertificate, rigour_line, rigour_lines};
 use cl1::experiment::{
     CertifyOverrides, DesignSearch, ExperimentCertificates, FrozenHyperparameters,
     certificate_json, certify_world, plan_input_bound, search_design, space_for,
@@ -76,7 +76,8 @@ pub fn print(label: &str, c: &TubeCertificate, position_unit: &str) {
             println!("  {name:<34} [{}]", list.join(", "));
         }
     }
-    println!("  {}", rigour_line([c]));
+    let [first, second] = rigour_lines([c]);
+    println!("  {first}\n    {second}");
 }
 
 /// The tube and the design values it was certified with (`position` names the position

@@ -74,7 +74,8 @@ pub struct LearnArgs {
     /// Where the hyperparameters go (JSON).
     #[arg(long)]
     hyper_out: Option<PathBuf>,
-    /// Compute Theorem 3's uniform error bounds.
+    /// Compute Theorem 3's uniform error bounds (with `--fit`, on hyperparameters fitted on
+    /// the same data, which Theorem 3 does not cover: the output says so).
     #[arg(long, requires_all = ["bound_box", "delta"])]
     bound: bool,
     /// The box of the bound, LO:HI per input, comma-separated.
@@ -102,17 +103,19 @@ pub struct LearnArgs {
     max_memory: Option<String>,
 }
 
-/// `--method`: how the suprema of the bound are taken.
+/// `--method`: how the suprema of the bound are taken. "Rigorous" is about the suprema, given
+/// the hyperparameters; with `--fit` these came from the same data, which Theorem 3 does not
+/// cover (B.json: `hyperparameters_from_same_data`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum MethodArg {
-    /// Rigorous, within 1 % (branch and bound on the box).
+    /// Rigorous suprema, within 1 % (branch and bound on the box).
     #[value(name = "branch_and_bound")]
     BranchAndBound,
-    /// Rigorous: a grid with a Lipschitz margin.
+    /// Rigorous suprema: a grid with a Lipschitz margin.
     Grid,
     /// Practical, not rigorous: random samples.
     Sampled,
-    /// Rigorous and data-free: the prior's constants.
+    /// Rigorous suprema, data-free: the prior's constants.
     Prior,
 }
 
@@ -344,7 +347,9 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
     check_outputs(gp.outputs(), &reports)?;
     print_outputs(&gp, &reports);
     let bound = match &bound_setup {
-        Some((domain, settings, method)) => Some(uniform_bound(&gp, domain, settings, method)?),
+        Some((domain, settings, method)) => {
+            Some(uniform_bound(&gp, domain, settings, method, args.fit)?)
+        }
         None => None,
     };
 
@@ -365,7 +370,7 @@ pub fn run(args: &LearnArgs) -> Result<ExitCode> {
         write_json(path, &h)?;
     }
     if let (Some((_, report)), Some(path)) = (&bound, &args.bound_out) {
-        write_json(path, &bound_json(report))?;
+        write_json(path, &bound_json(report, args.fit))?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -444,12 +449,14 @@ fn print_outputs(gp: &MultiOutputGp, reports: &[Option<FitReport>]) {
     }
 }
 
-/// Theorem 3's bound of `gp` on `domain` by `method`, checked finite and printed.
+/// Theorem 3's bound of `gp` on `domain` by `method`, checked finite and printed; `fitted`:
+/// the hyperparameters were fitted on the same data (`--fit`), which the label says.
 fn uniform_bound<'g>(
     gp: &'g MultiOutputGp,
     domain: &Bounds,
     settings: &BoundSettings,
     method: &SupremumMethod,
+    fitted: bool,
 ) -> Result<(UniformErrorBound<'g>, BoundReport)> {
     let b = UniformErrorBound::new(gp, domain.clone(), settings.clone())?;
     let report = b.supremum(method)?;
@@ -457,11 +464,7 @@ fn uniform_bound<'g>(
     println!(
         "bound ({}, {}): Δ_(h−ν) = {:.6}, Δ_∂(h−ν) = {:.6}, δ = {}, τ = {:e}",
         report.method,
-        if report.rigorous {
-            "rigorous"
-        } else {
-            "not rigorous"
-        },
+        report.label(fitted),
         report.value,
         report.gradient,
         report.delta,

@@ -142,7 +142,8 @@ pub fn print_fit(report: &FitReport) {
     }
 }
 
-/// B.json ([`BoundReport::to_json`]).
-pub fn bound_json(r: &BoundReport) -> Value {
-    r.to_json()
+/// B.json ([`BoundReport::to_json`]); `fitted`: the hyperparameters were fitted on the
+/// same data (`--fit`).
+pub fn bound_json(r: &BoundReport, fitted: bool) -> Value {
+    r.to_json(fitted)
 }

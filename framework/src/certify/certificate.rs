@@ -5,7 +5,10 @@
 //! provided the input never saturates (the planner keeps `input_margins` free), the plan
 //! respects the assumed `Δ_{u_d}`, `Δ_{ẋ_d}`, the state is measured without noise, and the
 //! sampled constants (`certify::sampled_constants`) are the suprema they stand for
-//! (docs/theory.md §6.6, "What the guarantee assumes").
+//! (docs/theory.md §6.6, "What the guarantee assumes"). The probability is over the GP model
+//! of `h` with known hyperparameters (Assumption 4), and the statement is about the
+//! continuous-time closed loop: the sampled-data terms of the loop as it runs are not counted
+//! yet (`certify::UNCOUNTED`; theory.md §0, §6.6 (h)).
 
 use serde::{Deserialize, Serialize};
 

@@ -5,10 +5,20 @@
 //! `𝕏_ρ ⊆ 𝕏` for every `ρ` (the planner keeps `x_d` in `𝕏` tightened coordinate by
 //! coordinate by the tube's margins), so the suprema are taken over the system's state bounds
 //! `𝕏` (positions over the world's bounds): valid for every `ρ`, at some loss of tightness.
-//! The metric- and model-derived suprema (`Δ_ΘB`, `Δ_B†`, `‖B‖`, `‖f̄‖`, `L_I`, the feedback
-//! gain of `Δ_{u_fb}`) are **sampled**, not proven; the certificate lists them under
-//! `sampled_constants`. The GP bounds and the mean's suprema are proven by branch and bound
-//! for GPs of at most three inputs ([`gp_bounds`]; [`HBounds::rigorous`]), else sampled.
+//! With `[certificate].suprema = "rigorous"` (the default) every constant that has a proven
+//! form takes it ([`constants_fn`], theory.md §14): a declared constant `B` makes `‖B‖`,
+//! `‖B†‖`, `‖B_I‖`, `‖B_I E‖` exact; a system with [`crate::DriftBounds`] gets `sup ‖f̄‖`,
+//! `sup ‖f̄_I‖` and `L_I` by branch and bound; `Δ_ΘB`, `α̲`, `ᾱ` are proven by branch and bound
+//! over the metric's box ([`MetricSuprema`]); the contraction rate `λ` is proven where the
+//! drift does not move the metric's coordinates and the Killing condition is exact (the car),
+//! and then the feedback bound `Δ_{u_fb}` is derived from the proven strong condition
+//! ([`crate::ccm::FeedbackGain`]); the GP bounds and the mean's suprema are proven for GPs of
+//! at most three inputs ([`gp_bounds`]; [`HBounds::rigorous`]). What has no proven form keeps
+//! a sampled value (seeded samples refined by local ascent; `λ` verified on samples; the
+//! feedback gain sampled on 300 pairs × 1.1 — the quadrotor's `λ` and `Δ_{u_fb}`), says so
+//! in its provenance and is listed under `sampled_constants`. `suprema = "sampled"` samples
+//! every supremum, for comparison. "Proven" is about the constants of the continuous-time
+//! argument only; the sampled-data terms are not counted ([`super::UNCOUNTED`]).
 
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;

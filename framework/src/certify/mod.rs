@@ -1,6 +1,10 @@
 //! Certification (theory.md §6): the tube radius `ρ = ρ_r + ρ_a` the CL1-GP controller
 //! guarantees, the conditions on the filter bandwidth `ω` and the adaptation rate `Γ` (or
 //! sample period `T_s`), the decaying ultimate bound, and the [`TubeCertificate`].
+//!
+//! The guarantee is the continuous-time one (theory.md §0): a certificate is "rigorous" when
+//! every constant of that argument is proven, which does not yet cover the sampled-data loop
+//! as it runs ([`UNCOUNTED`]); its probability is over the GP model of `h` ([`PROBABILITY`]).
 
 mod certificate;
 mod conditions;
@@ -31,5 +35,8 @@ pub use model_bounds::{DriftSuprema, drift_suprema};
 pub use pinv_rate::{actuated_dependencies, pinv_derivative_along};
 pub use plan_bounds::{PlanBounds, RATE_GRID};
 pub use provenance::{Method, Provenance};
-pub use rigour::{constants_with_provenance, rigour_line, sampled_constants, sampled_labels};
+pub use rigour::{
+    COVERS, PROBABILITY, RIGOROUS_MEANS, UNCOUNTED, constants_with_provenance, rigour_line,
+    rigour_lines, sampled_constants, sampled_labels, scope_fields,
+};
 pub use targets::{CertificateTargets, Suprema};

@@ -2,7 +2,9 @@
 //!
 //! `certificate.json` writes each constant as `{"value", "method", "rigorous"}`; a certificate
 //! is rigorous only when every constant is. A sampled maximum can only under-estimate a
-//! supremum, so it is never called rigorous.
+//! supremum, so it is never called rigorous. "Rigorous" means no more than that every
+//! constant of the continuous-time argument is proven (theory.md §0): the sampled-data terms
+//! of the loop as it runs are not counted yet ([`super::UNCOUNTED`]).
 
 use std::collections::BTreeMap;
 
@@ -39,7 +41,8 @@ pub enum Method {
 }
 
 impl Method {
-    /// Whether the number is a proven bound (given its inputs).
+    /// Whether the number is a proven bound (given its inputs) of the constant the
+    /// continuous-time argument needs.
     pub fn rigorous(self) -> bool {
         matches!(
             self,

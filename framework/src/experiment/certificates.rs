@@ -6,7 +6,11 @@
 //!
 //! The certificates' JSON entries follow the `certificate.json` contract:
 //! `{"mode", "data_size", "rho", "rho_r", "rho_a", "epsilon", "filter_bandwidth",
-//! "adaptation_rate" | "sampling_period", "delta", "uub", "constants", ...}`.
+//! "adaptation_rate" | "sampling_period", "delta", "uub", "constants", ...}`. Each says what
+//! it covers: `"rigorous"` (every constant of the continuous-time argument proven, no more),
+//! `"covers": "continuous_time"`, `"uncounted"` (the sampled-data and proof terms not yet
+//! counted) and `"probability"` (over the GP model of `h`, Assumption 4); see
+//! [`crate::certify::scope_fields`].
 
 use std::sync::Arc;
 
@@ -18,7 +22,7 @@ use crate::ccm::Metric;
 use crate::certify::{
     HBounds, LawParameters, LawRequest, MetricSuprema, PlanBounds, TubeCertificate, TubeConstants,
     TubeDirections, TubeRequest, TubeSolution, constants_fn, constants_with_provenance, design,
-    gp_bounds, recertify, sampled_constants, sampled_labels, tube_set,
+    gp_bounds, recertify, sampled_constants, sampled_labels, scope_fields, tube_set,
 };
 use crate::error::{Error, Result};
 use crate::gp::{LearningSettings, MultiOutputGp};
@@ -128,6 +132,10 @@ fn entry(
         "minimal": true,
         "sampled_constants": sampled_labels(c),
     });
+    // What "rigorous" means and what no certificate covers yet (added, never renamed).
+    for (key, value) in scope_fields() {
+        v[key] = value;
+    }
     match s.law {
         LawParameters::Projection { rate, .. } => v["adaptation_rate"] = json!(rate),
         LawParameters::PiecewiseConstant { sample_period, .. } => {

@@ -206,7 +206,9 @@ pub struct ModeResult {
     pub certified: bool,
     /// Whether the plan respects the `Δ_{u_d}`, `Δ_{ẋ_d}` its certificate assumed.
     pub within_assumed_bounds: bool,
-    /// Whether every constant of the mode's certificate is a proven bound (`null` for `ccm`).
+    /// Whether every constant of the mode's certificate is a proven bound (`null` for `ccm`):
+    /// every constant of the continuous-time argument proven, no more — the sampled-data terms
+    /// of the loop as it runs are not counted (the certificate's `uncounted`; theory.md §0).
     pub certificate_rigorous: Option<bool>,
     /// The constants of its certificate that are not, with their methods.
     pub sampled_constants: Vec<String>,

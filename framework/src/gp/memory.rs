@@ -108,7 +108,10 @@ mod tests {
         // M is a mebibyte, MB a megabyte (the unit of the messages).
         assert_eq!(parse_memory_size("100M").unwrap(), 100 << 20);
         assert_eq!(parse_memory_size("100MB").unwrap(), 100_000_000);
-        assert_eq!(format_bytes(parse_memory_size("100MB").unwrap()), "100.0 MB");
+        assert_eq!(
+            format_bytes(parse_memory_size("100MB").unwrap()),
+            "100.0 MB"
+        );
         for bad in ["", "-1G", "0", "8Q", "G", "nan"] {
             assert!(parse_memory_size(bad).is_err(), "{bad}");
         }
