@@ -8,7 +8,15 @@ use common::{VALID_WORLD, cl1, write};
 /// Runs `cl1 check` and `cl1 render` on `text`; both must exit 2 with a message containing
 /// every needle, and `render` must write nothing.
 fn rejects(text: &str, needles: &[&str]) -> String {
+    rejects_with(text, &[], needles)
+}
+
+/// [`rejects`] with `files` (name, contents) written next to the world file.
+fn rejects_with(text: &str, files: &[(&str, &str)], needles: &[&str]) -> String {
     let dir = tempfile::tempdir().unwrap();
+    for (name, contents) in files {
+        write(dir.path(), name, contents);
+    }
     let world = write(dir.path(), "bad.toml", text);
     let out = cl1(&["check", world.to_str().unwrap()]);
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
@@ -30,7 +38,7 @@ fn rejects(text: &str, needles: &[&str]) -> String {
     assert_eq!(render.status.code(), Some(2));
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
-        1,
+        1 + files.len(),
         "nothing written besides the world"
     );
     stderr
@@ -276,9 +284,17 @@ fn render_refuses_an_unknown_figure_format() {
 }
 
 /// `rejects`, and `cl1 run` must exit 2 with the same one-line message and write nothing.
-fn rejects_check_and_run(text: &str, needles: &[&str]) {
-    let msg = rejects(text, needles);
+fn rejects_check_and_run(text: &str, needles: &[&str]) -> String {
+    rejects_check_and_run_with(text, &[], needles)
+}
+
+/// [`rejects_check_and_run`] with `files` (name, contents) written next to the world file.
+fn rejects_check_and_run_with(text: &str, files: &[(&str, &str)], needles: &[&str]) -> String {
+    let msg = rejects_with(text, files, needles);
     let dir = tempfile::tempdir().unwrap();
+    for (name, contents) in files {
+        write(dir.path(), name, contents);
+    }
     let world = write(dir.path(), "bad.toml", text);
     let out_dir = dir.path().join("out");
     let run = cl1(&[
@@ -302,9 +318,10 @@ fn rejects_check_and_run(text: &str, needles: &[&str]) {
     );
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
-        1,
+        1 + files.len(),
         "nothing written besides the world"
     );
+    msg
 }
 
 /// The fixture with an ALTRO `[planner]` section.
@@ -664,5 +681,381 @@ fn world_bounds_beyond_any_sane_size_are_refused() {
     rejects_check_and_run(
         &replaced("max = [8.0, 3.0]", "max = [1e308, 3.0]"),
         &["world.bounds.max", "1e308", "1e12"],
+    );
+}
+
+/// Runs `cl1 ARGS` from the repository root, stopping it after `seconds` (then `None`), with
+/// its address space limited to `max_bytes` when given; stdout is discarded.
+#[cfg(unix)]
+fn cl1_bounded(
+    args: &[&str],
+    seconds: u64,
+    max_bytes: Option<u64>,
+) -> Option<(Option<i32>, String)> {
+    use std::io::Read;
+    use std::os::unix::process::CommandExt;
+    use std::process::{Command, Stdio};
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_cl1"));
+    cmd.args(args)
+        .current_dir(common::repo_root())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    if let Some(bytes) = max_bytes {
+        // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
+        unsafe {
+            cmd.pre_exec(move || {
+                let limit = libc::rlimit {
+                    rlim_cur: bytes,
+                    rlim_max: bytes,
+                };
+                if libc::setrlimit(libc::RLIMIT_AS, &limit) == 0 {
+                    Ok(())
+                } else {
+                    Err(std::io::Error::last_os_error())
+                }
+            });
+        }
+    }
+    let mut child = cmd.spawn().expect("the cl1 binary runs");
+    let mut pipe = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = pipe.read_to_string(&mut s);
+        s
+    });
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(seconds);
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return Some((status.code(), reader.join().unwrap()));
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn obstacle_points_count_toward_their_own_limit() {
+    let wall: String = (0..60)
+        .map(|i| format!("[{}, -2.5], ", 1.0 + f64::from(i) * 0.01))
+        .collect();
+    let text = replaced(
+        "points = [[1.0, -2.5], [2.0, -2.5]]",
+        &format!("points = [{wall}]"),
+    );
+    // 1 + 1 + 3 + 60 points: the wall crosses the limit.
+    rejects_check_and_run(
+        &format!("{text}\n[limits]\nmax_obstacle_points = 50\n"),
+        &[
+            "bad.toml:19:",
+            "world.obstacles[3].points",
+            "at most 50 obstacle points",
+            "got 65",
+            "[limits] max_obstacle_points",
+        ],
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn a_dense_wall_is_checked_in_linear_time_and_memory() {
+    // 50 000 points zigzagging in a 0.2 m square: every capsule overlaps every other, so a
+    // broad phase enumerating overlapping pairs would need ~10⁹ of them.
+    let n = 50_000;
+    let points: String = (0..n)
+        .map(|i| {
+            let x = 5.0 + 0.2 * f64::from(i % 2);
+            let y = 2.4 + 0.2 * f64::from(i) / f64::from(n);
+            format!("[{x:.6}, {y:.6}],")
+        })
+        .collect();
+    let text = replaced(
+        "obstacles = [\n",
+        &format!(
+            "obstacles = [\n  {{ shape = \"wall\", points = [{points}], thickness = 0.05 }},\n"
+        ),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let world = write(dir.path(), "dense.toml", &text);
+    let out = cl1_bounded(&["check", world.to_str().unwrap()], 60, Some(1 << 30));
+    let (code, stderr) = out.expect("check finishes within 60 s");
+    assert_eq!(code, Some(0), "{stderr}");
+}
+
+#[test]
+fn a_start_or_goal_at_an_obstacles_centre_is_refused() {
+    // At a disc's centre the projection onto its boundary has no direction (it was NaN, and
+    // NaN < radius is false).
+    rejects_check_and_run(
+        &replaced(
+            "start = [0.0, 0.0, 0.0, 1.5]",
+            "start = [3.0, 0.0, 0.0, 1.5]",
+        ),
+        &[
+            "bad.toml:13:9",
+            "world.start",
+            "inside obstacle 0",
+            "circle",
+        ],
+    );
+    rejects_check_and_run(
+        &replaced("position = [6.0, 0.0]", "position = [3.0, 0.0]"),
+        &["bad.toml:14:", "world.goal.position", "inside obstacle 0"],
+    );
+}
+
+#[test]
+fn metric_files_are_loaded_and_checked_as_run_loads_them() {
+    let read = |name: &str| {
+        std::fs::read_to_string(common::repo_root().join("worlds/metrics").join(name)).unwrap()
+    };
+    let car = read("dubins_car.json");
+    let quad = read("planar_quadrotor.json");
+    let mut doc: serde_json::Value = serde_json::from_str(&car).unwrap();
+    for w in doc["coefficients"].as_array_mut().unwrap() {
+        for row in w.as_array_mut().unwrap() {
+            for v in row.as_array_mut().unwrap() {
+                *v = serde_json::json!(-v.as_f64().unwrap());
+            }
+        }
+    }
+    let indefinite = doc.to_string();
+    let world = replaced(
+        "[experiment]",
+        "[metric]\nfile = \"m.json\"\n\n[experiment]",
+    );
+    // The shipped metric passes.
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "m.json", &car);
+    let ok = write(dir.path(), "ok.toml", &world);
+    let out = cl1(&["check", ok.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for (contents, needle) in [
+        ("", "cannot be used"),
+        (&car[..car.len() / 2], "cannot be used"),
+        (quad.as_str(), "planar_quadrotor"),
+        (indefinite.as_str(), "not positive definite"),
+    ] {
+        rejects_check_and_run_with(
+            &world,
+            &[("m.json", contents)],
+            &["bad.toml:23:8", "metric.file", "m.json", needle],
+        );
+    }
+}
+
+#[test]
+fn absurd_planner_settings_are_refused_by_check() {
+    rejects_check_and_run(
+        &with_altro("8.0", "0.08", "1e-9"),
+        &["bad.toml:26:15", "planner.time_budget", "1e-9", "0.001"],
+    );
+    rejects_check_and_run(
+        &with_altro("8.0", "8.0", "5.0"),
+        &[
+            "bad.toml:25:13",
+            "planner.time_step",
+            "10 knot intervals",
+            "(1 interval)",
+        ],
+    );
+    // The planner tightens the state bounds by the tube: v ∈ [1, 2] cannot hold 0.6 m.
+    rejects_check_and_run(
+        &replaced(
+            "[experiment]",
+            "[planner]\ntype = \"altro\"\nhorizon = 8.0\ntime_step = 0.08\ntube_radius = 0.6\n\n[experiment]",
+        ),
+        &["planner.tube_radius", "no admissible state", "v ∈ [1, 2]"],
+    );
+}
+
+#[test]
+fn learning_and_modes_are_held_to_what_run_needs() {
+    let learning = |extra: &str| {
+        replaced(
+            "[experiment]",
+            &format!(
+                "[learning]\nkernel = {{ type = \"squared_exponential\" }}\n{extra}\n\n[experiment]"
+            ),
+        )
+    };
+    let msg = rejects_check_and_run(
+        &learning("noise_std = 1e-300"),
+        &[
+            "bad.toml:24:13",
+            "learning.noise_std",
+            "1e-300",
+            "[1e-30, 1e30]",
+        ],
+    );
+    assert!(msg.len() < 200, "short: {msg}");
+    rejects_check_and_run(
+        &replaced("modes = [\"ccm\"]", "modes = []"),
+        &[
+            "experiment.modes",
+            "\"ccm\"",
+            "\"ccm_own_plan\"",
+            "\"cl1\"",
+            "\"cl1_gp\"",
+        ],
+    );
+    let controller = "[controller]\nl1 = { law = \"piecewise_constant\", filter = { type = \"first_order\", bandwidth = 300.0 } }";
+    rejects_check_and_run(
+        &learning(&format!("batches = [0]\n\n{controller}"))
+            .replace("modes = [\"ccm\"]", "modes = [\"cl1_gp\"]"),
+        &["experiment.modes", "cl1_gp", "N > 0"],
+    );
+}
+
+#[test]
+fn points_with_more_than_two_coordinates_are_refused() {
+    rejects_check_and_run(
+        &replaced("max = [8.0, 3.0]", "max = [8.0, 3.0, 5.0]"),
+        &[
+            "bad.toml:12:",
+            "world.bounds.max",
+            "invalid length 3",
+            "[x, y]",
+        ],
+    );
+    rejects(
+        &replaced("center = [3.0, 0.0]", "center = [3.0, 0.0, 1.0]"),
+        &[
+            "bad.toml:16:",
+            "world.obstacles[0].center",
+            "invalid length 3",
+        ],
+    );
+    rejects(
+        &replaced("[2.0, -2.5]]", "[2.0, -2.5, 0.0]]"),
+        &["world.obstacles[3].points[1]", "invalid length 3"],
+    );
+}
+
+#[test]
+fn errors_inside_tagged_tables_are_located_at_their_key() {
+    rejects_check_and_run(
+        &with_altro("\"8\"", "0.08", "5.0"),
+        &[
+            "bad.toml:24:11",
+            "field `planner.horizon`",
+            "invalid type: string \"8\"",
+        ],
+    );
+    rejects(
+        &replaced("radius = 0.5", "radius = 1979-05-27T07:32:00Z"),
+        &[
+            "bad.toml:16:53",
+            "field `world.obstacles[0].radius`",
+            "invalid type",
+        ],
+    );
+    rejects(
+        &replaced("radius = 0.5", "radius = 0.5, colour = 1"),
+        &[
+            "bad.toml:16:",
+            "field `world.obstacles[0].colour`",
+            "unknown field `colour`",
+        ],
+    );
+    rejects(
+        &replaced("thickness = 0.1", "thickness = \"a\""),
+        &["bad.toml:19:", "field `world.obstacles[3].thickness`"],
+    );
+    rejects(
+        &replaced("[2.0, -2.5]]", "[2.0, \"x\"]]"),
+        &["field `world.obstacles[3].points[1][1]`"],
+    );
+    // Obstacles as `[[world.obstacles]]` tables: the error's span starts at the first.
+    let (head, tail) = VALID_WORLD.split_once("obstacles = [").unwrap();
+    let tables = format!(
+        "{head}{}\n[[world.obstacles]]\nshape = \"circle\"\ncenter = [3.0, 0.0]\nradius = 0.5\n\n[[world.obstacles]]\nshape = \"circle\"\ncenter = [3.0, 2.0]\nradius = \"x\"\n",
+        tail.split_once("\n]\n").unwrap().1
+    );
+    rejects(&tables, &["field `world.obstacles[1].radius`"]);
+    rejects(
+        &replaced(
+            "type = \"dubins_car\"",
+            "type = \"dubins_car\"\nv_max = \"3\"",
+        ),
+        &["bad.toml:6:9", "field `system.v_max`"],
+    );
+    rejects(
+        &replaced("coefficient = 0.1", "coefficient = \"0.1\""),
+        &["bad.toml:9:15", "field `truth.coefficient`"],
+    );
+    rejects(
+        &replaced(
+            "[experiment]",
+            "[planner]\ntype = \"altro\"\nhorizon = 8.0\ntime_step = 0.08\nsolver = { path_cost = \"x\" }\n\n[experiment]",
+        ),
+        &["bad.toml:26:", "field `planner.solver.path_cost`"],
+    );
+}
+
+#[test]
+fn a_huge_csv_value_is_elided_in_its_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let x = write(
+        dir.path(),
+        "X.csv",
+        &format!("x\n1\n{}\n3\n", "7".repeat(1_000_000)),
+    );
+    let y = write(dir.path(), "Y.csv", "y\n0.1\n0.2\n0.3\n");
+    let out_dir = dir.path().join("learned");
+    let out = cl1(&[
+        "learn",
+        "--inputs",
+        x.to_str().unwrap(),
+        "--targets",
+        y.to_str().unwrap(),
+        "--signal-std",
+        "1",
+        "--lengthscales",
+        "1",
+        "--noise-std",
+        "0.1",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        &stderr[..stderr.len().min(500)]
+    );
+    assert_eq!(stderr.trim().lines().count(), 1);
+    assert!(stderr.len() < 300, "{} bytes", stderr.len());
+    assert!(
+        stderr.contains("X.csv:3") && stderr.contains("expected a finite number"),
+        "{stderr}"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn a_fifo_as_the_world_file_is_refused_without_blocking() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("w.toml");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path; mkfifo only creates the node.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let (code, stderr) =
+        cl1_bounded(&["check", fifo.to_str().unwrap()], 20, None).expect("check does not block");
+    assert_eq!(code, Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("w.toml") && stderr.contains("FIFO"),
+        "{stderr}"
     );
 }

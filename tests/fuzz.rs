@@ -15,6 +15,8 @@
 //! it found are kept in `tests/fuzz/regressions/` and replayed by `regressions_stay_fixed`.
 
 mod common;
+#[path = "fuzz/semantic.rs"]
+mod semantic;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -86,14 +88,18 @@ fn message_tail(stderr: &str) -> Option<&str> {
 }
 
 /// What `check` (and `run`) did on a world file: the check's outcome, and what is wrong, if
-/// anything.
+/// anything (`expect`: what a semantic mutant's check must say, [`semantic::Expect`]).
 fn world_violation(
     dir: &Path,
     file: &str,
     run_too: bool,
+    expect: &semantic::Expect,
 ) -> (Outcome, Option<Outcome>, Option<String>) {
     let check = cl1_in(dir, &["check", file], Duration::from_secs(30));
     if let Some(v) = basic_violation("check", &check) {
+        return (check, None, Some(v));
+    }
+    if let Some(v) = expect.violation(check.code, &check.stderr) {
         return (check, None, Some(v));
     }
     if !run_too && check.code != Some(2) {
@@ -440,15 +446,30 @@ fn fuzz_inputs() {
         mutants += 1;
         if rng.random_bool(0.85) {
             let (name, text, runnable) = &seeds[rng.random_range(0..seeds.len())];
-            let mut bytes = text.clone();
-            for _ in 0..rng.random_range(1..4) {
-                bytes = mutate(&bytes, &mut rng);
-            }
+            // One mutant in four is semantic (tests/fuzz/semantic.rs), alone so that what
+            // `check` must say is known.
+            let semantic = if rng.random_bool(0.25) {
+                semantic::mutate(text, &mut rng)
+            } else {
+                None
+            };
+            let class = if semantic.is_some() { " semantic" } else { "" };
+            let (bytes, expect) = match semantic {
+                Some(m) => m,
+                None => {
+                    let mut bytes = text.clone();
+                    for _ in 0..rng.random_range(1..4) {
+                        bytes = mutate(&bytes, &mut rng);
+                    }
+                    (bytes, semantic::Expect::Anything)
+                }
+            };
+            let name = format!("{name}{class}");
             // Runs are the slow part: one mutant in four that `check` accepts is also run.
             let run_too = *runnable && rng.random_bool(0.25);
             let dir = world_dir();
             std::fs::write(dir.path().join("w.toml"), &bytes).unwrap();
-            let (check, run, verdict) = world_violation(dir.path(), "w.toml", run_too);
+            let (check, run, verdict) = world_violation(dir.path(), "w.toml", run_too, &expect);
             *counts
                 .entry(format!("{name} check {}", check.label()))
                 .or_default() += 1;
@@ -464,11 +485,20 @@ fn fuzz_inputs() {
             if let Some(why) = verdict {
                 let fails = |b: &[u8]| {
                     std::fs::write(dir.path().join("w.toml"), b).unwrap();
-                    world_violation(dir.path(), "w.toml", run_too).2.is_some()
+                    world_violation(dir.path(), "w.toml", run_too, &expect)
+                        .2
+                        .is_some()
                 };
-                let small = shrink(&bytes, &fails);
+                // A semantic mutant is kept whole: dropping its one changed line would
+                // "fail" its expectation trivially.
+                let small = if expect == semantic::Expect::Anything {
+                    shrink(&bytes, &fails)
+                } else {
+                    bytes.clone()
+                };
                 std::fs::create_dir_all(failures_dir()).unwrap();
-                let path = failures_dir().join(format!("{name}_{seed}_{mutants}.toml"));
+                let stem = name.replace(' ', "_");
+                let path = failures_dir().join(format!("{stem}_{seed}_{mutants}.toml"));
                 std::fs::write(&path, &small).unwrap();
                 found.push((path, why));
             }
@@ -535,7 +565,9 @@ fn regressions_stay_fixed() {
     for file in files {
         let work = world_dir();
         std::fs::copy(&file, work.path().join("w.toml")).unwrap();
-        if let (_, _, Some(why)) = world_violation(work.path(), "w.toml", true) {
+        // A kept semantic mutant states what `check` must say (`# fuzz-expect: …`).
+        let expect = semantic::Expect::stated_in(&std::fs::read(&file).unwrap());
+        if let (_, _, Some(why)) = world_violation(work.path(), "w.toml", true, &expect) {
             panic!("{}: {why}", file.display());
         }
     }

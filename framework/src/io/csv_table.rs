@@ -9,6 +9,7 @@ use std::path::Path;
 use nalgebra::DMatrix;
 
 use crate::error::{Error, Result};
+use crate::input_error::elide;
 use crate::report::write_file_atomically;
 
 /// A numeric table: column names and a `rows × columns` matrix.
@@ -46,35 +47,33 @@ fn data_error(
     }
 }
 
-/// The finite number in `field` (row `line`, column `column` of the file at `path`).
+/// The finite number in `field` (row `line`, column `column` of the file at `path`); a
+/// refusal quotes the field and the column name elided beyond 80 characters.
 fn finite_field(path: &Path, line: usize, column: &str, field: &str) -> Result<f64> {
-    let v: f64 = field.parse().map_err(|_| {
+    let refuse = |what: &str| {
         data_error(
             path,
             Some(line),
-            Some(column.to_string()),
-            format!("expected a number, got `{field}`"),
+            Some(elide(column)),
+            format!("expected {what}, got `{}`", elide(field)),
         )
-    })?;
+    };
+    let v: f64 = field.parse().map_err(|_| refuse("a number"))?;
     if !v.is_finite() {
-        return Err(data_error(
-            path,
-            Some(line),
-            Some(column.to_string()),
-            format!("expected a finite number, got `{field}`"),
-        ));
+        return Err(refuse("a finite number"));
     }
     Ok(v)
 }
 
 /// Reads a numeric CSV table with a header row.
 pub fn read_table(path: &Path) -> Result<Table> {
+    let file = super::text::open_regular(path)
+        .map_err(|e| data_error(path, None, None, format!("cannot open: {e}")))?;
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
         .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| data_error(path, None, None, format!("cannot open: {e}")))?;
+        .from_reader(file);
     let header: Vec<String> = reader
         .headers()
         .map_err(|e| data_error(path, Some(1), None, format!("unreadable header: {e}")))?
@@ -214,6 +213,15 @@ mod tests {
             ),
             ("empty.csv", "a,b\n", "no data rows"),
         ];
+        let long = format!("a,b\n1,{}\n", "7".repeat(1_000_000));
+        let err = read_table(&file("long.csv", &long))
+            .unwrap_err()
+            .to_string();
+        assert!(err.len() < 300, "{} bytes", err.len());
+        assert!(
+            err.contains("long.csv:2: column `b`: expected a finite number"),
+            "{err}"
+        );
         for (name, text, needle) in cases {
             let err = read_table(&file(name, text)).unwrap_err().to_string();
             assert!(err.contains(needle), "{err}");

@@ -10,6 +10,12 @@ use std::path::Path;
 pub enum TextError {
     /// The operating system refused (missing file, permissions, a directory).
     Io(std::io::Error),
+    /// Not a regular file (a FIFO, a device, a directory, a socket): refused before it is
+    /// opened for reading, which could block forever or never end.
+    NotAFile {
+        /// What it is instead.
+        kind: &'static str,
+    },
     /// Larger than the limit (bytes).
     TooLarge {
         /// The limit.
@@ -30,6 +36,9 @@ impl std::fmt::Display for TextError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             TextError::Io(e) => write!(f, "{e}"),
+            TextError::NotAFile { kind } => {
+                write!(f, "{kind}, not a regular file; expected a text document")
+            }
             TextError::TooLarge { limit } => {
                 write!(
                     f,
@@ -47,10 +56,60 @@ impl std::fmt::Display for TextError {
     }
 }
 
-/// Reads the UTF-8 text at `path`, refusing files beyond `limit` bytes before reading them
-/// whole.
+/// What a file that is not regular is, in words.
+fn kind_of(file_type: std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if file_type.is_fifo() {
+            return "a FIFO (named pipe)";
+        }
+        if file_type.is_socket() {
+            return "a socket";
+        }
+        if file_type.is_char_device() || file_type.is_block_device() {
+            return "a device";
+        }
+    }
+    if file_type.is_dir() {
+        "a directory"
+    } else {
+        "a special file"
+    }
+}
+
+/// Opens `path` for reading if it is a regular file (following symbolic links), without
+/// blocking on a FIFO: the type is checked before opening, and again on the open file (a FIFO
+/// put in its place meanwhile is opened non-blocking, and refused).
+pub fn open_regular(path: &Path) -> Result<std::fs::File, TextError> {
+    let meta = std::fs::metadata(path).map_err(TextError::Io)?;
+    if !meta.is_file() {
+        return Err(TextError::NotAFile {
+            kind: kind_of(meta.file_type()),
+        });
+    }
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // Reading a regular file ignores O_NONBLOCK.
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options.open(path).map_err(TextError::Io)?;
+    let meta = file.metadata().map_err(TextError::Io)?;
+    if !meta.is_file() {
+        return Err(TextError::NotAFile {
+            kind: kind_of(meta.file_type()),
+        });
+    }
+    Ok(file)
+}
+
+/// Reads the UTF-8 text at `path`, refusing anything but a regular file, and files beyond
+/// `limit` bytes before reading them whole.
 pub fn read_text(path: &Path, limit: u64) -> Result<String, TextError> {
-    let file = std::fs::File::open(path).map_err(TextError::Io)?;
+    let file = open_regular(path)?;
     let mut bytes = Vec::new();
     file.take(limit + 1)
         .read_to_end(&mut bytes)
@@ -102,5 +161,23 @@ mod tests {
         ));
         std::fs::write(&p, "ok = 1\n").unwrap();
         assert_eq!(read_text(&p, 7).unwrap(), "ok = 1\n");
+        assert!(matches!(
+            read_text(dir.path(), 7),
+            Err(TextError::NotAFile {
+                kind: "a directory"
+            })
+        ));
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_is_refused_without_blocking() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("w.toml");
+        let c = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
+        // SAFETY: a valid NUL-terminated path; mkfifo only creates the node.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let err = read_text(&p, 100).unwrap_err();
+        assert!(err.to_string().contains("FIFO"), "{err}");
     }
 }

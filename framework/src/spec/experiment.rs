@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::locate::{Locator, line_column};
 use super::schema::WorldFile;
-use super::{trust, validate};
+use super::{relocate, trust, validate};
 use crate::error::{Error, Result};
 pub use crate::experiment::Experiment;
 use crate::input_error::SpecError;
@@ -44,15 +44,28 @@ impl Experiment {
         if let Some(refusal) = trust::refusal(path, &locator, &admitted) {
             return Err(refusal.into());
         }
-        let plugins = trust::bind(path, &locator, &admitted)?;
-        let ctx = validate::Context {
-            path,
-            locator: &locator,
-            plugins: &plugins,
-        };
-        let file_hash = crate::io::sha256_hex(src.as_bytes());
-        validate::check(file, &ctx, file_hash)
+        validate_admitted(src, path, &locator, file, &admitted)
     }
+}
+
+/// Binds the admitted (all trusted) plugin libraries of the parsed `file` and validates it:
+/// the rest of [`Experiment::parse_trusting`], shared with [`Experiment::inspect`] so that a
+/// file is parsed once.
+pub(super) fn validate_admitted(
+    src: &str,
+    path: &Path,
+    locator: &Locator<'_>,
+    file: WorldFile,
+    admitted: &[trust::AdmittedEntry],
+) -> Result<Experiment> {
+    let plugins = trust::bind(path, locator, admitted)?;
+    let ctx = validate::Context {
+        path,
+        locator,
+        plugins: &plugins,
+    };
+    let file_hash = crate::io::sha256_hex(src.as_bytes());
+    validate::check(file, &ctx, file_hash)
 }
 
 /// The text of the world file at `path`.
@@ -66,19 +79,22 @@ pub(super) fn read_source(path: &Path) -> Result<String> {
     })
 }
 
-/// A serde/TOML error as a [`SpecError`] with line, column and the field at that position.
+/// A serde/TOML error as a [`SpecError`] with line, column and the field at that position,
+/// on one line (toml's `in `key`` context folded into the field), long values elided.
 pub(super) fn from_toml(
     e: &toml::de::Error,
     src: &str,
     path: &Path,
     locator: &Locator<'_>,
 ) -> Error {
-    let mut err = SpecError::file(path, e.message().trim().to_string());
+    let raw = e.message();
+    let message = relocate::normalize(raw);
+    let mut err = SpecError::file(path, crate::input_error::one_line(&message));
     if let Some(span) = e.span() {
         let mut field = locator.path_at(span.start);
         let mut position = line_column(src, span.start);
         // typetag reports an unknown `type` at the start of its table: point at the key.
-        if e.message().contains("unknown variant")
+        if message.contains("unknown variant")
             && let Some(f) = &field
         {
             let type_path = format!("{f}.type");
@@ -89,8 +105,19 @@ pub(super) fn from_toml(
                 field = Some(type_path);
             }
         }
-        // Inside a typetag table the span is the table's start: find the unknown key itself.
-        if let (Some(f), Some(name)) = (&field, unknown_field_name(e.message())) {
+        // Inside a table chosen by `type` or `shape` the span is the table's (or the obstacle
+        // list's): find the obstacle and the key serde refused.
+        if let Some(f) = &field
+            && let Some(deeper) = relocate::relocate(src, locator, f, raw)
+            && deeper != *f
+            && let Some(p) = locator.position_of(&deeper)
+        {
+            position = p;
+            field = Some(deeper);
+        }
+        // The key of an unknown field, or of toml's own context, below the table.
+        let below = unknown_field_name(&message).or_else(|| relocate::context_keys(raw));
+        if let (Some(f), Some(name)) = (&field, below) {
             let key_path = format!("{f}.{name}");
             if let Some(p) = locator.position_of(&key_path)
                 && locator.span_of(&key_path) != locator.span_of(f)

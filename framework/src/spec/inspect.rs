@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Point2;
 
-use super::experiment::{Experiment, from_toml, read_source};
+use super::experiment::{Experiment, from_toml, read_source, validate_admitted};
 use super::locate::Locator;
 use super::schema::WorldFile;
 use super::trust::{self, AdmittedEntry};
@@ -106,6 +106,18 @@ fn unvalidated(file: &WorldFile, plugins: &PluginSet) -> Vec<Unvalidated> {
             }),
             None => {}
         }
+    }
+    if system.is_some()
+        && let Some(m) = &file.metric
+    {
+        out.push(Unvalidated {
+            field: "metric".into(),
+            reason: if m.file.is_some() {
+                "the metric file, against the system (its presence is checked)".into()
+            } else {
+                "the synthesis preset, against the system (λ and the cap are checked)".into()
+            },
+        });
     }
     if let Some(l) = &file.learning {
         if system.is_some() {
@@ -232,7 +244,7 @@ impl Experiment {
             toml::from_str(&src).map_err(|e| from_toml(&e, &src, path, &locator))?;
         let admitted = trust::admit(path, &locator, &file.plugins, trust)?;
         let Some(refusal) = trust::refusal(path, &locator, &admitted) else {
-            return Self::parse_trusting(&src, path, trust)
+            return validate_admitted(&src, path, &locator, file, &admitted)
                 .map(|e| WorldCheck::Complete(Box::new(e)));
         };
         let mut plugins = trust::bind(path, &locator, &admitted)?;

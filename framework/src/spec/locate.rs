@@ -140,7 +140,7 @@ pub(super) fn error_at(
         line: pos.map(|p| p.0),
         column: pos.map(|p| p.1),
         field: Some(field.to_string()),
-        message: message.into(),
+        message: crate::input_error::one_line(&message.into()),
     }
     .into()
 }

@@ -18,6 +18,7 @@ mod pin;
 mod planners;
 mod plugin_components;
 mod readiness;
+mod relocate;
 mod schema;
 mod summary;
 mod trust;

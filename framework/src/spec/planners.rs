@@ -43,9 +43,52 @@ fn default_tube() -> f64 {
     0.25
 }
 
+/// The smallest wall-clock budget a planner may be given (s): below a millisecond no solver
+/// finishes its first iteration, and the plan that fails is then blamed on the certificate.
+pub const MIN_TIME_BUDGET: f64 = 1e-3;
+
+/// The fewest knot intervals an ALTRO plan may have over its horizon: fewer cannot follow the
+/// dynamics or keep clear of obstacles between the knots, and the plan that fails is then
+/// blamed on the certificate.
+pub const MIN_ALTRO_INTERVALS: f64 = 10.0;
+
+/// Refuses a budget below [`MIN_TIME_BUDGET`] (the finite and positive ones: the settings'
+/// own check names the others).
+fn check_budget(time_budget: f64) -> Result<()> {
+    if time_budget.is_finite() && time_budget > 0.0 && time_budget < MIN_TIME_BUDGET {
+        return Err(Error::setting(
+            "time_budget",
+            format!(
+                "expected at least {} s of wall clock, got {}",
+                crate::limits::num(MIN_TIME_BUDGET),
+                crate::limits::num(time_budget)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 #[typetag::serde(name = "altro")]
 impl PlannerSpec for AltroSpec {
     fn build(&self) -> Result<Box<dyn Planner>> {
+        check_budget(self.time_budget)?;
+        let intervals = self.horizon / self.time_step;
+        if intervals.is_finite() && intervals > 0.0 && intervals < MIN_ALTRO_INTERVALS {
+            let num = crate::limits::num;
+            return Err(Error::setting(
+                "time_step",
+                format!(
+                    "expected at least {} knot intervals over the horizon of {} s (a step ≤ {} s), \
+                     got {} s ({} interval{})",
+                    MIN_ALTRO_INTERVALS,
+                    num(self.horizon),
+                    num(self.horizon / MIN_ALTRO_INTERVALS),
+                    num(self.time_step),
+                    num(intervals),
+                    if intervals == 1.0 { "" } else { "s" }
+                ),
+            ));
+        }
         let planner = AltroPlanner::new(self.solver.clone())
             .map_err(|e| prefix("solver", e))?
             .with_problem_settings(ProblemSettings {
@@ -87,6 +130,7 @@ fn default_bit_star_budget() -> f64 {
 #[typetag::serde(name = "bit_star")]
 impl PlannerSpec for BitStarSpec {
     fn build(&self) -> Result<Box<dyn Planner>> {
+        check_budget(self.time_budget)?;
         let planner = BitStarPlanner::new(self.search.clone())
             .map_err(|e| prefix("search", e))?
             .with_problem_settings(ProblemSettings {

@@ -164,6 +164,43 @@ mod tests {
     }
 
     #[test]
+    fn clearance_is_negative_where_the_projection_has_no_direction() {
+        let w = world();
+        // The disc's centre, and points on the wall's axis (its segments, a joint).
+        for (p, depth, obstacle) in [
+            (Point2::new(0.0, 0.0), 1.0, 0),
+            (Point2::new(0.0, 5.0), 0.1, 3),
+            (Point2::new(5.0, 5.0), 0.1, 3),
+        ] {
+            let n = w.nearest_obstacle(&p).unwrap();
+            assert_eq!(n.obstacle, obstacle, "{p}");
+            assert!((n.clearance + depth).abs() < 1e-6, "{p}: {}", n.clearance);
+            assert!(n.point.x.is_finite() && n.point.y.is_finite());
+        }
+    }
+
+    #[test]
+    fn many_overlapping_capsules_build_and_answer_quickly() {
+        // 20 000 capsules in a 0.2 m square, each overlapping every other.
+        let points: Vec<[f64; 2]> = (0..20_001)
+            .map(|i| [0.2 * f64::from(i % 2), 0.2 * f64::from(i) / 20_001.0])
+            .collect();
+        let w = World::new(
+            Region {
+                min: [-1.0, -1.0],
+                max: [1.0, 1.0],
+            },
+            vec![Shape::Wall {
+                points,
+                thickness: 0.05,
+            }],
+        )
+        .unwrap();
+        assert!((w.clearance(&Point2::new(0.1, 0.9)) - 0.675).abs() < 1e-3);
+        assert!(w.clearance(&Point2::new(0.1, 0.1)) < 0.0);
+    }
+
+    #[test]
     fn nearest_point_and_gradient_point_away_from_the_obstacle() {
         let w = world();
         let n = w.nearest_obstacle(&Point2::new(0.0, 2.0)).unwrap();

@@ -14,7 +14,7 @@ use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 
 pub use clearance::{NearestObstacle, PathCheck};
-pub use shape::{Shape, ShapeIssue};
+pub use shape::{Shape, ShapeIssue, pair};
 
 use crate::error::{Error, Result};
 use scene::Scene;
@@ -24,8 +24,10 @@ use scene::Scene;
 #[serde(deny_unknown_fields)]
 pub struct Region {
     /// Lower-left corner.
+    #[serde(deserialize_with = "pair::deserialize")]
     pub min: [f64; 2],
     /// Upper-right corner.
+    #[serde(deserialize_with = "pair::deserialize")]
     pub max: [f64; 2],
 }
 

@@ -1,23 +1,30 @@
-//! The rapier2d side of the world: obstacles as standalone colliders indexed by the broad
-//! phase, queried through rapier's `QueryPipeline`.
+//! The rapier2d side of the world: obstacles as standalone colliders indexed by a bounding
+//! volume hierarchy, queried through rapier's `QueryPipeline`.
 //!
 //! This is the only module that sees rapier's (glam) math types; everything it returns is
 //! nalgebra. Walls become one capsule per segment (radius = thickness/2), polygons convex
 //! hulls, boxes rotated cuboids, circles balls.
+//!
+//! The obstacles never move and never collide with one another, so no collision pipeline runs:
+//! the hierarchy is built once from the colliders' bounding boxes (binned SAH, `O(n log n)`),
+//! and nothing enumerates overlapping pairs (which the consecutive capsules of a dense wall
+//! have by the million: a broad phase over them is quadratic in time and memory).
 
 use nalgebra::Point2;
+use rapier2d::parry::partitioning::{Bvh, BvhBuildStrategy};
+use rapier2d::parry::query::DefaultQueryDispatcher;
 use rapier2d::prelude::*;
 
 use super::shape::Shape;
 
-/// The collider set with its broad phase, ready for queries.
+/// The colliders with their hierarchy, ready for queries.
 pub(super) struct Scene {
     bodies: RigidBodySet,
     colliders: ColliderSet,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
-    /// Which obstacle (index into the world's list) each collider came from.
-    owners: Vec<(ColliderHandle, usize)>,
+    bvh: Bvh,
+    /// Which obstacle (index into the world's list) each collider came from, by the
+    /// collider's index.
+    owners: Vec<usize>,
 }
 
 impl std::fmt::Debug for Scene {
@@ -72,44 +79,51 @@ fn colliders_of(shape: &Shape) -> Vec<Collider> {
     }
 }
 
+/// The index a collider has in its set (and in the hierarchy's leaves).
+fn index(h: ColliderHandle) -> usize {
+    h.into_raw_parts().0 as usize
+}
+
 impl Scene {
-    /// Builds the colliders of every shape and indexes them (one collision-pipeline update,
-    /// without which rapier's queries see nothing).
+    /// Builds the colliders of every shape and the hierarchy over their bounding boxes.
     pub(super) fn new(shapes: &[Shape]) -> Self {
-        let mut bodies = RigidBodySet::new();
+        let bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut owners = Vec::new();
         for (i, s) in shapes.iter().enumerate() {
             for c in colliders_of(s) {
-                owners.push((colliders.insert(c), i));
+                let h = colliders.insert(c);
+                let k = index(h);
+                if owners.len() <= k {
+                    owners.resize(k + 1, usize::MAX);
+                }
+                owners[k] = i;
             }
         }
-        let mut broad_phase = BroadPhaseBvh::new();
-        let mut narrow_phase = NarrowPhase::new();
-        CollisionPipeline::new().step(
-            IntegrationParameters::default().prediction_distance(),
-            &mut IslandManager::new(),
-            &mut broad_phase,
-            &mut narrow_phase,
-            &mut bodies,
-            &mut colliders,
-            &(),
-            &(),
+        let bvh = Bvh::from_iter(
+            BvhBuildStrategy::Binned,
+            colliders.iter().map(|(h, c)| (index(h), c.compute_aabb())),
         );
         Self {
             bodies,
             colliders,
-            broad_phase,
-            narrow_phase,
+            bvh,
             owners,
         }
     }
 
     fn owner(&self, h: ColliderHandle) -> usize {
-        self.owners
-            .iter()
-            .find(|(c, _)| *c == h)
-            .map_or(usize::MAX, |(_, i)| *i)
+        self.owners.get(index(h)).copied().unwrap_or(usize::MAX)
+    }
+
+    fn query_pipeline(&self) -> QueryPipeline<'_> {
+        QueryPipeline {
+            dispatcher: &DefaultQueryDispatcher,
+            bvh: &self.bvh,
+            bodies: &self.bodies,
+            colliders: &self.colliders,
+            filter: QueryFilter::default(),
+        }
     }
 
     /// The nearest obstacle-surface point to `p`, its signed distance (negative inside) and
@@ -117,20 +131,15 @@ impl Scene {
     ///
     /// Outside every obstacle the distance is rapier's exact point projection onto the
     /// union. Inside, it is minus the largest depth among the colliders containing `p`
-    /// (exact for one obstacle, a lower bound on the depth into overlapping ones).
+    /// (exact for one obstacle, a lower bound on the depth into overlapping ones), and always
+    /// strictly negative: a point on a ball's centre or a capsule's axis, where the projection
+    /// has no direction, is projected from a point beside it.
     pub(super) fn nearest(&self, p: Point2<f64>) -> Option<(Point2<f64>, f64, usize)> {
-        let qp = self.broad_phase.as_query_pipeline(
-            self.narrow_phase.query_dispatcher(),
-            &self.bodies,
-            &self.colliders,
-            QueryFilter::default(),
-        );
+        let qp = self.query_pipeline();
         let pv = v(p.x, p.y);
         let mut deepest: Option<(Point2<f64>, f64, usize)> = None;
         for (h, co) in qp.intersect_point(pv) {
-            let proj = co.shape().project_point(co.position(), pv, false);
-            let q = Point2::new(proj.point.x, proj.point.y);
-            let depth = (q - p).norm();
+            let (q, depth) = inside_projection(co, p);
             if deepest.is_none_or(|(_, d, _)| -depth < d) {
                 deepest = Some((q, -depth, self.owner(h)));
             }
@@ -142,4 +151,28 @@ impl Scene {
         let q = Point2::new(proj.point.x, proj.point.y);
         Some((q, (q - p).norm(), self.owner(h)))
     }
+}
+
+/// The boundary point of `co` nearest to `p` (inside it) and the depth of `p`, positive.
+fn inside_projection(co: &Collider, p: Point2<f64>) -> (Point2<f64>, f64) {
+    let project = |x: Point2<f64>| {
+        let proj = co.shape().project_point(co.position(), v(x.x, x.y), false);
+        Point2::new(proj.point.x, proj.point.y)
+    };
+    let q = project(p);
+    let depth = (q - p).norm();
+    if q.x.is_finite() && q.y.is_finite() && depth > 0.0 {
+        return (q, depth);
+    }
+    // No direction at `p` (a ball's centre, a capsule's axis): project a point beside it,
+    // within rounding of `p`, and measure the depth from `p` itself.
+    let eps = 1e-9 * p.x.abs().max(p.y.abs()).max(1.0);
+    for (dx, dy) in [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)] {
+        let q = project(Point2::new(p.x + dx * eps, p.y + dy * eps));
+        let depth = (q - p).norm();
+        if q.x.is_finite() && q.y.is_finite() && depth > 0.0 {
+            return (q, depth);
+        }
+    }
+    (p, f64::MIN_POSITIVE)
 }

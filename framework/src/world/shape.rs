@@ -16,6 +16,7 @@ pub enum Shape {
     /// A disc.
     Circle {
         /// Centre.
+        #[serde(deserialize_with = "pair::deserialize")]
         center: [f64; 2],
         /// Radius.
         radius: f64,
@@ -23,8 +24,10 @@ pub enum Shape {
     /// A rotated rectangle.
     Box {
         /// Centre.
+        #[serde(deserialize_with = "pair::deserialize")]
         center: [f64; 2],
         /// Half side lengths along the box's own axes.
+        #[serde(deserialize_with = "pair::deserialize")]
         half_extents: [f64; 2],
         /// Rotation (rad, counter-clockwise).
         #[serde(default)]
@@ -33,15 +36,90 @@ pub enum Shape {
     /// A convex polygon.
     Polygon {
         /// Vertices, in order (clockwise or counter-clockwise).
+        #[serde(deserialize_with = "pair::deserialize_list")]
         vertices: Vec<[f64; 2]>,
     },
     /// A thick polyline.
     Wall {
         /// The polyline's points.
+        #[serde(deserialize_with = "pair::deserialize_list")]
         points: Vec<[f64; 2]>,
         /// Full thickness.
         thickness: f64,
     },
+}
+
+/// Planar points as written, `[x, y]` exactly. serde reads a fixed-size array by taking its
+/// first elements, so `[1.0, 2.0, 3.0]` would be read as `[1.0, 2.0]` with the third number
+/// silently dropped; these refuse every other length instead.
+pub mod pair {
+    use std::fmt;
+
+    use serde::de::{self, Deserializer, IgnoredAny, SeqAccess, Visitor};
+
+    struct PairVisitor;
+
+    impl<'de> Visitor<'de> for PairVisitor {
+        type Value = [f64; 2];
+
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a pair of numbers [x, y]")
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<[f64; 2], A::Error> {
+            let x = seq
+                .next_element()?
+                .ok_or_else(|| de::Error::invalid_length(0, &self))?;
+            let y = seq
+                .next_element()?
+                .ok_or_else(|| de::Error::invalid_length(1, &self))?;
+            let mut extra = 0;
+            while seq.next_element::<IgnoredAny>()?.is_some() {
+                extra += 1;
+            }
+            if extra > 0 {
+                return Err(de::Error::invalid_length(2 + extra, &self));
+            }
+            Ok([x, y])
+        }
+    }
+
+    /// One pair `[x, y]`, nothing more or less.
+    struct Pair([f64; 2]);
+
+    impl<'de> serde::Deserialize<'de> for Pair {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            d.deserialize_seq(PairVisitor).map(Pair)
+        }
+    }
+
+    struct ListVisitor;
+
+    impl<'de> Visitor<'de> for ListVisitor {
+        type Value = Vec<[f64; 2]>;
+
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a list of pairs of numbers [[x, y], …]")
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<[f64; 2]>, A::Error> {
+            let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(1 << 16));
+            while let Some(Pair(p)) = seq.next_element()? {
+                out.push(p);
+            }
+            Ok(out)
+        }
+    }
+
+    /// `[x, y]`, refusing any other length (for `#[serde(deserialize_with)]`).
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+        d.deserialize_seq(PairVisitor)
+    }
+
+    /// `[[x, y], …]`, each pair of exactly two numbers (for `#[serde(deserialize_with)]`).
+    pub fn deserialize_list<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+        d.deserialize_seq(ListVisitor)
+    }
 }
 
 /// What is wrong with a shape: the offending field (relative to the shape) and a message.
@@ -90,6 +168,25 @@ impl Shape {
             Shape::Box { .. } => "box",
             Shape::Polygon { .. } => "polygon",
             Shape::Wall { .. } => "wall",
+        }
+    }
+
+    /// The points the shape is made of, as `[limits] max_obstacle_points` counts them: a
+    /// polygon's vertices, a wall's points, one for a circle or a box.
+    pub fn point_count(&self) -> usize {
+        match self {
+            Shape::Circle { .. } | Shape::Box { .. } => 1,
+            Shape::Polygon { vertices } => vertices.len(),
+            Shape::Wall { points, .. } => points.len(),
+        }
+    }
+
+    /// The field [`Shape::point_count`] counts (relative to the shape).
+    pub fn points_field(&self) -> &'static str {
+        match self {
+            Shape::Circle { .. } | Shape::Box { .. } => "shape",
+            Shape::Polygon { .. } => "vertices",
+            Shape::Wall { .. } => "points",
         }
     }
 

@@ -31,6 +31,16 @@ pub(super) fn check_modes(
                 "mode `cl1_gp` needs a [learning] section",
             ));
         }
+        // `run` plans `cl1_gp` once per batch with data; without one it has nothing to run.
+        if *mode == Mode::Cl1Gp
+            && modes.len() == 1
+            && learning.is_some_and(|l| l.batches.iter().all(|&n| n == 0))
+        {
+            return Err(ctx.err(
+                "experiment.modes",
+                "mode `cl1_gp` needs a batch with N > 0 in [learning].batches",
+            ));
+        }
         if matches!(mode, Mode::Cl1 | Mode::Cl1Gp) && controller.is_none() {
             return Err(ctx.err(
                 "experiment.modes",
@@ -65,11 +75,14 @@ pub(super) fn check_certificate(
     Ok(())
 }
 
-/// Checks the planner's tube radius (the planner checked its positivity) against the world.
+/// Checks the planner's tube radius (the planner checked its positivity) against the world,
+/// and against the system's state bounds, which the planner tightens by it in every
+/// coordinate (a stand-in system has none).
 pub(super) fn check_planner_tube(
     ctx: &Context<'_>,
     planner: Option<&dyn Planner>,
     diagonal: f64,
+    system: &dyn ControlAffineSystem,
 ) -> Result<()> {
     if let Some(ps) = planner.and_then(|p| p.problem_settings()) {
         Range::UpToDiagonal {
@@ -79,6 +92,30 @@ pub(super) fn check_planner_tube(
         }
         .check(ps.tube_radius)
         .map_err(|m| ctx.err("planner.tube_radius", m))?;
+        let bounds = system.state_bounds();
+        let rho = DVector::from_element(system.state_dim(), ps.tube_radius);
+        if bounds.tightened(&rho).is_err() {
+            let num = crate::limits::num;
+            let names = system.state_names();
+            let narrow = (0..system.state_dim())
+                .find(|&i| bounds.upper[i] - bounds.lower[i] < 2.0 * ps.tube_radius)
+                .map_or_else(String::new, |i| {
+                    format!(
+                        " ({} ∈ [{}, {}])",
+                        names.get(i).map_or("?", String::as_str),
+                        num(bounds.lower[i]),
+                        num(bounds.upper[i])
+                    )
+                });
+            return Err(ctx.err(
+                "planner.tube_radius",
+                format!(
+                    "a tube of radius {} leaves no admissible state inside the state bounds of `{}`{narrow}",
+                    num(ps.tube_radius),
+                    system.name()
+                ),
+            ));
+        }
     }
     Ok(())
 }
@@ -94,9 +131,13 @@ pub(super) fn check_experiment(
         return Err(ctx.err("experiment.runs", "expected at least one run"));
     }
     if e.modes.is_empty() {
+        let all: Vec<String> = Mode::ALL
+            .iter()
+            .map(|m| format!("\"{}\"", m.as_str()))
+            .collect();
         return Err(ctx.err(
             "experiment.modes",
-            "expected at least one of \"ccm\", \"cl1\", \"cl1_gp\"",
+            format!("expected at least one of {}", all.join(", ")),
         ));
     }
     let unique: BTreeSet<_> = e.modes.iter().collect();

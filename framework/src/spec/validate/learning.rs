@@ -34,7 +34,10 @@ pub(super) fn check_learning(
             ),
         ));
     }
-    Range::PositiveAtMost("standard deviation", limits::MAX_MAGNITUDE)
+    // The GP's own range (a σ outside it degenerates in floating point): `run` would refuse it
+    // at its first batch, unlocated.
+    let [lo, hi] = crate::kernel::HYPERPARAMETER_RANGE;
+    Range::Closed("a noise standard deviation", lo, hi)
         .check(l.noise_std)
         .map_err(|m| ctx.err("learning.noise_std", m))?;
     if let Some(&big) = l.batches.iter().max()

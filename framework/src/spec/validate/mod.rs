@@ -99,7 +99,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
     let w = world::check_world(ctx, &file.world, system.as_ref(), &lim)?;
     let metric = match &file.metric {
         None => None,
-        Some(ms) => Some(metric::check_metric(ctx, ms)?),
+        Some(ms) => Some(metric::check_metric(ctx, ms, system.as_ref())?),
     };
     let learning = match &file.learning {
         None => None,
@@ -126,7 +126,7 @@ pub(super) fn check(file: WorldFile, ctx: &Context<'_>, file_hash: String) -> Re
                 .map_err(|e| ctx.within("planner", e))?,
         ),
     };
-    experiment::check_planner_tube(ctx, planner.as_deref(), w.diagonal)?;
+    experiment::check_planner_tube(ctx, planner.as_deref(), w.diagonal, system.as_ref())?;
     planner::check_planner_rest(ctx, planner.as_deref(), &system, &w.goal, &w.start)?;
     let monte_carlo = experiment::check_experiment(ctx, &file, system.as_ref(), w.diagonal)?;
     experiment::check_modes(

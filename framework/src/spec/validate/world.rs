@@ -39,6 +39,7 @@ pub(super) fn check_world(
             ),
         ));
     }
+    check_point_count(ctx, w, lim)?;
     for (corner, v) in [("min", w.bounds.min), ("max", w.bounds.max)] {
         if let Some(x) = v.iter().find(|x| !super::within_magnitude(**x)) {
             return Err(ctx.err(
@@ -64,8 +65,45 @@ pub(super) fn check_world(
     })
 }
 
+/// Refuses a world whose obstacles have more points in all than `[limits]
+/// max_obstacle_points`, at the obstacle that crosses it: every point becomes a collider (or a
+/// hull vertex) to build and index.
+fn check_point_count(ctx: &Context<'_>, w: &WorldSection, lim: &Limits) -> Result<()> {
+    let mut total = 0usize;
+    for (i, o) in w.obstacles.iter().enumerate() {
+        total = total.saturating_add(o.point_count());
+        if total > lim.max_obstacle_points {
+            let all: usize = w.obstacles.iter().map(|o| o.point_count()).sum();
+            return Err(ctx.err(
+                &format!("world.obstacles[{i}].{}", o.points_field()),
+                format!(
+                    "expected at most {} obstacle points (polygon vertices, wall points, one per \
+                     circle or box), got {all} ({})",
+                    lim.max_obstacle_points,
+                    Limits::raise_hint("max_obstacle_points")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn fmt_point(p: &Point2<f64>) -> String {
-    format!("({}, {})", p.x, p.y)
+    format!("({}, {})", num(p.x), num(p.y))
+}
+
+/// `[a, b, c]`, numbers short, at most six of them.
+fn fmt_values(v: &[f64]) -> String {
+    let shown: Vec<String> = v.iter().take(6).map(|x| num(*x)).collect();
+    if v.len() > 6 {
+        format!("[{}, … ({} values)]", shown.join(", "), v.len())
+    } else {
+        format!("[{}]", shown.join(", "))
+    }
+}
+
+fn fmt_corner(c: &[f64; 2]) -> String {
+    format!("[{}, {}]", num(c[0]), num(c[1]))
 }
 
 fn finite(v: &[f64]) -> bool {
@@ -94,7 +132,7 @@ fn check_start(
     if !finite(start) {
         return Err(ctx.err(
             "world.start",
-            format!("expected finite values, got {start:?}"),
+            format!("expected finite values, got {}", fmt_values(start)),
         ));
     }
     let x = DVector::from_column_slice(start);
@@ -105,9 +143,9 @@ fn check_start(
             format!(
                 "{} = {} is outside the state bounds [{}, {}] of `{}`",
                 names[i],
-                x[i],
-                bounds.lower[i],
-                bounds.upper[i],
+                num(x[i]),
+                num(bounds.lower[i]),
+                num(bounds.upper[i]),
                 system.name()
             ),
         ));
@@ -118,15 +156,15 @@ fn check_start(
         return Err(ctx.err(
             "world.start",
             format!(
-                "the start position {} is outside world.bounds {:?}–{:?}",
+                "the start position {} is not within world.bounds {}–{} by the vehicle radius {r}",
                 fmt_point(&p),
-                world.bounds().min,
-                world.bounds().max
+                fmt_corner(&world.bounds().min),
+                fmt_corner(&world.bounds().max)
             ),
         ));
     }
     if let Some(near) = world.nearest_obstacle(&p)
-        && near.clearance < r
+        && (near.clearance.is_nan() || near.clearance < r)
     {
         let o = &world.obstacles()[near.obstacle];
         let what = if near.clearance < 0.0 {
@@ -157,7 +195,10 @@ fn check_goal(
     if position.len() != 2 || !finite(position) {
         return Err(ctx.err(
             "world.goal.position",
-            format!("expected a finite planar position [x, y], got {position:?}"),
+            format!(
+                "expected a finite planar position [x, y], got {}",
+                fmt_values(position)
+            ),
         ));
     }
     Range::Positive("radius (m)")
@@ -168,17 +209,26 @@ fn check_goal(
         return Err(ctx.err(
             "world.goal.position",
             format!(
-                "the goal {} is outside world.bounds {:?}–{:?}",
+                "the goal {} is outside world.bounds {}–{}",
                 fmt_point(&p),
-                world.bounds().min,
-                world.bounds().max
+                fmt_corner(&world.bounds().min),
+                fmt_corner(&world.bounds().max)
             ),
         ));
     }
-    if world.clearance(&p) < 0.0 {
+    if let Some(near) = world.nearest_obstacle(&p)
+        && (near.clearance.is_nan() || near.clearance < 0.0)
+    {
+        let o = &world.obstacles()[near.obstacle];
         return Err(ctx.err(
             "world.goal.position",
-            format!("the goal {} is inside an obstacle", fmt_point(&p)),
+            format!(
+                "the goal {} is inside obstacle {} (a {}; depth {:.3})",
+                fmt_point(&p),
+                near.obstacle,
+                o.kind(),
+                -near.clearance
+            ),
         ));
     }
     Ok(GoalRegion {
