@@ -567,6 +567,24 @@ fn a_plugin_file_over_the_size_limit_is_refused_from_its_metadata_unread() {
     let e = LibraryFile::read_limited(&small, 1000).unwrap_err();
     assert_eq!(e.kind(), std::io::ErrorKind::FileTooLarge);
     assert!(e.to_string().contains("max_plugin_bytes"), "{e}");
+    // Through a world file's own `[limits] max_plugin_bytes`: the real library (a few MB)
+    // over a 1000-byte limit, pinned (hashed in `check`) and unpinned (`plugins pin`).
+    let lowered = plugin_support::pendulum_world(dir.path(), |t| {
+        format!("{t}\n[limits]\nmax_plugin_bytes = 1000\n")
+    });
+    let over = |out: &std::process::Output| {
+        let err = stderr(out);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains("limit of 1000 bytes"), "{err}");
+    };
+    over(&cl1(&["check", lowered.to_str().unwrap()]));
+    over(&cl1(&["plugins", "pin", lowered.to_str().unwrap()]));
+    over(&cl1(&[
+        "--trust-world-plugins",
+        "check",
+        lowered.to_str().unwrap(),
+    ]));
 }
 
 #[test]

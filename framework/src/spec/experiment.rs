@@ -40,7 +40,13 @@ impl Experiment {
         let locator = Locator::new(src);
         let file: WorldFile =
             toml::from_str(src).map_err(|e| from_toml(&e, src, path, &locator))?;
-        let admitted = trust::admit(path, &locator, &file.plugins, trust)?;
+        let admitted = trust::admit(
+            path,
+            &locator,
+            &file.plugins,
+            trust,
+            file.limits.max_plugin_bytes,
+        )?;
         if let Some(refusal) = trust::refusal(path, &locator, &admitted) {
             return Err(refusal.into());
         }

@@ -242,7 +242,13 @@ impl Experiment {
         let locator = Locator::new(&src);
         let file: WorldFile =
             toml::from_str(&src).map_err(|e| from_toml(&e, &src, path, &locator))?;
-        let admitted = trust::admit(path, &locator, &file.plugins, trust)?;
+        let admitted = trust::admit(
+            path,
+            &locator,
+            &file.plugins,
+            trust,
+            file.limits.max_plugin_bytes,
+        )?;
         let Some(refusal) = trust::refusal(path, &locator, &admitted) else {
             return validate_admitted(&src, path, &locator, file, &admitted)
                 .map(|e| WorldCheck::Complete(Box::new(e)));
@@ -276,7 +282,8 @@ impl Experiment {
             let file = match entry.grant {
                 Some(_) => None,
                 None => Some(
-                    LibraryFile::read(&entry.library).map_err(|e| Error::io(&entry.library, e))?,
+                    LibraryFile::read_limited(&entry.library, entry.max_bytes)
+                        .map_err(|e| Error::io(&entry.library, e))?,
                 ),
             };
             reports.push(EntryReport { entry, file });

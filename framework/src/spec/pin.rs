@@ -182,6 +182,31 @@ fn plugin_tables<'d>(
     })
 }
 
+/// The world's `[limits] max_plugin_bytes` (the default when absent), read from the document
+/// being pinned: a positive whole number of bytes.
+fn max_plugin_bytes(doc: &DocumentMut, world: &Path, locator: &Locator<'_>) -> Result<u64> {
+    let Some(item) = doc.get("limits").and_then(|l| l.get("max_plugin_bytes")) else {
+        return Ok(crate::limits::MAX_PLUGIN_BYTES);
+    };
+    let value = item
+        .as_integer()
+        .and_then(|i| u64::try_from(i).ok())
+        .or_else(|| {
+            item.as_float()
+                .filter(|f| f.is_finite() && *f >= 1.0 && f.fract() == 0.0 && *f < 1.8e19)
+                .map(|f| f as u64)
+        })
+        .filter(|&v| v > 0);
+    value.ok_or_else(|| {
+        error_at(
+            world,
+            locator,
+            "limits.max_plugin_bytes",
+            "expected a positive number of bytes",
+        )
+    })
+}
+
 /// Reads the world file at `world`, and each library its `[[plugins]]` entries name, and
 /// computes the pinned text. Writes nothing.
 pub fn plan_pins(world: &Path) -> Result<PinPlan> {
@@ -189,6 +214,7 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
     let locator = Locator::new(&original);
     let ctx = (world, &locator);
     let mut doc = parse_document(world, &original)?;
+    let max_bytes = max_plugin_bytes(&doc, world, &locator)?;
     let (tables, inline) = plugin_tables(&mut doc, world, &locator)?;
     let dir = world.parent().unwrap_or(Path::new("."));
     let mut entries = Vec::with_capacity(tables.len());
@@ -214,7 +240,8 @@ pub fn plan_pins(world: &Path) -> Result<PinPlan> {
                 Error::Plugin { plugin, failure }.to_string(),
             )
         })?;
-        let library = LibraryFile::read(&file).map_err(|e| Error::io(&file, e))?;
+        let library =
+            LibraryFile::read_limited(&file, max_bytes).map_err(|e| Error::io(&file, e))?;
         let entry = PinEntry {
             index,
             name: name.to_string(),

@@ -27,6 +27,8 @@ pub struct AdmittedEntry {
     pub pin: Option<String>,
     /// Why it may be opened; `None`: it is not trusted.
     pub grant: Option<Grant>,
+    /// The largest library file that may be read (`[limits] max_plugin_bytes`).
+    pub max_bytes: u64,
 }
 
 /// The library an entry names: its path relative to the world file, resolved.
@@ -34,13 +36,14 @@ fn library_of(path: &Path, entry: &PluginEntry) -> std::result::Result<PathBuf, 
     resolve_library_path(&path.parent().unwrap_or(Path::new(".")).join(&entry.path))
 }
 
-/// Resolves every entry of the world file `path` and decides its trust. Reads (and hashes)
-/// pinned files; opens nothing.
+/// Resolves every entry of the world file `path` and decides its trust. Reads (and hashes,
+/// in bounded chunks) pinned files of at most `max_bytes` bytes; opens nothing.
 pub(super) fn admit(
     path: &Path,
     locator: &Locator<'_>,
     entries: &[PluginEntry],
     trust: &PluginTrust,
+    max_bytes: u64,
 ) -> Result<Vec<AdmittedEntry>> {
     let mut admitted: Vec<AdmittedEntry> = Vec::with_capacity(entries.len());
     for (index, entry) in entries.iter().enumerate() {
@@ -77,15 +80,15 @@ pub(super) fn admit(
         })?;
         let grant = match &entry.sha256 {
             Some(pin) => {
-                let bytes = std::fs::read(&library).map_err(|e| {
-                    error_at(
-                        path,
-                        locator,
-                        &field("path"),
-                        format!("cannot read {}: {e}", library.display()),
-                    )
-                })?;
-                let actual = crate::io::sha256_hex(&bytes);
+                let actual = crate::plugin::library_file::file_sha256(&library, max_bytes)
+                    .map_err(|e| {
+                        error_at(
+                            path,
+                            locator,
+                            &field("path"),
+                            format!("cannot read {}: {e}", library.display()),
+                        )
+                    })?;
                 let granted = check_pin(pin, &actual).map_err(|failure| {
                     let plugin = library.display().to_string();
                     error_at(
@@ -105,6 +108,7 @@ pub(super) fn admit(
             library,
             pin: entry.sha256.clone(),
             grant,
+            max_bytes,
         });
     }
     Ok(admitted)
@@ -150,16 +154,17 @@ pub(super) fn bind(
             set.insert_unopened(&entry.name, entry.library.clone());
             continue;
         }
-        let loaded = plugin::load_pinned(&entry.library, entry.pin.as_deref()).map_err(|e| {
-            let key = match &e {
-                Error::Plugin {
-                    failure: PluginFailure::HashMismatch { .. } | PluginFailure::BadHash { .. },
-                    ..
-                } => "sha256",
-                _ => "path",
-            };
-            error_at(path, locator, &field(key), e.to_string())
-        })?;
+        let loaded = plugin::load_limited(&entry.library, entry.pin.as_deref(), entry.max_bytes)
+            .map_err(|e| {
+                let key = match &e {
+                    Error::Plugin {
+                        failure: PluginFailure::HashMismatch { .. } | PluginFailure::BadHash { .. },
+                        ..
+                    } => "sha256",
+                    _ => "path",
+                };
+                error_at(path, locator, &field(key), e.to_string())
+            })?;
         set.insert(&entry.name, loaded);
     }
     Ok(set)
