@@ -8,15 +8,24 @@
 //! - `check` and `run` agree: a file `check` refuses, `run` refuses with the same message; a
 //!   file `check` accepts, `run` never refuses with a located world-file error (one `check`
 //!   should have given). A run that needs longer than its allowance is stopped and counted,
-//!   not failed: within the work limits a long run is legitimate.
+//!   not failed: within the work limits a long run is legitimate;
+//! - nothing lost (`tests/fuzz/destinations.rs`): with a hostile world `name` or `--out`, no
+//!   file that existed before is changed or removed except in a directory cl1 wrote, and no
+//!   temporary is left;
+//! - merge refuses an edited shard (`tests/fuzz/shards.rs`): a `partial.json` whose content
+//!   changed is refused, an unchanged one merges.
 //!
 //! `fuzz_inputs` is `#[ignore]`d and run by `.ci/run` for `CL1_FUZZ_SECONDS` (default 60).
 //! A failing input is shrunk line by line and written to `target/fuzz-failures/`; the inputs
 //! it found are kept in `tests/fuzz/regressions/` and replayed by `regressions_stay_fixed`.
 
 mod common;
+#[path = "fuzz/destinations.rs"]
+mod destinations;
 #[path = "fuzz/semantic.rs"]
 mod semantic;
+#[path = "fuzz/shards.rs"]
+mod shards;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -442,9 +451,53 @@ fn fuzz_inputs() {
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
     let mut found: Vec<(PathBuf, String)> = Vec::new();
     let mut mutants = 0;
+    // Tracked the first time the shard class is drawn (two forest shards, ~5 s).
+    let mut tracked: Option<Option<shards::Shards>> = None;
+    let forest = String::from_utf8(seeds[1].1.clone()).unwrap();
     while Instant::now() < deadline {
         mutants += 1;
-        if rng.random_bool(0.85) {
+        let class = rng.random_range(0..100);
+        if (75..85).contains(&class) {
+            let sandbox = destinations::Sandbox::new(b"");
+            let (text, args) = destinations::case(&forest, sandbox.root.path(), &mut rng);
+            std::fs::write(sandbox.work().join("w.toml"), &text).unwrap();
+            let before = sandbox.snapshot();
+            let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+            let o = cl1_in(&sandbox.work(), &argv, Duration::from_secs(60));
+            *counts
+                .entry(format!("out {} {}", args[0], o.label()))
+                .or_default() += 1;
+            let why = basic_violation(&args[0], &o)
+                .or_else(|| destinations::violation(&before, &sandbox.snapshot(), &args));
+            if let Some(why) = why {
+                std::fs::create_dir_all(failures_dir()).unwrap();
+                let path = failures_dir().join(format!("out_{seed}_{mutants}.toml"));
+                std::fs::write(&path, format!("# {args:?}\n{text}")).unwrap();
+                found.push((path, why));
+            }
+            continue;
+        }
+        if (85..90).contains(&class) {
+            let Some(sh) = tracked.get_or_insert_with(shards::Shards::track) else {
+                continue;
+            };
+            let mut partial = sh.partial.clone();
+            for _ in 0..rng.random_range(1..3) {
+                partial = mutate(&partial, &mut rng);
+            }
+            let (o, why) = sh.violation(&partial);
+            *counts
+                .entry(format!("shard merge {}", o.label()))
+                .or_default() += 1;
+            if let Some(why) = why {
+                std::fs::create_dir_all(failures_dir()).unwrap();
+                let path = failures_dir().join(format!("partial_{seed}_{mutants}.json"));
+                sh.keep(&partial, &path);
+                found.push((path, why));
+            }
+            continue;
+        }
+        if class < 75 {
             let (name, text, runnable) = &seeds[rng.random_range(0..seeds.len())];
             // One mutant in four is semantic (tests/fuzz/semantic.rs), alone so that what
             // `check` must say is known.
