@@ -939,6 +939,18 @@ fn points_with_more_than_two_coordinates_are_refused() {
         &replaced("[2.0, -2.5]]", "[2.0, -2.5, 0.0]]"),
         &["world.obstacles[3].points[1]", "invalid length 3"],
     );
+    // ALTRO's interval settings are pairs too (a third number was dropped).
+    let forest = std::fs::read_to_string(common::repo_root().join("worlds/dubins_forest.toml"))
+        .unwrap()
+        .replacen(
+            "solver = { path_cost = 1.0 }",
+            "solver = { path_cost = 1.0, line_search_bounds = [1e-8, 10.0, 3.0] }",
+            1,
+        );
+    rejects(
+        &forest,
+        &["planner.solver.line_search_bounds", "invalid length 3"],
+    );
 }
 
 #[test]

@@ -155,7 +155,8 @@ fn check_data(
         return Err(Error::setting(
             "noise_std",
             format!(
-                "expected a positive noise standard deviation in [{lo:e}, {hi:e}], got {noise_std}"
+                "expected a positive noise standard deviation in [{lo:e}, {hi:e}], got {}",
+                crate::limits::num(noise_std)
             ),
         ));
     }

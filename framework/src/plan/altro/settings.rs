@@ -51,9 +51,11 @@ pub struct AltroSettings {
     pub iterations_linesearch: usize,
     /// Line-search acceptance interval of `z` (Altro.jl `line_search_lower_bound`,
     /// `line_search_upper_bound`).
+    #[serde(deserialize_with = "crate::world::pair::deserialize")]
     pub line_search_bounds: [f64; 2],
     /// Regularisation bounds `[ρ_min, ρ_max]` of the backward pass (Altro.jl `bp_reg_min`,
     /// `bp_reg_max`); failures multiply `ρ` by 10 (theory.md §8.1).
+    #[serde(deserialize_with = "crate::world::pair::deserialize")]
     pub regularization_bounds: [f64; 2],
     /// Start from a straight-line state trajectory with slack controls (theory.md §8.1).
     pub infeasible_start: bool,
