@@ -9,6 +9,7 @@
 mod certificate;
 mod conditions;
 mod constants;
+mod decaying;
 mod design;
 mod directions;
 mod experiment;
@@ -25,6 +26,10 @@ pub use conditions::{
     zeta_adaptation, zeta_omega,
 };
 pub use constants::TubeConstants;
+pub use decaying::{
+    CHORD_TOLERANCE, CLOSED_FORM, DecayingCoefficients, DecayingTube, INTERPOLATION, MAX_INTERVALS,
+    MIN_INTERVALS, ROUNDING_MARGIN, chord_excess_bound, sample_times, sample_values,
+};
 pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
 pub use directions::{DirectionMethod, TubeDirections};
 pub use experiment::{

@@ -94,8 +94,9 @@ pub fn certify_world(experiment: &Experiment) -> Result<ExperimentCertificates> 
 }
 
 /// The `certificate.json` document of `certificates` for `experiment`: the world, cl1's
-/// version, `r₀`, the nominal tube, the prior design, the hyperparameters and every
-/// certificate entry ([`ExperimentCertificates::entries`]).
+/// version, `r₀`, the nominal tube (constant, and decaying per direction, not certified), the
+/// prior design, the hyperparameters and every certificate entry
+/// ([`ExperimentCertificates::entries`], each with its decaying tubes).
 pub fn certificate_json(experiment: &Experiment, certificates: &ExperimentCertificates) -> Value {
     json!({
         "world": { "name": experiment.name, "file_hash": experiment.file_hash },
@@ -103,6 +104,7 @@ pub fn certificate_json(experiment: &Experiment, certificates: &ExperimentCertif
         "initial_error": certificates.initial_error,
         "nominal_rho": certificates.nominal_rho,
         "nominal_rho_position": certificates.nominal_rho_position,
+        "nominal_decaying": certificates.decaying(None, certificates.horizon()),
         "design": certificates.design_entry(),
         "hyperparameters": certificates.hyperparameters,
         "certificates": certificates.entries(),

@@ -6,8 +6,9 @@
 //!
 //! The certificates' JSON entries follow the `certificate.json` contract:
 //! `{"mode", "data_size", "rho", "rho_r", "rho_a", "epsilon", "filter_bandwidth",
-//! "adaptation_rate" | "sampling_period", "delta", "uub", "constants", ...}`. Each says what
-//! it covers: `"rigorous"` (every constant of the continuous-time argument proven, no more),
+//! "adaptation_rate" | "sampling_period", "delta", "uub", "constants", "decaying", ...}`
+//! (`"decaying"`: the decaying tubes per direction, [`DecayingTube`]). Each says what it
+//! covers: `"rigorous"` (every constant of the continuous-time argument proven, no more),
 //! `"covers": "continuous_time"`, `"uncounted"` (the sampled-data and proof terms not yet
 //! counted) and `"probability"` (over the GP model of `h`, Assumption 4); see
 //! [`crate::certify::scope_fields`].
@@ -20,9 +21,10 @@ use super::Experiment;
 use super::batches::{FrozenHyperparameters, HyperparameterRecord, LearnedBatch};
 use crate::ccm::Metric;
 use crate::certify::{
-    HBounds, LawParameters, LawRequest, MetricSuprema, PlanBounds, TubeCertificate, TubeConstants,
-    TubeDirections, TubeRequest, TubeSolution, constants_fn, constants_with_provenance, design,
-    gp_bounds, recertify, sampled_constants, sampled_labels, scope_fields, tube_set,
+    DecayingCoefficients, DecayingTube, HBounds, LawParameters, LawRequest, MetricSuprema,
+    PlanBounds, TubeCertificate, TubeConstants, TubeDirections, TubeRequest, TubeSolution,
+    constants_fn, constants_with_provenance, design, gp_bounds, recertify, sampled_constants,
+    sampled_labels, scope_fields, tube_set,
 };
 use crate::error::{Error, Result};
 use crate::gp::{LearningSettings, MultiOutputGp};
@@ -71,15 +73,49 @@ impl ExperimentCertificates {
         std::iter::once(&self.prior).chain(self.batches.iter().map(|(_, c)| c))
     }
 
-    /// The `certificate.json` entries: `cl1` (prior), then `cl1_gp` per batch.
+    /// The `certificate.json` entries: `cl1` (prior), then `cl1_gp` per batch, each with its
+    /// decaying tubes over [`ExperimentCertificates::horizon`].
     pub fn entries(&self) -> Vec<Value> {
-        let mut out = vec![entry("cl1", 0, &self.prior, &self.hyperparameters)];
+        let horizon = self.horizon();
+        let with_tubes = |mode: &str, n: usize, c: &TubeCertificate| {
+            let mut v = entry(mode, n, c, &self.hyperparameters);
+            v["decaying"] = json!(self.decaying(Some(c), horizon));
+            v
+        };
+        let mut out = vec![with_tubes("cl1", 0, &self.prior)];
         out.extend(
             self.batches
                 .iter()
-                .map(|(n, c)| entry("cl1_gp", *n, c, &self.hyperparameters)),
+                .map(|(n, c)| with_tubes("cl1_gp", *n, c)),
         );
         out
+    }
+
+    /// The horizon the certificates sample their bounds over: the time of the last `uub`
+    /// sample, the planner's horizon (at least 10 s) plus `simulation.extra_time`. It covers
+    /// every run of a fixed-horizon planner; after it the decaying tubes hold their last
+    /// value, which is conservative because `δ̂` decreases (theory.md §6.3).
+    pub fn horizon(&self) -> f64 {
+        self.prior.uub.last().map_or(DEFAULT_HORIZON, |s| s.0)
+    }
+
+    /// The decaying tubes of `certificate` (certified), or without one the nominal tube
+    /// `√(ᾱ/α̲) r₀ e^{−λt}` of modes `ccm` and `ccm_own_plan` (not certified), per direction,
+    /// sampled over `[0, horizon]` ([`DecayingTube`]).
+    pub fn decaying(&self, certificate: Option<&TubeCertificate>, horizon: f64) -> DecayingTube {
+        match certificate {
+            Some(c) => DecayingTube::of_certificate(c, &self.directions, horizon),
+            None => DecayingTube::new(
+                DecayingCoefficients::nominal(
+                    self.nominal_rho,
+                    self.prior.solution.constants.lambda,
+                ),
+                Some(&self.directions),
+                self.directions.coordinate_factors.len(),
+                horizon,
+                false,
+            ),
+        }
     }
 
     /// The prior design as `certificate.json` records it: the targets, the `ω` and law they
@@ -179,14 +215,18 @@ pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result
     Ok(PlanBounds::of(&plan.trajectory, model, &inputs).scaled(1.1))
 }
 
-/// Times at which the UUB is sampled: 101 points over the plan horizon (at least 10 s).
+/// The horizon without a planner's (s), and the least one.
+const DEFAULT_HORIZON: f64 = 10.0;
+
+/// Times at which the UUB is sampled: 101 points over the plan horizon (at least 10 s) plus
+/// `simulation.extra_time`.
 fn uub_times(experiment: &Experiment) -> Vec<f64> {
     let horizon = experiment
         .planner
         .as_ref()
         .and_then(|p| p.problem_settings().map(|s| s.horizon))
-        .unwrap_or(10.0)
-        .max(10.0)
+        .unwrap_or(DEFAULT_HORIZON)
+        .max(DEFAULT_HORIZON)
         + experiment.simulation.extra_time;
     (0..=100).map(|k| horizon * k as f64 / 100.0).collect()
 }

@@ -214,6 +214,12 @@ pub struct ModeResult {
     pub sampled_constants: Vec<String>,
     /// The filter bandwidth `ω` (rad/s; `null` for `ccm`).
     pub filter_bandwidth: Option<f64>,
+    /// The decaying tubes `ρ(t)`, `ρ_position(t)`, `ρ_i(t)` over the mode's runs (plan
+    /// duration plus `extra_time`), with the closed form's coefficients: the certificate's
+    /// `min(δ̂(ω, t), ρ)`, or for `ccm`, `ccm_own_plan` the nominal `√(ᾱ/α̲) r₀ e^{−λt}`
+    /// (`certified: false`). Read linearly between samples (theory.md §6.3).
+    #[serde(default)]
+    pub decaying: Option<crate::certify::DecayingTube>,
     /// The runs.
     pub runs: Vec<RunResult>,
     /// Their summary.

@@ -7,7 +7,7 @@ use super::super::{
     WorldInfo, label,
 };
 use super::{Planned, Tracked};
-use crate::certify::{sampled_constants, sampled_labels};
+use crate::certify::{DecayingTube, sampled_constants, sampled_labels};
 use crate::plan::Plan;
 
 /// The results of a tracked experiment.
@@ -121,7 +121,15 @@ fn assemble(
                 &summary,
             ));
         }
-        mode_results.push(mode_result(m, runs, summary));
+        // The tubes over the mode's runs, timed as a run is (plan duration + extra_time); the
+        // certificates' horizon for a mode that was not planned.
+        let horizon = if m.plan.status.is_solved() {
+            m.tracker.reference.duration() + experiment.simulation.extra_time
+        } else {
+            certificates.horizon()
+        };
+        let decaying = certificates.decaying(m.certificate.as_ref(), horizon);
+        mode_results.push(mode_result(m, runs, summary, decaying));
     }
     let gp_bounds = gp_bound_summaries(certificates);
     ExperimentResults {
@@ -153,7 +161,12 @@ fn assemble(
 }
 
 /// One mode's entry of `results.json`: its tube, certificate status and runs.
-fn mode_result(m: &ModeRun, runs: Vec<RunResult>, summary: ModeSummary) -> ModeResult {
+fn mode_result(
+    m: &ModeRun,
+    runs: Vec<RunResult>,
+    summary: ModeSummary,
+    decaying: DecayingTube,
+) -> ModeResult {
     ModeResult {
         name: m.mode.as_str().to_string(),
         label: m.label(),
@@ -175,6 +188,7 @@ fn mode_result(m: &ModeRun, runs: Vec<RunResult>, summary: ModeSummary) -> ModeR
             .map(|c| sampled_constants(c).is_empty()),
         sampled_constants: m.certificate.as_ref().map_or_else(Vec::new, sampled_labels),
         filter_bandwidth: m.certificate.as_ref().map(|c| c.solution.omega),
+        decaying: Some(decaying),
         runs,
         summary,
     }
