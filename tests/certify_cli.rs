@@ -130,3 +130,37 @@ fn an_impossible_request_is_a_clear_error() {
     );
     assert!(!dir.path().join("certificate.json").exists());
 }
+
+/// Issue #28: when the nominal plan does not solve, the certificate falls back on the input
+/// box's norm for `u_d` and may then be infeasible; the refusal named only the rate and the
+/// bandwidth (`raise controller.rate_hz`), never the plan that was the cause.
+#[test]
+fn an_infeasible_certificate_after_an_unsolved_plan_names_the_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    // 1 s cannot reach a goal 12 m away at v ≤ 2 m/s: the nominal plan stops unsolved.
+    let text =
+        std::fs::read_to_string(common::repo_root().join("worlds/dubins_forest.toml")).unwrap();
+    let at = text.find("horizon = 8.0").expect("the forest's horizon");
+    let end = at + text[at..].find('\n').unwrap();
+    let world = common::write(
+        dir.path(),
+        "short.toml",
+        &format!("{}horizon = 1.0{}", &text[..at], &text[end..]),
+    );
+    let out = cl1(&[
+        "certify",
+        world.to_str().unwrap(),
+        "--out",
+        dir.path().join("c").to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    for needle in [
+        "infeasible adaptation",
+        "the nominal plan with `planner.tube_radius` = 0.25 did not solve",
+        "check the planner settings first (`cl1 plan`)",
+    ] {
+        assert!(stderr.contains(needle), "expected `{needle}` in {stderr}");
+    }
+}

@@ -10,7 +10,7 @@ use serde_json::{Value, json};
 
 use super::{
     Experiment, ExperimentCertificates, FrozenHyperparameters, LearnedBatch, certify_experiment,
-    plan_input_bound,
+    explain_infeasible, plan_input_bound_noted,
 };
 use crate::ccm::metric_for_world;
 use crate::certify::Suprema;
@@ -81,7 +81,7 @@ pub fn certify_world(experiment: &Experiment) -> Result<ExperimentCertificates> 
         .ok_or_else(|| Error::setting("learning", "certification needs a [learning] section"))?;
     let (metric, _) = metric_for_world(experiment.system.as_ref(), source)?;
     let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
-    let u_d = plan_input_bound(experiment, &nominal)?;
+    let (u_d, unsolved) = plan_input_bound_noted(experiment, &nominal)?;
     // The hyperparameters are settled before any batch (given, or fitted on their own data).
     let frozen = FrozenHyperparameters::for_experiment(experiment)?;
     let batches = learning
@@ -91,6 +91,7 @@ pub fn certify_world(experiment: &Experiment) -> Result<ExperimentCertificates> 
         .map(|&n| LearnedBatch::learn(experiment, &frozen, n))
         .collect::<Result<Vec<_>>>()?;
     certify_experiment(experiment, &metric, &frozen, &batches, u_d)
+        .map_err(|e| explain_infeasible(e, unsolved.as_deref()))
 }
 
 /// The `certificate.json` document of `certificates` for `experiment`: the world, cl1's

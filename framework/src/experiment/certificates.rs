@@ -184,6 +184,15 @@ fn entry(
 /// The bounds (10 % margin) of the world's plan on `model` with the planner's own tube
 /// radius ([`PlanBounds::of`]), or the input box's largest norm without a (solved) plan.
 pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result<PlanBounds> {
+    plan_input_bound_noted(experiment, model).map(|(bounds, _)| bounds)
+}
+
+/// [`plan_input_bound`], and why the input box was used when a plan was tried and did not
+/// solve (the plan's status and detail, for [`explain_infeasible`]).
+pub fn plan_input_bound_noted(
+    experiment: &Experiment,
+    model: &LearnedModel,
+) -> Result<(PlanBounds, Option<String>)> {
     let ib = experiment.system.input_bounds();
     let box_norm = ib
         .lower
@@ -193,10 +202,10 @@ pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result
         .sum::<f64>()
         .sqrt();
     let Some(planner) = &experiment.planner else {
-        return Ok(PlanBounds::input(box_norm));
+        return Ok((PlanBounds::input(box_norm), None));
     };
     let Some(settings) = planner.problem_settings().cloned() else {
-        return Ok(PlanBounds::input(box_norm));
+        return Ok((PlanBounds::input(box_norm), None));
     };
     let problem = Experiment::planning_problem(
         experiment,
@@ -206,13 +215,39 @@ pub fn plan_input_bound(experiment: &Experiment, model: &LearnedModel) -> Result
     )?;
     let plan = planner.plan(&problem)?;
     if !plan.status.is_solved() {
-        return Ok(PlanBounds::input(box_norm));
+        let why = format!(
+            "the nominal plan with `planner.tube_radius` = {} did not solve ({}{}), so the input box's norm {:.4} bounded u_d; check the planner settings first (`cl1 plan`)",
+            crate::limits::num(settings.tube_radius),
+            plan.status.as_str(),
+            plan.detail
+                .as_deref()
+                .map(|d| format!(": {d}"))
+                .unwrap_or_default(),
+            box_norm
+        );
+        return Ok((PlanBounds::input(box_norm), Some(why)));
     }
     let inputs = experiment
         .learning
         .as_ref()
         .map_or_else(Vec::new, |l| l.inputs.clone());
-    Ok(PlanBounds::of(&plan.trajectory, model, &inputs).scaled(1.1))
+    Ok((
+        PlanBounds::of(&plan.trajectory, model, &inputs).scaled(1.1),
+        None,
+    ))
+}
+
+/// An infeasible certificate found with the input box in place of an unsolved nominal plan
+/// says so (`note` from [`plan_input_bound_noted`]): the plan's failure is the cause to fix,
+/// not the rate or the bandwidth the bare message names.
+pub fn explain_infeasible(e: Error, note: Option<&str>) -> Error {
+    match (e, note) {
+        (Error::Infeasible { what, details }, Some(note)) => Error::Infeasible {
+            what,
+            details: format!("{details}; but {note}"),
+        },
+        (e, _) => e,
+    }
 }
 
 /// The horizon without a planner's (s), and the least one.

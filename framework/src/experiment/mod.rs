@@ -49,7 +49,8 @@ pub use batches::{
 };
 pub use certificate_report::{CertifyOverrides, certificate_json, certify_world};
 pub use certificates::{
-    CertificationBasis, ExperimentCertificates, certify_experiment, plan_input_bound,
+    CertificationBasis, ExperimentCertificates, certify_experiment, explain_infeasible,
+    plan_input_bound, plan_input_bound_noted,
 };
 pub use definition::Experiment;
 pub use design_search::{

@@ -12,7 +12,9 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::super::{Experiment, Mode, ModeTube, Progress, StageTime, plan_input_bound};
+use super::super::{
+    Experiment, Mode, ModeTube, Progress, StageTime, explain_infeasible, plan_input_bound_noted,
+};
 use super::{Certified, Learned, certify};
 use crate::certify::PlanBounds;
 use crate::error::{Error, Result};
@@ -184,12 +186,13 @@ pub fn certify_and_plan(
     progress.begin("certify + plan", 2 * entries.len() as u64 + 1);
     let start = Instant::now();
     let mut certify_time = 0.0;
-    let mut assumed = plan_input_bound(experiment, &nominal)?;
+    let (mut assumed, unsolved) = plan_input_bound_noted(experiment, &nominal)?;
     let mut round = 0;
     let planned = loop {
         round += 1;
         let t = Instant::now();
-        let certified = certify(experiment, learned, assumed)?;
+        let certified = certify(experiment, learned, assumed)
+            .map_err(|e| explain_infeasible(e, unsolved.as_deref()))?;
         certify_time += t.elapsed().as_secs_f64();
         progress.advance();
         let modes = plan(experiment, learned, &certified, &entries, progress)?;
