@@ -155,11 +155,12 @@ fn an_infeasible_setting_names_the_settings_that_move_it() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("slow.toml");
     std::fs::write(&path, text).unwrap();
+    // (Not the directory holding the world file: that is the user's, and cl1 refuses it.)
     let out = cl1(&[
         "certify",
         path.to_str().unwrap(),
         "--out",
-        dir.path().to_str().unwrap(),
+        dir.path().join("out").to_str().unwrap(),
     ]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);

@@ -151,6 +151,7 @@ const DECLARATION_PREFIX: u64 = 32;
 const DEPENDENCIES_FIELD: u64 = 40;
 
 /// Bounds-checked little-endian reads.
+#[derive(Clone, Copy)]
 struct Bytes<'a>(&'a [u8]);
 
 impl Bytes<'_> {
@@ -223,6 +224,75 @@ fn table_size(count: u64, entry_size: u64) -> Result<u64, ElfError> {
         .ok_or(ElfError::Malformed("a table size overflows"))
 }
 
+/// The offset of field `field` of entry `i` of a table at `base` with entries of `size` bytes
+/// (`None` on overflow).
+fn entry_at(base: u64, i: u64, size: u64, field: u64) -> Option<u64> {
+    base.checked_add(i.checked_mul(size)?)?.checked_add(field)
+}
+
+/// The `phnum` program headers of `phentsize` bytes at `phoff` (the table lies in the file).
+fn read_segments(
+    bytes: Bytes<'_>,
+    phoff: u64,
+    phnum: u64,
+    phentsize: u64,
+) -> Result<Vec<Segment>, ElfError> {
+    let mut segments = Vec::new();
+    for i in 0..phnum {
+        let field = |f: u64| entry_at(phoff, i, phentsize, f).ok_or(ElfError::Malformed("tables"));
+        let read32 = |f| {
+            bytes
+                .u32(field(f)?)
+                .ok_or(ElfError::Malformed("program headers"))
+        };
+        let read64 = |f| {
+            bytes
+                .u64(field(f)?)
+                .ok_or(ElfError::Malformed("program headers"))
+        };
+        segments.push(Segment {
+            index: i,
+            kind: read32(0)?,
+            offset: read64(8)?,
+            vaddr: read64(16)?,
+            file_size: read64(32)?,
+            mem_size: read64(40)?,
+        });
+    }
+    Ok(segments)
+}
+
+/// The `shnum` section headers of `shentsize` bytes at `shoff` (the table lies in the file).
+fn read_sections(
+    bytes: Bytes<'_>,
+    shoff: u64,
+    shnum: u64,
+    shentsize: u64,
+) -> Result<Vec<Section>, ElfError> {
+    let mut sections = Vec::new();
+    for i in 0..shnum {
+        let field = |f: u64| entry_at(shoff, i, shentsize, f).ok_or(ElfError::Malformed("tables"));
+        let read32 = |f| {
+            bytes
+                .u32(field(f)?)
+                .ok_or(ElfError::Malformed("section headers"))
+        };
+        let read64 = |f| {
+            bytes
+                .u64(field(f)?)
+                .ok_or(ElfError::Malformed("section headers"))
+        };
+        sections.push(Section {
+            kind: read32(4)?,
+            offset: read64(24)?,
+            size: read64(32)?,
+            link: read32(40)?,
+            entry_size: read64(56)?,
+        });
+    }
+    Ok(sections)
+}
+
 impl<'a> Elf<'a> {
     /// Parses the headers and checks, in this order, that the program header table, every
     /// `PT_LOAD` segment and every segment the dynamic loader reads ([`READ_SEGMENTS`]), the
@@ -257,35 +327,11 @@ impl<'a> Elf<'a> {
         if phnum > 0 && phentsize < SEGMENT_SIZE as u64 {
             return Err(ElfError::Malformed("program header size"));
         }
-        let at = |base: u64, i: u64, size: u64, field: u64| {
-            base.checked_add(i.checked_mul(size)?)?.checked_add(field)
-        };
         if phnum > 0 {
             let size = table_size(phnum, phentsize)?;
             within(len, || "the program header table".into(), phoff, size)?;
         }
-        let mut segments = Vec::new();
-        for i in 0..phnum {
-            let field = |f: u64| at(phoff, i, phentsize, f).ok_or(ElfError::Malformed("tables"));
-            let read32 = |f| {
-                bytes
-                    .u32(field(f)?)
-                    .ok_or(ElfError::Malformed("program headers"))
-            };
-            let read64 = |f| {
-                bytes
-                    .u64(field(f)?)
-                    .ok_or(ElfError::Malformed("program headers"))
-            };
-            segments.push(Segment {
-                index: i,
-                kind: read32(0)?,
-                offset: read64(8)?,
-                vaddr: read64(16)?,
-                file_size: read64(32)?,
-                mem_size: read64(40)?,
-            });
-        }
+        let segments = read_segments(bytes, phoff, phnum, phentsize)?;
         for s in segments.iter().filter(|s| s.kind == PT_LOAD) {
             within(
                 len,
@@ -294,31 +340,11 @@ impl<'a> Elf<'a> {
                 s.file_size,
             )?;
         }
-        let mut sections = Vec::new();
         if shnum > 0 {
             let size = table_size(shnum, shentsize)?;
             within(len, || "the section header table".into(), shoff, size)?;
         }
-        for i in 0..shnum {
-            let field = |f: u64| at(shoff, i, shentsize, f).ok_or(ElfError::Malformed("tables"));
-            let read32 = |f| {
-                bytes
-                    .u32(field(f)?)
-                    .ok_or(ElfError::Malformed("section headers"))
-            };
-            let read64 = |f| {
-                bytes
-                    .u64(field(f)?)
-                    .ok_or(ElfError::Malformed("section headers"))
-            };
-            sections.push(Section {
-                kind: read32(4)?,
-                offset: read64(24)?,
-                size: read64(32)?,
-                link: read32(40)?,
-                entry_size: read64(56)?,
-            });
-        }
+        let sections = read_sections(bytes, shoff, shnum, shentsize)?;
         let elf = Self {
             bytes,
             machine,

@@ -119,8 +119,21 @@ fn unvalidated(file: &WorldFile, plugins: &PluginSet) -> Vec<Unvalidated> {
             },
         });
     }
+    out.extend(unvalidated_sections(file, plugins, system.is_some()));
+    out
+}
+
+/// [`unvalidated`]'s part for the learning, controller, planner and experiment sections
+/// (`system_unopened`: the system comes from an unopened library).
+fn unvalidated_sections(
+    file: &WorldFile,
+    plugins: &PluginSet,
+    system_unopened: bool,
+) -> Vec<Unvalidated> {
+    let from = |p: &PluginComponent| format!("`{}` of the plugin `{}`", p.name, p.plugin);
+    let mut out = Vec::new();
     if let Some(l) = &file.learning {
-        if system.is_some() {
+        if system_unopened {
             out.push(Unvalidated {
                 field: "learning.inputs".into(),
                 reason: "against the system's state dimension (checked against the start's \
@@ -160,7 +173,7 @@ fn unvalidated(file: &WorldFile, plugins: &PluginSet) -> Vec<Unvalidated> {
             reason: format!("{} (and its own tube_radius)", from(p)),
         });
     }
-    if system.is_some() && !file.experiment.initial_error.is_empty() {
+    if system_unopened && !file.experiment.initial_error.is_empty() {
         out.push(Unvalidated {
             field: "experiment.initial_error".into(),
             reason: "its state names, against the system's".into(),
