@@ -514,6 +514,17 @@ fn a_truncated_library_is_refused_before_it_is_mapped_not_killed_by_sigbus() {
         cl1(&["check", world.to_str().unwrap(), "--trust-world-plugins"]),
         &["field `plugins[0].path`: ", &segment, &size],
     );
+    // Its pin is never written: a pin would admit these very bytes.
+    let before = std::fs::read(&world).unwrap();
+    refused(
+        cl1(&["plugins", "pin", world.to_str().unwrap(), "--write"]),
+        &[&segment, &size],
+    );
+    assert_eq!(
+        std::fs::read(&world).unwrap(),
+        before,
+        "the world file is untouched"
+    );
 }
 
 #[test]

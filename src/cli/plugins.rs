@@ -62,6 +62,22 @@ pub fn pin(world: &Path, write: bool) -> Result<ExitCode> {
         println!("  sha256 = \"{}\"   # {status}", lib.sha256);
     }
     let changed = plan.entries.iter().filter(|e| !e.unchanged()).count();
+    // A pin vouches for these exact bytes: never for a file the loader cannot map (a partial
+    // copy), whose hash would then admit it.
+    if write
+        && let Some((e, failure)) =
+            plan.entries
+                .iter()
+                .find_map(|e| match e.library.incompatibility() {
+                    Some(f @ cl1::plugin::PluginFailure::Unloadable { .. }) => Some((e, f)),
+                    _ => None,
+                })
+    {
+        return Err(cl1::Error::Plugin {
+            plugin: e.library.path.display().to_string(),
+            failure,
+        });
+    }
     match (write, changed) {
         (_, 0) => println!("{}: every library is pinned already", world.display()),
         (true, n) => {
