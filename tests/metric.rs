@@ -418,3 +418,24 @@ fn bad_input_exits_2_with_a_clear_message() {
         &m,
     );
 }
+
+/// Issue #28: a metric file's polynomial degree sized tables before anything checked it, so a
+/// degree of 4·10⁹ looped (and `check`, which loads the metric file, hung with it).
+#[test]
+fn a_basis_too_large_to_use_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let text =
+        std::fs::read_to_string(common::repo_root().join("worlds/metrics/cart_pole.json")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    doc["basis"]["degree"] = serde_json::json!(4_000_000_000u64);
+    let path = dir.path().join("huge.json");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    let out = cl1(&["metric", "verify", "--metric", path.to_str().unwrap()]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("`basis`") && err.contains("more than 10000 functions"),
+        "{err}"
+    );
+}

@@ -38,7 +38,40 @@ pub enum Basis {
     },
 }
 
+/// The most functions a basis may have: far beyond any metric an SDP of this size can
+/// synthesise (the shipped ones have 3 to 15), and small enough that its tables are cheap.
+pub const MAX_BASIS_FUNCTIONS: usize = 10_000;
+
 impl Basis {
+    /// Why the basis is too large to use, if it is: more than [`MAX_BASIS_FUNCTIONS`]
+    /// functions (a polynomial's `C(p + d, d)` counted with checked arithmetic, so a degree
+    /// of 10⁹ from a file is refused at once instead of looping), or no coordinate.
+    pub fn check_size(&self) -> Result<(), String> {
+        let Basis::Polynomial {
+            coordinates,
+            degree,
+        } = self
+        else {
+            return Ok(());
+        };
+        if coordinates.is_empty() && *degree > 0 {
+            return Err(
+                "a polynomial basis of positive degree needs at least one coordinate".into(),
+            );
+        }
+        let p = coordinates.len() as u128;
+        let mut count: u128 = 1;
+        for i in 1..=u128::from(*degree) {
+            count = count * (p + i) / i;
+            if count > MAX_BASIS_FUNCTIONS as u128 {
+                return Err(format!(
+                    "a polynomial basis of degree {degree} in {p} coordinates has more than {MAX_BASIS_FUNCTIONS} functions"
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The state coordinates the functions depend on, in the order of the gradient entries.
     pub fn coordinates(&self) -> Vec<usize> {
         match self {
@@ -251,6 +284,29 @@ fn push_compositions(remaining: u32, j: usize, e: &mut Vec<u32>, table: &mut Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_basis_too_large_to_use_is_refused_by_counting_not_building() {
+        let poly = |p: usize, degree: u32| Basis::Polynomial {
+            coordinates: (0..p).collect(),
+            degree,
+        };
+        assert!(poly(2, 4).check_size().is_ok());
+        // C(4 + 20, 20) = 10 626 > 10 000; C(4 + 19, 19) = 8 855.
+        assert!(poly(4, 19).check_size().is_ok());
+        assert_eq!(poly(4, 19).len(), 8_855);
+        assert!(poly(4, 20).check_size().is_err());
+        assert!(poly(1, u32::MAX).check_size().is_err());
+        assert!(poly(0, 3).check_size().is_err());
+        assert!(
+            Basis::CarTrig {
+                heading: 2,
+                speed: 3
+            }
+            .check_size()
+            .is_ok()
+        );
+    }
 
     fn eval(basis: &Basis, z: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let exps = basis.exponents();

@@ -137,6 +137,9 @@ impl Metric {
     /// ordered, finite coefficients.
     pub fn from_file(file: &MetricFile) -> Result<Self> {
         check_scalars(file)?;
+        file.basis
+            .check_size()
+            .map_err(|why| Error::setting("basis", why))?;
         let coefficients = coefficient_matrices(file)?;
         let consistent = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
         if !consistent(file.alpha_lower * file.w_upper, 1.0)
