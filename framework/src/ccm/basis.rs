@@ -43,7 +43,7 @@ pub enum Basis {
 pub const MAX_BASIS_FUNCTIONS: usize = 10_000;
 
 impl Basis {
-    /// Why the basis is too large to use, if it is: more than [`MAX_BASIS_FUNCTIONS`]
+    /// Why the basis is too large to use, if it is: more than `MAX_BASIS_FUNCTIONS` (10 000)
     /// functions (a polynomial's `C(p + d, d)` counted with checked arithmetic, so a degree
     /// of 10⁹ from a file is refused at once instead of looping), or no coordinate.
     pub fn check_size(&self) -> Result<(), String> {
