@@ -52,10 +52,11 @@
 //! crates whose types cross the boundary (nalgebra), the framework version and the compiler
 //! version before calling anything; factories take their
 //! parameters as a JSON string and parse them themselves; libraries are never unloaded, so
-//! every object, vtable and function pointer a plugin made stays valid; there is no
-//! `#[global_allocator]` in the host or a plugin (both use the system allocator; the one test
-//! binary that counts allocations, `framework/tests/no_alloc_step.rs`, forwards every call to
-//! `System` and loads no plugin); a panic in a registration function or a factory is caught
+//! every object, vtable and function pointer a plugin made stays valid; host and plugin free
+//! each other's allocations, so both allocate with the system allocator: a plugin declares no
+//! `#[global_allocator]`, and the host's, where it has one, forwards every call to `System`
+//! unchanged (the `cl1` binary's `Guarded` adds only what happens when `malloc` returns null;
+//! `framework/tests/no_alloc_step.rs` counts calls and loads no plugin); a panic in a registration function or a factory is caught
 //! on the plugin's side and reported as an error of one line (its message and location; the
 //! panic hook's own message and backtrace are printed only when `RUST_BACKTRACE` asks for a
 //! backtrace). A panic inside a method of a plugin object is not caught (it crosses two

@@ -32,15 +32,20 @@ pub fn required_address_space(threads: usize) -> u64 {
     BASE_ADDRESS_SPACE.saturating_add(extra.saturating_mul(ADDRESS_SPACE_PER_THREAD))
 }
 
-/// The soft address-space limit of this process (bytes), `None` when unlimited.
-fn address_space_limit() -> Option<u64> {
+/// The soft limit of `resource` for this process, `None` when unlimited (or unknown).
+pub fn soft_limit(resource: libc::__rlimit_resource_t) -> Option<u64> {
     let mut limit = libc::rlimit {
         rlim_cur: 0,
         rlim_max: 0,
     };
     // SAFETY: getrlimit writes the struct it is given.
-    let ok = unsafe { libc::getrlimit(libc::RLIMIT_AS, &mut limit) } == 0;
+    let ok = unsafe { libc::getrlimit(resource, &mut limit) } == 0;
     (ok && limit.rlim_cur != libc::RLIM_INFINITY).then_some(limit.rlim_cur)
+}
+
+/// The soft address-space limit of this process (bytes), `None` when unlimited.
+fn address_space_limit() -> Option<u64> {
+    soft_limit(libc::RLIMIT_AS)
 }
 
 /// Refuses to start a computing command under an address-space limit it cannot finish in
@@ -88,6 +93,10 @@ pub fn reserve() {
 }
 
 /// The system allocator, with a one-line report instead of an abort when it fails.
+///
+/// Every allocation, reallocation and free goes to `System` unchanged: plugin libraries free
+/// what the host allocated and the other way round, which is sound only while both sides use
+/// the system allocator (framework/src/plugin.rs). Only a null result is handled here.
 pub struct Guarded;
 
 impl Guarded {

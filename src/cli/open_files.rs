@@ -14,22 +14,17 @@ pub const MIN_OPEN_FILES: u64 = 32;
 
 /// Refuses to start under [`MIN_OPEN_FILES`] open files.
 pub fn check() -> cl1::Result<()> {
-    let mut limit = libc::rlimit {
-        rlim_cur: 0,
-        rlim_max: 0,
+    let Some(limit) = super::memory::soft_limit(libc::RLIMIT_NOFILE) else {
+        return Ok(());
     };
-    // SAFETY: getrlimit writes the struct it is given.
-    if unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) } != 0
-        || limit.rlim_cur == libc::RLIM_INFINITY
-        || limit.rlim_cur >= MIN_OPEN_FILES
-    {
+    if limit >= MIN_OPEN_FILES {
         return Ok(());
     }
     Err(cl1::Error::setting(
         "open-file limit",
         format!(
             "this process may open {} files (ulimit -n / RLIMIT_NOFILE) and cl1 needs {MIN_OPEN_FILES}; raise the limit",
-            limit.rlim_cur
+            limit
         ),
     ))
 }

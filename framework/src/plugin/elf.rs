@@ -224,10 +224,46 @@ fn table_size(count: u64, entry_size: u64) -> Result<u64, ElfError> {
         .ok_or(ElfError::Malformed("a table size overflows"))
 }
 
-/// The offset of field `field` of entry `i` of a table at `base` with entries of `size` bytes
-/// (`None` on overflow).
-fn entry_at(base: u64, i: u64, size: u64, field: u64) -> Option<u64> {
-    base.checked_add(i.checked_mul(size)?)?.checked_add(field)
+/// Entry `i` of a table of `entry_size`-byte entries at `base`: reads of its fields by
+/// offset, each an error naming the table (`what`) when it falls outside the file.
+struct TableEntry<'a> {
+    bytes: Bytes<'a>,
+    start: Option<u64>,
+    what: &'static str,
+}
+
+impl TableEntry<'_> {
+    fn at(&self, field: u64) -> Result<u64, ElfError> {
+        self.start
+            .and_then(|s| s.checked_add(field))
+            .ok_or(ElfError::Malformed("tables"))
+    }
+
+    fn u32(&self, field: u64) -> Result<u32, ElfError> {
+        self.bytes
+            .u32(self.at(field)?)
+            .ok_or(ElfError::Malformed(self.what))
+    }
+
+    fn u64(&self, field: u64) -> Result<u64, ElfError> {
+        self.bytes
+            .u64(self.at(field)?)
+            .ok_or(ElfError::Malformed(self.what))
+    }
+}
+
+/// The `count` entries of `entry_size` bytes at `base`, in order.
+fn table_entries<'a>(
+    bytes: Bytes<'a>,
+    base: u64,
+    count: u64,
+    entry_size: u64,
+    what: &'static str,
+) -> impl Iterator<Item = (u64, TableEntry<'a>)> {
+    (0..count).map(move |i| {
+        let start = i.checked_mul(entry_size).and_then(|o| base.checked_add(o));
+        (i, TableEntry { bytes, start, what })
+    })
 }
 
 /// The `phnum` program headers of `phentsize` bytes at `phoff` (the table lies in the file).
@@ -237,29 +273,18 @@ fn read_segments(
     phnum: u64,
     phentsize: u64,
 ) -> Result<Vec<Segment>, ElfError> {
-    let mut segments = Vec::new();
-    for i in 0..phnum {
-        let field = |f: u64| entry_at(phoff, i, phentsize, f).ok_or(ElfError::Malformed("tables"));
-        let read32 = |f| {
-            bytes
-                .u32(field(f)?)
-                .ok_or(ElfError::Malformed("program headers"))
-        };
-        let read64 = |f| {
-            bytes
-                .u64(field(f)?)
-                .ok_or(ElfError::Malformed("program headers"))
-        };
-        segments.push(Segment {
-            index: i,
-            kind: read32(0)?,
-            offset: read64(8)?,
-            vaddr: read64(16)?,
-            file_size: read64(32)?,
-            mem_size: read64(40)?,
-        });
-    }
-    Ok(segments)
+    table_entries(bytes, phoff, phnum, phentsize, "program headers")
+        .map(|(index, e)| {
+            Ok(Segment {
+                index,
+                kind: e.u32(0)?,
+                offset: e.u64(8)?,
+                vaddr: e.u64(16)?,
+                file_size: e.u64(32)?,
+                mem_size: e.u64(40)?,
+            })
+        })
+        .collect()
 }
 
 /// The `shnum` section headers of `shentsize` bytes at `shoff` (the table lies in the file).
@@ -269,28 +294,17 @@ fn read_sections(
     shnum: u64,
     shentsize: u64,
 ) -> Result<Vec<Section>, ElfError> {
-    let mut sections = Vec::new();
-    for i in 0..shnum {
-        let field = |f: u64| entry_at(shoff, i, shentsize, f).ok_or(ElfError::Malformed("tables"));
-        let read32 = |f| {
-            bytes
-                .u32(field(f)?)
-                .ok_or(ElfError::Malformed("section headers"))
-        };
-        let read64 = |f| {
-            bytes
-                .u64(field(f)?)
-                .ok_or(ElfError::Malformed("section headers"))
-        };
-        sections.push(Section {
-            kind: read32(4)?,
-            offset: read64(24)?,
-            size: read64(32)?,
-            link: read32(40)?,
-            entry_size: read64(56)?,
-        });
-    }
-    Ok(sections)
+    table_entries(bytes, shoff, shnum, shentsize, "section headers")
+        .map(|(_, e)| {
+            Ok(Section {
+                kind: e.u32(4)?,
+                offset: e.u64(24)?,
+                size: e.u64(32)?,
+                link: e.u32(40)?,
+                entry_size: e.u64(56)?,
+            })
+        })
+        .collect()
 }
 
 impl<'a> Elf<'a> {

@@ -68,7 +68,7 @@ fn stem_of(path: &Path) -> String {
 }
 
 /// The directory a destination lives in (`.` for a bare name).
-fn parent_of(path: &Path) -> &Path {
+pub(super) fn parent_of(path: &Path) -> &Path {
     path.parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."))

@@ -13,6 +13,9 @@
 
 use std::path::Path;
 
+use super::atomic::parent_of;
+use crate::input_error::elide;
+
 use crate::error::{Error, Result};
 
 /// The file that marks a directory as cl1's output (and so one cl1 may replace).
@@ -67,19 +70,11 @@ fn describe_char(c: char) -> String {
     }
 }
 
-/// `text` cut to 80 characters for a message.
-fn elide(text: &str) -> String {
-    crate::input_error::elide(text)
-}
-
 /// A refusal of `dir` as an output destination (bad input: exit status 2).
 fn refuse(dir: &Path, why: &str) -> Error {
     Error::setting(
         "output directory",
-        format!(
-            "{}: {why}",
-            crate::input_error::elide(&dir.display().to_string())
-        ),
+        format!("{}: {why}", elide(&dir.display().to_string())),
     )
 }
 
@@ -175,13 +170,6 @@ pub fn write_marker(dir: &Path) -> Result<()> {
         return Ok(());
     }
     std::fs::write(&path, MARKER_TEXT).map_err(|e| Error::io(&path, e))
-}
-
-/// The directory a destination lives in (`.` for a bare name).
-fn parent_of(path: &Path) -> &Path {
-    path.parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."))
 }
 
 /// The nearest ancestor of `path` that exists (`.` at worst, for a relative path).
