@@ -117,11 +117,11 @@ fn the_forest_certificate_holds_as_stated() {
     // ρ and ρ_position side by side in the output.
     assert!(stdout.contains("ρ_position"), "{stdout}");
     assert!(
-        stdout.contains("certificate: every constant of the continuous-time argument proven; "),
+        stdout.contains("certificate: not rigorous; sampled: feedback_input_gain (sampled), feedback_rate (sampled), feedback_self_gain (sampled); "),
         "{stdout}"
     );
     assert!(
-        stdout.contains("not yet covering the sampled-data loop"),
+        stdout.contains("covering the sampled-data loop (predictor hold"),
         "{stdout}"
     );
 }

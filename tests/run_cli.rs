@@ -104,10 +104,14 @@ fn the_forest_reproduces_fig4() {
         assert_eq!(s["geodesic_capped"], 0, "{label}: {s}");
         assert_eq!(s["geodesic_capped_poor_quality"], 0, "{label}: {s}");
         assert!(m["rho_position"].as_f64().unwrap() < m["rho"].as_f64().unwrap());
-        // The run says every constant of its certificate's continuous-time argument is
-        // proven (all `certificate_rigorous` means; the sampled-data loop is not covered yet).
-        assert_eq!(m["certificate_rigorous"], true, "{label}");
-        assert!(m["sampled_constants"].as_array().unwrap().is_empty());
+        // The run's certificate covers the sampled-data loop; only the held feedback's rates
+        // are sampled (theory.md §6.8), so it is not rigorous and names them.
+        assert_eq!(m["certificate_rigorous"], false, "{label}");
+        assert_eq!(
+            m["sampled_constants"].as_array().unwrap().len(),
+            3,
+            "{label}: {m}"
+        );
         for run in m["runs"].as_array().unwrap() {
             for key in [
                 "seed",
@@ -193,20 +197,17 @@ fn the_forest_reproduces_fig4() {
     // The rigour lines say what is proven, for which controller and under which model.
     assert!(
         table.contains(
-            "certificate: every constant of the continuous-time argument proven; probability 1 − δ under the GP model of h with known hyperparameters (Assumption 4)\n  not yet covering the sampled-data loop (predictor hold, feedback hold, filter delay, reference between knots); not yet proven: energy upper bound (a quadrature is used), geodesic points in the proven box, rounding margins"
+            "certificate: not rigorous; sampled: feedback_input_gain (sampled), feedback_rate (sampled), feedback_self_gain (sampled); probability 1 − δ under the GP model of h with known hyperparameters (Assumption 4)\n  covering the sampled-data loop (predictor hold, feedback hold, filter delay counted, theory.md §6.8); not yet proven: reference between knots, energy upper bound (the quadrature where none is found), geodesic points in the proven box, rounding margins"
         ),
         "{table}"
     );
     assert!(!table.contains("certificate: rigorous"), "{table}");
     // results.json's certificate objects carry the same statement (fields added, none renamed).
     for c in r["certificates"].as_array().unwrap() {
-        assert_eq!(c["rigorous"], true, "{c}");
-        assert_eq!(c["covers"], "continuous_time", "{c}");
+        assert_eq!(c["rigorous"], false, "{c}");
+        assert_eq!(c["covers"], "sampled_data", "{c}");
         let uncounted = c["uncounted"].as_array().unwrap();
         for term in [
-            "predictor_hold",
-            "feedback_hold",
-            "filter_delay",
             "reference_between_knots",
             "energy_quadrature",
             "geodesic_box",

@@ -32,6 +32,7 @@ pub mod numerics;
 pub mod pacer;
 pub mod plan;
 pub mod plugin;
+pub mod reference_flow;
 pub mod report;
 pub mod sim;
 pub mod spec;

@@ -1,20 +1,32 @@
 //! Time-stamped reference trajectories `(x_d(t), u_d(t))`: what a planner returns and the
 //! tracking controller follows.
 //!
-//! Knots `t_0 < t_1 < … < t_K` carry states and inputs. Between knots the state is
-//! interpolated linearly (angle coordinates along the shorter arc) and the input is held
+//! Knots `t_0 < t_1 < … < t_K` carry states and inputs. The input is held between knots
 //! (zero-order hold, `u_d(t) = u_k` on `[t_k, t_{k+1})`), which is exactly how a planner that
-//! discretises with a held input produced it. Outside `[t_0, t_K]` both are held at the end
-//! values.
+//! discretises with a held input produced it. The state between knots is either
+//!
+//! * linear (angle coordinates along the shorter arc): a plain plan, as a planner returns it;
+//! * or the planner model's solution under the held input, carried densely by a
+//!   [`ReferenceFlow`] ([`Trajectory::model_solution`], theory.md §8.5): cubic Hermite between
+//!   dense knots, so that the law's `ẋ_d = f̄(x_d) + B u_d` is the reference's derivative.
+//!   This is what the tracking controller follows.
+//!
+//! Outside `[t_0, t_K]` state and input are held at the end values. The knots
+//! ([`Trajectory::times`], [`Trajectory::states`]) stay the plan's either way.
+
+use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Serialize, Serializer};
 
 use crate::error::{Error, Result};
+use crate::learned::LearnedModel;
 use crate::numerics::wrap_angle;
+use crate::reference_flow::ReferenceFlow;
 
 /// A reference trajectory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "TrajectoryFile")]
 pub struct Trajectory {
     times: Vec<f64>,
     /// `n × K`, one column per knot.
@@ -22,6 +34,42 @@ pub struct Trajectory {
     /// `m × K`, one column per knot (the last one is held past the end).
     inputs: DMatrix<f64>,
     angle_coordinates: Vec<usize>,
+    /// The model's solution between the knots (absent in a plain plan, and in its file).
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "serialize_flow"
+    )]
+    flow: Option<Arc<ReferenceFlow>>,
+}
+
+/// The serialised form, checked by [`Trajectory::new`] (and the flow against the knots) when
+/// read; a plan file without `flow` is a plain plan.
+#[derive(Deserialize)]
+struct TrajectoryFile {
+    times: Vec<f64>,
+    states: DMatrix<f64>,
+    inputs: DMatrix<f64>,
+    angle_coordinates: Vec<usize>,
+    #[serde(default)]
+    flow: Option<ReferenceFlow>,
+}
+
+impl TryFrom<TrajectoryFile> for Trajectory {
+    type Error = Error;
+    fn try_from(f: TrajectoryFile) -> Result<Self> {
+        let plan = Self::new(f.times, f.states, f.inputs, f.angle_coordinates)?;
+        match f.flow {
+            None => Ok(plan),
+            Some(flow) => plan.with_flow(flow),
+        }
+    }
+}
+
+fn serialize_flow<S: Serializer>(
+    flow: &Option<Arc<ReferenceFlow>>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    flow.as_deref().serialize(s)
 }
 
 impl Trajectory {
@@ -75,7 +123,82 @@ impl Trajectory {
             states,
             inputs,
             angle_coordinates,
+            flow: None,
         })
+    }
+
+    /// `plan` with the state between its knots replaced by the solution of the planner's
+    /// model `ẋ = f̄(x) + B(x)u_d(t)` from its first knot under its held input, RK4 with
+    /// sub-steps no longer than `max_step` ([`ReferenceFlow::solve`]; choose `max_step` with
+    /// [`crate::reference_flow::reference_step`]). Knots and inputs are the plan's; at a knot
+    /// the state is the model's solution, which differs from the plan's knot state by the
+    /// planner's own discretisation error.
+    pub fn model_solution(plan: &Trajectory, model: &LearnedModel, max_step: f64) -> Result<Self> {
+        let flow = ReferenceFlow::solve(plan, model, max_step)?;
+        Self {
+            flow: None,
+            ..plan.clone()
+        }
+        .with_flow(flow)
+    }
+
+    /// Attaches `flow` after checking that it spans exactly the knots' times, has the state
+    /// dimension and angle coordinates, and has every plan knot among its dense knots.
+    fn with_flow(mut self, flow: ReferenceFlow) -> Result<Self> {
+        let dense = flow.times();
+        let bad = |what: &str| Err(Error::Trajectory(format!("reference flow: {what}")));
+        if flow.state_dim() != self.state_dim() {
+            return bad("its state dimension is not the plan's");
+        }
+        if flow.angle_coordinates() != self.angle_coordinates.as_slice() {
+            return bad("its angle coordinates are not the plan's");
+        }
+        if self
+            .times
+            .iter()
+            .any(|t| dense.binary_search_by(|s| s.total_cmp(t)).is_err())
+            || dense.first() != self.times.first()
+            || dense.last() != self.times.last()
+        {
+            return bad("its dense knots do not span the plan's knots exactly");
+        }
+        self.flow = Some(Arc::new(flow));
+        Ok(self)
+    }
+
+    /// The model's solution between the knots, if this trajectory carries one.
+    pub fn flow(&self) -> Option<&ReferenceFlow> {
+        self.flow.as_deref()
+    }
+
+    /// The plain trajectory through the dense knots of [`Trajectory::flow`] (states wrapped,
+    /// the held input at each), or a copy of this one when it carries no flow: what
+    /// [`crate::certify::PlanBounds::of`] evaluates for the reference the controller tracks.
+    pub fn dense_knots(&self) -> Result<Trajectory> {
+        let Some(flow) = self.flow() else {
+            return Ok(Self {
+                flow: None,
+                ..self.clone()
+            });
+        };
+        let mut states = flow.states().clone();
+        for mut column in states.column_iter_mut() {
+            for &i in &self.angle_coordinates {
+                column[i] = wrap_angle(column[i]);
+            }
+        }
+        let mut u = DVector::zeros(self.input_dim());
+        let mut inputs = DMatrix::zeros(self.input_dim(), flow.len());
+        for (j, &t) in flow.times().iter().enumerate() {
+            self.input_at(t, &mut u);
+            inputs.set_column(j, &u);
+        }
+        Self::new(
+            flow.times().to_vec(),
+            states,
+            inputs,
+            self.angle_coordinates.clone(),
+        )
     }
 
     /// Number of knots.
@@ -136,8 +259,13 @@ impl Trajectory {
         }
     }
 
-    /// `x_d(t)`, linearly interpolated (angles along the shorter arc), written into `out`.
+    /// `x_d(t)` written into `out`: the model's solution ([`ReferenceFlow::state_at`]) when
+    /// the trajectory carries one, else linearly interpolated (angles along the shorter arc).
+    /// Does not allocate.
     pub fn state_at(&self, t: f64, out: &mut DVector<f64>) {
+        if let Some(flow) = &self.flow {
+            return flow.state_at(t, out);
+        }
         let k = self.interval(t);
         out.copy_from(&self.states.column(k));
         if k + 1 >= self.len() || t <= self.times[k] {
@@ -154,6 +282,29 @@ impl Trajectory {
         }
         for &i in &self.angle_coordinates {
             out[i] = wrap_angle(out[i]);
+        }
+    }
+
+    /// `ẋ_d(t)`, the derivative of [`Trajectory::state_at`] (from the right at a knot), written
+    /// into `out`: with a flow the model's rate ([`ReferenceFlow::rate_at`]), else the slope
+    /// `(x_{k+1} − x_k)/(t_{k+1} − t_k)` (angles the short way); zero outside `[t_0, t_K)`.
+    /// Does not allocate.
+    pub fn rate_at(&self, t: f64, out: &mut DVector<f64>) {
+        if let Some(flow) = &self.flow {
+            return flow.rate_at(t, out);
+        }
+        let k = self.interval(t);
+        if k + 1 >= self.len() || t < self.times[0] {
+            out.fill(0.0);
+            return;
+        }
+        let dt = self.times[k + 1] - self.times[k];
+        for i in 0..self.state_dim() {
+            let mut delta = self.states[(i, k + 1)] - self.states[(i, k)];
+            if self.angle_coordinates.contains(&i) {
+                delta = wrap_angle(delta);
+            }
+            out[i] = delta / dt;
         }
     }
 

@@ -29,10 +29,10 @@ fn minimal_bandwidth_and_rate_meet_their_conditions_with_equality() {
     };
     let d = derive(&c, &law).unwrap();
     let eps = 0.05;
-    let w = minimal_bandwidth(&c, &d, eps);
-    assert!((zeta_omega(&c, &d, w) - eps).abs() < 1e-12 * (1.0 + eps));
+    let w = minimal_bandwidth(&c, &d, &law, eps);
+    assert!((zeta_omega(&c, &d, &law, w) - eps).abs() < 1e-12 * (1.0 + eps));
     assert!(
-        zeta_omega(&c, &d, 0.99 * w) > eps && zeta_omega(&c, &d, 1.01 * w) < eps,
+        zeta_omega(&c, &d, &law, 0.99 * w) > eps && zeta_omega(&c, &d, &law, 1.01 * w) < eps,
         "ζ_ω decreases in ω"
     );
     let rho_a = 0.02;
@@ -75,7 +75,7 @@ fn design_then_learning_shrinks_the_tube_without_retuning() {
     // The fixed point is consistent: the constants were evaluated at the returned ρ.
     let c = constants(0.06)(learned.rho).unwrap();
     let d = derive(&c, &learned.law).unwrap();
-    assert!((zeta_omega(&c, &d, learned.omega) - learned.zeta_omega).abs() < 1e-8);
+    assert!((zeta_omega(&c, &d, &learned.law, learned.omega) - learned.zeta_omega).abs() < 1e-8);
     // Re-certifying the prior bound itself gives a tube no larger than the design.
     let same = recertify(prior.omega, &prior.law, 0.3, 5.0, &mut constants(0.625)).unwrap();
     assert!(same.rho <= prior.rho + 1e-9);
@@ -99,7 +99,7 @@ fn the_ultimate_bound_decays_to_its_limit_and_the_certificate_samples_it() {
     );
     assert!(cert.uub.iter().all(|&(_, r)| r <= cert.rho));
     let d = derive(&sol.constants, &sol.law).unwrap();
-    let limit = ultimate_bound(&sol.constants, &d, sol.omega, sol.rho_a, 0.3, 1e6);
+    let limit = ultimate_bound(&sol.constants, &d, &sol.law, sol.omega, sol.rho_a, 0.3, 1e6);
     assert!((cert.uub.last().unwrap().1 - limit).abs() < 1e-3 * limit.max(1e-9) + 5e-5);
     assert!(limit < cert.rho);
     assert!((cert.radius_at(0.05) - 0.5 * (cert.uub[0].1 + cert.uub[1].1)).abs() < 1e-12);
@@ -129,9 +129,11 @@ fn piecewise_constant_law_is_checked_at_its_sample_period() {
         },
         ..ok
     };
+    // (At T = 0.2 s the sampled filter's floor already misses ε: ζ_ω ≥ sΔ_h̃(e^{λT} − 1)/λ.)
     match design(&slow, &mut constants(0.4)) {
         Err(Error::Infeasible { details, .. }) => assert!(
-            details.contains("ζ_Ts") && details.contains("ρ_a"),
+            (details.contains("ζ_Ts") && details.contains("ρ_a"))
+                || (details.contains("ζ_ω") && details.contains("ε")),
             "{details}"
         ),
         other => panic!("expected Infeasible, got {other:?}"),
@@ -210,12 +212,28 @@ fn the_piecewise_constant_theta_max_solves_its_fixed_point() {
         sample_period: ts,
         a_s,
     };
+    c.pinv_drift_jacobian = 2.0;
+    c.predictor_hold_base = 3.0;
+    c.predictor_hold_slope = 0.5;
     let d = derive(&c, &law).unwrap();
-    // θ = Δ + ē(θ) with ē = ‖B†‖‖B‖[(1 − e^{−a_sT})Δ + 2TΔ_∂h̃Δ_ẋ(θ)].
-    let k = c.b_pinv * c.b_norm;
-    let e = k
-        * ((1.0 - (-a_s * ts).exp()) * c.h_tilde
-            + 2.0 * ts * c.h_tilde_jacobian * c.state_rate(d.theta_max));
-    assert!((d.theta_max - (c.h_tilde + e)).abs() < 1e-12);
+    // θ = Δ + ē(θ) with (theory.md §6.8, y = a_sT, gT = y/(e^y − 1), |c₀| = gT − e^{−y})
+    // ē = [(1 − e^{−y})Δ + (T/2)Δ_∂h̃Δ_ẋ(θ) + gT(T/2)Δ_p(θ)]/(1 − |c₀|),
+    // Δ_p(θ) = Δ_p⁰ + Δ_p¹(θ + Δ) + sup‖∂ν‖Δ_ẋ(θ).
+    let y = a_s * ts;
+    let gt = y / (y.exp() - 1.0);
+    let c0 = gt - (-y).exp();
+    let theta = d.theta_max;
+    let p = 3.0 + 0.5 * (theta + c.h_tilde) + c.mean_jacobian * c.state_rate(theta);
+    let e = ((1.0 - (-y).exp()) * c.h_tilde
+        + 0.5 * ts * c.h_tilde_jacobian * c.state_rate(theta)
+        + gt * 0.5 * ts * p)
+        / (1.0 - c0);
+    assert!(
+        (theta - (c.h_tilde + e)).abs() < 1e-12,
+        "{theta} vs {}",
+        c.h_tilde + e
+    );
     assert!((d.adaptation_error - e).abs() < 1e-12);
+    let held = d.sampled_data.unwrap();
+    assert!((held.predictor_hold - gt * 0.5 * ts * p / (1.0 - c0)).abs() < 1e-15);
 }

@@ -77,9 +77,10 @@ class World:
     ) -> Dict[str, Any]:
         """The `certificate.json` of `cl1 certify` as a dict.
 
-        A certificate's `rigorous` means every constant of the continuous-time argument is
-        proven; `covers`, `uncounted` and `probability` say that the sampled-data loop is not
-        yet covered and that 1 − δ is over the GP model of h (Assumption 4).
+        A certificate's `rigorous` means every constant of the argument for the loop named in
+        `covers` is proven (`"sampled_data"`: the loop as it runs, for the piecewise-constant
+        law); `uncounted` names the steps not yet proven and `probability` says that 1 − δ is
+        over the GP model of h (Assumption 4).
         """
     def plan(self, rho: Optional[float] = None, data_size: Optional[int] = None) -> Dict[str, Any]:
         """`cl1 plan`: status, solved, times (K,), states (K, n), inputs (K, m), positions

@@ -298,11 +298,12 @@ impl World {
     /// `[certificate]` targets for this call. The GIL is released while it runs.
     ///
     /// What a certificate states (README, "Certification", **Guarantee**): its `rigorous`
-    /// means every constant of the continuous-time argument is proven, no more; `covers` is
-    /// `"continuous_time"` and `uncounted` names the terms of the sampled-data loop as it runs
-    /// (predictor hold, feedback hold, filter delay, reference between knots) and the proof
-    /// steps (energy quadrature, geodesic box, rounding) not yet counted; `probability` says
-    /// that 1 − δ is over the GP model of h with known hyperparameters (Assumption 4).
+    /// means every constant of the argument for the loop named in `covers` is proven, no more;
+    /// `covers` is `"sampled_data"` for the piecewise-constant law (the loop as it runs, with
+    /// its predictor hold, feedback hold and filter delay counted) and `"continuous_time"` for
+    /// the projection law; `uncounted` names the proof steps not yet proven (reference between
+    /// knots, energy quadrature, geodesic box, rounding); `probability` says that 1 − δ is
+    /// over the GP model of h with known hyperparameters (Assumption 4).
     #[pyo3(signature = (epsilon = None, rho_a = None, suprema = None))]
     fn certify<'py>(
         &self,

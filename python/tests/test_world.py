@@ -91,11 +91,12 @@ def test_certify_gives_the_certificate_json_of_cl1_certify(repo, cli, forest, tm
     cli("certify", FOREST, "--out", tmp_path)
     expected = json.loads((tmp_path / "certificate.json").read_text())
     assert forest.certify() == expected
-    # Issue 29: each certificate says it covers the continuous-time argument only, what it
-    # does not count yet and what its probability is over.
+    # Issue 29: each certificate says it covers the sampled-data loop as it runs, what it
+    # does not prove yet and what its probability is over.
     for c in expected["certificates"]:
-        assert c["covers"] == "continuous_time"
-        assert "predictor_hold" in c["uncounted"] and "filter_delay" in c["uncounted"]
+        assert c["covers"] == "sampled_data"
+        assert "predictor_hold" not in c["uncounted"]
+        assert "reference_between_knots" in c["uncounted"]
         assert "Assumption 4" in c["probability"]
 
 

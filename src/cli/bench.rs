@@ -45,6 +45,7 @@ use cl1::gp::{Dataset, MultiOutputGp};
 use cl1::l1::{Cl1Controller, L1Augmentation, Law, StatePredictor};
 use cl1::numerics::Rk4;
 use cl1::pacer::Wait;
+use cl1::reference_flow::reference_step;
 use cl1::sim::{Controller, SimSettings, Simulator};
 use cl1::{
     ControlAffineSystem, Error, FirstOrderLowPass, LearnedModel, MatchedMean, Result,
@@ -146,7 +147,9 @@ fn metric(text: &str) -> Result<Arc<Metric>> {
     Ok(Arc::new(Metric::from_file(&file)?))
 }
 
-/// A straight reference `x(t) = start + velocity·t` held by the learned model's input.
+/// The reference the controller tracks, as `cl1 run` builds it (theory.md §8.5): the learned
+/// model's solution, at the control period, under the held input of a straight plan
+/// `x(t) = start + velocity·t` whose input cancels the learned mean at the start.
 fn reference(case: &Case, model: &LearnedModel) -> Result<Trajectory> {
     let n = case.start.len();
     let k = 41;
@@ -159,12 +162,13 @@ fn reference(case: &Case, model: &LearnedModel) -> Result<Trajectory> {
     }
     let trim = case.system.trim_input() - nu;
     let inputs = DMatrix::from_fn(trim.len(), k, |r, _| trim[r]);
-    Trajectory::new(
+    let plan = Trajectory::new(
         times,
         states,
         inputs,
         case.system.angle_coordinates().to_vec(),
-    )
+    )?;
+    Trajectory::model_solution(&plan, model, reference_step(case.period))
 }
 
 /// One benchmark entry: its name, the control period it belongs to (if any), the sampled

@@ -121,18 +121,20 @@ pub(super) fn load(world: Option<&Path>) -> Result<Experiment> {
     }
 }
 
-/// The summary table: `ρ` and the position tube side by side, runs that left any tube
-/// (`ρ`, `ρ_position` or a coordinate margin), saturated runs and whether that voids a
-/// certified guarantee.
+/// The summary table: `ρ` and the position tube side by side, runs that left any uniform
+/// tube (`ρ`, `ρ_position` or a coordinate margin) and any decaying one (`ρ(t)`,
+/// `ρ_position(t)` or a `ρ_i(t)`), saturated runs and whether that voids a certified
+/// guarantee.
 fn table(outcome: &ExperimentOutcome, position_unit: &str) {
     println!(
-        "\n{:<14} {:>7} {:>9} {:>9} {:>9} {:>10} {:>11} {:>10} {:>15} {:>10}",
+        "\n{:<14} {:>7} {:>9} {:>9} {:>9} {:>10} {:>10} {:>11} {:>10} {:>15} {:>10}",
         "mode",
         "ρ",
         coordinate_label("ρ_pos", position_unit),
         "success",
         "collided",
         "left tube",
+        "left ρ(t)",
         "max ‖e‖/ρ",
         "saturated",
         "guarantee",
@@ -151,7 +153,7 @@ fn table(outcome: &ExperimentOutcome, position_unit: &str) {
             (true, true, v) => format!("VOID ({v} runs)"),
         };
         println!(
-            "{:<14} {:>7.3} {:>9.3} {:>5}/{:<3} {:>9} {:>10} {:>11.3} {:>10} {:>15} {:>10}",
+            "{:<14} {:>7.3} {:>9.3} {:>5}/{:<3} {:>9} {:>10} {:>10} {:>11.3} {:>10} {:>15} {:>10}",
             m.label,
             m.rho,
             m.rho_position,
@@ -159,6 +161,7 @@ fn table(outcome: &ExperimentOutcome, position_unit: &str) {
             s.runs,
             s.collisions,
             left,
+            s.runs_outside_a_decaying_tube,
             s.max_error_over_rho,
             s.saturated_runs,
             guarantee,
@@ -185,6 +188,12 @@ fn table(outcome: &ExperimentOutcome, position_unit: &str) {
             println!(
                 "{:<14} {}/{} runs left a tube; violation probability ≤ {:.4} (95 % Clopper–Pearson) vs δ = {delta}",
                 m.label, s.runs_outside_a_tube, s.runs, u
+            );
+        }
+        if let Some(u) = s.decaying_violation_rate_upper_95 {
+            println!(
+                "{:<14} {}/{} runs left a decaying tube ρ(t), ρ_position(t) or ρ_i(t); violation probability ≤ {:.4} (95 % Clopper–Pearson) vs δ = {delta}",
+                m.label, s.runs_outside_a_decaying_tube, s.runs, u
             );
         }
     }

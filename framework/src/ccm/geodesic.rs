@@ -37,8 +37,10 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::chebyshev::{chebyshev_values, clenshaw_curtis};
+use super::energy_bound::EnergyBound;
 use super::metric::{Metric, MetricWorkspace};
-use crate::numerics::wrap_angle;
+use crate::error::{Error, Result};
+use crate::numerics::{Bounds, wrap_angle};
 
 /// Settings of the geodesic solver.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -121,6 +123,17 @@ pub struct GeodesicStats {
     pub iterations: u64,
     /// Energy evaluations in total.
     pub evaluations: u64,
+    /// Solves whose curve's energy could not be bounded ([`GeodesicSolver::energy_bound`]
+    /// infinite: no lower matrix positive definite on some piece, even at the finest
+    /// subdivision); the law then uses the quadrature, which is not shown to be an upper bound.
+    pub unbounded: u64,
+    /// Solves whose curve was not shown to stay in the proven set
+    /// ([`GeodesicSolver::set_proven_set`]; theory.md §4.7, "Where the curve runs"): some
+    /// piece's enclosure of a non-angle coordinate left it. Zero when no set is given.
+    pub outside_proven_set: u64,
+    /// The largest `E_bound/E_quadrature − 1` over the solves, in parts per 10⁹ (rounded up;
+    /// saturating): how far above the descent's quadrature the energy the law uses was.
+    pub bound_excess_ppb_max: u64,
 }
 
 /// The geodesic solver with its preallocated workspace.
@@ -151,6 +164,10 @@ pub struct GeodesicSolver {
     pub(super) dw: Vec<DMatrix<f64>>,
     pub(super) ws: MetricWorkspace,
     pub(super) energy: f64,
+    pub(super) bound: EnergyBound,
+    pub(super) energy_bound: f64,
+    pub(super) proven: Option<Bounds>,
+    pub(super) inside: Option<bool>,
     pub(super) warm: bool,
     pub(super) status: GeodesicStatus,
     pub(super) stats: GeodesicStats,
@@ -199,6 +216,10 @@ impl GeodesicSolver {
             dw: vec![DMatrix::zeros(n, n); metric.coordinates().len()],
             ws: metric.workspace(),
             energy: 0.0,
+            bound: EnergyBound::new(metric, d),
+            energy_bound: 0.0,
+            proven: None,
+            inside: None,
             warm: false,
             status: GeodesicStatus::Straight,
             stats: GeodesicStats::default(),
@@ -247,6 +268,7 @@ impl GeodesicSolver {
             self.stats.evaluations += 1;
             self.status = GeodesicStatus::Straight;
             self.stats.good += 1;
+            self.bound_curve(metric);
             return self.status;
         }
         if !self.warm {
@@ -291,12 +313,75 @@ impl GeodesicSolver {
             }
         }
         self.energy = e;
+        self.bound_curve(metric);
         self.status
     }
 
-    /// The Riemannian energy `E` of the last solve (`d = √E`).
+    /// Bounds the energy of the solve's final curve from above (`energy_bound.rs`), keeps
+    /// `max(bound, quadrature)`, checks the curve against the proven set and counts.
+    fn bound_curve(&mut self, metric: &Metric) {
+        self.load_coefficients(false);
+        let bound = self.bound.compute(metric, &self.coeffs);
+        self.energy_bound = if bound.is_finite() && self.energy.is_finite() {
+            bound.max(self.energy)
+        } else {
+            f64::INFINITY
+        };
+        if !self.energy_bound.is_finite() {
+            self.stats.unbounded += 1;
+        } else if self.energy > 0.0 {
+            let ppb = ((self.energy_bound / self.energy - 1.0) * 1e9).ceil();
+            // `as` saturates: a huge ratio records u64::MAX.
+            self.stats.bound_excess_ppb_max = self.stats.bound_excess_ppb_max.max(ppb as u64);
+        }
+        self.inside = self
+            .proven
+            .as_ref()
+            .map(|set| self.bound.inside(set, &self.angles));
+        if self.inside == Some(false) {
+            self.stats.outside_proven_set += 1;
+        }
+    }
+
+    /// The set on which the certificate's constants are proven (theory.md §4.7, "Where the
+    /// curve runs"): every later solve checks that its curve stays in it (angle coordinates
+    /// excepted, and the unbounded sides of the set) and counts the solves whose curve is not
+    /// shown to ([`GeodesicStats::outside_proven_set`]). `None` stops the check.
+    pub fn set_proven_set(&mut self, set: Option<Bounds>) -> Result<()> {
+        if let Some(b) = &set
+            && b.dim() != self.n
+        {
+            return Err(Error::Dimension {
+                what: "the geodesic's proven set".into(),
+                expected: self.n,
+                got: b.dim(),
+            });
+        }
+        self.proven = set;
+        Ok(())
+    }
+
+    /// The quadrature energy of the last solve's curve, the `2D + 1`-node Clenshaw–Curtis
+    /// sum that the descent minimises (theory.md §4.6). It approximates the curve's energy
+    /// `E_c ≥ E(x_d, x)` from either side; [`energy_bound`](Self::energy_bound) bounds it.
     pub fn energy(&self) -> f64 {
         self.energy
+    }
+    /// A proven upper bound of the energy of the last solve's curve, so of the Riemannian
+    /// energy `E(x_d, x)` (theory.md §4.6, "Energy bound"): `max(Ê, energy())` with `Ê` the
+    /// piecewise chord bound of `energy_bound.rs`. `+∞` when no bound could be found (counted
+    /// in [`GeodesicStats::unbounded`]). The CCM law uses it (theory.md §4.7).
+    pub fn energy_bound(&self) -> f64 {
+        self.energy_bound
+    }
+    /// Whether the last solve's curve was shown to stay in the proven set (`None` without
+    /// one; [`set_proven_set`](Self::set_proven_set)).
+    pub fn inside_proven_set(&self) -> Option<bool> {
+        self.inside
+    }
+    /// Pieces the last energy bound used (`energy_bound.rs`: 4, doubled on failure).
+    pub fn bound_pieces(&self) -> usize {
+        self.bound.pieces()
     }
     /// The status of the last solve.
     pub fn status(&self) -> GeodesicStatus {
@@ -327,6 +412,15 @@ impl GeodesicSolver {
     pub fn covector_start(&self) -> &[f64] {
         let k = self.nodes() - 1;
         &self.mu[k * self.n..(k + 1) * self.n]
+    }
+    /// The Chebyshev coefficients `c_0, …, c_D` of the last solve's curve
+    /// `γ(t) = Σ_k c_k T_k(t)`, `t = 2s − 1` (`c_k` at `[k·n..(k + 1)·n]`).
+    pub fn coefficients(&self) -> &[f64] {
+        &self.coeffs
+    }
+    /// The Chebyshev degree `D` of the curve.
+    pub fn degree(&self) -> usize {
+        self.settings.degree
     }
     /// The end point after angle wrapping.
     pub fn end_point(&self) -> &[f64] {

@@ -94,7 +94,7 @@ impl GeodesicSolver {
 
     /// All coefficients `c_0..c_D` from the free ones `z` (or the trial `z`) and the end
     /// points: `c_0 = (x + x_d)/2 − Σ_{k≥2 even} c_k`, `c_1 = (x − x_d)/2 − Σ_{k≥3 odd} c_k`.
-    fn load_coefficients(&mut self, use_trial: bool) {
+    pub(super) fn load_coefficients(&mut self, use_trial: bool) {
         let (n, d) = (self.n, self.settings.degree);
         let z = if use_trial { &self.z_trial } else { &self.z };
         for k in 2..=d {

@@ -113,7 +113,7 @@ impl CcmLaw {
         self.model
             .dynamics(x, u_d, &mut self.b, &mut self.nu, &mut self.fx);
         let (mu1, mu0) = (geodesic.covector_end(), geodesic.covector_start());
-        let mut a = 2.0 * self.lambda * geodesic.energy();
+        let mut a = 2.0 * self.lambda * law_energy(geodesic);
         for i in 0..x.len() {
             a += 2.0 * mu1[i] * self.fx[i] - 2.0 * mu0[i] * self.fxd[i];
         }
@@ -176,6 +176,18 @@ impl CcmLaw {
             }
         }
         status
+    }
+}
+
+/// The energy the law's decrease condition uses: the proven upper bound of the curve's
+/// energy ([`GeodesicSolver::energy_bound`]), or the quadrature when no bound was found (a
+/// counted solve, [`GeodesicStats::unbounded`](super::GeodesicStats)).
+pub(super) fn law_energy(geodesic: &GeodesicSolver) -> f64 {
+    let bound = geodesic.energy_bound();
+    if bound.is_finite() {
+        bound
+    } else {
+        geodesic.energy()
     }
 }
 

@@ -25,6 +25,7 @@ mod basis_bounds;
 mod chebyshev;
 mod controller;
 mod dense;
+mod energy_bound;
 mod feedback_bound;
 mod feedback_gain;
 mod geodesic;

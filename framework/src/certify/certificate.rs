@@ -88,6 +88,7 @@ impl TubeCertificate {
                     ultimate_bound(
                         &solution.constants,
                         &d,
+                        &solution.law,
                         solution.omega,
                         solution.rho_a,
                         solution.initial_error,

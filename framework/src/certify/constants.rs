@@ -55,6 +55,39 @@ pub struct TubeConstants {
     /// `L_I = sup ‖∂f̄_I/∂x‖`.
     #[serde(default)]
     pub input_drift_lipschitz: f64,
+    /// `sup ‖M^{1/2}B‖` over all input directions (`= Δ_ΘB` without directions `E`): the
+    /// feedback hold is not along `E` (theory.md §6.8).
+    #[serde(default)]
+    pub theta_b_full: f64,
+    /// `sup ‖B‖` over all input directions (`= ‖B‖` without directions `E`).
+    #[serde(default)]
+    pub b_full_norm: f64,
+    /// `sup ‖∂ν/∂x_I‖` of the learned mean (0 for the nominal model).
+    #[serde(default)]
+    pub mean_jacobian: f64,
+    /// `L_f† = ‖A‖_F ≥ sup ‖B†∂f/∂x‖` of the nominal drift (0 when the drift's actuated rows
+    /// are constant), `A ≥ |B†∂f/∂x|` entrywise (theory.md §6.8).
+    #[serde(default)]
+    pub pinv_drift_jacobian: f64,
+    /// `Δ_p⁰ = ‖Av⁰‖`: the predictor hold's rate without the adaptive input, from `A` and the
+    /// coordinates' rate bounds `v⁰` (theory.md §6.8; 0 when `A = 0`).
+    #[serde(default)]
+    pub predictor_hold_base: f64,
+    /// `Δ_p¹ = ‖Av¹‖`, `v¹_j = ‖(BE)_{j,:}‖`: the predictor hold's rate per unit of
+    /// `‖u_a + h̃‖`.
+    #[serde(default)]
+    pub predictor_hold_slope: f64,
+    /// `Δ_k̇` of the CCM feedback along the loop without the uncertainty's input
+    /// (`‖∂_{(ẋ_d, ẋ)} k‖` with `w = 0`), at this `ρ` (theory.md §6.8).
+    #[serde(default)]
+    pub feedback_rate: f64,
+    /// `sup ‖(∂k/∂x) B E‖`: the feedback's rate per unit of `‖u_a + h̃‖`, at this `ρ`.
+    #[serde(default)]
+    pub feedback_input_gain: f64,
+    /// `sup ‖(∂k/∂x) B‖` over all input directions: the feedback's rate per unit of its own
+    /// hold error `‖k_k − k(t)‖`, at this `ρ`.
+    #[serde(default)]
+    pub feedback_self_gain: f64,
     /// How each constant was obtained (by field name).
     #[serde(default)]
     pub provenance: Provenance,
@@ -82,6 +115,15 @@ impl TubeConstants {
             ("rho", self.rho),
             ("reference_rate", self.reference_rate.unwrap_or(0.0)),
             ("input_drift_lipschitz", self.input_drift_lipschitz),
+            ("theta_b_full", self.theta_b_full),
+            ("b_full_norm", self.b_full_norm),
+            ("mean_jacobian", self.mean_jacobian),
+            ("pinv_drift_jacobian", self.pinv_drift_jacobian),
+            ("predictor_hold_base", self.predictor_hold_base),
+            ("predictor_hold_slope", self.predictor_hold_slope),
+            ("feedback_rate", self.feedback_rate),
+            ("feedback_input_gain", self.feedback_input_gain),
+            ("feedback_self_gain", self.feedback_self_gain),
         ];
         if let Some((name, v)) = all.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
             return Err(Error::setting(
@@ -128,5 +170,28 @@ impl TubeConstants {
         });
         along_plan.map_or(general, |p| p.min(general))
             + self.input_b_dir_norm * (theta_max + self.h_tilde)
+    }
+
+    /// `Δ_p = Δ_p⁰ + Δ_p¹(θ_max + Δ_h̃) + sup‖∂ν/∂x_I‖ Δ_ẋ ≥ sup ‖B† d f̄(x(t))/dt‖` for a
+    /// constant `B` (`B†f̄ = B†f + ν`, and `ν` depends on `x_I` only; theory.md §6.8).
+    pub fn predictor_hold_rate(&self, theta_max: f64) -> f64 {
+        let nominal = if self.pinv_drift_jacobian > 0.0 {
+            self.predictor_hold_base + self.predictor_hold_slope * (theta_max + self.h_tilde)
+        } else {
+            0.0
+        };
+        nominal + self.mean_jacobian * self.state_rate(theta_max)
+    }
+
+    /// `Δ_k̇ = (feedback_rate + feedback_input_gain·W)/(1 − feedback_self_gain·T)` for
+    /// `W ≥ ‖u_a + h̃‖` along the loop and period `T` (∞ when `feedback_self_gain·T ≥ 1`): the
+    /// held feedback's own error `‖k_k − k(t)‖ ≤ TΔ_k̇` feeds back into the state's rate
+    /// (theory.md §6.8).
+    pub fn feedback_rate_at(&self, input_error: f64, period: f64) -> f64 {
+        let contraction = 1.0 - self.feedback_self_gain * period;
+        if !(contraction > 0.0) {
+            return f64::INFINITY;
+        }
+        (self.feedback_rate + self.feedback_input_gain * input_error) / contraction
     }
 }

@@ -59,9 +59,11 @@ pub struct DecayingCoefficients {
     pub cap: f64,
     /// `√(ᾱ/α̲) r₀`, the initial error's share of `a`.
     pub initial_error_term: f64,
-    /// `Δ_ΘBΔ_h̃/(√α̲(ω − λ))`, the filter's share of `a` (0: nominal).
+    /// `Δ_ΘBΔ_h̃F/√α̲` (`F = 1/(ω − λ)`, or `F_T` at period `T`, theory.md §6.8), the filter's
+    /// share of `a` (0: nominal).
     pub filter_transient_term: f64,
-    /// `Δ_ΘBΔ_ḣ̃/(√α̲λω)`, the filter's share of `b` (0: nominal).
+    /// `Δ_ΘBΔ_ḣ̃L/(√α̲λ)` (`L = 1/ω`, or `T/(e^{ωT} − 1)`), the filter's share of `b` (0:
+    /// nominal).
     pub filter_floor_term: f64,
     /// `ρ_a`, the adaptation's share of `b` (0: nominal).
     pub rho_a: f64,
@@ -75,8 +77,10 @@ impl DecayingCoefficients {
         let scale = k.theta_b / k.alpha_lower.sqrt();
         let r0 = s.initial_error;
         let initial_error_term = (k.alpha_upper * r0 * r0 / k.alpha_lower).sqrt();
-        let filter_transient_term = scale * k.h_tilde / (s.omega - k.lambda);
-        let filter_floor_term = scale * s.derived.h_tilde_rate / (k.lambda * s.omega);
+        // The law's filter factors: 1/(ω − λ), 1/ω, or their sampled-data forms (§6.8).
+        let (f, l) = super::conditions::filter_factors(k, &s.law, s.omega);
+        let filter_transient_term = scale * k.h_tilde * f;
+        let filter_floor_term = scale * s.derived.h_tilde_rate * l / k.lambda;
         Self {
             transient: initial_error_term + filter_transient_term,
             floor: filter_floor_term + s.rho_a,

@@ -16,7 +16,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::conditions::{
-    Derived, LawParameters, derive, minimal_bandwidth, minimal_rate, zeta_adaptation, zeta_omega,
+    Derived, LawParameters, derive, minimal_bandwidth, minimal_rate, with_filter, zeta_adaptation,
+    zeta_omega,
 };
 use super::constants::TubeConstants;
 use crate::error::{Error, Result};
@@ -117,9 +118,9 @@ pub fn design(
     let (c, iterations) = tube_fixed_point(request, constants_at)?;
     let law = requested_law(request)?;
     let d = derive(&c, &law)?;
-    let (omega, z_omega) = bandwidth(request, &c, &d)?;
+    let (omega, z_omega) = bandwidth(request, &c, &d, &law)?;
     let law = adaptation_rate(request, law, &c, omega)?;
-    let d = derive(&c, &law)?;
+    let d = with_filter(&c, &derive(&c, &law)?, &law, omega);
     let z_adapt = adaptation_error(request, &c, &d, &law, omega)?;
     let rho_r = c.condition_factor() * request.initial_error + request.epsilon;
     Ok(TubeSolution {
@@ -190,12 +191,17 @@ fn requested_law(request: &TubeRequest) -> Result<LawParameters> {
 
 /// The filter bandwidth (requested, or 1.001 × the smallest with `ζ_ω ≤ ε`) and its `ζ_ω`;
 /// infeasible when `ζ_ω > ε`.
-fn bandwidth(request: &TubeRequest, c: &TubeConstants, d: &Derived) -> Result<(f64, f64)> {
+fn bandwidth(
+    request: &TubeRequest,
+    c: &TubeConstants,
+    d: &Derived,
+    law: &LawParameters,
+) -> Result<(f64, f64)> {
     let omega = match request.bandwidth {
         Some(w) => w,
-        None => 1.001 * minimal_bandwidth(c, d, request.epsilon),
+        None => 1.001 * minimal_bandwidth(c, d, law, request.epsilon),
     };
-    let z_omega = zeta_omega(c, d, omega);
+    let z_omega = zeta_omega(c, d, law, omega);
     if z_omega > request.epsilon {
         return Err(Error::Infeasible {
             what: "filter bandwidth".into(),
@@ -206,7 +212,7 @@ fn bandwidth(request: &TubeRequest, c: &TubeConstants, d: &Derived) -> Result<(f
                 c.h_tilde,
                 d.h_tilde_rate,
                 c.theta_b,
-                minimal_bandwidth(c, d, request.epsilon)
+                minimal_bandwidth(c, d, law, request.epsilon)
             ),
         });
     }
@@ -304,7 +310,8 @@ pub fn recertify(
         c = constants_at(rho)?;
         c.validate()?;
         let d = derive(&c, law)?;
-        let epsilon = zeta_omega(&c, &d, omega) * slack;
+        let d = with_filter(&c, &d, law, omega);
+        let epsilon = zeta_omega(&c, &d, law, omega) * slack;
         let rho_a = zeta_adaptation(&c, &d, law, omega) * slack;
         if !epsilon.is_finite() || !rho_a.is_finite() {
             return Err(Error::Infeasible {

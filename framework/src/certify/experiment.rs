@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use super::Suprema;
 use super::constants::TubeConstants;
+use super::hold_constants::{HeldInputs, HeldTerms};
 use super::model_bounds::drift_suprema;
 use super::plan_bounds::PlanBounds;
 use super::provenance::{Method, Provenance};
@@ -623,6 +624,8 @@ fn killing_exact(metric: &Metric, system: &dyn crate::system::ControlAffineSyste
 /// * a metric whose contraction is proven gets the feedback bound of
 ///   [`crate::ccm::FeedbackGain`] (`Δ_{u_fb}` from a proven strong condition);
 /// * the rest keeps its sampled value and says so.
+// Long: one literal names every constant of `TubeConstants` beside its source, in the
+// struct's order; split, the provenance of each field would be read in another function.
 #[allow(clippy::too_many_arguments)]
 pub fn constants_fn<'a>(
     metric: &'a Metric,
@@ -675,11 +678,28 @@ pub fn constants_fn<'a>(
     let distance_per_rho = metric.alpha_lower().sqrt();
     let (h_value, h_jacobian) = (h.value, h.jacobian);
     let input_norm = plan.input_norm;
+    // The sampled-data terms' constants (theory.md §6.8).
+    let mut held = HeldTerms::new(
+        HeldInputs {
+            metric,
+            model,
+            set,
+            directions,
+            along: (s.theta_b, s.b_norm),
+            constant_b,
+            input_norm,
+            input_effect: plan.input_effect.as_deref(),
+            mean: (mean_sup, mean.method),
+            seed,
+        },
+        &mut p,
+    );
     Ok(move |rho: f64| {
         let distance = distance_per_rho * rho;
         let u_feedback = rigorous_gain.map_or(gain * distance, |g| {
             g.bound(distance, input_norm, mean_sup, mean_jac_sup)
         });
+        let h = held.at(rho, distance, u_feedback);
         Ok(TubeConstants {
             alpha_lower: metric.alpha_lower(),
             alpha_upper: metric.alpha_upper(),
@@ -699,6 +719,15 @@ pub fn constants_fn<'a>(
             rho,
             reference_rate,
             input_drift_lipschitz: s.input_drift_lipschitz,
+            theta_b_full: h.theta_b_full,
+            b_full_norm: h.b_full_norm,
+            mean_jacobian: mean_jac_sup,
+            pinv_drift_jacobian: h.pinv_drift_jacobian,
+            predictor_hold_base: h.predictor_hold[0],
+            predictor_hold_slope: h.predictor_hold[1],
+            feedback_rate: h.feedback[0],
+            feedback_input_gain: h.feedback[1],
+            feedback_self_gain: h.feedback[2],
             provenance: p.clone(),
         })
     })

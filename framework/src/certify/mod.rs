@@ -13,17 +13,19 @@ mod decaying;
 mod design;
 mod directions;
 mod experiment;
+mod hold_constants;
 mod model_bounds;
 mod pinv_rate;
 mod plan_bounds;
 mod provenance;
 mod rigour;
+mod sampled_data;
 mod targets;
 
 pub use certificate::{BOUND_FORMS, TubeCertificate};
 pub use conditions::{
-    Derived, LawParameters, derive, minimal_bandwidth, minimal_rate, ultimate_bound,
-    zeta_adaptation, zeta_omega,
+    Derived, LawParameters, decaying_coefficients, derive, filter_factors, minimal_bandwidth,
+    minimal_rate, ultimate_bound, with_filter, zeta_adaptation, zeta_omega,
 };
 pub use constants::TubeConstants;
 pub use decaying::{
@@ -41,7 +43,10 @@ pub use pinv_rate::{actuated_dependencies, pinv_derivative_along};
 pub use plan_bounds::{PlanBounds, RATE_GRID};
 pub use provenance::{Method, Provenance};
 pub use rigour::{
-    COVERS, PROBABILITY, RIGOROUS_MEANS, UNCOUNTED, constants_with_provenance, rigour_line,
-    rigour_lines, sampled_constants, sampled_labels, scope_fields,
+    PROBABILITY, RIGOROUS_MEANS, SAMPLED_DATA_TERMS, UNCOUNTED, constants_with_provenance, covers,
+    rigour_line, rigour_lines, sampled_constants, sampled_labels, scope_fields, uncounted,
+};
+pub use sampled_data::{
+    SampledDataTerms, estimation_error, filter_lag, filter_transient, hold_factor, law_factors,
 };
 pub use targets::{CertificateTargets, Suprema};

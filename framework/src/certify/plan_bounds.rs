@@ -11,7 +11,7 @@ use crate::learned::LearnedModel;
 use crate::trajectory::Trajectory;
 
 /// Bounds a plan must respect for the certificate to apply.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanBounds {
     /// `Δ_{u_d}`.
     pub input_norm: f64,
@@ -31,6 +31,11 @@ pub struct PlanBounds {
     /// constant `L` of `f̄_I`, interval by interval (`None` with `input_rate`).
     #[serde(default)]
     pub rate_profile: Option<[f64; 7]>,
+    /// `max_k |(B u_{d,k})_j|` per state coordinate `j` (exact for a constant `B`: the input is
+    /// held between knots): the plan's share of each coordinate's rate in the predictor hold
+    /// (theory.md §6.8).
+    #[serde(default)]
+    pub input_effect: Option<Vec<f64>>,
 }
 
 /// The longest piece of a plan interval between two evaluations of its rate (in the
@@ -48,6 +53,7 @@ impl PlanBounds {
             input_rate: None,
             max_step: None,
             rate_profile: None,
+            input_effect: None,
         }
     }
 
@@ -61,6 +67,8 @@ impl PlanBounds {
         let mut delta = DVector::zeros(n);
         let (mut rate, mut step) = (0.0f64, 0.0f64);
         let mut profile = [0.0f64; 7];
+        let mut effect = vec![0.0f64; n];
+        let mut b_knot = DMatrix::zeros(n, m);
         let angles = model.system().angle_coordinates();
         let depends: Vec<usize> = match model.system().drift_bounds() {
             Some(d) => (0..n)
@@ -75,6 +83,17 @@ impl PlanBounds {
         for k in 0..plan.len() {
             u.copy_from(&plan.inputs().column(k));
             x.copy_from(&plan.states().column(k));
+            model.system().b(&x, &mut b_knot);
+            for (j, e) in effect.iter_mut().enumerate() {
+                let row = b_knot.row(j);
+                *e = e.max(
+                    row.iter()
+                        .zip(u.iter())
+                        .map(|(a, c)| a * c)
+                        .sum::<f64>()
+                        .abs(),
+                );
+            }
             if k + 1 == plan.len() {
                 let r = rate_at(&x, &u);
                 rate = rate.max(r);
@@ -116,6 +135,7 @@ impl PlanBounds {
             input_rate: Some(rate),
             max_step: Some(step),
             rate_profile: Some(profile),
+            input_effect: Some(effect),
         }
     }
 
@@ -142,6 +162,9 @@ impl PlanBounds {
             input_rate: self.input_rate.map(|r| factor * r),
             max_step: self.max_step.map(|s| factor * s),
             rate_profile: self.rate_profile.map(|g| g.map(|v| factor * v)),
+            input_effect: self
+                .input_effect
+                .map(|e| e.into_iter().map(|v| factor * v).collect()),
         }
     }
 
@@ -157,7 +180,13 @@ impl PlanBounds {
             (Some(a), Some(b)) => a.iter().zip(b).all(|(x, y)| *x <= y),
             (None, Some(_)) => false,
         };
+        let effect_le = match (&self.input_effect, &assumed.input_effect) {
+            (_, None) => true,
+            (Some(a), Some(b)) => a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x <= y),
+            (None, Some(_)) => false,
+        };
         self.input_norm <= assumed.input_norm
+            && effect_le
             && le(self.input_rate, assumed.input_rate)
             && le(self.max_step, assumed.max_step)
             && profile_le
@@ -177,6 +206,13 @@ impl PlanBounds {
             },
             rate_profile: match (self.rate_profile, other.rate_profile) {
                 (Some(a), Some(b)) => Some(std::array::from_fn(|i| a[i].max(b[i]))),
+                (a, b) => a.or(b),
+            },
+            input_effect: match (self.input_effect, other.input_effect) {
+                (Some(a), Some(b)) if a.len() == b.len() => {
+                    Some(a.iter().zip(&b).map(|(x, y)| x.max(*y)).collect())
+                }
+                (Some(_), Some(_)) => None,
                 (a, b) => a.or(b),
             },
         }

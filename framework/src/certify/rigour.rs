@@ -2,18 +2,19 @@
 //! as JSON entries, labels and the lines files and terminals show — and what the certificate
 //! covers at all (README, "Certification", **Guarantee**; theory.md §0, §6.6).
 //!
-//! "Rigorous" is narrow: every constant of the continuous-time argument (theory.md §6.3) is a
-//! proven bound. That argument is about an idealised controller: the loop that runs holds its
-//! inputs over the control period, discretises its predictor, applies the filter's output one
-//! step late and follows a reference interpolated between plan knots, and the proof uses a
-//! quadrature of the geodesic energy, assumes geodesic points in the proven box and leaves its
-//! rounding margins unjustified. None of these terms ([`UNCOUNTED`]) is counted yet. The
-//! probability `1 − δ` is over the GP prior of `h` with the hyperparameters treated as known
-//! (the paper's Assumption 4), a modelling assumption ([`PROBABILITY`]).
+//! "Rigorous" is narrow: every constant of the argument for the loop the certificate covers
+//! is a proven bound. For the piecewise-constant law that loop is the sampled-data loop as it
+//! runs (theory.md §6.8: held inputs, the discrete predictor, the filter applied over the next
+//! period, the reference held at the same samples); for the projection law it is still the
+//! continuous-time loop of §6.3 ([`SAMPLED_DATA_TERMS`] uncounted). Steps of the proof not
+//! yet proven are listed in [`UNCOUNTED`]. The probability `1 − δ` is over the GP prior of `h`
+//! with the hyperparameters treated as known (the paper's Assumption 4), a modelling
+//! assumption ([`PROBABILITY`]).
 
 use serde_json::{Value, json};
 
 use super::certificate::TubeCertificate;
+use super::conditions::LawParameters;
 use super::constants::TubeConstants;
 use super::directions::DirectionMethod;
 use super::provenance::Method;
@@ -46,26 +47,47 @@ pub fn sampled_labels(c: &TubeCertificate) -> Vec<String> {
         .collect()
 }
 
-/// What every certificate covers (`certificate.json`'s `"covers"`): the continuous-time
-/// closed loop of theory.md §6.3, not yet the sampled-data loop as it runs.
-pub const COVERS: &str = "continuous_time";
+/// What a certificate covers (`certificate.json`'s `"covers"`): the sampled-data loop as it
+/// runs for the piecewise-constant law (theory.md §6.8), the continuous-time closed loop of
+/// §6.3 for the projection law, whose sampled integration is not derived.
+pub fn covers(law: &LawParameters) -> &'static str {
+    match law {
+        LawParameters::PiecewiseConstant { .. } => "sampled_data",
+        LawParameters::Projection { .. } => "continuous_time",
+    }
+}
 
-/// The terms between the continuous-time argument and the controller that runs which no
-/// certificate counts yet (`certificate.json`'s `"uncounted"`; theory.md §6.6 (h)), each
-/// with the words the command line prints for it. The first four are the sampled-data loop's;
-/// the last three are steps of the proof not yet proven.
-pub const UNCOUNTED: [(&str, &str); 7] = [
+/// The sampled-data loop's own terms (theory.md §6.8), counted in ρ for the
+/// piecewise-constant law and uncounted for the projection law, with the words the command
+/// line prints for them.
+pub const SAMPLED_DATA_TERMS: [(&str, &str); 3] = [
     ("predictor_hold", "predictor hold"),
     ("feedback_hold", "feedback hold"),
     ("filter_delay", "filter delay"),
+];
+
+/// The steps between the argument and the controller that runs which no certificate counts
+/// yet (`certificate.json`'s `"uncounted"`; theory.md §6.6 (h)), with their words.
+pub const UNCOUNTED: [(&str, &str); 4] = [
     ("reference_between_knots", "reference between knots"),
     (
         "energy_quadrature",
-        "energy upper bound (a quadrature is used)",
+        "energy upper bound (the quadrature where none is found)",
     ),
     ("geodesic_box", "geodesic points in the proven box"),
     ("rounding", "rounding margins"),
 ];
+
+/// What a certificate with this law does not count: [`UNCOUNTED`], and for the projection law
+/// the [`SAMPLED_DATA_TERMS`] first.
+pub fn uncounted(law: &LawParameters) -> Vec<(&'static str, &'static str)> {
+    let mut out = Vec::new();
+    if matches!(law, LawParameters::Projection { .. }) {
+        out.extend(SAMPLED_DATA_TERMS);
+    }
+    out.extend(UNCOUNTED);
+    out
+}
 
 /// What the probability `1 − δ` is over (`certificate.json`'s `"probability"`).
 pub const PROBABILITY: &str = "under the GP model of h with known hyperparameters (Assumption 4): \
@@ -74,16 +96,17 @@ pub const PROBABILITY: &str = "under the GP model of h with known hyperparameter
 
 /// The meaning of a certificate's `"rigorous": true` (and of `certificate_rigorous` in
 /// `results.json`): no more than this.
-pub const RIGOROUS_MEANS: &str = "every constant of the continuous-time argument proven";
+pub const RIGOROUS_MEANS: &str =
+    "every constant of the argument for the loop named in covers proven; uncounted steps excepted";
 
 /// The machine-readable scope of a certificate entry: `"covers"`, `"uncounted"`,
 /// `"probability"` and `"rigorous_means"`, added beside `"rigorous"`.
-pub fn scope_fields() -> [(&'static str, Value); 4] {
+pub fn scope_fields(law: &LawParameters) -> [(&'static str, Value); 4] {
     [
-        ("covers", json!(COVERS)),
+        ("covers", json!(covers(law))),
         (
             "uncounted",
-            json!(UNCOUNTED.iter().map(|(n, _)| *n).collect::<Vec<_>>()),
+            json!(uncounted(law).iter().map(|(n, _)| *n).collect::<Vec<_>>()),
         ),
         ("probability", json!(PROBABILITY)),
         ("rigorous_means", json!(RIGOROUS_MEANS)),
@@ -97,31 +120,47 @@ pub fn scope_fields() -> [(&'static str, Value); 4] {
 pub fn rigour_lines<'a>(
     certificates: impl IntoIterator<Item = &'a TubeCertificate>,
 ) -> [String; 2] {
-    let mut sampled: Vec<String> = certificates.into_iter().flat_map(sampled_labels).collect();
+    let certificates: Vec<&TubeCertificate> = certificates.into_iter().collect();
+    let mut sampled: Vec<String> = certificates
+        .iter()
+        .flat_map(|c| sampled_labels(c))
+        .collect();
     sampled.sort();
     sampled.dedup();
+    let continuous = certificates
+        .iter()
+        .any(|c| covers(&c.solution.law) == "continuous_time");
     let probability = "probability 1 − δ under the GP model of h with known hyperparameters \
                        (Assumption 4)";
+    let loop_words = if continuous {
+        "continuous-time loop"
+    } else {
+        "sampled-data loop as it runs"
+    };
     let first = if sampled.is_empty() {
-        format!("certificate: {RIGOROUS_MEANS}; {probability}")
+        format!("certificate: every constant proven for the {loop_words}; {probability}")
     } else {
         format!(
             "certificate: not rigorous; sampled: {}; {probability}",
             sampled.join(", ")
         )
     };
-    let words = |r: std::ops::Range<usize>| -> String {
-        UNCOUNTED[r]
-            .iter()
-            .map(|(_, w)| *w)
-            .collect::<Vec<_>>()
-            .join(", ")
+    let words = |terms: &[(&str, &str)]| -> String {
+        terms.iter().map(|(_, w)| *w).collect::<Vec<_>>().join(", ")
     };
-    let second = format!(
-        "not yet covering the sampled-data loop ({}); not yet proven: {}",
-        words(0..4),
-        words(4..UNCOUNTED.len())
-    );
+    let second = if continuous {
+        format!(
+            "covering the continuous-time loop, not the sampled-data loop ({} uncounted); not yet proven: {}",
+            words(&SAMPLED_DATA_TERMS),
+            words(&UNCOUNTED)
+        )
+    } else {
+        format!(
+            "covering the sampled-data loop ({} counted, theory.md §6.8); not yet proven: {}",
+            words(&SAMPLED_DATA_TERMS),
+            words(&UNCOUNTED)
+        )
+    };
     [first, second]
 }
 

@@ -8,9 +8,9 @@
 //! `{"mode", "data_size", "rho", "rho_r", "rho_a", "epsilon", "filter_bandwidth",
 //! "adaptation_rate" | "sampling_period", "delta", "uub", "constants", "decaying", ...}`
 //! (`"decaying"`: the decaying tubes per direction, [`DecayingTube`]). Each says what it
-//! covers: `"rigorous"` (every constant of the continuous-time argument proven, no more),
-//! `"covers": "continuous_time"`, `"uncounted"` (the sampled-data and proof terms not yet
-//! counted) and `"probability"` (over the GP model of `h`, Assumption 4); see
+//! covers: `"rigorous"` (every constant of the argument proven, no more), `"covers"`
+//! (`"sampled_data"` or `"continuous_time"`, [`crate::certify::covers`]), `"uncounted"` (the
+//! steps not yet proven) and `"probability"` (over the GP model of `h`, Assumption 4); see
 //! [`crate::certify::scope_fields`].
 
 use std::sync::Arc;
@@ -169,7 +169,7 @@ fn entry(
         "sampled_constants": sampled_labels(c),
     });
     // What "rigorous" means and what no certificate covers yet (added, never renamed).
-    for (key, value) in scope_fields() {
+    for (key, value) in scope_fields(&s.law) {
         v[key] = value;
     }
     match s.law {
@@ -439,7 +439,7 @@ pub fn certify_experiment(
         .with_h_bounds(h))
     };
     let prior_h = basis.prior_bounds(hyperparameters)?;
-    let mut constants = basis.constants(None, &prior_h, plan)?;
+    let mut constants = basis.constants(None, &prior_h, plan.clone())?;
     let request = TubeRequest {
         initial_error: r0,
         epsilon: experiment.certificate.epsilon,
@@ -459,8 +459,8 @@ pub fn certify_experiment(
     for batch in batches.iter().filter(|b| b.data_size > 0) {
         let h = basis.gp_bounds(&batch.gp)?;
         let model = LearnedModel::with_mean(Arc::clone(&experiment.system), batch.gp.clone());
-        let mut constants =
-            basis.constants(Some((&model, batch.gp.input_coordinates())), &h, plan)?;
+        let inputs = batch.gp.input_coordinates();
+        let mut constants = basis.constants(Some((&model, inputs)), &h, plan.clone())?;
         let sol = recertify(omega, &fixed_law, r0, cap, &mut constants)?;
         certified.push((batch.data_size, finish(sol, batch.data_hash.clone(), h)?));
     }

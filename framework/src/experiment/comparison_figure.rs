@@ -1,7 +1,9 @@
 //! `comparison.{png,svg}`: the paper's figures, three panels side by side with one legend
-//! row beneath them (plan, tube, runs, collisions, start, goal, obstacles and, for BIT*, the
-//! search tree), in the paper's colours: obstacles gray, the plan dashed black, the position
-//! tube `rho_position` shaded orange, the kept runs blue, collisions red diamonds.
+//! row beneath them (plan, tubes, runs, collisions, start, goal, obstacles and, for BIT*, the
+//! search tree), in the paper's colours: obstacles gray, the plan dashed black, the decaying
+//! position tube `ρ_position(t)` shaded orange along the plan (narrowing; theory.md §6.3,
+//! §6.5) over the uniform `ρ_position` shaded lighter, the kept runs blue, collisions red
+//! diamonds.
 //!
 //! * Without a search graph (the forest, Fig. 4): (a) `ccm`, (b) `cl1`, (c) `cl1_gp` at the
 //!   largest `N` — `ccm` tracks the plan of `cl1`, so (a) and (b) differ only in the
@@ -15,7 +17,7 @@
 
 use std::path::Path;
 
-use super::figures::mode_figure;
+use super::figures::{mode_figure, mode_result, position_tube};
 use super::{Experiment, Mode};
 use super::{ExperimentOutcome, ModeRun};
 use crate::error::Result;
@@ -88,25 +90,26 @@ fn panel_name(m: &ModeRun) -> String {
 }
 
 /// The tube of mode entry `i` and how its runs ended, e.g. "certified ρ = 0.460 on
-/// ‖x − x_d‖, position tube 0.246 m · 10/10 reached the goal, 0 collided".
+/// ‖x − x_d‖, position tube 0.246 → 0.037 m · 10/10 reached the goal, 0 collided" (the
+/// decaying position tube from its start to the plan's end).
 fn subtitle(experiment: &Experiment, outcome: &ExperimentOutcome, i: usize) -> String {
     let m = &outcome.modes[i];
-    let tube = &m.tracker.tube;
     let kind = if m.certificate.is_some() {
         "certified"
     } else {
         "nominal"
     };
     let labels = PositionLabels::of(experiment.system.as_ref());
+    let result = mode_result(outcome, m);
     let tube = format!(
         "{kind} {}, {}",
-        state_tube(tube.rho),
-        labels.tube(tube.rho_position)
+        state_tube(m.tracker.tube.rho),
+        position_tube(m, result, &labels)
     );
     if !m.plan.status.is_solved() {
         return format!("{tube} · no plan ({})", m.plan.status.as_str());
     }
-    let Some(result) = outcome.results.modes.iter().find(|r| r.label == m.label()) else {
+    let Some(result) = result else {
         return tube;
     };
     let s = &result.summary;

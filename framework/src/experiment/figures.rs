@@ -2,13 +2,19 @@
 //! * `tracks` — every mode entry in a panel of its own, with its legend, in the colours of
 //!   the paper's Fig. 4 (obstacles gray, the planned trajectory dashed black, the position
 //!   tube shaded orange, the runs blue, collisions as red diamonds); with a search graph
-//!   (BIT*, Fig. 5) the tree's edges are drawn under them. The axes are the system's position
-//!   coordinates, `name [unit]`; the title gives `ρ` as the bound on `‖x − x_d‖` and the
-//!   drawn tube `ρ_position` (a length with a unit only when both coordinates share one);
-//! * `tracking_error` — `‖x − x_d‖` against time for every run with `ρ` and the decaying
-//!   bound, one panel per mode;
-//! * `gp_bound` — `Δ_h̃`, `Δ_∂h̃` and `ρ` (the bound on `‖x − x_d‖`) against the data size
-//!   (labelled without combining accents, which the bitmap font renderer cannot place);
+//!   (BIT*, Fig. 5) the tree's edges are drawn under them. The tube is the mode's decaying
+//!   position tube `ρ_position(t_k) = κ_P ρ(t_k)` at every plan knot `t_k` (the recorded
+//!   samples read linearly, theory.md §6.3 "Sampled decaying tubes"), so the band narrows
+//!   along the plan; the uniform `ρ_position` is shaded lighter beneath it. The axes are the
+//!   system's position coordinates, `name [unit]`; the title gives `ρ` as the bound on
+//!   `‖x − x_d‖` and the drawn tube from `ρ_position(0)` to its value at the plan's end (a
+//!   length with a unit only when both coordinates share one);
+//! * `tracking_error` — `‖x − x_d‖` and `‖P(x − x_d)‖` against time for every kept run,
+//!   with `ρ(t)` and `ρ_position(t)` (and the uniform `ρ`), one panel per mode;
+//! * `gp_bound` — `Δ_h̃`, `Δ_∂h̃`, `ρ` (the bound on `‖x − x_d‖`) and the floors the decaying
+//!   tubes `ρ(t)`, `ρ_position(t)` fall to, `min(b, ρ)` and `κ_P min(b, ρ)` with
+//!   `b = Δ_ΘBΔ_ḣ̃/(√α̲λω) + ρ_a` (theory.md §6.3), against the data size (labelled without
+//!   combining accents, which the bitmap font renderer cannot place);
 //! * `comparison` — the paper's three panels side by side with one legend (see
 //!   [`super::comparison_figure`]).
 
@@ -17,11 +23,14 @@ use std::path::Path;
 use nalgebra::Point2;
 
 use super::Experiment;
-use super::{ExperimentOutcome, ModeRun, RunTrace, comparison_figure};
+use super::{ExperimentOutcome, ModeResult, ModeRun, RunTrace, comparison_figure};
+use crate::certify::{DecayingCoefficients, DecayingTube};
 use crate::error::Result;
 use crate::report::{Panel, PositionLabels, Series, WorldFigure, save_series_panels, state_tube};
 
 const RUN: (u8, u8, u8) = (40, 90, 220);
+/// `‖P(x − x_d)‖` and `ρ_position(t)`.
+const POSITION: (u8, u8, u8) = (150, 50, 170);
 
 /// Time bins of an error curve in `tracking_error`: far more than the panel's pixels.
 const ERROR_BINS: usize = 1500;
@@ -64,6 +73,8 @@ fn envelope(times: &[f64], values: &[f64], bins: usize) -> Vec<(f64, f64)> {
 }
 const RHO: (u8, u8, u8) = (220, 110, 20);
 const UUB: (u8, u8, u8) = (40, 160, 70);
+/// The floor of `ρ(t)` in `gp_bound`.
+const FLOOR: (u8, u8, u8) = (20, 120, 120);
 
 /// Writes every figure into `dir`.
 pub fn write_figures(
@@ -90,7 +101,8 @@ fn write_tracks(dir: &Path, experiment: &Experiment, outcome: &ExperimentOutcome
     let labels = PositionLabels::of(experiment.system.as_ref());
     let panels: Vec<WorldFigure<'_>> = (0..outcome.modes.len())
         .map(|i| {
-            let title = tracks_title(&outcome.modes[i], &labels);
+            let m = &outcome.modes[i];
+            let title = tracks_title(m, mode_result(outcome, m), &labels);
             mode_figure(experiment, outcome, i, title)
         })
         .collect();
@@ -104,8 +116,8 @@ fn write_tracks(dir: &Path, experiment: &Experiment, outcome: &ExperimentOutcome
 }
 
 /// The title of a mode entry's `tracks` panel: its label, `ρ` (on `‖x − x_d‖`) and the tube
-/// drawn, `ρ_position` in the plane of the position coordinates.
-fn tracks_title(m: &ModeRun, labels: &PositionLabels) -> String {
+/// drawn in the plane of the position coordinates ([`position_tube`]).
+fn tracks_title(m: &ModeRun, result: Option<&ModeResult>, labels: &PositionLabels) -> String {
     let name = match m.data_size {
         0 => m.label(),
         n => format!("{} (N = {n})", m.mode.as_str()),
@@ -113,8 +125,33 @@ fn tracks_title(m: &ModeRun, labels: &PositionLabels) -> String {
     format!(
         "{name}: {}, {}",
         state_tube(m.tracker.tube.rho),
-        labels.tube(m.tracker.tube.rho_position)
+        position_tube(m, result, labels)
     )
+}
+
+/// The position tube drawn for `m`: `position tube 0.246 → 0.009 m`, from `ρ_position(0)` to
+/// `ρ_position` at the plan's end, or the uniform `ρ_position` without a decaying tube.
+pub(super) fn position_tube(
+    m: &ModeRun,
+    result: Option<&ModeResult>,
+    labels: &PositionLabels,
+) -> String {
+    match result.and_then(|r| r.decaying.as_ref()) {
+        Some(d) => labels.decaying_tube(
+            d.position_at(0.0),
+            d.position_at(m.plan.trajectory.duration()),
+        ),
+        None => labels.tube(m.tracker.tube.rho_position),
+    }
+}
+
+/// The `results.json` entry of mode entry `m`.
+pub(super) fn mode_result<'o>(
+    outcome: &'o ExperimentOutcome,
+    m: &ModeRun,
+) -> Option<&'o ModeResult> {
+    let label = m.label();
+    outcome.results.modes.iter().find(|x| x.label == label)
 }
 
 /// `tracking_error`: one panel per mode entry.
@@ -123,31 +160,32 @@ fn write_tracking_error(dir: &Path, outcome: &ExperimentOutcome) -> Result<()> {
         .modes
         .iter()
         .zip(&outcome.traces)
-        .map(|(m, traces)| error_panel(m, traces))
+        .map(|(m, traces)| error_panel(m, mode_result(outcome, m), traces))
         .collect();
     both_formats(dir, "tracking_error", |path| {
         save_series_panels(path, &panels)
     })
 }
 
-/// `‖x − x_d‖` against time for every kept run of `m`, with `ρ` and the decaying bound.
-fn error_panel(m: &ModeRun, traces: &[(usize, RunTrace)]) -> Panel {
-    let mut series: Vec<Series> = traces
-        .iter()
-        .map(|(_, t)| t)
-        .enumerate()
-        .map(|(k, t)| Series {
-            points: envelope(&t.times, &t.errors, ERROR_BINS),
-            label: if k == 0 {
-                "‖x − x_d‖".into()
-            } else {
-                String::new()
-            },
-            color: RUN,
-            dashed: false,
-            markers: false,
-        })
-        .collect();
+/// `‖x − x_d‖` and `‖P(x − x_d)‖` against time for every kept run of `m`, with the decaying
+/// tubes `ρ(t)` and `ρ_position(t)` of its `result` (its samples, read linearly as they are
+/// monitored, the last value held to the end) and the uniform `ρ`.
+fn error_panel(m: &ModeRun, result: Option<&ModeResult>, traces: &[(usize, RunTrace)]) -> Panel {
+    let runs = |values: fn(&RunTrace) -> &[f64], label: &str, color| -> Vec<Series> {
+        traces
+            .iter()
+            .enumerate()
+            .map(|(k, (_, t))| Series {
+                points: envelope(&t.times, values(t), ERROR_BINS),
+                label: if k == 0 { label.into() } else { String::new() },
+                color,
+                dashed: false,
+                markers: false,
+            })
+            .collect()
+    };
+    let mut series = runs(|t| &t.errors, "‖x − x_d‖", RUN);
+    series.extend(runs(|t| &t.position_errors, "‖P(x − x_d)‖", POSITION));
     let end = traces
         .iter()
         .filter_map(|(_, t)| t.times.last().copied())
@@ -159,66 +197,74 @@ fn error_panel(m: &ModeRun, traces: &[(usize, RunTrace)]) -> Panel {
         dashed: true,
         markers: false,
     });
-    let steps = 200;
-    series.push(Series {
-        points: (0..=steps)
-            .map(|i| {
-                let t = end * i as f64 / steps as f64;
-                (t, m.tracker.bound.at(t).min(m.tracker.tube.rho))
-            })
-            .collect(),
-        label: if m.certificate.is_some() {
-            "UUB (decaying bound)".into()
-        } else {
-            "nominal √(ᾱ/α̲) r₀ e^(−λt)".into()
-        },
-        color: UUB,
-        dashed: true,
-        markers: false,
-    });
+    let (full, position) = if m.certificate.is_some() {
+        ("ρ(t) (decaying bound)", "ρ_position(t)")
+    } else {
+        ("nominal √(ᾱ/α̲) r₀ e^(−λt)", "nominal κ_P √(ᾱ/α̲) r₀ e^(−λt)")
+    };
+    if let Some(d) = result.and_then(|r| r.decaying.as_ref()) {
+        for (values, label, color) in [(&d.full, full, UUB), (&d.position, position, POSITION)] {
+            series.push(Series {
+                points: held_to(&d.t, values, end),
+                label: label.into(),
+                color,
+                dashed: true,
+                markers: false,
+            });
+        }
+    }
     Panel {
         title: format!("{}: tracking error", m.label()),
         x_label: "t [s]".into(),
-        y_label: "‖x − x_d‖".into(),
+        y_label: "‖x − x_d‖, ‖P(x − x_d)‖".into(),
         series,
     }
 }
 
-/// `gp_bound`: `Δ_h̃`, `Δ_∂h̃` and `ρ` against the data size.
+/// The samples `(t_j, v_j)` as a polyline (their linear reading), the last value held to `end`.
+fn held_to(times: &[f64], values: &[f64], end: f64) -> Vec<(f64, f64)> {
+    let mut points: Vec<(f64, f64)> = times.iter().copied().zip(values.iter().copied()).collect();
+    if let Some(&(t, v)) = points.last()
+        && end > t
+    {
+        points.push((end, v));
+    }
+    points
+}
+
+/// `gp_bound`: `Δ_h̃`, `Δ_∂h̃`, `ρ` and the floors of the decaying tubes `ρ(t)` and
+/// `ρ_position(t)` against the data size.
 fn write_gp_bound(dir: &Path, experiment: &Experiment, outcome: &ExperimentOutcome) -> Result<()> {
     let b = &outcome.results.gp_bounds;
     let pts = |f: &dyn Fn(&super::GpBoundSummary) -> f64| -> Vec<(f64, f64)> {
         b.iter().map(|g| (g.data_size as f64, f(g))).collect()
     };
+    let line = |points, label: &str, color, dashed| Series {
+        points,
+        label: label.into(),
+        color,
+        dashed,
+        markers: true,
+    };
+    let (floor, position_floor) = decaying_floors(outcome);
     let panel = Panel {
         title: format!(
-            "{}: uniform GP bound and tube against the data size",
+            "{}: GP bound, tube and decaying tube's floor against the data size",
             experiment.name
         ),
         x_label: "N (data points)".into(),
         y_label: "bound".into(),
         series: vec![
-            Series {
-                points: pts(&|g| g.h_tilde),
-                label: "sup ‖h − ν‖".into(),
-                color: RUN,
-                dashed: false,
-                markers: true,
-            },
-            Series {
-                points: pts(&|g| g.h_tilde_jacobian),
-                label: "sup ‖∂(h − ν)/∂x‖".into(),
-                color: UUB,
-                dashed: false,
-                markers: true,
-            },
-            Series {
-                points: pts(&|g| g.rho),
-                label: "ρ (bound on ‖x − x_d‖)".into(),
-                color: RHO,
-                dashed: true,
-                markers: true,
-            },
+            line(pts(&|g| g.h_tilde), "sup ‖h − ν‖", RUN, false),
+            line(
+                pts(&|g| g.h_tilde_jacobian),
+                "sup ‖∂(h − ν)/∂x‖",
+                UUB,
+                false,
+            ),
+            line(pts(&|g| g.rho), "ρ (bound on ‖x − x_d‖)", RHO, true),
+            line(floor, "floor of ρ(t) (t → ∞)", FLOOR, true),
+            line(position_floor, "floor of ρ_position(t)", POSITION, true),
         ],
     };
     both_formats(dir, "gp_bound", |path| {
@@ -226,9 +272,30 @@ fn write_gp_bound(dir: &Path, experiment: &Experiment, outcome: &ExperimentOutco
     })
 }
 
+/// Per certificate (the prior at `N = 0`, then every batch), `(N, min(b, ρ))` and
+/// `(N, κ_P min(b, ρ))`: what `ρ(t)` and `ρ_position(t)` decay to.
+fn decaying_floors(outcome: &ExperimentOutcome) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+    let c = &outcome.certificates;
+    std::iter::once((0, &c.prior))
+        .chain(c.batches.iter().map(|(n, cert)| (*n, cert)))
+        .map(|(n, cert)| {
+            let k = DecayingCoefficients::of_certificate(cert);
+            let floor = k.floor.min(k.cap);
+            let kappa = cert
+                .directions
+                .as_ref()
+                .unwrap_or(&c.directions)
+                .position_factor;
+            ((n as f64, floor), (n as f64, kappa * floor))
+        })
+        .unzip()
+}
+
 /// The world figure of mode entry `i` of `outcome`: obstacles, its plan (dashed black), its
-/// position tube `rho_position` around the plan (orange), its kept runs (blue) with their
-/// collisions (red diamonds), and the planner's search graph if there is one.
+/// decaying position tube `ρ_position(t_k)` around every plan knot `t_k` (orange, over the
+/// uniform `ρ_position` shaded lighter; the uniform one alone without a decaying tube), its
+/// kept runs (blue) with their collisions (red diamonds), and the planner's search graph if
+/// there is one.
 pub(super) fn mode_figure<'a>(
     experiment: &'a Experiment,
     outcome: &ExperimentOutcome,
@@ -237,11 +304,23 @@ pub(super) fn mode_figure<'a>(
 ) -> WorldFigure<'a> {
     let [px, py] = experiment.system.position_coordinates();
     let (m, traces) = (&outcome.modes[i], &outcome.traces[i]);
-    let r = &m.tracker.reference;
-    let centres: Vec<Point2<f64>> = (0..r.len())
-        .map(|k| Point2::new(r.states()[(px, k)], r.states()[(py, k)]))
+    // The reference the runs track (and the monitor watches them against), at the plan's
+    // knot times: it may be denser than the plan.
+    let times = m.plan.trajectory.times();
+    let reference = &m.tracker.reference;
+    let mut x_d = nalgebra::DVector::zeros(reference.state_dim());
+    let centres: Vec<Point2<f64>> = times
+        .iter()
+        .map(|&t| {
+            reference.state_at(t, &mut x_d);
+            Point2::new(x_d[px], x_d[py])
+        })
         .collect();
-    let radii = vec![m.tracker.tube.rho_position; centres.len()];
+    let result = mode_result(outcome, m);
+    let uniform = vec![m.tracker.tube.rho_position; centres.len()];
+    let decaying: Option<Vec<f64>> = result
+        .and_then(|x| x.decaying.as_ref())
+        .map(|d: &DecayingTube| times.iter().map(|&t| d.position_at(t)).collect());
     let runs: Vec<Vec<Point2<f64>>> = traces
         .iter()
         .map(|(_, t)| {
@@ -250,12 +329,7 @@ pub(super) fn mode_figure<'a>(
                 .collect()
         })
         .collect();
-    let results = outcome
-        .results
-        .modes
-        .iter()
-        .find(|x| x.label == m.label())
-        .map_or(&[][..], |x| &x.runs[..]);
+    let results = result.map_or(&[][..], |x| &x.runs[..]);
     let collisions: Vec<Point2<f64>> = traces
         .iter()
         .filter(|(k, _)| results.get(*k).is_some_and(|r| r.collided))
@@ -267,12 +341,18 @@ pub(super) fn mode_figure<'a>(
         experiment.goal,
         title,
     )
-    .coordinates(PositionLabels::of(experiment.system.as_ref()))
-    .tube(&centres, &radii, "tube")
-    .runs(runs)
-    .collisions(&collisions)
-    .black_paths()
-    .planned_path(&centres, "plan");
+    .coordinates(PositionLabels::of(experiment.system.as_ref()));
+    fig = match &decaying {
+        Some(radii) => fig
+            .uniform_tube(&centres, &uniform, "uniform tube ρ_position")
+            .tube(&centres, radii, "decaying tube ρ_position(t)"),
+        None => fig.tube(&centres, &uniform, "tube ρ_position"),
+    };
+    fig = fig
+        .runs(runs)
+        .collisions(&collisions)
+        .black_paths()
+        .planned_path(&centres, "plan");
     if let Some(g) = &m.plan.graph {
         fig = fig.search_graph(g);
     }

@@ -1,6 +1,8 @@
 //! One Monte Carlo run: a random initial state around the plan's start, the true plant
 //! under the mode's controller (CCM alone, or CCM + L1), the tube monitor watching
-//! `‖x − x_d‖` against `ρ` and the decaying bound, a collision ending the run.
+//! `x − x_d` at every control sample against the uniform tubes `ρ`, `ρ_position`, `ρ_i` and
+//! the decaying ones `ρ(t) = min(δ̂(ω, t), ρ)`, `ρ_position(t) = κ_P ρ(t)`, `ρ_i(t) = κ_i ρ(t)`
+//! (theory.md §6.3 "Sampled decaying tubes", §6.5, §9.7), a collision ending the run.
 //!
 //! A run is a pure function of the mode's setup and its seed; runs with the same index `k`
 //! share their initial state across modes, so the modes are compared on the same draws.
@@ -15,16 +17,23 @@ use super::mode_tube::ModeTube;
 use super::results::RunResult;
 use super::{Experiment, InitialErrorDraw};
 use crate::ccm::{CcmController, GeodesicSettings, Metric};
+use crate::certify::DecayingTube;
 use crate::error::Result;
 use crate::l1::{Cl1Controller, Filter, L1Augmentation, Law, StatePredictor};
 use crate::learned::LearnedModel;
-use crate::sim::{Controller, SimRecord, SimSettings, Simulator, TubeMonitor, TubeRecord};
+use crate::sim::{
+    Controller, SimRecord, SimSettings, Simulator, TubeMonitor, TubeRecord, excess_ratio,
+};
 use crate::trajectory::Trajectory;
 
-/// The decaying bound a run is watched against.
+/// The decaying bound `ρ(t)` a run is watched against, and the factors of its parts
+/// `ρ_position(t) = κ_P ρ(t)`, `ρ_i(t) = κ_i ρ(t)` (theory.md §6.5).
 #[derive(Debug, Clone, PartialEq)]
 pub enum DecayingBound {
-    /// The certificate's samples `(t, min(δ̂(ω, t), ρ))`.
+    /// The certificate's samples `(t, min(δ̂(ω, t), ρ))`, read linearly except on an
+    /// interval that starts at the first sample's value, which holds it: the only interval
+    /// on which the chord can fall below `min(δ̂, ρ)` is the one across the cap's kink `t*`,
+    /// and `δ̂` decreases (theory.md §6.3).
     Samples(Vec<(f64, f64)>),
     /// The nominal contraction bound `c·e^{−λt}` (mode `ccm`).
     Exponential {
@@ -33,16 +42,53 @@ pub enum DecayingBound {
         /// `λ`.
         rate: f64,
     },
+    /// The mode's decaying tubes as `results.json` records them ([`DecayingTube`], read
+    /// linearly between its samples, which is never below the closed form), with their own
+    /// factors `κ_P`, `κ_i`.
+    Tube(Box<DecayingTube>),
 }
 
 impl DecayingBound {
-    /// The bound at `t`.
+    /// The bound `ρ(t)` at `t` (`∞` without samples).
     pub fn at(&self, t: f64) -> f64 {
         match self {
-            DecayingBound::Samples(s) => {
-                crate::plan::interpolate_samples(s, t).unwrap_or(f64::INFINITY)
-            }
+            DecayingBound::Samples(s) => held_at_the_cap(s, t),
             DecayingBound::Exponential { initial, rate } => initial * (-rate * t).exp(),
+            DecayingBound::Tube(d) => {
+                let v = d.full_at(t);
+                if v.is_nan() { f64::INFINITY } else { v }
+            }
+        }
+    }
+
+    /// The factors `(κ_P, κ_i)`: the tube's own, or else those of `tube`, `ρ_position/ρ` and
+    /// `ρ_i/ρ` (theory.md §6.5: `ρ_position = κ_P ρ`, `ρ_i = κ_i ρ`).
+    pub fn factors(&self, tube: &ModeTube) -> (f64, Vec<f64>) {
+        match self {
+            DecayingBound::Tube(d) => (d.position_factor, d.coordinate_factors.clone()),
+            _ => {
+                let of = |r: f64| if tube.rho > 0.0 { r / tube.rho } else { 1.0 };
+                (
+                    of(tube.rho_position),
+                    tube.rho_coordinates.iter().map(|&r| of(r)).collect(),
+                )
+            }
+        }
+    }
+}
+
+/// `samples` read linearly, held before the first and after the last, except that an
+/// interval starting at the first sample's value holds it (`∞` without samples).
+fn held_at_the_cap(samples: &[(f64, f64)], t: f64) -> f64 {
+    let k = samples.partition_point(|&(s, _)| s <= t);
+    match k {
+        _ if samples.is_empty() => f64::INFINITY,
+        0 => samples[0].1,
+        k if k >= samples.len() => samples[samples.len() - 1].1,
+        k if samples[k - 1].1 >= samples[0].1 => samples[0].1,
+        k => {
+            let ((t0, r0), (t1, r1)) = (samples[k - 1], samples[k]);
+            r0 + (r1 - r0) * (t - t0) / (t1 - t0)
         }
     }
 }
@@ -88,6 +134,9 @@ pub struct RunTrace {
     pub errors: Vec<f64>,
     /// `min(δ̂(ω, t), ρ)`.
     pub bound: Vec<f64>,
+    /// `‖P(x − x_d)‖` over the position coordinates.
+    #[serde(default)]
+    pub position_errors: Vec<f64>,
     /// The Riemannian energy `E(x_d(t), x(t))` of the controller's geodesic.
     pub energy: Vec<f64>,
 }
@@ -145,17 +194,6 @@ pub fn initial_state(
     })
 }
 
-/// `error / radius` (`∞` for a positive error in a zero tube, 0 for none).
-fn ratio(error: f64, radius: f64) -> f64 {
-    if radius > 0.0 {
-        error / radius
-    } else if error > 0.0 {
-        f64::INFINITY
-    } else {
-        0.0
-    }
-}
-
 fn settings_duration(tracker: &Tracker, experiment: &Experiment) -> f64 {
     tracker.reference.duration() + experiment.simulation.extra_time
 }
@@ -194,6 +232,7 @@ pub fn simulate_run(
         energy: Vec::with_capacity(steps),
     };
     let bound = |t: f64| tracker.bound.at(t);
+    let (position_factor, coordinate_factors) = tracker.bound.factors(&tracker.tube);
     let mut monitor = TubeMonitor::new(
         &tracker.reference,
         tracker.tube.rho,
@@ -203,7 +242,9 @@ pub fn simulate_run(
         system.vehicle_radius(),
         system.angle_coordinates(),
     )
-    .with_directions(tracker.tube.rho_position, &tracker.tube.rho_coordinates);
+    .with_directions(tracker.tube.rho_position, &tracker.tube.rho_coordinates)
+    .with_decaying_factors(position_factor, &coordinate_factors)
+    .with_capacity(steps);
     let record = sim.run(&x0, &mut controller, &mut monitor)?;
     let tube = monitor.into_record();
     let result = run_result(
@@ -220,6 +261,7 @@ pub fn simulate_run(
         inputs: record.inputs,
         errors: tube.errors,
         bound: tube.ultimate_bound,
+        position_errors: tube.position_errors,
         energy: controller.energy,
     };
     Ok((result, trace))
@@ -291,18 +333,27 @@ fn run_result(
         collision_time: tube.collision_time,
         max_error: tube.max_error,
         min_clearance: tube.min_clearance,
-        max_error_over_rho: ratio(tube.max_error, tracker.tube.rho),
+        max_error_over_rho: excess_ratio(tube.max_error, tracker.tube.rho),
         tube_violations: tube.rho_violations.len(),
         first_violation_time: tube.rho_violations.first().map(|v| v.time),
-        uub_violations: tube.uub_violations.len(),
+        uub_violations: tube.outside_a_decaying_tube,
         final_error: tube.errors.last().copied().unwrap_or(0.0),
         max_energy: controller.energy.iter().copied().fold(0.0, f64::max),
         steps: record.times.len(),
         max_position_error: tube.max_position_error,
-        max_position_error_over_rho_position: ratio(tube.max_position_error, tube.rho_position),
+        max_position_error_over_rho_position: excess_ratio(
+            tube.max_position_error,
+            tube.rho_position,
+        ),
         position_violations: tube.position_violations,
         max_coordinate_error_over_margin: tube.max_coordinate_ratio.clone(),
         coordinate_violations: tube.coordinate_violations,
+        decaying_violations: tube.uub_violations.len(),
+        decaying_position_violations: tube.decaying_position_violations,
+        decaying_coordinate_violations: tube.decaying_coordinate_violations,
+        max_error_over_decaying: tube.max_error_over_decaying,
+        max_position_error_over_decaying: tube.max_position_error_over_decaying,
+        max_coordinate_error_over_decaying: tube.max_coordinate_error_over_decaying,
         saturated_steps,
         guarantee_void: tracker.tube.certified && saturated_steps > 0,
         geodesic_capped: geodesic.capped as usize,

@@ -29,7 +29,10 @@ pub struct RunResult {
     pub tube_violations: usize,
     /// The first such sample's time (s).
     pub first_violation_time: Option<f64>,
-    /// Control samples with `‖x − x_d‖` above the decaying bound `min(δ̂(ω, t), ρ)`.
+    /// Control samples outside at least one decaying tube: `‖x − x_d‖ > ρ(t)`,
+    /// `‖P(x − x_d)‖ > ρ_position(t)` or some `|x_i − x_d,i| > ρ_i(t)` (theory.md §9.7; the
+    /// full-state count alone, what this counted before the per-direction tubes were
+    /// watched, is [`RunResult::decaying_violations`]).
     pub uub_violations: usize,
     /// `‖x − x_d‖` at the end of the run.
     pub final_error: f64,
@@ -48,6 +51,25 @@ pub struct RunResult {
     pub max_coordinate_error_over_margin: Vec<f64>,
     /// Control samples with some `|x_i − x_d,i| > ρ_i`.
     pub coordinate_violations: usize,
+    /// Control samples with `‖x − x_d‖ > ρ(t) = min(δ̂(ω, t), ρ)`, `t` the time since
+    /// tracking started (theory.md §6.3).
+    #[serde(default)]
+    pub decaying_violations: usize,
+    /// Control samples with `‖P(x − x_d)‖ > ρ_position(t) = κ_P ρ(t)` (theory.md §6.5).
+    #[serde(default)]
+    pub decaying_position_violations: usize,
+    /// Control samples with some `|x_i − x_d,i| > ρ_i(t) = κ_i ρ(t)`.
+    #[serde(default)]
+    pub decaying_coordinate_violations: usize,
+    /// `max_t ‖x − x_d‖ / ρ(t)`.
+    #[serde(default)]
+    pub max_error_over_decaying: f64,
+    /// `max_t ‖P(x − x_d)‖ / ρ_position(t)`.
+    #[serde(default)]
+    pub max_position_error_over_decaying: f64,
+    /// `max_{t, i} |x_i − x_d,i| / ρ_i(t)`.
+    #[serde(default)]
+    pub max_coordinate_error_over_decaying: f64,
     /// Control steps whose input the actuator limits clipped. In a certified mode one such
     /// step voids the guarantee (it assumes the input never saturates).
     pub saturated_steps: usize,
@@ -80,7 +102,8 @@ pub struct ModeSummary {
     pub max_error_over_rho: f64,
     /// Mean over runs of `max ‖x − x_d‖`.
     pub mean_max_error: f64,
-    /// Runs with at least one sample above the decaying bound `min(δ̂(ω, t), ρ)`.
+    /// Runs with at least one sample outside a decaying tube (`ρ(t)`, `ρ_position(t)` or a
+    /// `ρ_i(t)`: [`RunResult::uub_violations`] `> 0`).
     pub runs_with_uub_violations: usize,
     /// Runs with at least one sample outside `ρ_position`.
     pub runs_with_position_violations: usize,
@@ -105,17 +128,38 @@ pub struct ModeSummary {
     /// One-sided 95 % Clopper–Pearson upper bound on the probability that a run leaves a
     /// tube, from these runs (to set against the certificate's `δ`).
     pub violation_rate_upper_95: Option<f64>,
+    /// Runs with at least one sample above `ρ(t)`.
+    #[serde(default)]
+    pub runs_with_decaying_violations: usize,
+    /// Runs with at least one sample outside `ρ_position(t)`.
+    #[serde(default)]
+    pub runs_with_decaying_position_violations: usize,
+    /// Runs with at least one sample outside some `ρ_i(t)`.
+    #[serde(default)]
+    pub runs_with_decaying_coordinate_violations: usize,
+    /// `max` over runs of `max_t ‖x − x_d‖ / ρ(t)`.
+    #[serde(default)]
+    pub max_error_over_decaying: f64,
+    /// `max` over runs of `max_t ‖P(x − x_d)‖ / ρ_position(t)`.
+    #[serde(default)]
+    pub max_position_error_over_decaying: f64,
+    /// Runs that left a uniform or a decaying tube (the decaying tubes lie inside the
+    /// uniform ones, so these are the runs outside a decaying tube).
+    #[serde(default)]
+    pub runs_outside_a_decaying_tube: usize,
+    /// One-sided 95 % Clopper–Pearson upper bound on the probability that a run leaves a
+    /// decaying tube, from these runs (to set against the certificate's `δ`).
+    #[serde(default)]
+    pub decaying_violation_rate_upper_95: Option<f64>,
 }
 
 impl ModeSummary {
     /// The summary of `runs`.
     pub fn of(runs: &[RunResult]) -> Self {
-        let outside = runs
-            .iter()
-            .filter(|r| {
-                r.tube_violations > 0 || r.position_violations > 0 || r.coordinate_violations > 0
-            })
-            .count();
+        let count = |f: &dyn Fn(&RunResult) -> bool| runs.iter().filter(|r| f(r)).count();
+        let max = |f: &dyn Fn(&RunResult) -> f64| runs.iter().map(f).fold(0.0, f64::max);
+        let outside = count(&RunResult::outside_a_uniform_tube);
+        let outside_decaying = count(&|r| r.outside_a_uniform_tube() || r.uub_violations > 0);
         Self {
             runs: runs.len(),
             reached_goal: runs.iter().filter(|r| r.reached_goal).count(),
@@ -148,7 +192,27 @@ impl ModeSummary {
             geodesic_capped_poor_quality: runs.iter().map(|r| r.geodesic_capped_poor_quality).sum(),
             runs_outside_a_tube: outside,
             violation_rate_upper_95: super::clopper_pearson_upper(outside, runs.len(), 0.95),
+            runs_with_decaying_violations: count(&|r| r.decaying_violations > 0),
+            runs_with_decaying_position_violations: count(&|r| r.decaying_position_violations > 0),
+            runs_with_decaying_coordinate_violations: count(&|r| {
+                r.decaying_coordinate_violations > 0
+            }),
+            max_error_over_decaying: max(&|r| r.max_error_over_decaying),
+            max_position_error_over_decaying: max(&|r| r.max_position_error_over_decaying),
+            runs_outside_a_decaying_tube: outside_decaying,
+            decaying_violation_rate_upper_95: super::clopper_pearson_upper(
+                outside_decaying,
+                runs.len(),
+                0.95,
+            ),
         }
+    }
+}
+
+impl RunResult {
+    /// Whether the run left `ρ`, `ρ_position` or a coordinate margin `ρ_i`.
+    pub fn outside_a_uniform_tube(&self) -> bool {
+        self.tube_violations > 0 || self.position_violations > 0 || self.coordinate_violations > 0
     }
 }
 
@@ -207,8 +271,8 @@ pub struct ModeResult {
     /// Whether the plan respects the `Δ_{u_d}`, `Δ_{ẋ_d}` its certificate assumed.
     pub within_assumed_bounds: bool,
     /// Whether every constant of the mode's certificate is a proven bound (`null` for `ccm`):
-    /// every constant of the continuous-time argument proven, no more — the sampled-data terms
-    /// of the loop as it runs are not counted (the certificate's `uncounted`; theory.md §0).
+    /// every constant of the argument for the loop the certificate covers proven, no more (the
+    /// certificate's `covers` and `uncounted`; theory.md §0).
     pub certificate_rigorous: Option<bool>,
     /// The constants of its certificate that are not, with their methods.
     pub sampled_constants: Vec<String>,

@@ -49,8 +49,9 @@ impl TraceSelection {
 }
 
 impl RunResult {
-    /// Whether the run collided, left a tube (`ρ`, `ρ_position` or a coordinate margin), rose
-    /// above its decaying bound or saturated its input.
+    /// Whether the run collided, left a tube (`ρ`, `ρ_position` or a coordinate margin), left
+    /// a decaying tube (`ρ(t)`, `ρ_position(t)` or a `ρ_i(t)`: [`RunResult::uub_violations`])
+    /// or saturated its input.
     pub fn failed(&self) -> bool {
         self.collided
             || self.tube_violations > 0
@@ -87,6 +88,12 @@ mod tests {
             position_violations: 0,
             max_coordinate_error_over_margin: vec![],
             coordinate_violations: 0,
+            decaying_violations: 0,
+            decaying_position_violations: 0,
+            decaying_coordinate_violations: 0,
+            max_error_over_decaying: 0.0,
+            max_position_error_over_decaying: 0.0,
+            max_coordinate_error_over_decaying: 0.0,
             saturated_steps,
             guarantee_void: false,
             geodesic_capped: 0,

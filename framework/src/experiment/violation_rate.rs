@@ -1,7 +1,9 @@
 //! The one-sided 95 % Clopper–Pearson upper bound on a probability from `k` events in `n`
 //! independent trials: the `p` with `P(X ≤ k | n, p) = 0.05`. A certified mode's runs that
-//! left a tube are the events; the bound is set against the certificate's `δ` (a Monte Carlo
-//! can support, never prove, "violation probability ≤ δ").
+//! left a tube are the events — once for the uniform tubes `ρ`, `ρ_position`, `ρ_i`, once for
+//! the decaying ones `ρ(t)`, `ρ_position(t)`, `ρ_i(t)` (theory.md §6.3, §9.7); each bound is
+//! set against the certificate's `δ` (a Monte Carlo can support, never prove, "violation
+//! probability ≤ δ").
 
 /// `P(X ≤ k)` for `X ~ Binomial(n, p)`, summed in log space.
 fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {

@@ -1,7 +1,8 @@
 //! Planning with tubes (theory.md §8): the [`Planner`] trait, the planning problem and the plan;
 //! ALTRO (§8.1) and kinodynamic BIT* with ALTRO steering (§8.2), both keeping the tube of
-//! §8.3 clear, optionally ending at rest (§8.4, [`rest`]), and the independent [`verify()`]
-//! every plan passes before it is called solved.
+//! §8.3 clear — constant, or decaying in time ([`TubeProfile`], [`StateTube`], [`TubeShape`]) —
+//! optionally ending at rest (§8.4, [`rest`]), and the independent [`verify()`] every plan
+//! passes before it is called solved.
 //!
 //! # Implementing a planner
 //!
@@ -58,6 +59,7 @@
 //!     tube: TubeProfile::Constant(0.1),
 //!     vehicle_radius: car.vehicle_radius(),
 //!     state_bounds: car.state_bounds(),
+//!     state_tube: None,
 //!     input_bounds: car.input_bounds(),
 //!     horizon: 4.0,
 //!     time_step: 0.1,
@@ -73,10 +75,13 @@
 pub mod altro;
 pub mod bit_star;
 mod graph;
+mod knot_tube;
 mod observer;
 mod preflight;
 mod problem;
 pub mod rest;
+mod state_tube;
+mod tube_shape;
 pub mod verify;
 
 pub use altro::{AltroPlanner, AltroSettings};
@@ -89,4 +94,6 @@ pub use problem::{
     ProblemSettings, TubeMargins, TubeProfile, interpolate_samples,
 };
 pub use rest::{REST_TOLERANCE, RestPoint, nearest_rest, rest_excluded};
+pub use state_tube::StateTube;
+pub use tube_shape::TubeShape;
 pub use verify::{Verification, VerificationFailure, VerifySettings, verify};

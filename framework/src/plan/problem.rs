@@ -1,9 +1,11 @@
 //! What a planner is given and what it returns (theory.md §8, §8.3).
 //!
 //! The problem carries the *learned* model `f̄ = f + Bν` (never the true `h`), the world, the
-//! start, the goal region, the tube (a constant radius `ρ` or the decaying ultimate bound
-//! capped by `ρ`), the vehicle radius, bounds already tightened by the tube, the horizon and
-//! step, a wall-clock budget and a seed. Obstacles are to be cleared by `r + ρ(t) + r_vehicle`.
+//! start, the goal region, the position tube (a constant radius `ρ` or the decaying bound
+//! capped by `ρ`), the vehicle radius, state bounds already tightened by the tube (constant, or
+//! by `ρ_i(t)` over time: [`StateTube`]), input bounds, the horizon and step, a wall-clock
+//! budget and a seed. Obstacles are to be cleared by `r + ρ(t) + r_vehicle`, the state kept in
+//! `[l_i + ρ_i(t), u_i − ρ_i(t)]` (theory.md §8.3).
 
 use std::fmt::Debug;
 use std::time::Duration;
@@ -12,6 +14,8 @@ use nalgebra::{DMatrix, DVector, Point2};
 use serde::{Deserialize, Serialize};
 
 use super::graph::SearchGraph;
+use super::state_tube::StateTube;
+use super::tube_shape::TubeShape;
 use super::verify::Verification;
 use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
@@ -77,6 +81,31 @@ impl TubeProfile {
             TubeProfile::Constant(rho) | TubeProfile::Decaying { rho, .. } => *rho,
         }
     }
+
+    /// The largest radius over `[t0, t1]` (`t1 = ∞`: from `t0` on), exactly as
+    /// [`radius_at`](Self::radius_at) reads the samples: linear between samples, so the
+    /// maximum is at an end of the interval or at a sample inside it. For the decreasing
+    /// decaying tubes it is the radius at `t0`; `ρ` for a constant tube.
+    pub fn max_over(&self, t0: f64, t1: f64) -> f64 {
+        match self {
+            TubeProfile::Constant(rho) => *rho,
+            TubeProfile::Decaying { rho, samples } => {
+                let ends = self.radius_at(t0).max(self.radius_at(t1));
+                let lo = samples.partition_point(|&(s, _)| s <= t0);
+                let hi = samples.partition_point(|&(s, _)| s < t1).max(lo);
+                samples[lo..hi]
+                    .iter()
+                    .fold(ends, |m, &(_, r)| m.max(r))
+                    .min(*rho)
+            }
+        }
+    }
+
+    /// Whether the radius is the same at every time (a constant tube): a plan's clearance
+    /// then does not depend on when it passes.
+    pub fn is_constant(&self) -> bool {
+        matches!(self, TubeProfile::Constant(_))
+    }
 }
 
 /// Piecewise-linear interpolation of `(t, value)` samples (times increasing), held before the
@@ -109,8 +138,12 @@ pub struct PlanningProblem<'a> {
     pub tube: TubeProfile,
     /// Radius of the vehicle's disc.
     pub vehicle_radius: f64,
-    /// State bounds, already tightened by the tube.
+    /// State bounds, already tightened by the tube: with a [`state_tube`](Self::state_tube),
+    /// the tightest of its bounds over time.
     pub state_bounds: Bounds,
+    /// The state bounds' tightening over time, `ρ_i(t)` per coordinate (theory.md §8.3);
+    /// `None`: `state_bounds` hold at every time ([`PlanningProblem::with_state_margins`]).
+    pub state_tube: Option<StateTube>,
     /// Input bounds, already tightened by the feedback and adaptive margins.
     pub input_bounds: Bounds,
     /// Planning horizon (s).
@@ -157,6 +190,7 @@ impl<'a> PlanningProblem<'a> {
             tube,
             vehicle_radius: system.vehicle_radius(),
             state_bounds,
+            state_tube: None,
             input_bounds: system.input_bounds(),
             horizon: settings.horizon,
             time_step: settings.time_step,
@@ -434,6 +468,11 @@ pub trait Planner: Send + Sync + Debug {
     /// The horizon, step, budget and default tube radius the world file chose, if any.
     fn problem_settings(&self) -> Option<&ProblemSettings> {
         None
+    }
+    /// Which of a certificate's tubes an experiment hands it (`[planner] tube`; theory.md
+    /// §8.3). By default the decaying ones.
+    fn tube_shape(&self) -> TubeShape {
+        TubeShape::Decaying
     }
     /// Whether its plans end at rest: the last knot an equilibrium of the planner's model
     /// under the input held after the end, `f(x_N) + B(x_N)(u_N + ν(x_N)) = 0` (`end_at_rest`;

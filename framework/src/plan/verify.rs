@@ -8,10 +8,13 @@
 //!   tolerance (multiple-shooting form: open-loop re-integration of an unstable model over the
 //!   whole horizon would amplify round-off, not detect infeasibility);
 //! * **obstacles**: the polyline through every sub-step position keeps the world's signed
-//!   clearance `c(p) ≥ ρ(t) + r_vehicle`, checked by the world's sphere tracing between the
-//!   sub-steps, with `ρ(t)` the largest tube radius over the interval;
-//! * **bounds**: every knot and sub-step state lies in the (tightened) state bounds and the
-//!   world rectangle, every input in the input bounds, up to a stated tolerance;
+//!   clearance `c(p) ≥ max_{[t_k, t_{k+1}]} ρ + r_vehicle`, checked by the world's sphere
+//!   tracing between the sub-steps: the largest tube radius anywhere on the interval (for a
+//!   decaying tube, read as its samples are, the radius at `t_k`), so the time-varying
+//!   inflation holds between the knots as well as at them;
+//! * **bounds**: every knot and sub-step state at time `t` lies in the state bounds tightened
+//!   by `ρ_i(t)` (constant `ρ_i` without a state tube) and the world rectangle shrunk by
+//!   `ρ(t) + r_vehicle`, every input in the input bounds, up to a stated tolerance;
 //! * **goal**: the last position lies in the goal region;
 //! * **rest** (plans that must end at rest, theory.md §8.4): the last knot is an equilibrium of
 //!   the learned model under the input held after the end,
@@ -211,14 +214,15 @@ impl<'p, 'a> Checker<'p, 'a> {
         }
     }
 
-    /// State bounds and the world rectangle shrunk by `ρ(t) + r_vehicle`, at time `t`.
+    /// State bounds (tightened by `ρ_i(t)` with a state tube) and the world rectangle shrunk
+    /// by `ρ(t) + r_vehicle`, at time `t`.
     fn state(&mut self, t: f64, x: &DVector<f64>) {
         let problem = self.problem;
         let system = problem.model.system();
         let tol = self.settings.bound_tolerance;
-        let sb = &problem.state_bounds;
         for i in 0..system.state_dim() {
-            if !(x[i] >= sb.lower[i] - tol && x[i] <= sb.upper[i] + tol) {
+            let (lower, upper) = problem.state_bounds_at(i, t);
+            if !(x[i] >= lower - tol && x[i] <= upper + tol) {
                 self.push(VerificationFailure::StateBound {
                     time: t,
                     coordinate: i,
@@ -265,27 +269,27 @@ impl<'p, 'a> Checker<'p, 'a> {
         self.x.copy_from(&xs.column(k));
         self.u.copy_from(&us.column(k));
         self.input(t0);
-        let rho = self.integrate(t0, dt, substeps);
+        self.integrate(t0, dt, substeps);
         self.defect(trajectory, k);
         self.state(t1, &xs.column(k + 1).into_owned());
+        // The largest radius anywhere on the interval, not only at its samples.
+        let rho = self.problem.tube.max_over(t0, t1);
         self.clearance(t0, dt, rho);
     }
 
     /// RK4 from `self.x` under `self.u` over `substeps` steps of `dt`, collecting the positions
-    /// and checking the bounds at the inner sub-steps; returns the largest tube radius met.
-    fn integrate(&mut self, t0: f64, dt: f64, substeps: usize) -> f64 {
+    /// and checking the bounds at the inner sub-steps (each at its own time).
+    fn integrate(&mut self, t0: f64, dt: f64, substeps: usize) {
         let problem = self.problem;
         let system = problem.model.system();
         let model = problem.model;
         self.points.clear();
         self.points.push(system.position(&self.x));
-        let mut rho = problem.tube.radius_at(t0);
         for s in 1..=substeps {
             let (u, b, nu) = (&self.u, &mut self.b, &mut self.nu);
             self.rk4
                 .step(&mut self.x, dt, |x, d| model.dynamics(x, u, b, nu, d));
             let t = t0 + s as f64 * dt;
-            rho = rho.max(problem.tube.radius_at(t));
             self.points.push(system.position(&self.x));
             if s < substeps {
                 let x = std::mem::take(&mut self.x);
@@ -293,7 +297,6 @@ impl<'p, 'a> Checker<'p, 'a> {
                 self.x = x;
             }
         }
-        rho
     }
 
     /// `‖x̃(t_{k+1}) − x_d(t_{k+1})‖` (angles wrapped) against the tolerance.

@@ -92,6 +92,21 @@ impl PositionLabels {
             format!("position tube {}", self.length(rho_position))
         }
     }
+
+    /// A decaying tube from `start` to `end`: `position tube 0.246 → 0.009 m`, or
+    /// `(theta, omega) tube 0.246 → 0.009` when the coordinates do not share a unit.
+    pub fn decaying_tube(&self, start: f64, end: f64) -> String {
+        let range = if self.unit.is_empty() {
+            format!("{start:.3} → {end:.3}")
+        } else {
+            format!("{start:.3} → {end:.3} {}", self.unit)
+        };
+        if self.unit.is_empty() {
+            format!("({}, {}) tube {range}", self.names[0], self.names[1])
+        } else {
+            format!("position tube {range}")
+        }
+    }
 }
 
 /// `ρ = 0.460 on ‖x − x_d‖`: the certified (or nominal) bound on the state-space norm of the
@@ -113,5 +128,9 @@ mod tests {
         let plane = PositionLabels::unnamed();
         assert_eq!(plane.axes(), ["x", "y"]);
         assert_eq!(plane.tube(0.25), "(x, y) tube 0.250");
+        assert_eq!(
+            plane.decaying_tube(0.25, 0.0094),
+            "(x, y) tube 0.250 → 0.009"
+        );
     }
 }

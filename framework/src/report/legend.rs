@@ -25,6 +25,8 @@ pub(crate) const INFLATED: RGBColor = RGBColor(200, 90, 60);
 pub(crate) const GRAPH: RGBColor = RGBColor(120, 160, 220);
 /// The tube (shaded).
 pub(crate) const TUBE: RGBColor = RGBColor(253, 205, 150);
+/// The uniform tube a decaying one narrows from (shaded lighter, beneath it).
+pub(crate) const UNIFORM_TUBE: RGBColor = RGBColor(254, 236, 214);
 /// Tracked runs.
 pub(crate) const RUN: RGBColor = RGBColor(40, 90, 220);
 /// Collision markers.
@@ -42,6 +44,8 @@ pub(crate) enum Key {
     Graph,
     /// The tube, with its label.
     Tube(String),
+    /// The uniform tube beneath a decaying one, with its label.
+    UniformTube(String),
     /// The obstacles.
     Obstacles,
     /// The obstacles grown by this margin (with its unit, if any).
@@ -68,7 +72,7 @@ impl Key {
     pub(crate) fn label(&self) -> String {
         match self {
             Key::Graph => "search tree".into(),
-            Key::Tube(label) | Key::Path(label, _) => label.clone(),
+            Key::Tube(label) | Key::UniformTube(label) | Key::Path(label, _) => label.clone(),
             Key::Obstacles => "obstacles".into(),
             Key::Inflated(m) => format!("inflated by ρ + r_vehicle = {m}"),
             Key::Runs(_) => "runs".into(),
@@ -140,6 +144,11 @@ impl<DB: DrawingBackend> Drawable<DB> for Glyph {
             Key::Runs(run_width) => draw_pixels(line(RUN, *run_width), backend, parent),
             Key::Tube(_) => draw_pixels(
                 Rectangle::new([(x, y - half), (x + w, y + half)], TUBE.filled()),
+                backend,
+                parent,
+            ),
+            Key::UniformTube(_) => draw_pixels(
+                Rectangle::new([(x, y - half), (x + w, y + half)], UNIFORM_TUBE.filled()),
                 backend,
                 parent,
             ),

@@ -1,7 +1,10 @@
 //! The world figure: bounds, obstacles (gray), start and goal, drawn to PNG or SVG with the
 //! same data aspect ratio on both axes. Overlays: obstacles inflated by the tube and the
-//! vehicle (dashed outlines), planned paths (dashed), a planner's search graph, a tube, runs
-//! and collisions. Several figures make one picture as panels, each with its own legend, or
+//! vehicle (dashed outlines), planned paths (dashed), a planner's search graph, a tube (over
+//! a lighter uniform one it narrows from), runs and collisions. A tube is the set a disc
+//! sweeps along the centres with its radius varying linearly between them: per interval, the
+//! convex hull of its two end discs ([`band_polygons`]), so a narrow tube is drawn as a band,
+//! not as beads. Several figures make one picture as panels, each with its own legend, or
 //! side by side with one legend row beneath them all ([`WorldFigure::save_row`]).
 
 use std::path::Path;
@@ -17,7 +20,7 @@ use super::coordinates::PositionLabels;
 use super::figure::{Drawing, panel_areas, save_drawing};
 use super::legend::{
     COLLISION, GOAL, GRAPH, INFLATED, Key, LEGEND_TEXT, LegendRow, OBSTACLE, RUN, START, TUBE,
-    scaled,
+    UNIFORM_TUBE, scaled,
 };
 use crate::error::{Error, Result};
 use crate::plan::{GoalRegion, SearchGraph};
@@ -39,6 +42,77 @@ struct Tube {
     centres: Vec<(f64, f64)>,
     radii: Vec<f64>,
     label: String,
+}
+
+impl Tube {
+    fn new(centres: &[Point2<f64>], radii: &[f64], label: impl Into<String>) -> Self {
+        Self {
+            centres: centres.iter().map(|p| (p.x, p.y)).collect(),
+            radii: radii.to_vec(),
+            label: label.into(),
+        }
+    }
+}
+
+/// Points on a circle per full turn when a tube's discs are outlined.
+const TUBE_CIRCLE_POINTS: usize = 40;
+
+/// The polygons that shade a tube of discs of radius `radii[k]` (negative or non-finite
+/// radii as 0) around `centres[k]`, the radius linear between consecutive centres. The disc
+/// around `c₀ + s(c₁ − c₀)` of radius `r₀ + s(r₁ − r₀)` is `(1 − s)D₀ + sD₁`, and the union of
+/// those over `s ∈ [0, 1]` is the convex hull of `D₀ ∪ D₁` (true of any two convex sets), so
+/// one hull per interval draws the swept set, up to the outlines' chords (a single centre:
+/// its disc).
+pub(crate) fn band_polygons(centres: &[(f64, f64)], radii: &[f64]) -> Vec<Vec<(f64, f64)>> {
+    let radius = |k: usize| {
+        radii
+            .get(k)
+            .copied()
+            .filter(|r| r.is_finite())
+            .unwrap_or(0.0)
+            .max(0.0)
+    };
+    let outline = |k: usize| {
+        let (c, r) = (centres[k], radius(k));
+        (0..TUBE_CIRCLE_POINTS).map(move |j| {
+            let a = j as f64 / TUBE_CIRCLE_POINTS as f64 * std::f64::consts::TAU;
+            (c.0 + r * a.cos(), c.1 + r * a.sin())
+        })
+    };
+    if centres.len() == 1 {
+        return vec![outline(0).collect()];
+    }
+    (1..centres.len())
+        .map(|k| convex_hull(outline(k - 1).chain(outline(k)).collect()))
+        .collect()
+}
+
+/// The convex hull of `points`, counter-clockwise (Andrew's monotone chain).
+fn convex_hull(mut points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    points.dedup();
+    if points.len() < 3 {
+        return points;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * points.len());
+    for &p in &points {
+        while hull.len() >= 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+            hull.pop();
+        }
+        hull.push(p);
+    }
+    let lower = hull.len() + 1;
+    for &p in points.iter().rev().skip(1) {
+        while hull.len() >= lower && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+            hull.pop();
+        }
+        hull.push(p);
+    }
+    hull.pop();
+    hull
 }
 
 /// World figures drawn as panels of one picture, stacked (`vertical`) or side by side, each
@@ -87,6 +161,7 @@ pub struct WorldFigure<'a> {
     paths: Vec<Overlay>,
     graph: Option<SearchGraph>,
     tube: Option<Tube>,
+    uniform_tube: Option<Tube>,
     runs: Vec<Vec<(f64, f64)>>,
     collisions: Vec<(f64, f64)>,
     path_color: RGBColor,
@@ -196,6 +271,7 @@ impl<'a> WorldFigure<'a> {
             paths: Vec::new(),
             graph: None,
             tube: None,
+            uniform_tube: None,
             runs: Vec::new(),
             collisions: Vec::new(),
             path_color: PATH,
@@ -204,19 +280,28 @@ impl<'a> WorldFigure<'a> {
         }
     }
 
-    /// Shades the tube: a disc of radius `radii[k]` around every `centres[k]` (the union is
-    /// the tube's planar shadow), light orange, over the search graph and under everything else.
+    /// Shades the tube: a disc of radius `radii[k]` around every `centres[k]`, the radius
+    /// linear in between (the swept set is the tube's planar shadow), light orange, over the
+    /// search graph and under everything else.
     pub fn tube(
         mut self,
         centres: &[Point2<f64>],
         radii: &[f64],
         label: impl Into<String>,
     ) -> Self {
-        self.tube = Some(Tube {
-            centres: centres.iter().map(|p| (p.x, p.y)).collect(),
-            radii: radii.to_vec(),
-            label: label.into(),
-        });
+        self.tube = Some(Tube::new(centres, radii, label));
+        self
+    }
+
+    /// Shades a second, wider tube lighter beneath [`WorldFigure::tube`] (the uniform tube a
+    /// decaying one narrows from), drawn the same way.
+    pub fn uniform_tube(
+        mut self,
+        centres: &[Point2<f64>],
+        radii: &[f64],
+        label: impl Into<String>,
+    ) -> Self {
+        self.uniform_tube = Some(Tube::new(centres, radii, label));
         self
     }
 
@@ -391,6 +476,9 @@ impl<'a> WorldFigure<'a> {
         if self.graph.is_some() {
             keys.push(Key::Graph);
         }
+        if let Some(t) = &self.uniform_tube {
+            keys.push(Key::UniformTube(t.label.clone()));
+        }
         if let Some(t) = &self.tube {
             keys.push(Key::Tube(t.label.clone()));
         }
@@ -518,16 +606,21 @@ impl<'a> WorldFigure<'a> {
                     .map(|p| Circle::new((p[0], p[1]), self.px(1.0), BLACK.mix(0.4).filled())),
             )?;
         }
-        if let Some(Tube {
-            centres,
-            radii,
-            label,
-        }) = &self.tube
-        {
-            let discs = chart.draw_series(centres.iter().zip(radii).map(|(c, &r)| {
-                Polygon::new(circle_points(Point2::new(c.0, c.1), r), TUBE.filled())
-            }))?;
-            labelled(discs, Key::Tube(label.clone()), legend);
+        if let Some(t) = &self.uniform_tube {
+            let band = chart.draw_series(
+                band_polygons(&t.centres, &t.radii)
+                    .into_iter()
+                    .map(|p| Polygon::new(p, UNIFORM_TUBE.filled())),
+            )?;
+            labelled(band, Key::UniformTube(t.label.clone()), legend);
+        }
+        if let Some(t) = &self.tube {
+            let band = chart.draw_series(
+                band_polygons(&t.centres, &t.radii)
+                    .into_iter()
+                    .map(|p| Polygon::new(p, TUBE.filled())),
+            )?;
+            labelled(band, Key::Tube(t.label.clone()), legend);
         }
         Ok(())
     }
@@ -630,5 +723,43 @@ type DrawResult<DB> =
 fn labelled<DB: DrawingBackend>(series: &mut SeriesAnno<'_, DB>, key: Key, legend: Option<f64>) {
     if let Some(s) = legend {
         series.label(key.label()).legend(move |c| key.glyph(c, s));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::band_polygons;
+
+    /// Whether `p` lies in the counter-clockwise convex polygon `poly` (within `tol`).
+    fn inside(poly: &[(f64, f64)], p: (f64, f64), tol: f64) -> bool {
+        (0..poly.len()).all(|k| {
+            let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+            let cross = (b.0 - a.0) * (p.1 - a.1) - (b.1 - a.1) * (p.0 - a.0);
+            cross >= -tol * ((b.0 - a.0).hypot(b.1 - a.1))
+        })
+    }
+
+    #[test]
+    fn a_narrowing_band_holds_every_swept_disc_and_no_more() {
+        // From r = 0.5 at the origin to r = 0.1 at (2, 0).
+        let bands = band_polygons(&[(0.0, 0.0), (2.0, 0.0)], &[0.5, 0.1]);
+        assert_eq!(bands.len(), 1);
+        let hull = &bands[0];
+        // The polygon's chords cut a circle of 40 points by r(1 − cos(π/40)) ≈ 0.003 r.
+        let chord = 0.5 * (1.0 - (std::f64::consts::PI / 40.0).cos());
+        for s in [0.0, 0.25, 0.5, 0.75, 1.0] {
+            let (c, r) = (2.0 * s, 0.5 - 0.4 * s);
+            for j in 0..64 {
+                let a = j as f64 / 64.0 * std::f64::consts::TAU;
+                let p = (c + r * a.cos(), r * a.sin());
+                assert!(inside(hull, p, chord + 1e-12), "s = {s}, {p:?}");
+            }
+        }
+        // At the middle it is about as wide as the middle disc (0.3 / cos θ ≈ 0.306 with
+        // sin θ = 0.4 / 2 on the outer tangents), not as the start's 0.5.
+        assert!(inside(hull, (1.0, 0.30), 0.0) && !inside(hull, (1.0, 0.32), 0.0));
+        // One centre: its disc; a negative radius is drawn as a point.
+        assert_eq!(band_polygons(&[(1.0, 1.0)], &[0.2]).len(), 1);
+        assert!(band_polygons(&[(0.0, 0.0), (1.0, 0.0)], &[-1.0, f64::NAN])[0].len() <= 2);
     }
 }

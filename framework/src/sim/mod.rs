@@ -23,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::numerics::{Rk4, wrap_angles};
 use crate::system::{ControlAffineSystem, Uncertainty};
 
-pub use tube_monitor::{TubeMonitor, TubeRecord, TubeViolation};
+pub use tube_monitor::{TubeMonitor, TubeRecord, TubeViolation, excess_ratio};
 
 /// Simulation settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

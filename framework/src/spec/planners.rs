@@ -1,5 +1,6 @@
 //! The built-in planners as world-file components: `[planner] type = "altro"` and
-//! `type = "bit_star"`, each the problem settings, `end_at_rest` and the planner's own options.
+//! `type = "bit_star"`, each the problem settings, `end_at_rest`, the `tube` it plans with
+//! and the planner's own options.
 
 use std::fmt;
 
@@ -10,7 +11,7 @@ use super::PlannerSpec;
 use crate::error::{Error, Result};
 use crate::plan::altro::{AltroPlanner, AltroSettings};
 use crate::plan::bit_star::{BitStarPlanner, BitStarSettings};
-use crate::plan::{Planner, ProblemSettings};
+use crate::plan::{Planner, ProblemSettings, TubeShape};
 
 /// `[planner] type = "altro"`: the problem settings and the solver's options.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -26,6 +27,10 @@ pub struct AltroSpec {
     /// Tube radius until a certificate gives one (m, default 0.25).
     #[serde(default = "default_tube")]
     pub tube_radius: f64,
+    /// Which of a certificate's tubes to plan with: `"decaying"` (default) or `"uniform"`
+    /// (theory.md §8.3).
+    #[serde(default, skip_serializing_if = "TubeSetting::is_default")]
+    pub tube: TubeSetting,
     /// End at rest (default false): the last knot an equilibrium of the planner's model
     /// under the input held after the end (theory.md §8.4).
     #[serde(default, skip_serializing_if = "Flag::is_unset")]
@@ -97,7 +102,8 @@ impl PlannerSpec for AltroSpec {
                 time_budget: self.time_budget,
                 tube_radius: self.tube_radius,
             })?
-            .with_end_at_rest(self.end_at_rest.get("end_at_rest")?);
+            .with_end_at_rest(self.end_at_rest.get("end_at_rest")?)
+            .with_tube_shape(self.tube.get("tube")?);
         Ok(Box::new(planner))
     }
 }
@@ -114,6 +120,10 @@ pub struct BitStarSpec {
     /// Tube radius until a certificate gives one (m, default 0.25).
     #[serde(default = "default_tube")]
     pub tube_radius: f64,
+    /// Which of a certificate's tubes to plan with: `"decaying"` (default) or `"uniform"`
+    /// (theory.md §8.3).
+    #[serde(default, skip_serializing_if = "TubeSetting::is_default")]
+    pub tube: TubeSetting,
     /// End at rest (default false): the edge into the goal ends at an equilibrium of the
     /// planner's model under the input held after the end (theory.md §8.4).
     #[serde(default, skip_serializing_if = "Flag::is_unset")]
@@ -141,7 +151,8 @@ impl PlannerSpec for BitStarSpec {
                 time_budget: self.time_budget,
                 tube_radius: self.tube_radius,
             })?
-            .with_end_at_rest(self.end_at_rest.get("end_at_rest")?);
+            .with_end_at_rest(self.end_at_rest.get("end_at_rest")?)
+            .with_tube_shape(self.tube.get("tube")?);
         Ok(Box::new(planner))
     }
 }
@@ -233,6 +244,97 @@ impl<'de> Visitor<'de> for FlagVisitor {
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<Flag, A::Error> {
         while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
         Ok(Flag::Invalid("a table (or a date)".into()))
+    }
+}
+
+/// `tube = "decaying" | "uniform"` as written: a shape, or any other value, which
+/// [`TubeSetting::get`] refuses naming its field (as [`Flag`] does, so that the world-file
+/// layer names the key's line and column).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TubeSetting {
+    /// A shape.
+    Value(TubeShape),
+    /// Anything else, described (`a string "narrow"`, `an integer 1`, …).
+    Invalid(String),
+}
+
+impl Default for TubeSetting {
+    fn default() -> Self {
+        TubeSetting::Value(TubeShape::default())
+    }
+}
+
+impl TubeSetting {
+    /// The shape, or an [`Error::InvalidSetting`] at `field` naming the accepted values.
+    pub fn get(&self, field: &str) -> Result<TubeShape> {
+        match self {
+            TubeSetting::Value(s) => Ok(*s),
+            TubeSetting::Invalid(what) => Err(TubeShape::refusal(field, what)),
+        }
+    }
+
+    /// Whether it is the default (not written back when serialised).
+    pub fn is_default(&self) -> bool {
+        *self == TubeSetting::default()
+    }
+}
+
+impl Serialize for TubeSetting {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            TubeSetting::Value(shape) => s.serialize_str(shape.as_str()),
+            TubeSetting::Invalid(what) => s.serialize_str(what),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for TubeSetting {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        d.deserialize_any(TubeVisitor)
+    }
+}
+
+/// A string is looked up among the shapes; every other value is described as [`Flag`]
+/// describes it.
+struct TubeVisitor;
+
+/// The refusal of a value that is no string, as [`FlagVisitor`] described it.
+fn not_a_string(f: Flag) -> TubeSetting {
+    match f {
+        Flag::Value(b) => TubeSetting::Invalid(format!("a boolean {b}")),
+        Flag::Invalid(what) => TubeSetting::Invalid(what),
+    }
+}
+
+impl<'de> Visitor<'de> for TubeVisitor {
+    type Value = TubeSetting;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("\"decaying\" or \"uniform\"")
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<TubeSetting, E> {
+        Ok(v.parse().map_or_else(
+            |_| TubeSetting::Invalid(format!("a string {v:?}")),
+            TubeSetting::Value,
+        ))
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> std::result::Result<TubeSetting, E> {
+        FlagVisitor.visit_bool(v).map(not_a_string)
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<TubeSetting, E> {
+        FlagVisitor.visit_i64(v).map(not_a_string)
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<TubeSetting, E> {
+        FlagVisitor.visit_u64(v).map(not_a_string)
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<TubeSetting, E> {
+        FlagVisitor.visit_f64(v).map(not_a_string)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> std::result::Result<TubeSetting, A::Error> {
+        FlagVisitor.visit_seq(seq).map(not_a_string)
+    }
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> std::result::Result<TubeSetting, A::Error> {
+        FlagVisitor.visit_map(map).map(not_a_string)
     }
 }
 

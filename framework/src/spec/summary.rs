@@ -145,25 +145,28 @@ impl Experiment {
         }
     }
 
-    /// The planner with its horizon (ALTRO) or edge step (BIT*), budget and tube.
+    /// The planner with its horizon (ALTRO) or edge step (BIT*), budget and tube (the radius
+    /// until a certificate gives one, and which of a certificate's tubes it plans with).
     fn planner_line(&self) -> String {
         self.planner
             .as_ref()
             .map_or("none".into(), |p| match p.problem_settings() {
                 Some(q) if p.name() == "altro" => format!(
-                    "{}, horizon {} s at {} s, budget {} s, ρ = {} m",
+                    "{}, horizon {} s at {} s, budget {} s, ρ = {} m, {} tubes",
                     p.name(),
                     q.horizon,
                     q.time_step,
                     q.time_budget,
-                    q.tube_radius
+                    q.tube_radius,
+                    p.tube_shape()
                 ),
                 Some(q) => format!(
-                    "{}, edge step {} s, budget {} s, ρ = {} m",
+                    "{}, edge step {} s, budget {} s, ρ = {} m, {} tubes",
                     p.name(),
                     q.time_step,
                     q.time_budget,
-                    q.tube_radius
+                    q.tube_radius,
+                    p.tube_shape()
                 ),
                 None => p.name().to_string(),
             })

@@ -24,6 +24,15 @@ pub fn car_like_constants(h_tilde: f64) -> impl FnMut(f64) -> cl1::Result<TubeCo
             rho,
             reference_rate: None,
             input_drift_lipschitz: 0.0,
+            theta_b_full: 1.2,
+            b_full_norm: 1.0,
+            mean_jacobian: 0.0,
+            pinv_drift_jacobian: 0.0,
+            feedback_rate: 0.5 * rho,
+            feedback_input_gain: 1.0,
+            feedback_self_gain: 0.0,
+            predictor_hold_base: 0.0,
+            predictor_hold_slope: 0.0,
             provenance: Default::default(),
         })
     }

@@ -28,7 +28,7 @@ pub fn certify(
         &learned.metric,
         &learned.hyperparameters,
         &learned.batches,
-        assumed,
+        assumed.clone(),
     )?;
     Ok(Certified {
         certificates,

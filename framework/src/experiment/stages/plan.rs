@@ -1,4 +1,8 @@
-//! Stage 3, plan: one plan per mode with its own tube, and the certify ⇄ plan iteration.
+//! Stage 3, plan: one plan per mode with its own tube — the decaying `ρ_position(t)`, `ρ_i(t)`
+//! of its certificate (theory.md §6.3; the nominal one for `ccm_own_plan`) with
+//! `[planner] tube = "decaying"`, the default, or the uniform ones with `"uniform"` (§8.3) —
+//! and the certify ⇄ plan iteration (§6.4 item 1), which re-certifies and re-plans with the
+//! new certificates' tubes of either shape.
 //!
 //! A certificate assumes bounds `Δ_{u_d}`, `Δ_{ẋ_d}` on the plans it covers, and the plans
 //! depend on the certificate's tube. [`certify_and_plan`] starts from the bounds of a
@@ -16,10 +20,10 @@ use super::super::{
     Experiment, Mode, ModeTube, Progress, StageTime, explain_infeasible, plan_input_bound_noted,
 };
 use super::{Certified, Learned, certify};
-use crate::certify::PlanBounds;
+use crate::certify::{PlanBounds, TubeCertificate};
 use crate::error::{Error, Result};
 use crate::learned::LearnedModel;
-use crate::plan::{Plan, ProblemSettings, TubeProfile};
+use crate::plan::{Plan, ProblemSettings, TubeProfile, TubeShape};
 
 /// When the certify ⇄ plan iteration stops.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -191,7 +195,7 @@ pub fn certify_and_plan(
     let planned = loop {
         round += 1;
         let t = Instant::now();
-        let certified = certify(experiment, learned, assumed)
+        let certified = certify(experiment, learned, assumed.clone())
             .map_err(|e| explain_infeasible(e, unsolved.as_deref()))?;
         certify_time += t.elapsed().as_secs_f64();
         progress.advance();
@@ -201,7 +205,7 @@ pub fn certify_and_plan(
             .filter(|p| !p.mode.is_baseline() && p.plan.status.is_solved())
             .map(|p| PlanBounds::of(&p.plan.trajectory, &p.model, &inputs))
             .reduce(PlanBounds::max);
-        match rule.next(round, assumed, needed) {
+        match rule.next(round, assumed.clone(), needed) {
             Step::Again(next) => assumed = next,
             Step::Stop(convergence) => {
                 break Planned {
@@ -245,13 +249,24 @@ pub fn plan(
     let (n_x, m_u) = (experiment.system.state_dim(), experiment.system.input_dim());
     let nominal = LearnedModel::nominal(Arc::clone(&experiment.system));
     let mut planned = Vec::with_capacity(entries.len());
+    // With `tube = "decaying"`, each planned tube carries its decaying parts (the nominal
+    // `√(ᾱ/α̲) r₀ e^{−λt}` per direction for `ccm_own_plan`), sampled over the certificates'
+    // horizon and held after it.
+    let decaying = experiment
+        .planner
+        .as_ref()
+        .is_some_and(|p| p.tube_shape() == TubeShape::Decaying);
+    let horizon = certificates.horizon();
+    let decaying_of =
+        |c: Option<&TubeCertificate>| decaying.then(|| certificates.decaying(c, horizon));
     // The plan of `cl1` (nominal model, prior certificate's tube), made once for `cl1` and
     // `ccm`.
     let mut cl1_plan: Option<Plan> = None;
     for &(mode, n) in entries {
         let (model, tube, plan_tube) = match mode {
             Mode::Ccm | Mode::Cl1 => {
-                let plan_tube = ModeTube::certified(&certificates.prior, n_x);
+                let plan_tube = ModeTube::certified(&certificates.prior, n_x)
+                    .with_decaying(decaying_of(Some(&certificates.prior)));
                 let tube = if mode == Mode::Ccm {
                     ModeTube::nominal(certificates, m_u)
                 } else {
@@ -260,7 +275,7 @@ pub fn plan(
                 (nominal.clone(), tube, plan_tube)
             }
             Mode::CcmOwnPlan => {
-                let tube = ModeTube::nominal(certificates, m_u);
+                let tube = ModeTube::nominal(certificates, m_u).with_decaying(decaying_of(None));
                 (nominal.clone(), tube.clone(), tube)
             }
             Mode::Cl1Gp => {
@@ -268,7 +283,7 @@ pub fn plan(
                 let cert = certificates
                     .for_data_size(n)
                     .ok_or_else(|| missing("certificate", n))?;
-                let tube = ModeTube::certified(cert, n_x);
+                let tube = ModeTube::certified(cert, n_x).with_decaying(decaying_of(Some(cert)));
                 let model =
                     LearnedModel::with_mean(Arc::clone(&experiment.system), batch.gp.clone());
                 (model, tube.clone(), tube)
@@ -314,16 +329,17 @@ fn planner_settings(experiment: &Experiment) -> Result<ProblemSettings> {
     Ok(planner.problem_settings().cloned().unwrap_or_default())
 }
 
-/// Plans a mode: obstacles cleared by the position tube, each state bound tightened by its
-/// coordinate margin and each input bound by its channel's margin. A tube that leaves no
+/// Plans a mode (theory.md §8.3): obstacles cleared by the position tube, each state bound
+/// tightened by its coordinate margin and each input bound by its channel's margin — the
+/// constant `ρ_position`, `ρ_i`, or with decaying tubes `ρ_position(t)` and `ρ_i(t)` at each
+/// knot's time, the input margins those of the uniform `ρ` either way. A tube that leaves no
 /// admissible state or input is an infeasible plan (the run says so), not an error.
 fn plan_mode(experiment: &Experiment, model: &LearnedModel, tube: &ModeTube) -> Result<Plan> {
     let settings = planner_settings(experiment)?;
     let Some(planner) = experiment.planner.as_ref() else {
         unreachable!("planner_settings checked the planner")
     };
-    let constant = TubeProfile::Constant(tube.rho_position);
-    let problem = match experiment.planning_problem(model, constant, &settings) {
+    let problem = match experiment.planning_problem(model, tube.position_profile(), &settings) {
         Ok(p) => p,
         Err(why) => {
             // The tube does not fit the model's state bounds at all.
@@ -332,10 +348,18 @@ fn plan_mode(experiment: &Experiment, model: &LearnedModel, tube: &ModeTube) -> 
         }
     };
     let margins = tube.margins();
-    if margins.input.is_empty() {
+    let problem = if margins.input.is_empty() {
+        problem
+    } else {
+        match problem.clone().with_margins(&margins) {
+            Ok(p) => p,
+            Err(e) => return Plan::infeasible(&problem, e.to_string()),
+        }
+    };
+    let Some(coordinates) = tube.coordinate_profiles() else {
         return planner.plan(&problem);
-    }
-    match problem.clone().with_margins(&margins) {
+    };
+    match problem.clone().with_state_margins(coordinates) {
         Ok(p) => planner.plan(&p),
         Err(e) => Plan::infeasible(&problem, e.to_string()),
     }

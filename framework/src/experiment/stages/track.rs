@@ -1,6 +1,10 @@
 //! Stage 4, track: every planned mode's tracker (its model, reference, tube, decaying bound
 //! and L1 design), then the Monte Carlo runs of every solved plan on a rayon pool, collected
 //! in order so that the outcome does not depend on the number of threads.
+//!
+//! The tracker follows the plan as planned (knots, linear between them). The model's solution
+//! under the held input ([`Trajectory::model_solution`], theory.md §8.5) is not tracked yet:
+//! open loop, it drifts away from an unstable plan (every cart-pole run left its tube).
 
 use rayon::prelude::*;
 
@@ -125,6 +129,7 @@ pub(crate) fn mode_runs(
                 plan_tube,
                 plan,
             } = p;
+            let reference = plan.trajectory.clone();
             let within_assumed_bounds = !plan.status.is_solved()
                 || PlanBounds::of(&plan.trajectory, model, &inputs).within(&certified.assumed);
             let (certificate, bound, l1) = match mode {
@@ -153,7 +158,7 @@ pub(crate) fn mode_runs(
                 data_size: *n,
                 tracker: Tracker {
                     model: model.clone(),
-                    reference: plan.trajectory.clone(),
+                    reference,
                     tube: tube.clone(),
                     bound,
                     l1,

@@ -9,8 +9,10 @@
 //!   into pieces keeps every constraint smooth. The pieces' distances are computed in closed
 //!   form here (the same geometry as the world's rapier colliders, which the independent
 //!   verification queries instead).
-//! * Tightened state bounds `l_i − x_i ≤ 0`, `x_i − u_i ≤ 0` for the finite entries, and the
-//!   world's rectangle for the position shrunk by `ι_k`.
+//! * Tightened state bounds `l_i − w_{k,i} − x_i ≤ 0`, `x_i − u_i − w_{k,i} ≤ 0` for the finite
+//!   entries, `l`, `u` the tightest bounds and `w_{k,i} ≥ 0` how much a decaying tube loosens
+//!   them at knot `k` (0 for a constant tube), and the world's rectangle for the position
+//!   shrunk by `ι_k`.
 //! * Tightened input bounds on `u_k`; with the infeasible start, the slack controls `s_k = 0`.
 //! * The terminal constraint `x_N − x_goal = 0`, on the position only (the car cannot stop)
 //!   or on the whole state (BIT*'s two-point boundary-value problems).
@@ -243,12 +245,21 @@ impl ConstraintSet {
         self.position
     }
 
-    /// Evaluates state constraint `i` at `x` with inflation `inflation`: value and gradient.
-    pub fn state(&self, i: usize, x: &DVector<f64>, inflation: f64) -> (f64, Gradient) {
+    /// Evaluates state constraint `i` at `x` with inflation `inflation` and the state bounds
+    /// widened by `widening[j]` in coordinate `j` (a decaying tube's looser bounds at this
+    /// knot; none past the slice's end): value and gradient.
+    pub fn state(
+        &self,
+        i: usize,
+        x: &DVector<f64>,
+        inflation: f64,
+        widening: &[f64],
+    ) -> (f64, Gradient) {
         let [ix, iy] = self.position;
+        let wide = |j: usize| widening.get(j).copied().unwrap_or(0.0);
         match self.state[i] {
-            StateConstraint::Lower(j, b) => (b - x[j], Gradient::Axis(j, -1.0)),
-            StateConstraint::Upper(j, b) => (x[j] - b, Gradient::Axis(j, 1.0)),
+            StateConstraint::Lower(j, b) => ((b - wide(j)) - x[j], Gradient::Axis(j, -1.0)),
+            StateConstraint::Upper(j, b) => (x[j] - (b + wide(j)), Gradient::Axis(j, 1.0)),
             StateConstraint::Region(axis, b, sign) => {
                 let j = self.position[axis];
                 (sign * (x[j] - b) + inflation, Gradient::Axis(j, sign))
@@ -331,7 +342,7 @@ mod tests {
                     );
                 }
                 let x = DVector::from_vec(vec![p.x, p.y]);
-                let (c, grad) = set.state(first_piece + j, &x, 0.3);
+                let (c, grad) = set.state(first_piece + j, &x, 0.3, &[]);
                 assert!((c - (0.3 - d)).abs() < 1e-12);
                 let Gradient::Position(gp) = grad else {
                     panic!("a position gradient")
@@ -341,8 +352,8 @@ mod tests {
                     let (mut xp, mut xm) = (x.clone(), x.clone());
                     xp[a] += e;
                     xm[a] -= e;
-                    let fd = (set.state(first_piece + j, &xp, 0.3).0
-                        - set.state(first_piece + j, &xm, 0.3).0)
+                    let fd = (set.state(first_piece + j, &xp, 0.3, &[]).0
+                        - set.state(first_piece + j, &xm, 0.3, &[]).0)
                         / (2.0 * e);
                     assert!(
                         (fd - gp[a]).abs() < 1e-5,

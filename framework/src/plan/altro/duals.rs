@@ -19,7 +19,9 @@ impl Altro {
         );
         for k in 1..=nn {
             for i in 0..px {
-                let (c, _) = self.constraints.state(i, &self.x[k], self.inflation[k]);
+                let (c, _) =
+                    self.constraints
+                        .state(i, &self.x[k], self.inflation[k], self.widening_at(k));
                 let j = k * px + i;
                 self.lam_x[j] = (self.lam_x[j] + self.pen_x[j] * c).clamp(0.0, lmax);
                 self.pen_x[j] = (self.pen_x[j] * phi).min(pmax);
@@ -69,7 +71,11 @@ impl Altro {
         let mut v: f64 = 0.0;
         for k in 1..=nn {
             for i in 0..px {
-                v = v.max(self.constraints.state(i, &self.x[k], self.inflation[k]).0);
+                v = v.max(
+                    self.constraints
+                        .state(i, &self.x[k], self.inflation[k], self.widening_at(k))
+                        .0,
+                );
             }
         }
         for k in 0..nn {

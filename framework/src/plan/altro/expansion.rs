@@ -75,7 +75,9 @@ impl Altro {
             total += self.path_term(xs, k);
             if k >= 1 {
                 for i in 0..px {
-                    let (c, _) = self.constraints.state(i, &xs[k], self.inflation[k]);
+                    let (c, _) =
+                        self.constraints
+                            .state(i, &xs[k], self.inflation[k], self.widening_at(k));
                     let j = k * px + i;
                     let (l, mu) = (self.lam_x[j], self.pen_x[j]);
                     total += l * c + 0.5 * active(c, l, mu, false) * c * c;
@@ -130,7 +132,10 @@ impl Altro {
         if k >= 1 {
             let px = self.constraints.state_len();
             for i in 0..px {
-                let (c, g) = self.constraints.state(i, &self.x[k], self.inflation[k]);
+                let widening = &self.widening[k * self.n..(k + 1) * self.n];
+                let (c, g) = self
+                    .constraints
+                    .state(i, &self.x[k], self.inflation[k], widening);
                 let j = k * px + i;
                 let imu = active(c, self.lam_x[j], self.pen_x[j], false);
                 add(

@@ -1,5 +1,6 @@
 //! ALTRO as a [`Planner`] (`type = "altro"` in a world file): one solve over the whole
-//! horizon to a position-only goal (at rest with `end_at_rest`, theory.md §8.4), then the
+//! horizon to a position-only goal (at rest with `end_at_rest`, theory.md §8.4), each knot
+//! constrained by the tube at its own time (`KnotTube`, theory.md §8.3), then the
 //! independent verification.
 
 use std::sync::Arc;
@@ -11,6 +12,8 @@ use super::constraints::{ConstraintSet, Terminal};
 use super::settings::AltroSettings;
 use super::solver::{Altro, AltroOutcome, AltroStatus, Initialization, SolveRequest};
 use crate::error::Result;
+use crate::plan::TubeShape;
+use crate::plan::knot_tube::KnotTube;
 use crate::plan::observer::PlanObserver;
 use crate::plan::preflight::preflight;
 use crate::plan::problem::{
@@ -27,6 +30,7 @@ pub struct AltroPlanner {
     problem: Option<ProblemSettings>,
     verify: VerifySettings,
     end_at_rest: bool,
+    tube_shape: TubeShape,
     observers: Vec<Arc<dyn PlanObserver>>,
 }
 
@@ -39,6 +43,7 @@ impl AltroPlanner {
             problem: None,
             verify: VerifySettings::default(),
             end_at_rest: false,
+            tube_shape: TubeShape::default(),
             observers: Vec::new(),
         })
     }
@@ -58,6 +63,14 @@ impl AltroPlanner {
     #[must_use = "a builder returns the changed value"]
     pub fn with_observer(mut self, observer: Arc<dyn PlanObserver>) -> Self {
         self.observers.push(observer);
+        self
+    }
+
+    /// Which of a certificate's tubes an experiment hands it (`[planner] tube`, default
+    /// decaying; theory.md §8.3).
+    #[must_use = "a builder returns the changed value"]
+    pub fn with_tube_shape(mut self, shape: TubeShape) -> Self {
+        self.tube_shape = shape;
         self
     }
 
@@ -119,6 +132,10 @@ impl Planner for AltroPlanner {
         self.problem.as_ref()
     }
 
+    fn tube_shape(&self) -> TubeShape {
+        self.tube_shape
+    }
+
     fn end_at_rest(&self) -> bool {
         self.end_at_rest
     }
@@ -140,15 +157,14 @@ impl Planner for AltroPlanner {
         let h = problem.time_step;
         let intervals = ((problem.horizon / h).round() as usize).max(1);
         let terminal = Terminal::Position(problem.goal.position);
-        let tube = &problem.tube;
-        let r_v = problem.vehicle_radius;
-        let inflation = move |k: usize| tube.radius_at(k as f64 * h) + r_v;
+        let knots = KnotTube::new(problem, 0.0, h, intervals);
+        let inflation = |k: usize| knots.inflation(k);
         let initialization = if self.settings.infeasible_start {
             Initialization::StraightLine
         } else {
             Initialization::Trim
         };
-        let outcome = solver.solve(&SolveRequest {
+        let request = SolveRequest {
             x0: &problem.start,
             terminal: &terminal,
             intervals,
@@ -157,7 +173,8 @@ impl Planner for AltroPlanner {
             initialization,
             deadline: Some(started + problem.time_budget),
             end_at_rest: self.end_at_rest,
-        });
+        };
+        let outcome = knots.solve(&mut solver, &request);
         let system = problem.model.system();
         let trajectory = trajectory_of(&solver, h, 0.0, system.angle_coordinates())?;
         let verification = verify(problem, &trajectory, &self.verify);

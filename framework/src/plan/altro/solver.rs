@@ -99,6 +99,9 @@ pub struct Altro {
     pub(super) terminal_target: DVector<f64>,
     pub(super) terminal_rows: Vec<usize>,
     pub(super) inflation: Vec<f64>,
+    /// `w_{k,i}`: how far each state bound lies outside the constraint set's at knot `k`
+    /// (`(N+1) × n`, row `k` at `k n`; zero unless [`Altro::solve_widened`]).
+    pub(super) widening: Vec<f64>,
     pub(super) x: Vec<DVector<f64>>,
     pub(super) u: Vec<DVector<f64>>,
     pub(super) x_new: Vec<DVector<f64>>,
@@ -145,6 +148,7 @@ impl Altro {
             terminal_target: DVector::zeros(n),
             terminal_rows: Vec::new(),
             inflation: Vec::new(),
+            widening: Vec::new(),
             x: Vec::new(),
             u: Vec::new(),
             x_new: Vec::new(),
@@ -196,6 +200,11 @@ impl Altro {
         self.end_at_rest.then_some(&self.rest.u)
     }
 
+    /// `w_{k,·}`: the widening of each state bound at knot `k`.
+    pub(super) fn widening_at(&self, k: usize) -> &[f64] {
+        &self.widening[k * self.n..(k + 1) * self.n]
+    }
+
     /// Number of physical inputs `m`.
     pub fn input_dim(&self) -> usize {
         self.m
@@ -219,6 +228,7 @@ impl Altro {
             self.gain = vec![DMatrix::zeros(mc, n); cap];
             self.feedforward = vec![DVector::zeros(mc); cap];
             self.inflation = vec![0.0; cap];
+            self.widening = vec![0.0; cap * n];
             self.mc = mc;
             self.ws = super::ilqr::Workspace::new(n, mc);
         }
@@ -235,8 +245,25 @@ impl Altro {
     /// Solves one problem; the trajectory is then in [`Altro::states`] and
     /// [`Altro::controls`] (and [`Altro::terminal_input`] when it ends at rest).
     pub fn solve(&mut self, req: &SolveRequest<'_>) -> AltroOutcome {
+        self.solve_widened(req, &|_, _| 0.0)
+    }
+
+    /// [`Altro::solve`] with the state bounds of knot `k` widened by `widening(k, i) ≥ 0` in
+    /// coordinate `i` (`l_i − w ≤ x_i ≤ u_i + w`): a decaying tube's looser bounds later in
+    /// the plan (theory.md §8.3), the constraint set holding the tightest.
+    pub fn solve_widened(
+        &mut self,
+        req: &SolveRequest<'_>,
+        widening: &dyn Fn(usize, usize) -> f64,
+    ) -> AltroOutcome {
         let start = Instant::now();
         self.prepare(req);
+        let n = self.n;
+        for k in 0..=self.intervals {
+            for i in 0..n {
+                self.widening[k * n + i] = widening(k, i);
+            }
+        }
         let mut iterations = 0;
         let mut status = AltroStatus::MaxIterations;
         let mut outer = 0;

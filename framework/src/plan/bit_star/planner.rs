@@ -12,6 +12,7 @@ use super::steer::Steering;
 use super::tree::Tree;
 use crate::error::{Error, Result};
 use crate::limits;
+use crate::plan::TubeShape;
 use crate::plan::altro::{AltroPlanner, AltroSettings, rest_excluded_at_goal};
 use crate::plan::graph::SearchGraph;
 use crate::plan::observer::PlanObserver;
@@ -116,6 +117,7 @@ pub struct BitStarPlanner {
     settings: BitStarSettings,
     problem: Option<ProblemSettings>,
     end_at_rest: bool,
+    tube_shape: TubeShape,
     observers: Vec<Arc<dyn PlanObserver>>,
 }
 
@@ -127,6 +129,7 @@ impl BitStarPlanner {
             settings,
             problem: None,
             end_at_rest: false,
+            tube_shape: TubeShape::default(),
             observers: Vec::new(),
         })
     }
@@ -146,6 +149,14 @@ impl BitStarPlanner {
     #[must_use = "a builder returns the changed value"]
     pub fn with_observer(mut self, observer: Arc<dyn PlanObserver>) -> Self {
         self.observers.push(observer);
+        self
+    }
+
+    /// Which of a certificate's tubes an experiment hands it (`[planner] tube`, default
+    /// decaying; theory.md §8.3).
+    #[must_use = "a builder returns the changed value"]
+    pub fn with_tube_shape(mut self, shape: TubeShape) -> Self {
+        self.tube_shape = shape;
         self
     }
 
@@ -169,6 +180,10 @@ impl Planner for BitStarPlanner {
 
     fn problem_settings(&self) -> Option<&ProblemSettings> {
         self.problem.as_ref()
+    }
+
+    fn tube_shape(&self) -> TubeShape {
+        self.tube_shape
     }
 
     /// The longest edge the steering solves, `max(max_edge_length / nominal_speed,

@@ -1,4 +1,7 @@
 //! The BIT* loop (Gammell, Srinivasa, Barfoot 2015; theory.md §8.2) over planar samples.
+//! Each vertex carries its arrival time; an edge is steered and checked departing at its
+//! vertex's time, and a rewiring that moves a branch in time re-checks the branch's edges at
+//! their new times under a time-varying tube (theory.md §8.3).
 //!
 //! Samples are positions drawn uniformly from the informed set `{ĝ + ĥ < c_best}` (the
 //! ellipse with foci start and goal and major axis `v_nom c_best`, intersected with the
@@ -64,9 +67,24 @@ struct Sampler<'p, 'a> {
     rng: StdRng,
     template: DVector<f64>,
     region: crate::world::Region,
-    required: f64,
+    /// The vehicle radius and the sampling margin.
+    margins: (f64, f64),
+    /// The nominal speed of `ĝ`.
+    speed: f64,
     focus: (Point2<f64>, Point2<f64>),
     position: [usize; 2],
+}
+
+impl Sampler<'_, '_> {
+    /// The clearance a sample at `p` needs: the largest tube from the earliest time a path
+    /// can reach it, `ĝ(p) = ‖p − p_start‖/v_nom` (each edge lasts at least its length over
+    /// `v_nom`), on, plus the vehicle radius and the margin (`ρ + r_vehicle + margin` for a
+    /// constant tube). A sample that needs less can never be a vertex.
+    fn required(&self, p: Point2<f64>) -> f64 {
+        let earliest = (p - self.focus.0).norm() / self.speed;
+        let (r_v, margin) = self.margins;
+        self.problem.tube.max_over(earliest, f64::INFINITY) + r_v + margin
+    }
 }
 
 /// The BIT* loop (see the module doc): batches until the limits, vertex expansion, then the
@@ -85,7 +103,8 @@ pub(super) fn search(
         rng: StdRng::seed_from_u64(problem.seed),
         template: problem.start.clone(),
         region: *problem.world.bounds(),
-        required: problem.tube.max_radius() + problem.vehicle_radius + params.sample_margin,
+        margins: (problem.vehicle_radius, params.sample_margin),
+        speed: tree.speed,
         focus: (
             tree.nodes[tree.start].position,
             tree.nodes[tree.goal].position,
@@ -218,7 +237,11 @@ fn process_edge(
     }
     let d = tree.distance(v, x);
     let (from, to) = (tree.nodes[v].state.clone(), tree.nodes[x].state.clone());
-    let Some(edge) = steer.edge((v, x), &from, &to, d, Some(deadline)).cloned() else {
+    let start = tree.nodes[v].time;
+    let Some(edge) = steer
+        .edge((v, x), (&from, &to), d, start, Some(deadline))
+        .cloned()
+    else {
         return false;
     };
     let c = edge.cost;
@@ -226,7 +249,12 @@ fn process_edge(
         return false;
     }
     let was_vertex = tree.nodes[x].in_tree;
-    tree.connect(v, x, edge);
+    let shifted = tree.connect(v, x, edge);
+    recheck_shifted(tree, steer, &shifted);
+    if !tree.nodes[tree.goal].in_tree {
+        // The goal's branch no longer holds at its new times: no solution bounds the search.
+        q.c_best = f64::INFINITY;
+    }
     if !was_vertex {
         q.vertices.push(x);
     }
@@ -234,6 +262,32 @@ fn process_edge(
     q.edges
         .retain(|&(w, y)| y != x || tree.nodes[w].g + tree.c_hat(w, y) < gx);
     true
+}
+
+/// The descendants a rewiring moved in time (`shifted`, parents before children) keep their
+/// edges only if those pass the verification at their new departure times; a branch that
+/// fails is detached (its nodes become samples again). Nothing to check when the tube does
+/// not depend on time.
+fn recheck_shifted(tree: &mut Tree, steer: &Steering<'_, '_>, shifted: &[usize]) {
+    let varying = steer.problem.is_time_varying();
+    for &c in shifted {
+        let Some(p) = tree.nodes[c].parent.filter(|_| tree.nodes[c].in_tree) else {
+            continue;
+        };
+        let start = tree.nodes[p].time;
+        let holds = !varying
+            || tree.nodes[c]
+                .edge
+                .as_ref()
+                .is_some_and(|e| steer.passes(e, start));
+        if holds {
+            if let Some(e) = tree.nodes[c].edge.as_mut() {
+                e.start_time = start;
+            }
+        } else {
+            tree.disconnect(c);
+        }
+    }
 }
 
 fn vertex_key(tree: &Tree, v: usize) -> f64 {
@@ -293,9 +347,8 @@ fn expand(
 
 /// Adds `m` samples from the informed set; returns its measure `λ(X_f̂)`.
 fn sample_batch(tree: &mut Tree, sampler: &mut Sampler<'_, '_>, m: usize, c_best: f64) -> f64 {
-    let ((s, g), required, region) = (sampler.focus, sampler.required, sampler.region);
-    let ([ix, iy], problem) = (sampler.position, sampler.problem);
-    let (rng, template) = (&mut sampler.rng, &sampler.template);
+    let ((s, g), region) = (sampler.focus, sampler.region);
+    let [ix, iy] = sampler.position;
     let [w, h] = region.size();
     let box_area = w * h;
     let focal = (g - s).norm();
@@ -319,6 +372,7 @@ fn sample_batch(tree: &mut Tree, sampler: &mut Sampler<'_, '_>, m: usize, c_best
         tries += 1;
         let p = if ellipse {
             // Uniform in the unit disc, stretched and rotated onto the ellipse.
+            let rng = &mut sampler.rng;
             let (r, t) = (
                 rng.random::<f64>().sqrt(),
                 rng.random_range(0.0..std::f64::consts::TAU),
@@ -329,15 +383,17 @@ fn sample_batch(tree: &mut Tree, sampler: &mut Sampler<'_, '_>, m: usize, c_best
                 centre.y + dir.y * u + dir.x * v,
             )
         } else {
+            let rng = &mut sampler.rng;
             Point2::new(
                 rng.random_range(region.min[0]..region.max[0]),
                 rng.random_range(region.min[1]..region.max[1]),
             )
         };
-        if !region.contains(&p, required) || problem.world.clearance(&p) < required {
+        let required = sampler.required(p);
+        if !region.contains(&p, required) || sampler.problem.world.clearance(&p) < required {
             continue;
         }
-        let mut state = template.clone();
+        let mut state = sampler.template.clone();
         state[ix] = p.x;
         state[iy] = p.y;
         tree.push_sample(state, p);

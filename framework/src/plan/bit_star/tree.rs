@@ -1,6 +1,6 @@
 //! BIT*'s data (theory.md §8.2): one arena of nodes that are either tree vertices (finite
-//! cost-to-come `g_T`, a parent and the steered edge into them) or unconnected samples, with
-//! the admissible heuristics `ĝ`, `ĥ`, `ĉ` of time at the nominal speed.
+//! cost-to-come `g_T`, arrival time, a parent and the steered edge into them) or unconnected
+//! samples, with the admissible heuristics `ĝ`, `ĥ`, `ĉ` of time at the nominal speed.
 
 use nalgebra::{DVector, Point2};
 
@@ -13,6 +13,9 @@ pub(super) struct Node {
     pub position: Point2<f64>,
     /// Cost-to-come `g_T` (`∞` for a sample).
     pub g: f64,
+    /// Arrival time along the tree (s): the sum of the steered edges' durations from the
+    /// start (`∞` for a sample). A time-varying tube constrains each edge at these times.
+    pub time: f64,
     pub parent: Option<usize>,
     /// The edge from the parent.
     pub edge: Option<Edge>,
@@ -46,6 +49,7 @@ impl Tree {
             state,
             position,
             g,
+            time: g,
             parent: None,
             edge: None,
             children: Vec::new(),
@@ -94,6 +98,7 @@ impl Tree {
             state,
             position,
             g: f64::INFINITY,
+            time: f64::INFINITY,
             parent: None,
             edge: None,
             children: Vec::new(),
@@ -104,27 +109,39 @@ impl Tree {
     }
 
     /// Connects `x` under `v` through `edge` (removing its old parent edge), and updates the
-    /// cost-to-come of its descendants.
-    pub fn connect(&mut self, v: usize, x: usize, edge: Edge) {
+    /// cost-to-come and the arrival time of its descendants. Returns the descendants whose
+    /// arrival time changed (their edges were steered and checked at other times).
+    pub fn connect(&mut self, v: usize, x: usize, edge: Edge) -> Vec<usize> {
         if let Some(old) = self.nodes[x].parent {
             self.nodes[old].children.retain(|&c| c != x);
         }
         self.nodes[x].g = self.nodes[v].g + edge.cost;
+        self.nodes[x].time = self.nodes[v].time + edge.duration();
         self.nodes[x].parent = Some(v);
         self.nodes[x].edge = Some(edge);
         self.nodes[x].in_tree = true;
         self.nodes[v].children.push(x);
+        let mut shifted = Vec::new();
         let mut stack = self.nodes[x].children.clone();
         while let Some(c) = stack.pop() {
             let p = self.nodes[c].parent.expect("a child has a parent");
-            let cost = self.nodes[c].edge.as_ref().map_or(0.0, |e| e.cost);
+            let (cost, duration) = self.nodes[c]
+                .edge
+                .as_ref()
+                .map_or((0.0, 0.0), |e| (e.cost, e.duration()));
             self.nodes[c].g = self.nodes[p].g + cost;
+            let time = self.nodes[p].time + duration;
+            if time != self.nodes[c].time {
+                shifted.push(c);
+            }
+            self.nodes[c].time = time;
             stack.extend(self.nodes[c].children.iter().copied());
         }
+        shifted
     }
 
     /// Detaches `x` and its subtree from the tree, turning them back into samples.
-    fn disconnect(&mut self, x: usize) {
+    pub fn disconnect(&mut self, x: usize) {
         if let Some(p) = self.nodes[x].parent.take() {
             self.nodes[p].children.retain(|&c| c != x);
         }
@@ -132,6 +149,7 @@ impl Tree {
         while let Some(c) = stack.pop() {
             let node = &mut self.nodes[c];
             node.g = f64::INFINITY;
+            node.time = f64::INFINITY;
             node.in_tree = false;
             node.parent = None;
             node.edge = None;
