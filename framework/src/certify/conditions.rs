@@ -110,7 +110,7 @@ fn piecewise_constant(c: &TubeConstants, ts: f64, a_s: f64) -> Result<Derived> {
     };
     let e0 = error_at(0.0).0;
     let slope = error_at(1.0).0 - e0;
-    if !(slope < 1.0) {
+    if slope.is_nan() || slope >= 1.0 {
         return Err(Error::setting(
             "sample_period",
             format!(

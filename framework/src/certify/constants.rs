@@ -189,7 +189,7 @@ impl TubeConstants {
     /// (theory.md §6.8).
     pub fn feedback_rate_at(&self, input_error: f64, period: f64) -> f64 {
         let contraction = 1.0 - self.feedback_self_gain * period;
-        if !(contraction > 0.0) {
+        if contraction.is_nan() || contraction <= 0.0 {
             return f64::INFINITY;
         }
         (self.feedback_rate + self.feedback_input_gain * input_error) / contraction

@@ -272,9 +272,12 @@ fn write_gp_bound(dir: &Path, experiment: &Experiment, outcome: &ExperimentOutco
     })
 }
 
+/// `(data size, floor)` points of one figure's series.
+type Floors = Vec<(f64, f64)>;
+
 /// Per certificate (the prior at `N = 0`, then every batch), `(N, min(b, ρ))` and
 /// `(N, κ_P min(b, ρ))`: what `ρ(t)` and `ρ_position(t)` decay to.
-fn decaying_floors(outcome: &ExperimentOutcome) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+fn decaying_floors(outcome: &ExperimentOutcome) -> (Floors, Floors) {
     let c = &outcome.certificates;
     std::iter::once((0, &c.prior))
         .chain(c.batches.iter().map(|(n, cert)| (*n, cert)))

@@ -426,7 +426,7 @@ mod tests {
         .unwrap()
     }
 
-    fn watch<'a>(reference: &'a Trajectory, samples: &[(f64, [f64; 3])]) -> TubeRecord {
+    fn watch(reference: &Trajectory, samples: &[(f64, [f64; 3])]) -> TubeRecord {
         let mut m = TubeMonitor::new(reference, 1.0, decaying, None, [0, 1], 0.0, &[2])
             .with_directions(0.5, &[0.5, 0.5, 0.8])
             .with_capacity(samples.len());
