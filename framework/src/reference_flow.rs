@@ -8,9 +8,16 @@
 //! ẋ = F(x, u_d(t)) = f(x) + B(x)(u_d(t) + ν(x)),     x(t_0) = x_0,
 //! ```
 //!
-//! the learned model the planner planned with. [`ReferenceFlow::solve`] integrates it from the
-//! plan's first knot as one continuous solution (no restart at a knot, so no jump), by RK4
-//! (`numerics/rk4.rs`) on dense knots `τ_0 < τ_1 < … < τ_J`: each plan interval is cut into
+//! the learned model the planner planned with. [`ReferenceFlow::solve`] integrates it interval
+//! by interval from each plan knot, by RK4 (`numerics/rk4.rs`) on dense knots
+//! `τ_0 < τ_1 < … < τ_J`, and **anchors** it at the next knot: the defect
+//! `d_k = x_{k+1} − x(t_{k+1}⁻)`, the planner's own discretisation error (which its
+//! verification bounds; the largest is [`ReferenceFlow::solve_anchored`]'s second value), is
+//! spread linearly over the interval, `x_d(t) = x(t) + s d_k`, `s = (t − t_k)/(t_{k+1} − t_k)`.
+//! One solution from `x_0` alone would drift from the plan by the defects amplified by the
+//! model's instability (the upright cart-pole's runs all left their tubes tracking it). The
+//! result is continuous and meets every plan knot; its rate differs from the model's by at
+//! most `‖d_k‖/Δt_k + L‖d_k‖` (L a Lipschitz constant of the model). Each plan interval is cut into
 //! `n_k = ⌈(t_{k+1} − t_k)/h_max⌉` equal sub-steps, so every plan knot is a dense knot exactly
 //! and the held input switches exactly where the plan says. Every dense interval `j` stores
 //! its end states and the rates at both ends under its own held input,
@@ -92,6 +99,39 @@ impl TryFrom<FlowFile> for ReferenceFlow {
     }
 }
 
+/// Anchors plan interval `k` (dense knots `first..=last`) at the plan's knot `k + 1`: with
+/// the defect `d = x_{k+1} − x(t_{k+1}⁻)` (angles the short way, so the solution stays
+/// unwrapped), adds `s_j d` to the state at dense knot `j` (`s_j = (τ_j − t_k)/Δt_k`) and
+/// `d/Δt_k` to every rate of the interval, so the Hermite interpolant becomes
+/// `H + s(t)d` exactly (it reproduces linear functions). Returns `‖d‖`.
+fn spread_defect(
+    [states, start_rates, end_rates]: &mut [&mut DMatrix<f64>; 3],
+    (first, last): (usize, usize),
+    dense_times: &[f64],
+    plan: &Trajectory,
+    k: usize,
+    angles: &[usize],
+) -> f64 {
+    let (t0, t1) = (plan.times()[k], plan.times()[k + 1]);
+    let span = t1 - t0;
+    let mut size = 0.0;
+    for i in 0..states.nrows() {
+        let mut d = plan.states()[(i, k + 1)] - states[(i, last)];
+        if angles.contains(&i) {
+            d = wrap_angle(d);
+        }
+        size += d * d;
+        for j in first + 1..=last {
+            states[(i, j)] += (dense_times[j] - t0) / span * d;
+        }
+        for j in first..last {
+            start_rates[(i, j)] += d / span;
+            end_rates[(i, j)] += d / span;
+        }
+    }
+    f64::sqrt(size)
+}
+
 /// The workspaces of one model evaluation `F(x, u)`.
 struct Rates<'a> {
     model: &'a LearnedModel,
@@ -167,6 +207,17 @@ impl ReferenceFlow {
     /// dimensions differ from the plan's, a `max_step` that is not positive and finite, more
     /// than [`MAX_DENSE_KNOTS`] dense knots, or a solution that leaves the finite numbers.
     pub fn solve(plan: &Trajectory, model: &LearnedModel, max_step: f64) -> Result<Self> {
+        Self::solve_anchored(plan, model, max_step).map(|(flow, _)| flow)
+    }
+
+    /// [`ReferenceFlow::solve`] with the largest knot defect `max_k ‖x(t_{k+1}⁻) − x_{k+1}‖`
+    /// (angles wrapped): the gap between the model's solution from knot `k` and the plan's next
+    /// knot, which the last sub-step of each plan interval absorbs (module docs).
+    pub fn solve_anchored(
+        plan: &Trajectory,
+        model: &LearnedModel,
+        max_step: f64,
+    ) -> Result<(Self, f64)> {
         let system = model.system();
         let (n, m) = (plan.state_dim(), plan.input_dim());
         if system.state_dim() != n || system.input_dim() != m {
@@ -198,6 +249,8 @@ impl ReferenceFlow {
         dense_times.push(times[0]);
         states.set_column(0, &x);
         let mut j = 0;
+        let mut defect = 0.0f64;
+        let angles = system.angle_coordinates();
         for (k, &n_k) in steps.iter().enumerate() {
             u.copy_from(&plan.inputs().column(k));
             let h = (times[k + 1] - times[k]) / n_k as f64;
@@ -222,14 +275,26 @@ impl ReferenceFlow {
                     times[k] + (i + 1) as f64 * h
                 });
             }
+            let first = j - n_k;
+            let gap = spread_defect(
+                &mut [&mut states, &mut start_rates, &mut end_rates],
+                (first, j),
+                &dense_times,
+                plan,
+                k,
+                angles,
+            );
+            defect = defect.max(gap);
+            x.copy_from(&states.column(j));
         }
-        Self::from_parts(
+        let flow = Self::from_parts(
             dense_times,
             states,
             start_rates,
             end_rates,
             system.angle_coordinates().to_vec(),
-        )
+        )?;
+        Ok((flow, defect))
     }
 
     /// Number of dense knots `J + 1`.

@@ -146,32 +146,46 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
-/// The largest distance between `reference` and a continuous fine RK4 (`fine` steps per plan
-/// interval) from the plan's first knot, over the fine grid; and the largest gap between the
-/// reference's rate and the model's rate at the reference's state.
-fn gap_to_fine_rk4(plan: &Trajectory, reference: &Trajectory, fine: usize) -> (f64, f64) {
+/// Against a fine RK4 (`fine` steps per plan interval) restarted at every plan knot: the
+/// largest distance to `reference` and the largest gap between the reference's rate and the
+/// model's rate at the reference's state, both over the fine grid outside the last `window`
+/// seconds of each plan interval (where an anchored reference bends onto the next knot);
+/// the largest distance inside those windows; and the largest knot defect (the fine
+/// solution's end against the plan's next knot).
+fn gap_to_fine_rk4(
+    plan: &Trajectory,
+    reference: &Trajectory,
+    fine: usize,
+    window: f64,
+) -> (f64, f64, f64, f64) {
     let model = car_model();
     let (mut b, mut nu, mut f) = (DMatrix::zeros(4, 2), DVector::zeros(2), DVector::zeros(4));
     let (mut xd, mut rate, mut u) = (DVector::zeros(4), DVector::zeros(4), DVector::zeros(2));
-    let mut x: [f64; 4] = std::array::from_fn(|i| plan.states()[(i, 0)]);
-    let (mut state_gap, mut rate_gap) = (0.0f64, 0.0f64);
+    let (mut state_gap, mut rate_gap, mut bend_gap, mut defect) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let times = plan.times();
     for k in 0..plan.len() - 1 {
+        let mut x: [f64; 4] = std::array::from_fn(|i| plan.states()[(i, k)]);
         let uk = [plan.inputs()[(0, k)], plan.inputs()[(1, k)]];
         let h = (times[k + 1] - times[k]) / fine as f64;
         for i in 0..fine {
             let t = times[k] + i as f64 * h;
             reference.state_at(t, &mut xd);
-            state_gap = state_gap.max(distance(xd.as_slice(), &x));
             reference.rate_at(t, &mut rate);
             reference.input_at(t, &mut u);
             assert_eq!(u.as_slice(), &uk, "the held input at t = {t}");
             model.dynamics(&xd, &u, &mut b, &mut nu, &mut f);
-            rate_gap = rate_gap.max((&rate - &f).norm());
+            if t < times[k + 1] - window - 1e-12 {
+                state_gap = state_gap.max(distance(xd.as_slice(), &x));
+                rate_gap = rate_gap.max((&rate - &f).norm());
+            } else {
+                bend_gap = bend_gap.max(distance(xd.as_slice(), &x));
+            }
             x = rk4(&x, &uk, h);
         }
+        let next: Vec<f64> = plan.states().column(k + 1).iter().copied().collect();
+        defect = f64::max(defect, distance(&x, &next));
     }
-    (state_gap, rate_gap)
+    (state_gap, rate_gap, bend_gap, defect)
 }
 
 #[test]
@@ -180,14 +194,29 @@ fn the_reference_between_knots_matches_an_independent_rk4_of_the_model() {
     let model = car_model();
     for (max_step, rate_tolerance) in [(reference_step(1e-3), 1e-6), (0.01, 1e-5)] {
         let reference = Trajectory::model_solution(&plan, &model, max_step).unwrap();
-        let (state_gap, rate_gap) = gap_to_fine_rk4(&plan, &reference, 400);
+        let (state_gap, rate_gap, _, defect) = gap_to_fine_rk4(&plan, &reference, 400, 0.0);
+        // The anchored reference is the solution from each knot plus s·d_k: within the defect
+        // of it, and its rate within d_k/Δt_k (+ the Lipschitz part) of the model's.
         assert!(
-            state_gap <= 1e-6,
+            state_gap <= defect + 1e-9,
             "max_step {max_step}: the reference is {state_gap:e} from the model's solution"
         );
+        let shortest = plan
+            .times()
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(1.0, f64::min);
         assert!(
-            rate_gap <= rate_tolerance,
+            rate_gap <= rate_tolerance + 2.0 * defect / shortest,
             "max_step {max_step}: rate_at is {rate_gap:e} from f̄(x_d) + B u_d"
+        );
+        // The defect the flow reports is the fine solution's, to the RK4 error (the coarse
+        // RK4 knots of this plan are 4·10⁻⁷ from the model's solution).
+        let (_, reported) =
+            cl1::reference_flow::ReferenceFlow::solve_anchored(&plan, &model, max_step).unwrap();
+        assert!(
+            (reported - defect).abs() <= 1e-8 && defect > 1e-8,
+            "{reported:e} vs {defect:e}"
         );
         let flow = reference.flow().unwrap();
         assert!(flow.max_interval() <= max_step * (1.0 + 1e-12));
@@ -199,7 +228,7 @@ fn the_reference_between_knots_matches_an_independent_rk4_of_the_model() {
         );
     }
     // The oracle can fail: the linear interpolation of the same plan is far from the model.
-    let (linear_gap, linear_rate_gap) = gap_to_fine_rk4(&plan, &plan, 400);
+    let (linear_gap, linear_rate_gap, _, _) = gap_to_fine_rk4(&plan, &plan, 400, 0.0);
     assert!(
         linear_gap > 1e-4 && linear_rate_gap > 0.1,
         "{linear_gap:e} {linear_rate_gap:e}"
@@ -376,7 +405,7 @@ fn reference_gaps(plan: &Trajectory, model: &LearnedModel, period: f64) -> Vec<(
         "before: chord error, position",
         "before: velocity mismatch max ‖f̄(x_lin) + B u_d − slope‖",
         "before: velocity mismatch at the knots",
-        "after: max ‖x_d − fine RK4‖ (continuous from x_0)",
+        "after: max ‖x_d − fine RK4‖ (one solution from x_0: drift, not error)",
         "after: the same, position",
         "after: max ‖rate_at − (f̄(x_d) + B u_d)‖",
         "after: max over knots ‖x_d(t_k) − x_k‖ (planner's discretisation)",
@@ -384,6 +413,13 @@ fn reference_gaps(plan: &Trajectory, model: &LearnedModel, period: f64) -> Vec<(
     ];
     let flow = reference.flow().unwrap();
     let mut rows: Vec<(String, f64)> = names.iter().map(|s| s.to_string()).zip(fig).collect();
+    let (_, defect) =
+        cl1::reference_flow::ReferenceFlow::solve_anchored(plan, model, reference_step(period))
+            .unwrap();
+    rows.push((
+        "after: largest knot defect the anchoring absorbs".into(),
+        defect,
+    ));
     rows.push(("plan knots".into(), plan.len() as f64));
     rows.push(("dense knots".into(), flow.len() as f64));
     rows.push(("plan duration (s)".into(), plan.duration()));

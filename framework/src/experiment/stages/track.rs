@@ -2,9 +2,10 @@
 //! and L1 design), then the Monte Carlo runs of every solved plan on a rayon pool, collected
 //! in order so that the outcome does not depend on the number of threads.
 //!
-//! The tracker follows the plan as planned (knots, linear between them). The model's solution
-//! under the held input ([`Trajectory::model_solution`], theory.md §8.5) is not tracked yet:
-//! open loop, it drifts away from an unstable plan (every cart-pole run left its tube).
+//! The reference a solved plan's tracker follows is the solution of the mode's model under the
+//! plan's held input, anchored at the plan's knots ([`Trajectory::model_solution`], theory.md
+//! §8.5), built once per mode at the control period ([`reference_step`]): the controller, the
+//! tube monitor and the run CSVs all read that one reference.
 
 use rayon::prelude::*;
 
@@ -17,6 +18,8 @@ use super::{Learned, Planned, PlannedMode, timed};
 use crate::certify::{LawParameters, PlanBounds, TubeCertificate};
 use crate::error::{Error, Result};
 use crate::l1::Law;
+use crate::reference_flow::reference_step;
+use crate::trajectory::Trajectory;
 
 /// The tracked experiment: every mode with its runs and its kept traces.
 #[derive(Debug)]
@@ -117,6 +120,11 @@ pub(crate) fn mode_runs(
     let certified = &planned.certified;
     let certificates = &certified.certificates;
     let inputs = learning_inputs(experiment);
+    // The period `monte_carlo::simulate_run` runs the loop at.
+    let period = experiment
+        .controller
+        .as_ref()
+        .map_or(1e-3, |c| c.control_period);
     planned
         .modes
         .iter()
@@ -129,9 +137,16 @@ pub(crate) fn mode_runs(
                 plan_tube,
                 plan,
             } = p;
-            let reference = plan.trajectory.clone();
+            let reference = if plan.status.is_solved() {
+                Trajectory::model_solution(&plan.trajectory, model, reference_step(period))?
+            } else {
+                plan.trajectory.clone()
+            };
+            // The plan's bounds and those of the reference that is tracked.
             let within_assumed_bounds = !plan.status.is_solved()
-                || PlanBounds::of(&plan.trajectory, model, &inputs).within(&certified.assumed);
+                || PlanBounds::of(&plan.trajectory, model, &inputs)
+                    .max(PlanBounds::of(&reference.dense_knots()?, model, &inputs))
+                    .within(&certified.assumed);
             let (certificate, bound, l1) = match mode {
                 Mode::Ccm | Mode::CcmOwnPlan => (
                     None,
