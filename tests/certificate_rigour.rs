@@ -47,7 +47,7 @@ fn assert_scope(doc: &Value) {
             assert!(p.contains(needle), "{p}");
         }
         assert_eq!(c["rigorous_means"], cl1::certify::RIGOROUS_MEANS);
-        let terms = &c["solution"]["derived"]["sampled_data"];
+        let terms = &c["derived"]["sampled_data"];
         for name in [
             "predictor_hold",
             "feedback_hold",

@@ -87,14 +87,15 @@ fn the_best_design_is_feasible_and_no_smaller_candidate_is() {
             assert!(f.prior.rho >= best.prior.rho, "{cand:?}");
         }
     }
-    // The shipped setting (1 kHz, ω = 300) is one of the candidates: README's 0.4603 m.
+    // The shipped setting (1 kHz, ω = 300) is one of the candidates: README's 0.4535 m (the
+    // sampled-data tube of theory.md §6.8).
     let shipped = search
         .candidates
         .iter()
         .find(|c| c.rate_hz == 1000.0 && (c.omega - 300.0).abs() < 1e-9)
         .unwrap();
     let rho = shipped.outcome.as_ref().unwrap().prior.rho;
-    assert!((rho - 0.4603).abs() < 5e-5, "{rho}");
+    assert!((rho - 0.4535).abs() < 5e-5, "{rho}");
 
     // Through the binary: the printed lines, set in a copy of the world, certify with the
     // predicted ρ for mode cl1.

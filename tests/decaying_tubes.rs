@@ -148,8 +148,9 @@ fn kappa(directions: &Value) -> (f64, Vec<f64>) {
 #[test]
 fn the_sampled_tube_is_never_below_the_closed_form_between_samples() {
     for (world, last_expected) in [
-        // The table: the decaying bound at the last sample, cl1 / N = 25 / N = 100.
-        ("worlds/dubins_forest.toml", Some([0.069, 0.024, 0.017])),
+        // The decaying bound at the last sample, cl1 / N = 25 / N = 100 (the sampled-data tube
+        // of theory.md §6.8; the table had 0.069 / 0.024 / 0.017 in continuous time).
+        ("worlds/dubins_forest.toml", Some([0.061, 0.023, 0.018])),
         ("worlds/quadrotor_bugtrap.toml", None),
     ] {
         let (doc, _) = certify(&[world]);

@@ -193,6 +193,9 @@ fn empty_room_quadrotor(runs: usize) -> String {
                 l if l.starts_with("initial_error = ") => {
                     format!("{l}\ninitial_error_draw = \"mixed\"")
                 }
+                // The hop's faster plan raises the held feedback's rate: ζ_Ts = 0.187 at 4 kHz
+                // (theory.md §6.8), so ρ_a is the smallest multiple of 0.02 above it.
+                l if l.starts_with("rho_a = ") => "rho_a = 0.20".to_string(),
                 l if l.starts_with("file = \"metrics/") => {
                     l.replace("metrics", metrics.to_str().unwrap())
                 }

@@ -99,6 +99,21 @@ impl TryFrom<FlowFile> for ReferenceFlow {
     }
 }
 
+/// `(n, m)` of `plan`, which `model` must share.
+fn same_dimensions(plan: &Trajectory, model: &LearnedModel) -> Result<(usize, usize)> {
+    let system = model.system();
+    let (n, m) = (plan.state_dim(), plan.input_dim());
+    if system.state_dim() != n || system.input_dim() != m {
+        return Err(Error::Trajectory(format!(
+            "a {n}-state, {m}-input plan cannot follow the model of `{}` ({} states, {} inputs)",
+            system.name(),
+            system.state_dim(),
+            system.input_dim()
+        )));
+    }
+    Ok((n, m))
+}
+
 /// Anchors plan interval `k` (dense knots `first..=last`) at the plan's knot `k + 1`: with
 /// the defect `d = x_{k+1} − x(t_{k+1}⁻)` (angles the short way, so the solution stays
 /// unwrapped), adds `s_j d` to the state at dense knot `j` (`s_j = (τ_j − t_k)/Δt_k`) and
@@ -219,15 +234,7 @@ impl ReferenceFlow {
         max_step: f64,
     ) -> Result<(Self, f64)> {
         let system = model.system();
-        let (n, m) = (plan.state_dim(), plan.input_dim());
-        if system.state_dim() != n || system.input_dim() != m {
-            return Err(Error::Trajectory(format!(
-                "a {n}-state, {m}-input plan cannot follow the model of `{}` ({} states, {} inputs)",
-                system.name(),
-                system.state_dim(),
-                system.input_dim()
-            )));
-        }
+        let (n, m) = same_dimensions(plan, model)?;
         let times = plan.times();
         let steps = substeps(plan, max_step)?;
         let total: usize = steps.iter().sum();

@@ -319,8 +319,6 @@ fn sampled_pinv_jacobian(
 struct FeedbackRates {
     /// `(D, r, g, G)` per pair, sorted by `D`.
     pairs: Vec<(f64, f64, f64, f64)>,
-    /// The Euclidean radius the pairs were drawn within.
-    radius: f64,
 }
 
 impl FeedbackRates {
@@ -391,12 +389,7 @@ impl FeedbackRates {
             pairs.push((energy.sqrt(), rate, along, full));
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        Self { pairs, radius }
-    }
-
-    /// The Euclidean radius the pairs cover.
-    fn radius(&self) -> f64 {
-        self.radius
+        Self { pairs }
     }
 
     /// `1.1·(max r, max g, max G)` over the pairs with `D ≤ distance` (at least five).
@@ -441,11 +434,14 @@ pub(super) struct HeldValues {
 }
 
 /// The sampled-data constants as a function of `ρ` (theory.md §6.8): [`HoldConstants`] once,
-/// the feedback-rate pairs drawn within twice the first radius asked for and again whenever
-/// `ρ` outgrows them.
+/// the feedback-rate pairs drawn within `2·2^⌈log₂ ρ⌉` (a power of two at least `2ρ`) and kept
+/// per power, so the constants at `ρ` do not depend on which `ρ` were asked before (the design
+/// search and `cl1 certify` agree). They may jump where `ρ` crosses a power of two, and a
+/// fixed point that straddles one does not settle (the certificate is then refused).
 pub(super) struct HeldTerms<'a> {
     hold: HoldConstants,
-    rates: Option<FeedbackRates>,
+    /// `(⌈log₂ ρ⌉, pairs)` drawn so far.
+    rates: Vec<(i32, FeedbackRates)>,
     metric: &'a Metric,
     model: &'a LearnedModel,
     set: &'a Bounds,
@@ -477,7 +473,7 @@ impl<'a> HeldTerms<'a> {
         p.set("predictor_hold_slope", Method::Derived);
         Self {
             hold,
-            rates: None,
+            rates: Vec::new(),
             metric: i.metric,
             model: i.model,
             set: i.set,
@@ -493,18 +489,24 @@ impl<'a> HeldTerms<'a> {
     /// The constants at `ρ` (Riemannian distance `distance = √α̲ρ`, feedback bound
     /// `u_feedback`).
     pub(super) fn at(&mut self, rho: f64, distance: f64, u_feedback: f64) -> HeldValues {
-        if self.rates.as_ref().is_none_or(|r| r.radius() < rho) {
-            self.rates = Some(FeedbackRates::draw(
-                self.metric,
-                self.model,
-                self.set,
-                self.directions.as_ref(),
-                self.input_norm,
-                2.0 * rho.max(1e-3),
-                self.seed,
-            ));
-        }
-        let feedback = self.rates.as_ref().map_or([0.0; 3], |r| r.at(distance));
+        let power = rho.max(1e-3).log2().ceil() as i32;
+        let index = match self.rates.iter().position(|(p, _)| *p == power) {
+            Some(i) => i,
+            None => {
+                let pairs = FeedbackRates::draw(
+                    self.metric,
+                    self.model,
+                    self.set,
+                    self.directions.as_ref(),
+                    self.input_norm,
+                    2.0 * 2f64.powi(power),
+                    self.seed,
+                );
+                self.rates.push((power, pairs));
+                self.rates.len() - 1
+            }
+        };
+        let feedback = self.rates[index].1.at(distance);
         let (base, slope) = self.hold.predictor_hold_coefficients(
             self.input_effect.as_deref(),
             self.input_norm,

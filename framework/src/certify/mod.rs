@@ -2,9 +2,11 @@
 //! guarantees, the conditions on the filter bandwidth `ω` and the adaptation rate `Γ` (or
 //! sample period `T_s`), the decaying ultimate bound, and the [`TubeCertificate`].
 //!
-//! The guarantee is the continuous-time one (theory.md §0): a certificate is "rigorous" when
-//! every constant of that argument is proven, which does not yet cover the sampled-data loop
-//! as it runs ([`UNCOUNTED`]); its probability is over the GP model of `h` ([`PROBABILITY`]).
+//! The guarantee (theory.md §0) covers the sampled-data loop as it runs for the
+//! piecewise-constant law (§6.8, [`SAMPLED_DATA_TERMS`] counted) and the continuous-time loop
+//! for the projection law; a certificate is "rigorous" when every constant of its argument is
+//! proven, steps not yet proven excepted ([`UNCOUNTED`]); its probability is over the GP
+//! model of `h` ([`PROBABILITY`]).
 
 mod certificate;
 mod conditions;

@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 
 /// The sampled-data terms of a piecewise-constant certificate, as `certificate.json` records
-/// them (`solution.derived.sampled_data`).
+/// them (`derived.sampled_data`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SampledDataTerms {
     /// The control period `T` (s).
