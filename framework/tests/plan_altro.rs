@@ -336,6 +336,25 @@ fn a_decaying_tube_is_kept_clear_at_each_time() {
         let c = case.exp.world.clearance(&p);
         assert!(c >= tube.radius_at(*t) + r_v, "knot {k}: clearance {c}");
     }
+    // Between the knots too, along what the controller tracks: the model's solution under the
+    // held input (anchored at the knots, theory.md §8.5), 40 points per interval, against the
+    // world's clearance at each point's own time (an independent check of the inflation).
+    let reference = cl1::Trajectory::model_solution(&plan.trajectory, &case.model, 1e-3).unwrap();
+    let mut x = nalgebra::DVector::zeros(plan.trajectory.state_dim());
+    let mut worst = f64::INFINITY;
+    for w in times.windows(2) {
+        for j in 0..40 {
+            let t = w[0] + (w[1] - w[0]) * j as f64 / 40.0;
+            reference.state_at(t, &mut x);
+            let c = case.exp.world.clearance(&system.position(&x));
+            worst = worst.min(c - tube.radius_at(t) - r_v);
+        }
+    }
+    assert!(
+        worst >= -1e-6,
+        "between knots: clearance short by {}",
+        -worst
+    );
 }
 
 #[test]
