@@ -147,9 +147,13 @@ fn an_infeasible_certificate_after_an_unsolved_plan_names_the_plan() {
         "short.toml",
         &format!("{}horizon = 1.0{}", &text[..at], &text[end..]),
     );
+    // ρ_a = 0.05 lies between the sampled-data ζ_Ts with the plan's u_d (0.033, the shipped
+    // world) and with the input box's norm (0.066): the fallback alone makes it infeasible.
     let out = cl1(&[
         "certify",
         world.to_str().unwrap(),
+        "--rho-a",
+        "0.05",
         "--out",
         dir.path().join("c").to_str().unwrap(),
     ]);

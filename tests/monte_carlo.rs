@@ -108,6 +108,19 @@ fn assert_all_in_tube(r: &Value, min_runs: usize) {
         );
         assert_eq!(s["saturated_steps"], 0, "{}: {s}", m["label"]);
         assert_eq!(s["runs_with_uub_violations"], 0, "{}: {s}", m["label"]);
+        // Nor a decaying tube, in any direction (issue 30): ρ(t), ρ_position(t), every ρ_i(t).
+        for key in [
+            "runs_with_decaying_violations",
+            "runs_with_decaying_position_violations",
+            "runs_with_decaying_coordinate_violations",
+            "runs_outside_a_decaying_tube",
+        ] {
+            assert_eq!(s[key], 0, "{key} of {}: {s}", m["label"]);
+        }
+        assert!(
+            s["max_position_error_over_decaying"].as_f64().unwrap() < 1.0,
+            "{s}"
+        );
         // No run left a tube: the 95 % upper bound on the violation probability is
         // 1 − 0.05^{1/n} (about 3/n).
         assert_eq!(s["runs_outside_a_tube"], 0, "{}: {s}", m["label"]);

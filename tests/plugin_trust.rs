@@ -176,8 +176,8 @@ fn check_validates_the_rest_of_an_untrusted_world_and_opens_none_of_it() {
     // as for a trusted world, even in sections validated after the (stand-in) system.
     for (from, to, field) in [
         (
-            "plant_step = 0.001",
-            "plant_step = -0.001",
+            "plant_step = 0.0005",
+            "plant_step = -0.0005",
             "simulation.plant_step",
         ),
         ("runs = 10", "runs = 0", "experiment.runs"),
