@@ -12,13 +12,8 @@ use serde_json::Value;
 
 /// The steps no certificate counts yet, as `certificate.json` names them and as the command
 /// line prints them (pinned here: a change of wording must be deliberate).
-const UNCOUNTED: [(&str, &str); 4] = [
+const UNCOUNTED: [(&str, &str); 2] = [
     ("reference_between_knots", "reference between knots"),
-    (
-        "energy_quadrature",
-        "energy upper bound (the quadrature where none is found)",
-    ),
-    ("geodesic_box", "geodesic points in the proven box"),
     ("rounding", "rounding margins"),
 ];
 

@@ -103,6 +103,9 @@ fn the_forest_reproduces_fig4() {
         // law always used a geodesic, as the certificate assumes.
         assert_eq!(s["geodesic_capped"], 0, "{label}: {s}");
         assert_eq!(s["geodesic_capped_poor_quality"], 0, "{label}: {s}");
+        // Every curve the law used was shown to stay in the tube set, with a proven energy.
+        assert_eq!(s["geodesic_unproven_energy"], 0, "{label}: {s}");
+        assert_eq!(s["geodesic_outside_proven_set"], 0, "{label}: {s}");
         assert!(m["rho_position"].as_f64().unwrap() < m["rho"].as_f64().unwrap());
         // The run's certificate covers the sampled-data loop; only the held feedback's rates
         // are sampled (theory.md §6.8), so it is not rigorous and names them.
@@ -197,7 +200,7 @@ fn the_forest_reproduces_fig4() {
     // The rigour lines say what is proven, for which controller and under which model.
     assert!(
         table.contains(
-            "certificate: not rigorous; sampled: feedback_input_gain (sampled), feedback_rate (sampled), feedback_self_gain (sampled); probability 1 − δ under the GP model of h with known hyperparameters (Assumption 4)\n  covering the sampled-data loop (predictor hold, feedback hold, filter delay counted, theory.md §6.8); not yet proven: reference between knots, energy upper bound (the quadrature where none is found), geodesic points in the proven box, rounding margins"
+            "certificate: not rigorous; sampled: feedback_input_gain (sampled), feedback_rate (sampled), feedback_self_gain (sampled); probability 1 − δ under the GP model of h with known hyperparameters (Assumption 4)\n  covering the sampled-data loop (predictor hold, feedback hold, filter delay counted, theory.md §6.8); not yet proven: reference between knots, rounding margins"
         ),
         "{table}"
     );
@@ -207,13 +210,13 @@ fn the_forest_reproduces_fig4() {
         assert_eq!(c["rigorous"], false, "{c}");
         assert_eq!(c["covers"], "sampled_data", "{c}");
         let uncounted = c["uncounted"].as_array().unwrap();
-        for term in [
-            "reference_between_knots",
-            "energy_quadrature",
-            "geodesic_box",
-            "rounding",
-        ] {
+        for term in ["reference_between_knots", "rounding"] {
             assert!(uncounted.iter().any(|u| u == term), "{term}: {c}");
+        }
+        // Counted since the controller keeps its curves in the tube set (theory.md §4.7,
+        // "Where the curve runs").
+        for term in ["energy_quadrature", "geodesic_box"] {
+            assert!(!uncounted.iter().any(|u| u == term), "{term}: {c}");
         }
         assert!(
             c["probability"]
@@ -570,6 +573,8 @@ fn the_bug_trap_reproduces_fig5() {
         // BFGS descent continues at the next step), but every curve the law used passed the
         // geodesic-quality check.
         assert_eq!(s["geodesic_capped_poor_quality"], 0, "{label}: {s}");
+        assert_eq!(s["geodesic_unproven_energy"], 0, "{label}: {s}");
+        assert_eq!(s["geodesic_outside_proven_set"], 0, "{label}: {s}");
         assert_eq!(s["collisions"], 0, "{label}: {s}");
         assert_eq!(s["reached_goal"], 4, "{label}: {s}");
     }

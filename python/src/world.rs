@@ -302,7 +302,7 @@ impl World {
     /// `covers` is `"sampled_data"` for the piecewise-constant law (the loop as it runs, with
     /// its predictor hold, feedback hold and filter delay counted) and `"continuous_time"` for
     /// the projection law; `uncounted` names the proof steps not yet proven (reference between
-    /// knots, energy quadrature, geodesic box, rounding); `probability` says that 1 − δ is
+    /// knots, rounding); `probability` says that 1 − δ is
     /// over the GP model of h with known hyperparameters (Assumption 4).
     #[pyo3(signature = (epsilon = None, rho_a = None, suprema = None))]
     fn certify<'py>(

@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use nalgebra::DVector;
 
-use super::geodesic::{GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus};
+use super::geodesic::{GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus, ProvenSet};
 use super::law::{CcmLaw, QpStatus};
 use super::metric::Metric;
 use crate::error::{Error, Result};
@@ -87,6 +87,11 @@ impl CcmController {
     /// Geodesic counters (solves, poor quality, fallbacks, capped solves, evaluations).
     pub fn geodesic_stats(&self) -> GeodesicStats {
         self.geodesic.stats()
+    }
+    /// Keeps every step's curve in the set the certificate's constants are proven on
+    /// ([`GeodesicSolver::set_proven_set`]; theory.md §4.7, "Where the curve runs").
+    pub fn set_proven_set(&mut self, set: Option<ProvenSet>) -> Result<()> {
+        self.geodesic.set_proven_set(set)
     }
     /// The QP status of the last step (with input bounds only).
     pub fn qp_status(&self) -> Option<QpStatus> {

@@ -93,7 +93,9 @@ pub enum GeodesicStatus {
     Converged,
     /// Converged, but the speed is not constant enough (degree too low for this pair).
     PoorQuality,
-    /// Failed; the straight line is used instead.
+    /// Failed, or the curve's energy could not be bounded or the curve was not shown to stay
+    /// in the proven set ([`GeodesicStats::proof_fallbacks`]): the straight line is used
+    /// instead.
     Fallback,
     /// The evaluation budget of [`GeodesicSolver::solve_within`] ran out before the gradient
     /// test passed: the best curve found is kept (energy at most the warm start's, at least
@@ -123,17 +125,39 @@ pub struct GeodesicStats {
     pub iterations: u64,
     /// Energy evaluations in total.
     pub evaluations: u64,
-    /// Solves whose curve's energy could not be bounded ([`GeodesicSolver::energy_bound`]
-    /// infinite: no lower matrix positive definite on some piece, even at the finest
-    /// subdivision); the law then uses the quadrature, which is not shown to be an upper bound.
+    /// Solves whose law energy is not proven: no bound of the curve's energy was found
+    /// ([`GeodesicSolver::energy_bound`] infinite: no lower matrix positive definite on some
+    /// piece, even at the finest subdivision) and no proven set gave `ᾱ‖x − x_d‖²` for the
+    /// straight line; the law then uses the quadrature, which is not shown to be an upper
+    /// bound. Zero while a proven set is given and both end points lie in it.
     pub unbounded: u64,
-    /// Solves whose curve was not shown to stay in the proven set
-    /// ([`GeodesicSolver::set_proven_set`]; theory.md §4.7, "Where the curve runs"): some
-    /// piece's enclosure of a non-angle coordinate left it. Zero when no set is given.
+    /// Solves whose final curve (after a [`proof_fallbacks`](Self::proof_fallbacks) one, the
+    /// straight line) was not shown to stay in the proven set
+    /// ([`GeodesicSolver::set_proven_set`]; theory.md §4.7, "Where the curve runs"): an end
+    /// point lies outside it. Zero when no set is given.
     pub outside_proven_set: u64,
+    /// Solves whose descended curve was replaced by the straight line because its energy
+    /// could not be bounded or it was not shown to stay in the proven set (theory.md §4.7,
+    /// "Where the curve runs"). Only with a proven set.
+    #[serde(default)]
+    pub proof_fallbacks: u64,
+    /// Of the solves on the straight line, those whose law energy is `ᾱ‖x − x_d‖²` (the line
+    /// lies in the proven set, where `M ⪯ ᾱI`) because the piecewise bound failed for it too.
+    #[serde(default)]
+    pub alpha_bounds: u64,
     /// The largest `E_bound/E_quadrature − 1` over the solves, in parts per 10⁹ (rounded up;
     /// saturating): how far above the descent's quadrature the energy the law uses was.
     pub bound_excess_ppb_max: u64,
+}
+
+/// The set on which a certificate's constants are proven (its tube set 𝕏) and the bound
+/// `M ⪯ ᾱI` there: what [`GeodesicSolver::set_proven_set`] keeps the law's curves in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProvenSet {
+    /// The box (angle coordinates are not checked).
+    pub bounds: Bounds,
+    /// `ᾱ ≥ sup λ_max(M)` over the box.
+    pub alpha_upper: f64,
 }
 
 /// The geodesic solver with its preallocated workspace.
@@ -166,7 +190,7 @@ pub struct GeodesicSolver {
     pub(super) energy: f64,
     pub(super) bound: EnergyBound,
     pub(super) energy_bound: f64,
-    pub(super) proven: Option<Bounds>,
+    pub(super) proven: Option<ProvenSet>,
     pub(super) inside: Option<bool>,
     pub(super) warm: bool,
     pub(super) status: GeodesicStatus,
@@ -318,15 +342,32 @@ impl GeodesicSolver {
     }
 
     /// Bounds the energy of the solve's final curve from above (`energy_bound.rs`), keeps
-    /// `max(bound, quadrature)`, checks the curve against the proven set and counts.
+    /// `max(bound, quadrature)`, checks the curve against the proven set and counts. With a
+    /// proven set, a curve that is not shown to stay in it or whose energy has no bound is
+    /// replaced by the straight line (theory.md §4.7, "Where the curve runs"), whose energy is
+    /// at most `ᾱ‖x − x_d‖²` where the piecewise bound fails for it too.
     fn bound_curve(&mut self, metric: &Metric) {
-        self.load_coefficients(false);
-        let bound = self.bound.compute(metric, &self.coeffs);
-        self.energy_bound = if bound.is_finite() && self.energy.is_finite() {
-            bound.max(self.energy)
-        } else {
-            f64::INFINITY
-        };
+        self.bound_this_curve(metric);
+        if let Some(alpha_upper) = self.proven.as_ref().map(|p| p.alpha_upper) {
+            let proven = self.energy_bound.is_finite() && self.inside == Some(true);
+            if !proven && self.z.iter().any(|&z| z != 0.0) {
+                self.z.fill(0.0);
+                self.reset_inverse_hessian(1.0);
+                self.energy = self.evaluate(metric, false, false);
+                self.stats.evaluations += 1;
+                self.warm = false;
+                self.status = GeodesicStatus::Fallback;
+                self.stats.proof_fallbacks += 1;
+                self.bound_this_curve(metric);
+            }
+            if !self.energy_bound.is_finite() && self.inside == Some(true) {
+                let chord: f64 = (0..self.n)
+                    .map(|i| (self.x_end[i] - self.x_start[i]).powi(2))
+                    .sum();
+                self.energy_bound = (alpha_upper * chord).max(self.energy);
+                self.stats.alpha_bounds += 1;
+            }
+        }
         if !self.energy_bound.is_finite() {
             self.stats.unbounded += 1;
         } else if self.energy > 0.0 {
@@ -334,28 +375,51 @@ impl GeodesicSolver {
             // `as` saturates: a huge ratio records u64::MAX.
             self.stats.bound_excess_ppb_max = self.stats.bound_excess_ppb_max.max(ppb as u64);
         }
-        self.inside = self
-            .proven
-            .as_ref()
-            .map(|set| self.bound.inside(set, &self.angles));
         if self.inside == Some(false) {
             self.stats.outside_proven_set += 1;
         }
     }
 
-    /// The set on which the certificate's constants are proven (theory.md §4.7, "Where the
-    /// curve runs"): every later solve checks that its curve stays in it (angle coordinates
-    /// excepted, and the unbounded sides of the set) and counts the solves whose curve is not
-    /// shown to ([`GeodesicStats::outside_proven_set`]). `None` stops the check.
-    pub fn set_proven_set(&mut self, set: Option<Bounds>) -> Result<()> {
-        if let Some(b) = &set
-            && b.dim() != self.n
-        {
-            return Err(Error::Dimension {
-                what: "the geodesic's proven set".into(),
-                expected: self.n,
-                got: b.dim(),
-            });
+    /// The energy bound of the current curve (`+∞` when none is found) and whether it lies
+    /// in the proven set.
+    fn bound_this_curve(&mut self, metric: &Metric) {
+        self.load_coefficients(false);
+        let bound = self.bound.compute(metric, &self.coeffs);
+        self.energy_bound = if bound.is_finite() && self.energy.is_finite() {
+            bound.max(self.energy)
+        } else {
+            f64::INFINITY
+        };
+        self.inside = self
+            .proven
+            .as_ref()
+            .map(|set| self.bound.inside(&set.bounds, &self.angles));
+    }
+
+    /// The set on which the certificate's constants are proven, with `ᾱ` there (theory.md
+    /// §4.7, "Where the curve runs"): every later solve checks that its curve stays in it
+    /// (angle coordinates excepted, and the unbounded sides of the set), replaces a curve
+    /// that is not shown to, or whose energy has no bound, by the straight line, and counts
+    /// ([`GeodesicStats::proof_fallbacks`], [`GeodesicStats::outside_proven_set`]). `None`
+    /// stops the check.
+    pub fn set_proven_set(&mut self, set: Option<ProvenSet>) -> Result<()> {
+        if let Some(p) = &set {
+            if p.bounds.dim() != self.n {
+                return Err(Error::Dimension {
+                    what: "the geodesic's proven set".into(),
+                    expected: self.n,
+                    got: p.bounds.dim(),
+                });
+            }
+            if !(p.alpha_upper.is_finite() && p.alpha_upper > 0.0) {
+                return Err(Error::setting(
+                    "alpha_upper",
+                    format!(
+                        "the proven set's ᾱ must be a positive number, got {}",
+                        p.alpha_upper
+                    ),
+                ));
+            }
         }
         self.proven = set;
         Ok(())

@@ -56,6 +56,7 @@ pub use feedback_gain::{
 };
 pub use geodesic::{
     DEFAULT_STEP_EVALUATIONS, GeodesicSettings, GeodesicSolver, GeodesicStats, GeodesicStatus,
+    ProvenSet,
 };
 pub use law::{CcmLaw, QpStatus};
 pub use metric::{Metric, MetricWorkspace};

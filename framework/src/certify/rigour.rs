@@ -68,13 +68,8 @@ pub const SAMPLED_DATA_TERMS: [(&str, &str); 3] = [
 
 /// The steps between the argument and the controller that runs which no certificate counts
 /// yet (`certificate.json`'s `"uncounted"`; theory.md §6.6 (h)), with their words.
-pub const UNCOUNTED: [(&str, &str); 4] = [
+pub const UNCOUNTED: [(&str, &str); 2] = [
     ("reference_between_knots", "reference between knots"),
-    (
-        "energy_quadrature",
-        "energy upper bound (the quadrature where none is found)",
-    ),
-    ("geodesic_box", "geodesic points in the proven box"),
     ("rounding", "rounding margins"),
 ];
 

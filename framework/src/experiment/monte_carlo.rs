@@ -16,7 +16,7 @@ use rand::{RngExt, SeedableRng};
 use super::mode_tube::ModeTube;
 use super::results::RunResult;
 use super::{Experiment, InitialErrorDraw};
-use crate::ccm::{CcmController, GeodesicSettings, Metric};
+use crate::ccm::{CcmController, GeodesicSettings, Metric, ProvenSet};
 use crate::certify::DecayingTube;
 use crate::error::Result;
 use crate::l1::{Cl1Controller, Filter, L1Augmentation, Law, StatePredictor};
@@ -119,6 +119,9 @@ pub struct Tracker {
     pub bound: DecayingBound,
     /// The L1 augmentation (`None` for `ccm`).
     pub l1: Option<L1Design>,
+    /// The tube set with the certificate's `ᾱ`, where the controller keeps its geodesics
+    /// (certified modes; theory.md §4.7, "Where the curve runs").
+    pub proven: Option<ProvenSet>,
 }
 
 /// What a run recorded, sampled at the control rate.
@@ -276,13 +279,14 @@ pub(crate) fn tracking_controller(
     period: f64,
 ) -> Result<Cl1Controller> {
     let system = &experiment.system;
-    let ccm = CcmController::new(
+    let mut ccm = CcmController::new(
         Arc::clone(metric),
         tracker.model.clone(),
         tracker.reference.clone(),
         GeodesicSettings::default(),
         None,
     )?;
+    ccm.set_proven_set(tracker.proven.clone())?;
     let l1 = match &tracker.l1 {
         None => None,
         Some(d) => {
@@ -358,5 +362,8 @@ fn run_result(
         guarantee_void: tracker.tube.certified && saturated_steps > 0,
         geodesic_capped: geodesic.capped as usize,
         geodesic_capped_poor_quality: geodesic.capped_poor_quality as usize,
+        geodesic_proof_fallbacks: geodesic.proof_fallbacks as usize,
+        geodesic_unproven_energy: geodesic.unbounded as usize,
+        geodesic_outside_proven_set: geodesic.outside_proven_set as usize,
     }
 }

@@ -93,7 +93,7 @@ fn write_run_table(
 }
 
 /// The columns of `runs.csv` after the initial state, in the order of [`run_columns`].
-const RUN_COLUMNS: [&str; 21] = [
+const RUN_COLUMNS: [&str; 24] = [
     "reached_goal",
     "collided",
     "collision_time",
@@ -109,6 +109,9 @@ const RUN_COLUMNS: [&str; 21] = [
     "guarantee_void",
     "geodesic_capped",
     "geodesic_capped_poor_quality",
+    "geodesic_proof_fallbacks",
+    "geodesic_unproven_energy",
+    "geodesic_outside_proven_set",
     "failed",
     "final_error",
     "max_energy",
@@ -118,7 +121,7 @@ const RUN_COLUMNS: [&str; 21] = [
 ];
 
 /// One run's values of [`RUN_COLUMNS`] (the per-coordinate margins by their maximum).
-fn run_columns(run: &super::RunResult, traced: bool) -> [String; 21] {
+fn run_columns(run: &super::RunResult, traced: bool) -> [String; 24] {
     let worst_coordinate = run
         .max_coordinate_error_over_margin
         .iter()
@@ -141,6 +144,9 @@ fn run_columns(run: &super::RunResult, traced: bool) -> [String; 21] {
         run.guarantee_void.to_string(),
         run.geodesic_capped.to_string(),
         run.geodesic_capped_poor_quality.to_string(),
+        run.geodesic_proof_fallbacks.to_string(),
+        run.geodesic_unproven_energy.to_string(),
+        run.geodesic_outside_proven_set.to_string(),
         run.failed().to_string(),
         run.final_error.to_string(),
         run.max_energy.to_string(),

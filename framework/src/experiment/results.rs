@@ -83,6 +83,19 @@ pub struct RunResult {
     /// Of those, the steps whose curve also failed the geodesic-quality check.
     #[serde(default)]
     pub geodesic_capped_poor_quality: usize,
+    /// Control steps whose descended curve the controller replaced by the straight line
+    /// because its energy had no bound or it was not shown to stay in the tube set (certified
+    /// modes; theory.md §4.7, "Where the curve runs").
+    #[serde(default)]
+    pub geodesic_proof_fallbacks: usize,
+    /// Control steps whose law energy is not a proven upper bound (the quadrature was used).
+    /// Zero by construction in a certified mode while the state is in the tube set.
+    #[serde(default)]
+    pub geodesic_unproven_energy: usize,
+    /// Control steps whose curve was not shown to stay in the tube set (an end point outside
+    /// it: the state had left the set). Zero in a certified mode while the state is in its tubes.
+    #[serde(default)]
+    pub geodesic_outside_proven_set: usize,
 }
 
 /// What a mode's runs add up to.
@@ -123,6 +136,17 @@ pub struct ModeSummary {
     /// Of those, the steps whose curve also failed the geodesic-quality check.
     #[serde(default)]
     pub geodesic_capped_poor_quality: usize,
+    /// Control steps, over all runs, whose curve was replaced by the straight line for the
+    /// proof ([`RunResult::geodesic_proof_fallbacks`]).
+    #[serde(default)]
+    pub geodesic_proof_fallbacks: usize,
+    /// Control steps, over all runs, whose law energy was not proven
+    /// ([`RunResult::geodesic_unproven_energy`]).
+    #[serde(default)]
+    pub geodesic_unproven_energy: usize,
+    /// Control steps, over all runs, whose curve was not shown to stay in the tube set.
+    #[serde(default)]
+    pub geodesic_outside_proven_set: usize,
     /// Runs that left `ρ`, `ρ_position` or a coordinate margin.
     pub runs_outside_a_tube: usize,
     /// One-sided 95 % Clopper–Pearson upper bound on the probability that a run leaves a
@@ -189,6 +213,9 @@ impl ModeSummary {
             saturated_steps: runs.iter().map(|r| r.saturated_steps).sum(),
             guarantee_void: runs.iter().filter(|r| r.guarantee_void).count(),
             geodesic_capped: runs.iter().map(|r| r.geodesic_capped).sum(),
+            geodesic_proof_fallbacks: runs.iter().map(|r| r.geodesic_proof_fallbacks).sum(),
+            geodesic_unproven_energy: runs.iter().map(|r| r.geodesic_unproven_energy).sum(),
+            geodesic_outside_proven_set: runs.iter().map(|r| r.geodesic_outside_proven_set).sum(),
             geodesic_capped_poor_quality: runs.iter().map(|r| r.geodesic_capped_poor_quality).sum(),
             runs_outside_a_tube: outside,
             violation_rate_upper_95: super::clopper_pearson_upper(outside, runs.len(), 0.95),

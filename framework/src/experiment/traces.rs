@@ -98,6 +98,9 @@ mod tests {
             guarantee_void: false,
             geodesic_capped: 0,
             geodesic_capped_poor_quality: 0,
+            geodesic_proof_fallbacks: 0,
+            geodesic_unproven_energy: 0,
+            geodesic_outside_proven_set: 0,
         }
     }
 

@@ -15,7 +15,8 @@ use super::super::{
 };
 use super::plan::learning_inputs;
 use super::{Learned, Planned, PlannedMode, timed};
-use crate::certify::{LawParameters, PlanBounds, TubeCertificate};
+use crate::ccm::ProvenSet;
+use crate::certify::{LawParameters, PlanBounds, TubeCertificate, tube_set};
 use crate::error::{Error, Result};
 use crate::l1::Law;
 use crate::reference_flow::reference_step;
@@ -147,13 +148,14 @@ pub(crate) fn mode_runs(
                 || PlanBounds::of(&plan.trajectory, model, &inputs)
                     .max(PlanBounds::of(&reference.dense_knots()?, model, &inputs))
                     .within(&certified.assumed);
-            let (certificate, bound, l1) = match mode {
+            let (certificate, bound, l1, proven) = match mode {
                 Mode::Ccm | Mode::CcmOwnPlan => (
                     None,
                     DecayingBound::Exponential {
                         initial: certificates.nominal_rho,
                         rate: learned.metric.lambda(),
                     },
+                    None,
                     None,
                 ),
                 _ => {
@@ -165,7 +167,11 @@ pub(crate) fn mode_runs(
                     })?;
                     let l1 = l1_design(experiment, &cert)?;
                     let bound = DecayingBound::Samples(cert.uub.clone());
-                    (Some(cert), bound, Some(l1))
+                    let proven = ProvenSet {
+                        bounds: tube_set(experiment.system.as_ref(), &experiment.world)?,
+                        alpha_upper: cert.solution.constants.alpha_upper,
+                    };
+                    (Some(cert), bound, Some(l1), Some(proven))
                 }
             };
             Ok(ModeRun {
@@ -177,6 +183,7 @@ pub(crate) fn mode_runs(
                     tube: tube.clone(),
                     bound,
                     l1,
+                    proven,
                 },
                 plan: plan.clone(),
                 plan_tube: plan_tube.clone(),
