@@ -110,7 +110,19 @@ fn the_best_design_is_feasible_and_no_smaller_candidate_is() {
     assert!(text.contains("<- best"), "{text}");
     assert!(text.contains("what limits ρ:"), "{text}");
     let lines = &text[text.find("[certificate]").expect("world lines")..];
-    assert_eq!(Some(lines), search.world_lines().as_deref());
+    let world_text = std::fs::read_to_string(&world).unwrap();
+    assert_eq!(Some(lines), search.world_lines(&world_text).as_deref());
+    // The filter's line is the world's own inline `l1 = { … }` with the new bandwidth: it
+    // pastes over the world's line, in the layout the scaffold writes.
+    let l1_line = lines
+        .lines()
+        .find(|l| l.starts_with("l1 = {"))
+        .expect("{lines}");
+    assert!(
+        l1_line.contains("law = \"piecewise_constant\""),
+        "{l1_line}"
+    );
+    assert!(l1_line.contains("type = \"first_order\""), "{l1_line}");
     let set: toml_edit::DocumentMut = lines.parse().unwrap();
     let mut doc: toml_edit::DocumentMut = std::fs::read_to_string(&world).unwrap().parse().unwrap();
     doc["certificate"]["epsilon"] = set["certificate"]["epsilon"].clone();

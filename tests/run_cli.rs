@@ -457,6 +457,16 @@ fn tight_actuator_limits_are_reported_not_hidden() {
                     .starts_with(&format!("{label}: no certified plan"))),
                 "{why:?}"
             );
+            // And it says which bound stopped it and which world-file keys move it (#31.3).
+            assert!(
+                why.iter().any(|w| {
+                    let w = w.as_str().unwrap();
+                    w.starts_with(&format!("{label}: no certified plan"))
+                        && w.contains("what moves it: ")
+                        && (w.contains("`[certificate] rho_a`") || w.contains("`[planner]"))
+                }),
+                "{why:?}"
+            );
             // Said plainly: not run for want of a plan, not "left its tube".
             assert!(
                 r["unplanned_modes"]

@@ -8,11 +8,13 @@ use std::path::Path;
 use std::sync::Arc;
 
 use cl1::ccm::{Basis, SynthesisSettings, SynthesisStatus, VerifySettings, synthesize, verify};
-use cl1::certify::{pinv_derivative_along, sampled_model_constants};
+use cl1::certify::{pinv_derivative_along, pinv_rate_bound, sampled_model_constants};
 use cl1::input_matrix::{Constancy, input_matrix_constancy};
 use cl1::{Bounds, ControlAffineSystem, LearnedModel, Metric};
 use cl1_systems::{CartPole, DubinsCar};
 use nalgebra::{DMatrix, DVector};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
 
 const C: f64 = 0.25;
 
@@ -335,8 +337,10 @@ fn a_system_without_analytic_jacobians_gets_the_same_constants() {
 }
 
 #[test]
-fn a_b_that_depends_on_a_coordinate_it_actuates_is_refused_by_name() {
-    // ẋ = (x₂, 0) + (0, 1 + x₂²/4) u: B depends on x₂, which it actuates.
+fn a_b_that_depends_on_a_coordinate_it_actuates_gets_the_input_part_of_its_rate() {
+    // ẋ = (x₂, 0) + (0, β(x₂)) u with β = 1 + x₂²/4: B depends on x₂, which it actuates.
+    // B† = (0, 1/β), so along the drift (x₂, 0) it does not move, and along b = (0, β)
+    // ∂_b B† = (0, −β'/β) with β' = x₂/2: sup over |x₂| ≤ 1 of |x₂/2|/(1 + x₂²/4) = 0.4.
     #[derive(Debug)]
     struct SelfActuated;
     impl ControlAffineSystem for SelfActuated {
@@ -377,10 +381,42 @@ fn a_b_that_depends_on_a_coordinate_it_actuates_is_refused_by_name() {
     )
     .unwrap();
     let model = LearnedModel::nominal(Arc::new(SelfActuated));
-    let err = sampled_model_constants(&metric, &model, &set, &[1], None, 50, 1).unwrap_err();
-    let text = err.to_string();
+    let s = sampled_model_constants(&metric, &model, &set, &[1], None, 200, 1).unwrap();
+    assert_eq!(s.b_pinv_rate, 0.0);
+    assert_eq!(s.b_pinv_input_rates.len(), 1);
+    let r = s.b_pinv_input_rates[0];
+    assert!(r <= 0.4 + 1e-12 && r > 0.4 - 1e-6, "{r}");
+    // Δ_Ḃ† = 0.4·(5 + Δ_h̃) with |u| ≤ 5.
+    let inputs = SelfActuated.input_bounds();
+    let rate = pinv_rate_bound(&s, &inputs, 0.5).unwrap();
+    assert!((rate - r * 5.5).abs() < 1e-12, "{rate}");
+    // Independently: along simulated motions with inputs in the box and a matched
+    // disturbance |h̃| ≤ 0.5, the finite-difference rate of B† never exceeds the bound.
+    let mut rng = StdRng::seed_from_u64(5);
+    let (dt, mut worst) = (1e-4, 0.0f64);
+    for _ in 0..200 {
+        let x2: f64 = rng.random_range(-1.0..1.0);
+        let w = rng.random_range(-5.0..5.0) + rng.random_range(-0.5..0.5);
+        let beta = |x2: f64| 1.0 + 0.25 * x2 * x2;
+        let next = x2 + dt * beta(x2) * w;
+        if next.abs() > 1.0 {
+            continue;
+        }
+        let d = (1.0 / beta(next) - 1.0 / beta(x2)) / dt;
+        worst = worst.max(d.abs());
+        assert!(d.abs() <= rate * (1.0 + 1e-3), "{d} > {rate}");
+    }
     assert!(
-        text.contains("x_1") && text.contains("theory.md §6.7"),
-        "{text}"
+        worst > 0.5 * rate,
+        "the bound is not vacuous: {worst} of {rate}"
+    );
+    // Without a finite actuator range the rate has no bound, and certify says which input.
+    let unbounded = Bounds::from_slices(&[f64::NEG_INFINITY], &[f64::INFINITY]).unwrap();
+    let err = pinv_rate_bound(&s, &unbounded, 0.5)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("u_0") && err.contains("theory.md §6.7"),
+        "{err}"
     );
 }

@@ -226,7 +226,8 @@ pub fn design(
     for line in search.limits(&space) {
         println!("  {line}");
     }
-    let Some(lines) = search.world_lines() else {
+    let text = std::fs::read_to_string(world).unwrap_or_default();
+    let Some(lines) = search.world_lines(&text) else {
         return Err(Error::Infeasible {
             what: "design search".into(),
             details: format!(
@@ -237,8 +238,10 @@ pub fn design(
     };
     let (_, best) = search.best().expect("world lines imply a best candidate");
     println!(
-        "\nsmallest certified prior ρ = {:.4} (mode cl1; the design's target ρ = {:.4}). \
-         Set these keys in {} (the filter's `type` and other keys unchanged):\n",
+        "\nsmallest certified prior ρ = {:.4} (mode cl1; the design's target ρ = {:.4}). The \
+         targets ε and ρ_a below are a check on the design with at least 20 % of headroom, not \
+         the certified ρ, which depends only on the rate and ω. Set these keys in {} (the \
+         filter's `type` and other keys as they are):\n",
         best.prior.rho,
         best.design.rho,
         world.display()

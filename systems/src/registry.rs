@@ -8,14 +8,22 @@ use cl1::{ControlAffineSystem, Error, Result, Uncertainty};
 
 use crate::{
     CartPole, CartPoleFriction, CartPoleFrictionParams, CartPoleParams, DubinsCar, DubinsCarParams,
-    PlanarQuadrotor, PlanarQuadrotorParams, PvtolDragOffset, PvtolDragOffsetParams, QuadraticDrag,
-    QuadraticDragParams, SpeedPolynomial, SpeedPolynomialParams,
+    KinematicBicycle, KinematicBicycleParams, PlanarQuadrotor, PlanarQuadrotorParams,
+    PvtolDragOffset, PvtolDragOffsetParams, QuadraticDrag, QuadraticDragParams, SpeedPolynomial,
+    SpeedPolynomialParams,
 };
 
 #[typetag::serde(name = "dubins_car")]
 impl SystemSpec for DubinsCarParams {
     fn build(&self) -> Result<Arc<dyn ControlAffineSystem>> {
         Ok(Arc::new(DubinsCar::new(self.clone())?))
+    }
+}
+
+#[typetag::serde(name = "kinematic_bicycle")]
+impl SystemSpec for KinematicBicycleParams {
+    fn build(&self) -> Result<Arc<dyn ControlAffineSystem>> {
+        Ok(Arc::new(KinematicBicycle::new(self.clone())?))
     }
 }
 
@@ -35,23 +43,32 @@ impl SystemSpec for CartPoleParams {
 
 /// An uncertainty built for a system it was not written for is an error at `type`.
 fn require(system: &dyn ControlAffineSystem, name: &str, wanted: &str) -> Result<()> {
-    if system.name() == wanted {
+    require_one_of(system, name, &[wanted])
+}
+
+/// As [`require`], for an uncertainty written for several systems of the same layout.
+fn require_one_of(system: &dyn ControlAffineSystem, name: &str, wanted: &[&str]) -> Result<()> {
+    if wanted.contains(&system.name()) {
         Ok(())
     } else {
         Err(Error::setting(
             "type",
             format!(
-                "`{name}` is the uncertainty of `{wanted}`, not of `{}`",
+                "`{name}` is the uncertainty of `{}`, not of `{}`",
+                wanted.join("` or `"),
                 system.name()
             ),
         ))
     }
 }
 
+/// The systems with the car's layout: `v` at index 3, acceleration on input 1.
+const CAR_LAYOUT: [&str; 2] = ["dubins_car", "kinematic_bicycle"];
+
 #[typetag::serde(name = "quadratic_drag")]
 impl UncertaintySpec for QuadraticDragParams {
     fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
-        require(system, "quadratic_drag", "dubins_car")?;
+        require_one_of(system, "quadratic_drag", &CAR_LAYOUT)?;
         Ok(Arc::new(QuadraticDrag::new(self.clone())?))
     }
 }
@@ -59,7 +76,7 @@ impl UncertaintySpec for QuadraticDragParams {
 #[typetag::serde(name = "speed_polynomial")]
 impl UncertaintySpec for SpeedPolynomialParams {
     fn build(&self, system: &dyn ControlAffineSystem) -> Result<Arc<dyn Uncertainty>> {
-        require(system, "speed_polynomial", "dubins_car")?;
+        require_one_of(system, "speed_polynomial", &CAR_LAYOUT)?;
         Ok(Arc::new(SpeedPolynomial::new(self.clone())?))
     }
 }
@@ -83,9 +100,10 @@ impl UncertaintySpec for CartPoleFrictionParams {
 /// Referenced by the `cl1` binary so the linker keeps this crate's registrations (typetag
 /// collects them at start-up from every linked object that holds one). Returns the names
 /// registered here.
-pub fn link() -> [&'static str; 7] {
+pub fn link() -> [&'static str; 8] {
     [
         "dubins_car",
+        "kinematic_bicycle",
         "planar_quadrotor",
         "cart_pole",
         "cart_pole_friction",

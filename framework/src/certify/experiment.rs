@@ -242,7 +242,7 @@ fn mean_suprema(
 }
 
 /// The metric- and model-derived suprema over a set (sampled).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ModelSuprema {
     /// `Δ_ΘB = sup ‖M^{1/2}B‖`.
     pub theta_b: f64,
@@ -260,9 +260,14 @@ pub struct ModelSuprema {
     pub input_b_dir_norm: f64,
     /// `L_I = sup ‖∂f̄_I/∂x‖` (central differences).
     pub input_drift_lipschitz: f64,
-    /// `Δ_Ḃ† = sup ‖Eᵀ ∂_{f̄} B†‖` for a state-dependent `B` (theory.md §6.7), 0 for a
-    /// constant one.
+    /// `sup ‖Eᵀ ∂_{f̄} B†‖` for a state-dependent `B` (theory.md §6.7), 0 for a constant
+    /// one: the pseudo-inverse's rate along the learned drift.
     pub b_pinv_rate: f64,
+    /// Per input channel j, `sup ‖Eᵀ ∂_{b_j} B†‖` (`b_j` the column j of `B`): the rate per
+    /// unit of `u_j + h̃_j`, zero unless `B` depends on a coordinate it actuates. `Δ_Ḃ†` is
+    /// `b_pinv_rate + Σ_j w̄_j b_pinv_input_rates[j]` with `w̄_j` the bound of `|u_j + h̃_j|`
+    /// ([`pinv_rate_bound`]).
+    pub b_pinv_input_rates: Vec<f64>,
     /// Whether `B` is constant, and on what evidence.
     pub constancy: crate::input_matrix::Constancy,
 }
@@ -308,14 +313,27 @@ pub fn sampled_model_constants(
     let mut rng = StdRng::seed_from_u64(seed);
     let mut best = [0.0f64; QUANTITIES];
     let mut argmax: Vec<DVector<f64>> = vec![DVector::zeros(n); QUANTITIES];
+    let mut channel_best = vec![0.0f64; m];
+    let mut channel_argmax: Vec<DVector<f64>> = vec![DVector::zeros(n); m];
     let mut x = DVector::zeros(n);
-    for _ in 0..samples.max(1) {
+    for sample in 0..samples.max(1) {
         set.sample_into(&mut rng, &mut x);
         let v = eval.at(&x)?;
+        if sample == 0 {
+            // Every ascent starts inside the set, also for a quantity that is zero throughout.
+            argmax.iter_mut().for_each(|a| a.copy_from(&x));
+            channel_argmax.iter_mut().for_each(|a| a.copy_from(&x));
+        }
         for k in 0..QUANTITIES {
             if v[k] > best[k] {
                 best[k] = v[k];
                 argmax[k].copy_from(&x);
+            }
+        }
+        for j in 0..m {
+            if eval.channel_rates[j] > channel_best[j] {
+                channel_best[j] = eval.channel_rates[j];
+                channel_argmax[j].copy_from(&x);
             }
         }
     }
@@ -325,6 +343,7 @@ pub fn sampled_model_constants(
             eval.at(x).map(|v| v[k]).unwrap_or(0.0)
         }));
     }
+    refine_channel_rates(&mut eval, set, &channel_argmax, &mut channel_best);
     Ok(ModelSuprema {
         theta_b: best[THETA_B],
         b_pinv: best[B_PINV],
@@ -335,8 +354,51 @@ pub fn sampled_model_constants(
         input_b_dir_norm: best[INPUT_B_DIR],
         input_drift_lipschitz: best[LIPSCHITZ],
         b_pinv_rate: best[B_PINV_RATE],
+        b_pinv_input_rates: channel_best,
         constancy,
     })
+}
+
+/// The compass ascent of every non-zero per-channel rate `‖Eᵀ ∂_{b_j}B†‖` from its best sample.
+fn refine_channel_rates(
+    eval: &mut ModelEval<'_>,
+    set: &Bounds,
+    argmax: &[DVector<f64>],
+    best: &mut [f64],
+) {
+    for j in 0..best.len() {
+        if best[j] > 0.0 {
+            let refined = compass_ascent(set, &argmax[j], |x| {
+                eval.at(x).map(|_| eval.channel_rates[j]).unwrap_or(0.0)
+            });
+            best[j] = best[j].max(refined);
+        }
+    }
+}
+
+/// `Δ_Ḃ† = sup ‖Eᵀ ∂_{f̄}B†‖ + Σ_j w̄_j sup ‖Eᵀ ∂_{b_j}B†‖` (theory.md §6.7): along the true
+/// motion `ẋ = f̄ + B(u + h̃)`, with every applied `u_j` in the actuator box and `‖h̃‖ ≤ Δ_h̃`,
+/// `|u_j + h̃_j| ≤ w̄_j = max(|u_min,j|, |u_max,j|) + Δ_h̃`. A channel whose rate is not zero
+/// needs a finite actuator range.
+pub fn pinv_rate_bound(s: &ModelSuprema, inputs: &Bounds, h_tilde: f64) -> Result<f64> {
+    let mut rate = s.b_pinv_rate;
+    for (j, &r) in s.b_pinv_input_rates.iter().enumerate() {
+        if r == 0.0 {
+            continue;
+        }
+        let w = inputs.lower[j].abs().max(inputs.upper[j].abs()) + h_tilde;
+        if !w.is_finite() {
+            return Err(Error::setting(
+                "system",
+                format!(
+                    "B depends on a coordinate that input u_{j} actuates, so Δ_Ḃ† needs a bound \
+                     of |u_{j}| (theory.md §6.7): give u_{j} finite input bounds"
+                ),
+            ));
+        }
+        rate += w * r;
+    }
+    Ok(rate)
 }
 
 const QUANTITIES: usize = 9;
@@ -365,9 +427,12 @@ struct ModelEval<'a> {
     bw: DMatrix<f64>,
     nuw: DVector<f64>,
     rate: DVector<f64>,
-    /// Whether to evaluate `Δ_Ḃ†` (and check that `B` depends on no coordinate it actuates).
+    /// Whether to evaluate the pseudo-inverse's rates (theory.md §6.7).
     state_dependent_b: bool,
     db: DMatrix<f64>,
+    /// `‖Eᵀ ∂_{b_j}B†(x)‖` per channel at the last state.
+    channel_rates: Vec<f64>,
+    column: DVector<f64>,
 }
 
 impl<'a> ModelEval<'a> {
@@ -394,6 +459,8 @@ impl<'a> ModelEval<'a> {
             rate: DVector::zeros(n),
             state_dependent_b: false,
             db: DMatrix::zeros(n, m),
+            channel_rates: vec![0.0; m],
+            column: DVector::zeros(n),
         }
     }
 
@@ -457,29 +524,42 @@ impl<'a> ModelEval<'a> {
 }
 
 impl ModelEval<'_> {
-    /// `‖Eᵀ ∂_{f̄} B†(x)‖`, the pseudo-inverse's rate when `B` depends only on coordinates
-    /// it does not actuate (theory.md §6.7); otherwise an error naming the coordinate.
+    /// `‖Eᵀ ∂_{f̄} B†(x)‖`, the pseudo-inverse's rate along the learned drift, and into
+    /// `channel_rates` `‖Eᵀ ∂_{b_j}B†(x)‖` per input channel (theory.md §6.7; exact zeros
+    /// when `B` depends only on coordinates it does not actuate).
     fn pinv_rate(&mut self, x: &DVector<f64>) -> Result<f64> {
         let system = self.model.system();
-        let tol = 1e-9 * (1.0 + self.b_full.amax());
-        if let Some(k) = super::pinv_rate::actuated_dependencies(system.as_ref(), x, tol).first() {
-            return Err(Error::setting(
-                "system",
-                format!(
-                    "`{}`: B depends on x_{k}, which B also actuates; Δ_Ḃ† is derived only \
-                     for a B that depends on unactuated coordinates (theory.md §6.7), so \
-                     this system cannot be certified",
-                    system.name()
-                ),
-            ));
-        }
-        let d =
-            super::pinv_rate::pinv_derivative_along(system.as_ref(), x, &self.fbar, &mut self.db);
-        let d = match self.directions {
-            Some(e) => e.transpose() * d,
-            None => d,
+        let along = |v: &DVector<f64>, db: &mut DMatrix<f64>| -> Result<f64> {
+            let d = super::pinv_rate::pinv_derivative_along(system.as_ref(), x, v, db);
+            let d = match self.directions {
+                Some(e) => e.transpose() * d,
+                None => d,
+            };
+            if d.iter().all(|v| v.is_finite()) {
+                Ok(d.singular_values().max())
+            } else {
+                Err(Error::setting(
+                    "system",
+                    format!(
+                        "`{}`: the rate of B† is not finite at x = {:?} (does B lose column \
+                         rank there?)",
+                        system.name(),
+                        x.as_slice()
+                    ),
+                ))
+            }
         };
-        Ok(d.singular_values().max())
+        let tol = 1e-9 * (1.0 + self.b_full.amax());
+        let actuated = super::pinv_rate::actuated_dependencies(system.as_ref(), x, tol);
+        for j in 0..self.channel_rates.len() {
+            self.channel_rates[j] = if actuated.is_empty() {
+                0.0
+            } else {
+                self.column.copy_from(&self.b_full.column(j));
+                along(&self.column, &mut self.db)?
+            };
+        }
+        along(&self.fbar, &mut self.db)
     }
 }
 
@@ -678,6 +758,7 @@ pub fn constants_fn<'a>(
     let distance_per_rho = metric.alpha_lower().sqrt();
     let (h_value, h_jacobian) = (h.value, h.jacobian);
     let input_norm = plan.input_norm;
+    let b_pinv_rate = pinv_rate_bound(&s, &model.system().input_bounds(), h_value)?;
     // The sampled-data terms' constants (theory.md §6.8).
     let mut held = HeldTerms::new(
         HeldInputs {
@@ -706,7 +787,7 @@ pub fn constants_fn<'a>(
             lambda: metric.lambda(),
             theta_b: s.theta_b,
             b_pinv: s.b_pinv,
-            b_pinv_rate: s.b_pinv_rate,
+            b_pinv_rate,
             b_norm: s.b_norm,
             drift_norm: s.drift_norm,
             input_drift_norm: s.input_drift_norm,

@@ -37,7 +37,7 @@ pub use decaying::{
 pub use design::{LawRequest, TubeRequest, TubeSolution, design, recertify};
 pub use directions::{DirectionMethod, TubeDirections};
 pub use experiment::{
-    BoundSource, HBounds, MetricSuprema, ModelSuprema, constants_fn, gp_bounds,
+    BoundSource, HBounds, MetricSuprema, ModelSuprema, constants_fn, gp_bounds, pinv_rate_bound,
     sampled_model_constants, tube_set,
 };
 pub use model_bounds::{DriftSuprema, drift_suprema};

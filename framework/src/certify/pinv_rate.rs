@@ -7,10 +7,11 @@
 //! ∂_v B† = −B† (∂_v B) B† + (BᵀB)⁻¹ (∂_v B)ᵀ (I − B B†),    ∂_v B = Σ_k v_k ∂B/∂x_k,
 //! ```
 //!
-//! and when `B` depends only on coordinates it does not actuate (`∂B/∂x_k ≠ 0` only where
-//! row k of `B` is zero, as for the cart-pole's `B(θ)`), those coordinates move with the
-//! learned drift alone, `ẋ_k = f̄_k(x)`, so `d/dt B†(x(t)) = ∂_{f̄} B†(x)`: a function of the
-//! state whose supremum over the tube set is `Δ_Ḃ†` (with directions, of `Eᵀ∂_{f̄}B†`).
+//! Along the true motion `ẋ = f̄ + B(u + h̃)`, `d/dt B†(x(t)) = ∂_{f̄}B† + Σ_j (u_j + h̃_j)
+//! ∂_{b_j}B†` (`b_j` the columns of `B`); the certificate bounds it with the actuator box and
+//! `Δ_h̃` ([`super::pinv_rate_bound`]). When `B` depends only on coordinates it does not
+//! actuate (`∂B/∂x_k ≠ 0` only where row k of `B` is zero, as for the cart-pole's `B(θ)`),
+//! the input part vanishes and the rate is `∂_{f̄}B†(x)`, a function of the state alone.
 
 use nalgebra::{DMatrix, DVector};
 

@@ -373,7 +373,19 @@ fn law_request(controller: &ControllerSettings) -> LawRequest {
 /// ē_Ts of the piecewise-constant law is derived for a constant B (theory.md §5.3): refuses
 /// that law for a system whose `B` is not constant on the tube set.
 fn check_law_for_input_matrix(experiment: &Experiment, law: &LawRequest) -> Result<()> {
-    if !matches!(law, LawRequest::PiecewiseConstant { .. }) {
+    check_piecewise_constant_law(
+        experiment,
+        matches!(law, LawRequest::PiecewiseConstant { .. }),
+    )
+}
+
+/// The refusal of [`check_law_for_input_matrix`] for a world whose controller asks for the
+/// piecewise-constant law (`piecewise_constant`), also what `cl1 check` reports.
+pub(crate) fn check_piecewise_constant_law(
+    experiment: &Experiment,
+    piecewise_constant: bool,
+) -> Result<()> {
+    if !piecewise_constant {
         return Ok(());
     }
     let set = tube_set(experiment.system.as_ref(), &experiment.world)?;

@@ -29,8 +29,10 @@ use crate::certify::{
 use crate::error::{Error, Result};
 use crate::l1::AdaptationLaw;
 
-/// Margins tried, in order, on the targets `ε = (1 + m) ζ_ω`, `ρ_a = (1 + m) ζ_Ts`.
-pub const TARGET_MARGINS: [f64; 7] = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0];
+/// Margins tried, in order, on the targets `ε = (1 + m) ζ_ω`, `ρ_a = (1 + m) ζ_Ts`: at least
+/// 20 % of headroom, so that a small change of the world (a new metric, another data set)
+/// still passes the targets, which are a check on the design, not the certified ρ.
+pub const TARGET_MARGINS: [f64; 3] = [0.2, 0.5, 1.0];
 
 /// The candidates of a search.
 #[derive(Debug, Clone, PartialEq)]
@@ -334,19 +336,41 @@ impl DesignSearch {
     }
 
     /// The world-file lines of the best candidate: the keys to set in the world's
-    /// `[certificate]`, `[controller]`, `[controller.l1.filter]` (its `type` and other keys
-    /// unchanged) and `[simulation]`.
-    pub fn world_lines(&self) -> Option<String> {
+    /// `[certificate]`, `[controller]` and `[simulation]`, with the filter's bandwidth written
+    /// in the layout of `world` (the world file's text): its own `l1 = { …, filter = { … } }`
+    /// line with the bandwidth replaced when `l1` is an inline table (the layout the shipped
+    /// worlds and `cl1 plugins new` write), a `[controller.l1.filter]` table otherwise.
+    pub fn world_lines(&self, world: &str) -> Option<String> {
         let (c, f) = self.best()?;
         Some(format!(
-            "[certificate]\nepsilon = {}\nrho_a = {}\n\n[controller]\nrate_hz = {}\n\n[controller.l1.filter]\nbandwidth = {}\n\n[simulation]\nplant_step = {}\n",
+            "[certificate]\nepsilon = {}\nrho_a = {}\n\n[controller]\nrate_hz = {}\n{}\n[simulation]\nplant_step = {}\n",
             toml_float(f.epsilon),
             toml_float(f.rho_a),
             toml_float(c.rate_hz),
-            toml_float(round_sig(c.omega)),
+            filter_lines(world, round_sig(c.omega)),
             toml_float(round_sig(c.plant_step)),
         ))
     }
+}
+
+/// The filter's `bandwidth` in the layout of `world`: its inline `l1 = { … }` with the
+/// bandwidth replaced (a line for `[controller]`), or a `[controller.l1.filter]` table.
+fn filter_lines(world: &str, bandwidth: f64) -> String {
+    let inline = world
+        .parse::<toml_edit::DocumentMut>()
+        .ok()
+        .and_then(|doc| doc.get("controller")?.get("l1")?.as_inline_table().cloned());
+    if let Some(mut l1) = inline
+        && let Some(filter) = l1.get_mut("filter").and_then(|f| f.as_inline_table_mut())
+    {
+        filter.insert("bandwidth", toml_edit::Value::from(bandwidth));
+        l1.fmt();
+        return format!("l1 = {}\n", l1.to_string().trim());
+    }
+    format!(
+        "\n[controller.l1.filter]\nbandwidth = {}\n",
+        toml_float(bandwidth)
+    )
 }
 
 /// `x` to 12 significant digits (so `300.0000000001` prints `300.0`).

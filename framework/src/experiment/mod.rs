@@ -23,6 +23,7 @@
 mod batches;
 mod certificate_report;
 mod certificates;
+pub(crate) use certificates::check_piecewise_constant_law;
 mod comparison_figure;
 mod definition;
 mod design_search;

@@ -69,9 +69,25 @@ impl Experiment {
         missing
     }
 
-    /// `Ok` when `command` can run on this file; else bad input naming every missing section.
+    /// Why `certify` and `run` would refuse this file's controller for its system even with
+    /// every section present (the piecewise-constant law for a `B` that is not constant), as
+    /// they say it; `None` when they would not.
+    pub fn law_refusal(&self) -> Option<Error> {
+        let c = self.controller.as_ref()?;
+        let piecewise_constant = matches!(c.law, crate::l1::AdaptationLaw::PiecewiseConstant);
+        crate::experiment::check_piecewise_constant_law(self, piecewise_constant).err()
+    }
+
+    /// `Ok` when `command` can run on this file; else bad input naming every missing section,
+    /// or the law refusal of [`law_refusal`](Self::law_refusal).
     pub fn require(&self, command: Command) -> Result<()> {
         let missing = self.missing_for(command);
+        if missing.is_empty()
+            && matches!(command, Command::Certify | Command::Run)
+            && let Some(refusal) = self.law_refusal()
+        {
+            return Err(refusal);
+        }
         match missing.first() {
             None => Ok(()),
             Some(first) => Err(Error::setting(
@@ -87,22 +103,27 @@ impl Experiment {
         }
     }
 
-    /// One line for `cl1 check`: the commands the file feeds, and what the others lack.
+    /// One line for `cl1 check`: the commands the file feeds, and what the others lack (or,
+    /// for `certify` and `run` with every section present, why they would refuse it).
     pub fn readiness(&self) -> String {
+        let refusal = self.law_refusal().map(|e| e.to_string());
+        let refused =
+            |c: Command| matches!(c, Command::Certify | Command::Run) && refusal.is_some();
         let (ready, not): (Vec<Command>, Vec<Command>) = Command::ALL
             .into_iter()
-            .partition(|c| self.missing_for(*c).is_empty());
+            .partition(|c| self.missing_for(*c).is_empty() && !refused(*c));
         let mut line = ready
             .iter()
             .map(|c| c.as_str())
             .collect::<Vec<_>>()
             .join(", ");
         for c in not {
-            line.push_str(&format!(
-                "; not {} (needs {})",
-                c.as_str(),
-                sections(&self.missing_for(c))
-            ));
+            let missing = self.missing_for(c);
+            let why = match (&refusal, missing.is_empty()) {
+                (Some(r), true) => r.clone(),
+                _ => format!("needs {}", sections(&missing)),
+            };
+            line.push_str(&format!("; not {} ({why})", c.as_str()));
         }
         line
     }

@@ -16,6 +16,7 @@
 mod certify;
 mod learn;
 mod plan;
+mod remedies;
 mod report;
 mod track;
 

@@ -6,6 +6,7 @@ use super::super::{
     ExperimentResults, GpBoundSummary, ModeResult, ModeRun, ModeSummary, PlanSummary, RunResult,
     WorldInfo, label,
 };
+use super::remedies::remedies;
 use super::{Planned, Tracked};
 use crate::certify::{DecayingTube, sampled_constants, sampled_labels};
 use crate::plan::Plan;
@@ -50,16 +51,25 @@ fn plan_summary(
 
 /// What went wrong in a certified mode, one phrase each (empty: it planned, and every run
 /// stayed in all its tubes, hit nothing and never saturated).
+///
+/// A plan that failed also says what moves it ([`remedies`]): the bound that stopped it and
+/// the world-file keys that move that bound.
 fn certified_failures(
     label: &str,
     plan: &Plan,
     within_assumed_bounds: bool,
     s: &ModeSummary,
+    remedies: &[String],
 ) -> Vec<String> {
     let mut out = Vec::new();
     if !plan.status.is_solved() {
+        let moves = if remedies.is_empty() {
+            String::new()
+        } else {
+            format!("; what moves it: {}", remedies.join("; "))
+        };
         out.push(format!(
-            "{label}: no certified plan ({}{})",
+            "{label}: no certified plan ({}{}){moves}",
             plan.status.as_str(),
             plan.detail
                 .as_ref()
@@ -114,11 +124,13 @@ fn assemble(
         let runs = runs.clone();
         let summary = ModeSummary::of(&runs);
         if m.certificate.is_some() {
+            let moves = remedies(&m.plan, &m.plan_tube, experiment.system.as_ref(), planner);
             failures.extend(certified_failures(
                 &m.label(),
                 &m.plan,
                 m.within_assumed_bounds,
                 &summary,
+                &moves,
             ));
         }
         // The tubes over the mode's runs, timed as a run is (plan duration + extra_time); the
