@@ -1,5 +1,5 @@
-//! The CL1-GP control step does not allocate (issue 17): a counting global allocator (this test
-//! binary's own; the library has none) counts every `alloc`, `alloc_zeroed`, `realloc` and
+//! The CL1-GP control step does not allocate (issue 17): a counting global allocator (the test
+//! binaries' own, `alloc_common`; the library has none) counts every `alloc`, `alloc_zeroed`, `realloc` and
 //! `dealloc` made on the stepping thread while a control call runs.
 //!
 //! The controllers are built as `cl1 bench` builds them (shipped metrics, a GP of 100 samples
@@ -10,8 +10,6 @@
 //! least one is required) and the warm starts after them. Every step after `reset` is counted:
 //! the warm-up is `reset` itself (which solves the first geodesic to convergence).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::Arc;
 
 use cl1::ccm::{CcmController, GeodesicSettings, Metric, MetricFile};
@@ -24,61 +22,9 @@ use cl1::{
 };
 use nalgebra::{DMatrix, DVector};
 
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static EVENTS: Cell<u64> = const { Cell::new(0) };
-}
+mod alloc_common;
 
-/// Counts allocator calls made on a thread while its `COUNTING` flag is set.
-struct CountingAllocator;
-
-fn record() {
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = EVENTS.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every method forwards to `System` with the caller's arguments unchanged; the
-// bookkeeping touches only const-initialised thread-locals (no allocation, no destructor).
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        record();
-        // SAFETY: forwarded contract.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        record();
-        // SAFETY: forwarded contract.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        record();
-        // SAFETY: forwarded contract.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        record();
-        // SAFETY: forwarded contract.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-// The counting allocator forwards every call to `System`, and this test binary opens no plugin
-// library (each case asserts that none is loaded), so host and plugins never disagree on the
-// allocator (framework/src/plugin.rs).
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
-
-/// Allocator calls made on this thread by `f`.
-fn allocations_in(f: impl FnOnce()) -> u64 {
-    let before = EVENTS.with(Cell::get);
-    COUNTING.with(|on| on.set(true));
-    f();
-    COUNTING.with(|on| on.set(false));
-    EVENTS.with(Cell::get) - before
-}
+use alloc_common::allocations_in;
 
 #[test]
 fn the_counter_sees_an_allocation() {

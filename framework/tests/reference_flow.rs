@@ -5,8 +5,6 @@
 //! between the knots, its rate is the model's, the input is the plan's, and `state_at` does
 //! not allocate. The ignored test prints the gap before and after on both shipped worlds.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::Arc;
 
 use cl1::reference_flow::reference_step;
@@ -14,44 +12,9 @@ use cl1::{ControlAffineSystem, LearnedModel, MatchedMean, Trajectory};
 use cl1_systems::{DubinsCar, DubinsCarParams};
 use nalgebra::{DMatrix, DVector};
 
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static EVENTS: Cell<u64> = const { Cell::new(0) };
-}
+mod alloc_common;
 
-/// Counts the allocator calls made on a thread while its `COUNTING` flag is set.
-struct CountingAllocator;
-
-fn record() {
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = EVENTS.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every method forwards to `System` with the caller's arguments unchanged; the
-// bookkeeping touches only const-initialised thread-locals (no allocation, no destructor).
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        record();
-        // SAFETY: forwarded contract.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        record();
-        // SAFETY: forwarded contract.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        record();
-        // SAFETY: forwarded contract.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
+use alloc_common::allocations_in;
 
 /// A learned mean `ν(x) = (0.4 sin θ, −0.3(v − 1.5))`, so that `f̄ = f + Bν` is not the
 /// nominal model.
@@ -272,15 +235,14 @@ fn the_reference_is_continuous_at_the_knots_and_keeps_the_plans_knots() {
 fn state_at_and_rate_at_do_not_allocate() {
     let reference = Trajectory::model_solution(&car_plan(), &car_model(), 1e-3).unwrap();
     let mut x = DVector::zeros(4);
-    EVENTS.with(|n| n.set(0));
-    COUNTING.with(|on| on.set(true));
-    for j in 0..2000 {
-        let t = -0.1 + j as f64 * 3.7e-4;
-        reference.state_at(t, &mut x);
-        reference.rate_at(t, &mut x);
-    }
-    COUNTING.with(|on| on.set(false));
-    assert_eq!(EVENTS.with(|n| n.get()), 0);
+    let n = allocations_in(|| {
+        for j in 0..2000 {
+            let t = -0.1 + j as f64 * 3.7e-4;
+            reference.state_at(t, &mut x);
+            reference.rate_at(t, &mut x);
+        }
+    });
+    assert_eq!(n, 0);
 }
 
 #[test]

@@ -18,15 +18,14 @@
 //! `∂b_κ/∂x = e₂e₃ᵀ` and `B⊥ᵀe₂ = 0` (theory.md §7.5). `θ ∈ [−π, π]`, `v ∈ [v_min, v_max]`
 //! (`v_min > 0` keeps B of full column rank), `|κ| ≤ κ_max`, `|a| ≤ a_max`.
 
-use std::f64::consts::PI;
-
-use cl1::ccm::{Basis, PresetChoice, SynthesisPreset};
+use cl1::ccm::SynthesisPreset;
 use cl1::numerics::Interval;
 use cl1::{AnalyticJacobians, Bounds, ControlAffineSystem, DriftBounds, Error, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::buffer::{write_ranges, zeroed_matrix, zeroed_vector};
+use crate::buffer::zeroed_matrix;
+use crate::car_kinematics;
 use crate::checks;
 
 /// Parameters of [`KinematicBicycle`]; every field has a default.
@@ -134,10 +133,7 @@ impl ControlAffineSystem for KinematicBicycle {
     }
 
     fn f(&self, x: &DVector<f64>, out: &mut DVector<f64>) {
-        let (theta, v) = (x[2], x[3]);
-        zeroed_vector(out, Self::STATE_DIM);
-        out[0] = v * theta.cos();
-        out[1] = v * theta.sin();
+        car_kinematics::drift(x, out);
     }
 
     fn b(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
@@ -147,16 +143,7 @@ impl ControlAffineSystem for KinematicBicycle {
     }
 
     fn state_bounds(&self) -> Bounds {
-        let p = &self.params;
-        Bounds {
-            lower: DVector::from_column_slice(&[
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-                -PI,
-                p.v_min,
-            ]),
-            upper: DVector::from_column_slice(&[f64::INFINITY, f64::INFINITY, PI, p.v_max]),
-        }
+        car_kinematics::state_bounds(self.params.v_min, self.params.v_max)
     }
 
     fn input_bounds(&self) -> Bounds {
@@ -207,23 +194,7 @@ impl ControlAffineSystem for KinematicBicycle {
     /// The Dubins car's preset (the same CCM conditions, module doc): car trig in `(θ, v)`
     /// over `θ ∈ [−π, π]`, `v ∈ [0.5, 3]`, `λ = 1`, `ε = 0.05`, 13 × 13 samples.
     fn synthesis_preset(&self) -> Option<Result<SynthesisPreset>> {
-        let inf = f64::INFINITY;
-        Some(
-            Bounds::from_slices(&[-inf, -inf, -PI, 0.5], &[inf, inf, PI, 3.0]).and_then(|domain| {
-                SynthesisPreset::new(PresetChoice {
-                    basis: Basis::CarTrig {
-                        heading: 2,
-                        speed: 3,
-                    },
-                    domain,
-                    lambda: 1.0,
-                    epsilon: 0.05,
-                    samples: 13,
-                    other_samples: 3,
-                    regularization: 0.0,
-                })
-            }),
-        )
+        Some(car_kinematics::synthesis_preset())
     }
 
     fn b_pinv(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
@@ -253,23 +224,11 @@ impl DriftBounds for KinematicBicycle {
     }
 
     fn drift_range(&self, cell: &Bounds, range: &mut [Interval]) {
-        let theta = Interval::new(cell.lower[2], cell.upper[2]);
-        let v = Interval::new(cell.lower[3], cell.upper[3]);
-        range[0] = v * theta.cos();
-        range[1] = v * theta.sin();
-        range[2] = Interval::point(0.0);
-        range[3] = Interval::point(0.0);
+        car_kinematics::drift_range(cell, range);
     }
 
     fn drift_jacobian_abs(&self, cell: &Bounds, out: &mut DMatrix<f64>) {
-        let theta = Interval::new(cell.lower[2], cell.upper[2]);
-        let v = Interval::new(cell.lower[3], cell.upper[3]);
-        let (s, c) = (theta.sin(), theta.cos());
-        zeroed_matrix(out, Self::STATE_DIM, Self::STATE_DIM);
-        out[(0, 2)] = (v * s).abs_max();
-        out[(0, 3)] = c.abs_max();
-        out[(1, 2)] = (v * c).abs_max();
-        out[(1, 3)] = s.abs_max();
+        car_kinematics::drift_jacobian_abs(cell, out);
     }
 
     fn drift_jacobian_range(
@@ -278,20 +237,7 @@ impl DriftBounds for KinematicBicycle {
         lo: &mut DMatrix<f64>,
         hi: &mut DMatrix<f64>,
     ) -> bool {
-        let theta = Interval::new(cell.lower[2], cell.upper[2]);
-        let v = Interval::new(cell.lower[3], cell.upper[3]);
-        let (s, c) = (theta.sin(), theta.cos());
-        write_ranges(
-            lo,
-            hi,
-            Self::STATE_DIM,
-            &[
-                ((0, 2), -(v * s)),
-                ((0, 3), c),
-                ((1, 2), v * c),
-                ((1, 3), s),
-            ],
-        );
+        car_kinematics::drift_jacobian_range(cell, lo, hi);
         true
     }
 }
@@ -302,13 +248,7 @@ impl AnalyticJacobians for KinematicBicycle {
     }
 
     fn df_dx(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) {
-        let (theta, v) = (x[2], x[3]);
-        let (s, c) = theta.sin_cos();
-        zeroed_matrix(out, Self::STATE_DIM, Self::STATE_DIM);
-        out[(0, 2)] = -v * s;
-        out[(0, 3)] = c;
-        out[(1, 2)] = v * c;
-        out[(1, 3)] = s;
+        car_kinematics::drift_jacobian(x, out);
     }
 
     fn db_dx(&self, _x: &DVector<f64>, k: usize, out: &mut DMatrix<f64>) {

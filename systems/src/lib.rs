@@ -20,6 +20,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 mod buffer;
+mod car_kinematics;
 pub mod cart_pole;
 pub mod cart_pole_friction;
 mod checks;

@@ -129,7 +129,8 @@ pub struct GeodesicStats {
     /// ([`GeodesicSolver::energy_bound`] infinite: no lower matrix positive definite on some
     /// piece, even at the finest subdivision) and no proven set gave `ᾱ‖x − x_d‖²` for the
     /// straight line; the law then uses the quadrature, which is not shown to be an upper
-    /// bound. Zero while a proven set is given and both end points lie in it.
+    /// bound. Zero while a proven set is given and both end points lie in it (inside its
+    /// faces by more than the enclosures' 10⁻¹² relative widening).
     pub unbounded: u64,
     /// Solves whose final curve (after a [`proof_fallbacks`](Self::proof_fallbacks) one, the
     /// straight line) was not shown to stay in the proven set
